@@ -1,0 +1,36 @@
+"""uneven: humanoid balance on uneven ground by inertial-coupling (reaction null-space) control.
+
+The main entry points::
+
+    uneven.run(name_or_path, overrides=None)  -> RunResult
+    uneven.load_scenario(name_or_path, overrides=None) -> Scenario
+    uneven.load_robot(name_or_path) -> Robot
+"""
+
+from uneven.errors import (
+    InputError,
+    PostureError,
+    SimulationError,
+    UnevenError,
+    UnknownNameError,
+)
+from uneven.robot import Robot, load_robot
+from uneven.run import RunResult, run
+from uneven.scenario import Scenario, load_scenario
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "InputError",
+    "PostureError",
+    "Robot",
+    "RunResult",
+    "Scenario",
+    "SimulationError",
+    "UnevenError",
+    "UnknownNameError",
+    "__version__",
+    "load_robot",
+    "load_scenario",
+    "run",
+]

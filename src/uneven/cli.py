@@ -1,0 +1,261 @@
+"""The ``uneven`` command: one function per subcommand.
+
+Exit codes: 0 success, 1 the simulation stopped (diverged, singular coupling,
+joint limit), 2 bad input (file, key, value, name).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from uneven.errors import InputError, PostureError, SimulationError, UnevenError, UnknownNameError
+
+UNITS_HELP = """\
+units: SI throughout (m, s, kg, N m, rad) in files written and in the Python API;
+scenario keys ending in _deg are degrees, _deg_s degrees per second.
+"""
+
+
+def _progress_bar(total_label: str, quiet: bool) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
+    if quiet:
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar: dict[str, Any] = {}
+
+    def update(k: int, n: int) -> None:
+        if "bar" not in bar:
+            bar["bar"] = tqdm(total=n + 1, desc=total_label, unit="period", file=sys.stderr, leave=False)
+        bar["bar"].update(1)
+
+    def close() -> None:
+        if "bar" in bar:
+            bar["bar"].close()
+
+    return update, close
+
+
+# --- list ---------------------------------------------------------------------
+def cmd_list(args: argparse.Namespace) -> int:
+    """Print the built-in robots and scenarios."""
+    from uneven.robot import builtin_robots, load_robot
+    from uneven.scenario import builtin_scenarios, load_scenario
+
+    print("robots:")
+    for name in builtin_robots():
+        robot = load_robot(name)
+        print(f"  {name:22s} {robot.description}")
+    print("scenarios:")
+    for name in builtin_scenarios():
+        print(f"  {name:22s} {load_scenario(name).resolved['description']}")
+    return 0
+
+
+# --- keys ---------------------------------------------------------------------
+def cmd_keys(args: argparse.Namespace) -> int:
+    """Print every scenario key with its unit and default."""
+    from uneven.scenario import REQUIRED, SCHEMA
+
+    for section, fields in SCHEMA.items():
+        print(f"[{section or 'top level'}]")
+        for key, f in fields.items():
+            default = "required" if f.default is REQUIRED else f"default {f.default!r}"
+            print(f"  {key:18s} {f.doc} ({default})")
+    print("[initial.solve] (optional)")
+    print("  free               joint names whose initial angles are solved")
+    print("  com_x              CoM x position to meet [m]")
+    print("  link_angles_deg    table: link name -> absolute angle from +x to meet [deg]")
+    return 0
+
+
+# --- run ----------------------------------------------------------------------
+def format_summary(result: Any, out: Path | None) -> str:
+    """One screen on a finished run."""
+    from uneven.scenario import Scenario
+
+    sc: Scenario = result.scenario
+    r, s = sc.resolved, result.summary
+    traj = result.trajectory
+    lines = [
+        f"scenario {sc.name}: robot {sc.robot.name} ({sc.robot.n_joints} joints), support {r['support']['type']}, "
+        f"controller {r['controller']['type']}, plant {r['plant']}",
+        f"simulated {s['duration_simulated']:.3f} s: {len(traj.t)} samples every {sc.control_period:g} s, "
+        f"{r['substeps']} RK4 substeps, {result.wall_time:.2f} s wall",
+    ]
+    fin = s["final"]
+    parts = [f"x_g - x_gd = {fin['x_g_error']:+.3e} m"]
+    if "phi_error" in fin:
+        parts.append(f"phi - phi_d = {math.degrees(fin['phi_error']):+.3e} deg")
+    if "phi_change" in fin:
+        parts.append(f"phi change = {math.degrees(fin['phi_change']):+.6f} deg")
+    if "knee_error" in fin:
+        parts.append(f"knee = {math.degrees(fin['knee_error']):+.3e} deg")
+    parts.append(f"max |dtheta| = {fin['max_abs_joint_velocity']:.2e} rad/s")
+    lines.append("final: " + ", ".join(parts))
+    settle = ", ".join(f"{k} {'never' if v is None else f'{v:.3f} s'}" for k, v in s["settling_time"].items())
+    lines.append(f"settling time: {settle}")
+    for event in traj.events:
+        extra = ""
+        if "impulse" in event.info:
+            extra = " impulse " + ", ".join(f"{k} {v:.4g}" for k, v in event.info["impulse"].items()) + " N s"
+        lines.append(f"event: {event.name} at t = {event.time:.9f} s ({event.mode_before} -> {event.mode_after}){extra}")
+    lines.append(f"{'joint':10s} {'peak |tau| [N m]':>17s} {'steady tau [N m]':>17s} {'change last 0.5 s':>18s} {'saturated [s]':>14s}")
+    for name, j in s["joints"].items():
+        lines.append(
+            f"{name:10s} {j['peak_abs_tau']:17.4f} {j['steady_torque']:17.4f} {j['torque_change_last']:18.2e} "
+            f"{j['saturation_time']:14.3f}"
+        )
+    lines.append(f"recovered: {'yes' if s['recovered'] else 'no'}")
+    if out is not None:
+        lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png")
+    return "\n".join(lines)
+
+
+def write_run(result: Any, out: Path) -> None:
+    """Write a run's files into ``out`` atomically."""
+    from uneven import outputs, plots
+
+    sc = result.scenario
+    joint_names = [j.name for j in sc.robot.joints]
+    n = len(joint_names)
+    extra = ("mujoco",) if sc.resolved["plant"] == "mujoco" else ()
+    with outputs.atomic_directory(out) as tmp:
+        outputs.write_timeseries(tmp / "timeseries.csv", result.trajectory)
+        from uneven.metrics import DEFINITIONS
+
+        outputs.write_json(
+            tmp / "run.json",
+            {
+                "scenario": sc.resolved,
+                "scenario_source": sc.source,
+                "robot": {
+                    "name": sc.robot.name,
+                    "links": [link.__dict__ for link in sc.robot.links],
+                    "joints": [j.__dict__ for j in sc.robot.joints],
+                    "units": {"mass": "kg", "length": "m", "com": "m", "inertia": "kg m^2", "lower": "rad", "upper": "rad", "torque_limit": "N m"},
+                },
+                "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in outputs.columns(n)},
+                "joints": joint_names,
+                "versions": outputs.versions(extra),
+                "wall_time_s": result.wall_time,
+                "summary": {**result.summary, "definitions": DEFINITIONS},
+                "events": [outputs.event_dict(e) for e in result.trajectory.events],
+            },
+        )
+        title = f"{sc.name}: {sc.resolved['description']}"
+        plots.time_histories(result.trajectory, joint_names, title, tmp / "figure.png")
+        plots.snapshots(result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run a scenario and write its outputs."""
+    from uneven.run import run
+    from uneven.scenario import load_scenario
+
+    overrides = list(args.set or [])
+    if args.plant:
+        overrides.append(f"plant={args.plant}")
+    scenario = load_scenario(args.scenario, overrides)
+    out = Path(args.out)
+    progress, close = _progress_bar(scenario.name, args.quiet)
+    try:
+        result = run(scenario, progress=progress)
+    finally:
+        close()
+    write_run(result, out)
+    print(format_summary(result, out))
+    return 0
+
+
+# --- entry point ----------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="uneven",
+        description="Humanoid balance on uneven ground: simulate, control (inertial coupling), compare, map.",
+        epilog=UNITS_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("list", help="show the built-in robots and scenarios")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("keys", help="show every scenario key, its unit and default")
+    p.set_defaults(func=cmd_keys)
+
+    p = sub.add_parser(
+        "run",
+        help="run a scenario and write timeseries.csv, run.json, figure.png, snapshots.png",
+        description="Run a scenario (built-in name or path to a TOML file) and write its outputs into DIR. "
+        "DIR is replaced only when everything was written; on any failure it is left as it was.",
+        epilog=UNITS_HELP
+        + "timeseries.csv: t [s], x_g [m], dx_g [m/s], phi [rad], dphi [rad/s], theta1..N [rad], "
+        "dtheta1..N [rad/s], tau1..N [N m], mode, tau_cmd1..N [N m]",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("scenario", help="built-in scenario name (see `uneven list`) or path to a scenario TOML file")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set controller.kpx=1000 --set initial.phi_deg=91 (see `uneven keys`)",
+    )
+    p.add_argument("--plant", choices=["pinocchio", "mujoco"], help="engine that integrates the robot (same as --set plant=...)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+    for register in _extensions():
+        register(sub)
+    return parser
+
+
+def _extensions() -> list[Callable[[Any], None]]:
+    """Subcommands defined next to their code (MuJoCo export/validation, sweeps)."""
+    import importlib
+
+    found = []
+    for module in ("uneven.mujoco_cli", "uneven.sweep.cli"):
+        try:
+            found.append(importlib.import_module(module).register)
+        except ModuleNotFoundError as exc:
+            if exc.name is None or not module.startswith(exc.name):
+                raise
+    return found
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``uneven`` command."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SimulationError as exc:
+        print(f"uneven: simulation stopped: {exc}", file=sys.stderr)
+        print(
+            f"  reason: {exc.reason}\n  time: {exc.time:.6f} s\n  quantity: {exc.quantity}\n"
+            f"  where: {exc.where}\n  detail: {exc.detail}",
+            file=sys.stderr,
+        )
+        print("  no output was written", file=sys.stderr)
+        return 1
+    except (InputError, UnknownNameError, PostureError) as exc:
+        print(f"uneven: error: {exc}", file=sys.stderr)
+        return 2
+    except UnevenError as exc:
+        print(f"uneven: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uneven: interrupted; no output was written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""What a controller sees and returns, and the math the controllers share."""
+
+from __future__ import annotations
+
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from uneven.dynamics import NB, DynamicsTerms
+from uneven.errors import SingularCouplingError
+from uneven.supports.base import Mode
+
+
+class ControlInput(NamedTuple):
+    """One sample of the measured state, with the model's terms at it.
+
+    Attributes:
+        t: sample time [s].
+        q: configuration ``[x_f, phi, theta]`` [m, rad].
+        v: velocity [m/s, rad/s].
+        mode: contact mode (a digital controller learns of an event at its next sample).
+        terms: eq. 1 terms at ``(q, v)``.
+        com_x: CoM horizontal position ``x_g`` [m].
+        com_xdot: CoM horizontal velocity ``xdot_g`` [m/s].
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    mode: Mode
+    terms: DynamicsTerms
+    com_x: float
+    com_xdot: float
+
+
+class ControlOutput(NamedTuple):
+    """Joint torques and the references they were computed from.
+
+    Attributes:
+        tau: joint torques [N m] (n).
+        thdd_ref: reference joint accelerations [rad/s^2] (n).
+        base_ref: reference base accelerations ``[xdd_g, phidd]`` [m/s^2, rad/s^2];
+            NaN where the controller does not command one.
+    """
+
+    tau: np.ndarray
+    thdd_ref: np.ndarray
+    base_ref: np.ndarray
+
+
+class Controller(Protocol):
+    """Maps a sample of the state (and the model's terms at it) to joint torques."""
+
+    name: str
+
+    def compute(self, inp: ControlInput) -> ControlOutput:
+        """Torques to hold over the next control period."""
+        ...
+
+
+def checked_pinv(A: np.ndarray, rank_tol: float, t: float, what: str) -> np.ndarray:
+    """Moore-Penrose pseudo-inverse of a wide matrix of full row rank.
+
+    Raises:
+        SingularCouplingError: when ``sigma_min < rank_tol * sigma_max``.
+    """
+    sigma = np.linalg.svd(A, compute_uv=False)
+    if not np.all(np.isfinite(sigma)) or sigma[-1] < rank_tol * sigma[0]:
+        raise SingularCouplingError(
+            t,
+            "coupling inertia",
+            what,
+            f"smallest singular value {sigma[-1]:.3e} < rank_tol {rank_tol:g} x largest {sigma[0]:.3e}",
+        )
+    return np.linalg.pinv(A)
+
+
+def underactuated_torque(terms: DynamicsTerms, mode: Mode, thdd: np.ndarray) -> np.ndarray:
+    r"""Exact inverse dynamics of the chain for joint accelerations ``thdd``.
+
+    Locked coordinates have zero acceleration; the passive base rows
+    :math:`H_{PP} a_P + H_{PJ} \ddot\theta + c_P + g_P = 0` are solved for the
+    passive accelerations ``a_P``, and both go into the joint rows, so the
+    plant's joints get exactly ``thdd``.
+    """
+    passive = [i for i in range(NB) if i not in mode.locked]
+    H, bias = terms.H, terms.c + terms.g
+    a_base = np.zeros(NB)
+    if passive:
+        rhs = -(H[np.ix_(passive, range(NB, H.shape[0]))] @ thdd + bias[passive])
+        a_base[passive] = np.linalg.solve(H[np.ix_(passive, passive)], rhs)
+    return terms.H_fl.T @ a_base + terms.H_l @ thdd + terms.c_l + terms.g_l

@@ -1,0 +1,85 @@
+r"""Controller B: CoM balance and knee straightening on a jointed toe (paper §3).
+
+.. math::
+
+    \ddot\theta_{2,ref} &= k_{p\theta2}(\theta_{2d} - \theta_2) - k_{d\theta2}\dot\theta_2 && (17) \\
+    \ddot x_{g,ref} &= k_{px}(x_{gd} - x_g) - k_{dx}\dot x_g                               && (19) \\
+    \ddot\theta_{13,ref} &= h_{gl}^+(h_{f11}\ddot x_{g,ref} - h_{fl12}\ddot\theta_{2,ref} - c_{f1} - g_{f1})
+                           - K_{d\theta13}\dot\theta_{13}                                   && (18)
+
+with :math:`h_{gl} = [h_{fl11}, h_{fl13}]`; eq. 18 as corrected in NOTES.md
+(``sign = "paper"`` selects the printed form, whose CoM loop has positive
+feedback; it exists to document that). The foot angle is not controlled.
+Torque: exact inverse dynamics of the chain in its current mode (passive foot
+row solved for ``phidd`` before the heel lands; fixed base after).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from uneven.controllers.base import ControlInput, ControlOutput, checked_pinv, underactuated_torque
+from uneven.dynamics import NB
+
+
+@dataclass(frozen=True)
+class ComKneeGains:
+    """Gains and targets of controller B.
+
+    Attributes:
+        kpx: CoM stiffness [s^-2].
+        kdx: CoM damping [s^-1].
+        kpth2: knee stiffness [s^-2].
+        kdth2: knee damping [s^-1].
+        kdtheta13: self-motion damper on the CoM joints [s^-1] (n - 1).
+        x_gd: CoM target [m].
+        th2_d: knee target [rad].
+        knee: index of the knee among the joints (0-based).
+        sign: ``"corrected"`` (NOTES.md) or ``"paper"`` (printed eq. 18).
+        rank_tol: ``h_gl`` counts as singular when its norm is below this
+            fraction of the norm of the first row of ``H_fl`` [-].
+    """
+
+    kpx: float
+    kdx: float
+    kpth2: float
+    kdth2: float
+    kdtheta13: tuple[float, ...]
+    x_gd: float
+    th2_d: float
+    knee: int = 1
+    sign: str = "corrected"
+    rank_tol: float = 1e-6
+
+
+class ComKneeController:
+    """Paper eq. 17, 18 (corrected), 19."""
+
+    name = "com-knee"
+
+    def __init__(self, gains: ComKneeGains, n_joints: int) -> None:
+        self.gains = gains
+        self.others = [i for i in range(n_joints) if i != gains.knee]
+        self.K_dth13 = np.diag(gains.kdtheta13)
+
+    def compute(self, inp: ControlInput) -> ControlOutput:
+        """Reference accelerations by eq. 17-19, torque by exact inverse dynamics."""
+        g, T = self.gains, inp.terms
+        theta, thdot = inp.q[NB:], inp.v[NB:]
+        k = g.knee
+        thdd2 = g.kpth2 * (g.th2_d - theta[k]) - g.kdth2 * thdot[k]
+        xdd_gref = g.kpx * (g.x_gd - inp.com_x) - g.kdx * inp.com_xdot
+        row = T.H_fl[0]
+        h_gl = row[self.others][None, :]
+        h_gl_pinv = checked_pinv(h_gl, g.rank_tol, inp.t, "h_gl = H_fl[0, CoM joints]")[:, 0]
+        if g.sign == "corrected":
+            target = T.H_f[0, 0] * xdd_gref - row[k] * thdd2 - T.c_f[0] - T.g_f[0]
+        else:  # as printed in the paper
+            target = -(xdd_gref + row[k] * thdd2 + T.c_f[0] + T.g_f[0])
+        thdd = np.empty(len(theta))
+        thdd[k] = thdd2
+        thdd[self.others] = h_gl_pinv * target - self.K_dth13 @ thdot[self.others]
+        tau = underactuated_torque(T, inp.mode, thdd)
+        return ControlOutput(tau=tau, thdd_ref=thdd, base_ref=np.array([xdd_gref, np.nan]))

@@ -1,0 +1,98 @@
+"""Exceptions raised by ``uneven``.
+
+Every error a user can provoke is an :class:`UnevenError`. Input errors name
+where the bad value came from (a file, a ``--set`` option), the key, the value
+and what would be valid; simulation errors say when and where the run stopped.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class UnevenError(Exception):
+    """Root of all errors raised by ``uneven``."""
+
+
+class InputError(UnevenError):
+    """A robot, scenario or command-line value is not valid.
+
+    Args:
+        source: where the value came from: a file path, ``--set KEY=VALUE`` or
+            ``scenario name``.
+        key: dotted key of the offending entry, e.g. ``controller.kpx``.
+        value: the offending value as given.
+        expected: what would be valid, in words.
+    """
+
+    def __init__(self, source: str, key: str, value: Any, expected: str) -> None:
+        self.source = source
+        self.key = key
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{source}: key '{key}': value {value!r} is invalid: {expected}")
+
+
+class UnknownNameError(UnevenError):
+    """A built-in robot or scenario name that does not exist (and is no file)."""
+
+    def __init__(self, kind: str, name: str, known: list[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.known = known
+        super().__init__(
+            f"unknown {kind} {name!r}: not a built-in {kind} and no such file; "
+            f"built-in {kind}s are: {', '.join(known)}"
+        )
+
+
+class PostureError(UnevenError):
+    """The posture solver found no joint angles that meet the request."""
+
+
+class SimulationError(UnevenError):
+    """A run stopped because the simulation cannot go on.
+
+    Args:
+        time: simulated time at which the problem was detected [s].
+        quantity: what went wrong, e.g. ``state``, ``torque``, ``coupling inertia``.
+        where: the coordinate or joint concerned.
+        detail: one sentence of explanation.
+    """
+
+    reason = "diverged"
+
+    def __init__(self, time: float, quantity: str, where: str, detail: str) -> None:
+        self.time = float(time)
+        self.quantity = quantity
+        self.where = where
+        self.detail = detail
+        super().__init__(f"simulation stopped at t = {self.time:.6f} s: {quantity} at {where}: {detail}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """Structured form for ``run.json`` and sweep tables."""
+        return {
+            "reason": self.reason,
+            "time": self.time,
+            "quantity": self.quantity,
+            "where": self.where,
+            "detail": self.detail,
+        }
+
+
+class DivergenceError(SimulationError):
+    """A state, acceleration or torque became NaN or infinite."""
+
+    reason = "diverged"
+
+
+class SingularCouplingError(SimulationError):
+    """The coupling inertia ``H_fl`` lost rank, so its pseudo-inverse is meaningless."""
+
+    reason = "singular_coupling"
+
+
+class LimitViolationError(SimulationError):
+    """A joint left its angle range."""
+
+    reason = "joint_limit"

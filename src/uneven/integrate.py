@@ -1,0 +1,164 @@
+"""Fixed-step RK4 with event location: the hybrid integrator behind every ideal plant.
+
+The state is ``(q, v)`` with ``qdot = v`` (all coordinates are scalar and
+additive in a planar chain). Within a mode, ``accel(q, v, mode)`` gives the
+accelerations; locked coordinates have zero velocity and acceleration.
+
+After every RK4 substep the guards of the current mode's events are
+evaluated. If one changed sign in its direction, the crossing is located by
+Brent's method on the RK4 step length ``s`` (the same formula, evaluated for a
+shorter step, so the located time is consistent with the integrator), the reset
+map is applied at ``t + s``, and the rest of the substep is integrated in the
+new mode. Guards are sampled at substep ends: a guard that changes sign twice
+within one substep is missed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+from scipy.optimize import brentq
+
+from uneven.errors import DivergenceError
+from uneven.supports.base import Event, Mode
+
+Accel = Callable[[np.ndarray, np.ndarray, Mode], np.ndarray]
+
+#: tolerance on the located event time [s]
+EVENT_TIME_TOL = 1e-12
+
+
+class EventRecord(NamedTuple):
+    """One event as it happened.
+
+    Attributes:
+        time: located crossing time [s].
+        name: event type.
+        mode_before: mode name before the event.
+        mode_after: mode name after the event.
+        q_before: configuration at the crossing, before the reset.
+        v_before: velocity just before the reset.
+        q_after: configuration after the reset.
+        v_after: velocity just after the reset.
+        info: event-specific data (impulse...).
+    """
+
+    time: float
+    name: str
+    mode_before: str
+    mode_after: str
+    q_before: np.ndarray
+    v_before: np.ndarray
+    q_after: np.ndarray
+    v_after: np.ndarray
+    info: dict[str, Any]
+
+
+def rk4_step(accel: Accel, q: np.ndarray, v: np.ndarray, mode: Mode, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """One classical Runge-Kutta step of length ``h`` [s] for ``qdot = v, vdot = accel``."""
+    a1 = accel(q, v, mode)
+    q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+    a2 = accel(q2, v2, mode)
+    q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+    a3 = accel(q3, v3, mode)
+    q4, v4 = q + h * v3, v + h * a3
+    a4 = accel(q4, v4, mode)
+    q_next = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+    v_next = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    return q_next, v_next
+
+
+def _first_crossing(
+    accel: Accel, events: tuple[Event, ...], q: np.ndarray, v: np.ndarray, mode: Mode, h: float, q1: np.ndarray, v1: np.ndarray
+) -> tuple[float, Event] | None:
+    """Earliest event crossed within a step of length ``h``, with its step fraction ``s``."""
+    found: tuple[float, Event] | None = None
+    for event in events:
+        g0, g1 = event.function(q, v), event.function(q1, v1)
+        if not event.crossed(g0, g1):
+            continue
+
+        def guard(s: float, event: Event = event) -> float:
+            return event.function(*rk4_step(accel, q, v, mode, s))
+
+        if g1 == 0.0:
+            s = h
+        else:
+            s = brentq(guard, 0.0, h, xtol=EVENT_TIME_TOL, rtol=4 * np.finfo(float).eps, maxiter=200)
+        if found is None or s < found[0]:
+            found = (s, event)
+    return found
+
+
+def integrate_period(
+    accel: Accel,
+    q: np.ndarray,
+    v: np.ndarray,
+    mode: Mode,
+    t0: float,
+    duration: float,
+    substeps: int,
+    names: list[str],
+) -> tuple[np.ndarray, np.ndarray, Mode, list[EventRecord]]:
+    """Integrate ``duration`` [s] in ``substeps`` RK4 steps, handling events on the way.
+
+    Args:
+        accel: accelerations of the plant in a mode, with the torque held.
+        q: configuration at ``t0``.
+        v: velocity at ``t0``.
+        mode: mode at ``t0``.
+        t0: start time [s].
+        duration: length of the period [s].
+        substeps: number of RK4 steps in the period (without events).
+        names: coordinate names, for error messages.
+
+    Returns:
+        the configuration, velocity and mode at ``t0 + duration``, and the events
+        that fired, in time order.
+    """
+    h = duration / substeps
+    records: list[EventRecord] = []
+    t = t0
+    for k in range(substeps):
+        t_end = t0 + (k + 1) * h
+        remaining = t_end - t
+        while remaining > 0.0:
+            q1, v1 = rk4_step(accel, q, v, mode, remaining)
+            hit = _first_crossing(accel, mode.events, q, v, mode, remaining, q1, v1) if mode.events else None
+            if hit is None:
+                q, v = q1, v1
+                break
+            s, event = hit
+            qc, vc = rk4_step(accel, q, v, mode, s)
+            _check_finite(names, t + s, qc, vc)
+            reset = event.reset(qc, vc)
+            records.append(
+                EventRecord(
+                    time=t + s,
+                    name=event.name,
+                    mode_before=mode.name,
+                    mode_after=reset.mode.name,
+                    q_before=qc,
+                    v_before=vc,
+                    q_after=reset.q,
+                    v_after=reset.v,
+                    info=reset.info,
+                )
+            )
+            q, v, mode = reset.q, reset.v.copy(), reset.mode
+            # a locked coordinate has zero velocity by definition: drop the reset's rounding residue
+            v[list(mode.locked)] = 0.0
+            t += s
+            remaining = t_end - t
+        t = t_end
+        _check_finite(names, t, q, v)
+    return q, v, mode, records
+
+
+def _check_finite(names: list[str], t: float, q: np.ndarray, v: np.ndarray) -> None:
+    for name, arr in (("position", q), ("velocity", v)):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise DivergenceError(t, name, names[bad[0]], f"{name} became {arr[bad[0]]}")

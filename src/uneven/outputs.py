@@ -1,0 +1,134 @@
+"""Files a run writes: ``timeseries.csv``, ``run.json``, figures; all into DIR atomically.
+
+Everything is written into a temporary directory beside DIR and moved into
+place only when complete, so a failure leaves DIR as it was.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import platform
+import shutil
+import tempfile
+from collections.abc import Iterator
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uneven.errors import InputError
+from uneven.integrate import EventRecord
+from uneven.simulate import Trajectory
+
+
+def columns(n: int) -> list[tuple[str, str, str]]:
+    """``timeseries.csv`` columns: (name, unit, meaning)."""
+    cols = [
+        ("t", "s", "time at the start of the control period"),
+        ("x_g", "m", "CoM horizontal position"),
+        ("dx_g", "m/s", "CoM horizontal velocity"),
+        ("phi", "rad", "foot angle from +x (contact -> ankle)"),
+        ("dphi", "rad/s", "foot angular velocity"),
+    ]
+    cols += [(f"theta{i + 1}", "rad", f"angle of joint {i + 1}, relative") for i in range(n)]
+    cols += [(f"dtheta{i + 1}", "rad/s", f"velocity of joint {i + 1}") for i in range(n)]
+    cols += [(f"tau{i + 1}", "N m", f"torque of joint {i + 1} applied over the period") for i in range(n)]
+    cols += [("mode", "-", "contact mode during the row (support-specific)")]
+    cols += [(f"tau_cmd{i + 1}", "N m", f"torque of joint {i + 1} commanded (before saturation)") for i in range(n)]
+    return cols
+
+
+def write_timeseries(path: Path, traj: Trajectory) -> None:
+    """One row per control period; floats with 17 significant digits."""
+    n = traj.tau.shape[1]
+    names = [c[0] for c in columns(n)]
+    numeric = np.column_stack(
+        [traj.t, traj.com_x, traj.com_xdot, traj.q[:, 1], traj.v[:, 1], traj.theta, traj.theta_dot, traj.tau]
+    )
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(",".join(names) + "\n")
+        for row, mode, cmd in zip(numeric, traj.mode, traj.tau_command, strict=True):
+            f.write(",".join(repr(float(x)) for x in row) + f",{mode}," + ",".join(repr(float(x)) for x in cmd) + "\n")
+
+
+def event_dict(event: EventRecord) -> dict[str, Any]:
+    """An event for ``run.json`` (SI units)."""
+    return {
+        "time": event.time,
+        "type": event.name,
+        "mode_before": event.mode_before,
+        "mode_after": event.mode_after,
+        "state_before": {"q": event.q_before.tolist(), "v": event.v_before.tolist()},
+        "state_after": {"q": event.q_after.tolist(), "v": event.v_after.tolist()},
+        **event.info,
+    }
+
+
+def versions(extra: tuple[str, ...] = ()) -> dict[str, str]:
+    """Versions of uneven, Python and the numerical dependencies."""
+    out = {"python": platform.python_version()}
+    for dist in ("uneven", "pin", "numpy", "scipy", "matplotlib", *extra):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def jsonable(obj: Any) -> Any:
+    """Replace non-finite floats by strings ("inf", "-inf", "nan") so the JSON is standard."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if isinstance(obj, dict):
+        return {k: jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return jsonable(obj.item())
+    return obj
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    """Standard JSON (no NaN/Infinity tokens), indented."""
+    with open(path, "w", encoding="utf-8") as f:
+        json.dump(jsonable(data), f, indent=2, allow_nan=False)
+        f.write("\n")
+
+
+@contextlib.contextmanager
+def atomic_directory(target: Path) -> Iterator[Path]:
+    """Yield a temporary directory that replaces ``target`` only if the block succeeds.
+
+    ``target`` may not exist yet, be empty, or hold an earlier ``uneven``
+    output (it has a ``run.json``, ``validation.json`` or ``results.parquet``);
+    any other existing directory is refused, so user files are never deleted.
+    """
+    target = Path(target)
+    if target.exists():
+        if not target.is_dir():
+            raise InputError("--out", "DIR", str(target), "a directory path (this is a file)")
+        known = {"run.json", "validation.json", "results.parquet"}
+        if any(target.iterdir()) and not any((target / k).exists() for k in known):
+            raise InputError(
+                "--out", "DIR", str(target), "a new or empty directory, or an earlier uneven output (it has other files)"
+            )
+    parent = target.parent if str(target.parent) else Path(".")
+    parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if target.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
+        os.rmdir(old)
+        os.rename(target, old)
+    os.rename(tmp, target)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

@@ -1,0 +1,39 @@
+"""The default plant: Pinocchio forward dynamics, RK4 with event location."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uneven.dynamics import NB, PlanarModel
+from uneven.integrate import EventRecord, integrate_period
+from uneven.plants.base import PlantState
+from uneven.supports.base import Mode
+
+
+class PinocchioPlant:
+    """Ideal supports (locked coordinates), Pinocchio dynamics.
+
+    Args:
+        model: the robot's model.
+        substeps: RK4 steps per control period.
+    """
+
+    name = "pinocchio"
+
+    def __init__(self, model: PlanarModel, substeps: int) -> None:
+        self.model = model
+        self.substeps = substeps
+
+    def advance(
+        self, state: PlantState, tau: np.ndarray, t0: float, duration: float
+    ) -> tuple[PlantState, list[EventRecord]]:
+        """Integrate one period with ``tau`` [N m] held (zero-order hold)."""
+        generalized = np.concatenate([np.zeros(NB), tau])
+
+        def accel(q: np.ndarray, v: np.ndarray, mode: Mode) -> np.ndarray:
+            return self.model.forward_dynamics(q, v, generalized, mode.locked)
+
+        q, v, mode, events = integrate_period(
+            accel, state.q, state.v, state.mode, t0, duration, self.substeps, self.model.coordinate_names
+        )
+        return PlantState(q, v, mode), events

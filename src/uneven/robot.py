@@ -1,0 +1,229 @@
+"""Robot descriptions: a planar serial chain given as a link table.
+
+A robot file is TOML. Keys in SI units are bare; the few human-facing angle
+keys carry ``_deg``. Example (Table 1 of the paper)::
+
+    name = "tamegaya-table1"
+    [[links]]                # link 0 is the foot
+    name = "foot"
+    mass = 0.616             # [kg]
+    length = 0.0092          # [m] contact -> ankle
+    com = 0.0281             # [m] CoM distance from the proximal end, along the link
+    inertia = 0.000518       # [kg m^2] about the CoM, out of plane
+    [[joints]]               # joint i joins link i-1 to link i
+    name = "ankle"
+    lower_deg = -90.0        # optional angle range [deg]
+    upper_deg = 90.0
+    torque_limit = 20.0      # optional [N m]
+
+The foot (link 0 only) may say ``massless = true``: its mass and inertia are
+kept for reference but neglected in the model (the paper does so in §3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from uneven import config as cfg
+from uneven.errors import InputError, UnknownNameError
+
+LINK_KEYS = {"name", "mass", "length", "com", "inertia", "massless"}
+JOINT_KEYS = {"name", "lower_deg", "upper_deg", "torque_limit"}
+ROBOT_KEYS = {"name", "description", "links", "joints"}
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid link of the planar chain.
+
+    Attributes:
+        name: unique link name.
+        mass: mass [kg].
+        length: distance from the proximal joint (or the ground contact, for
+            the foot) to the distal joint [m].
+        com: distance of the CoM from the proximal joint along the link axis [m].
+        inertia: moment of inertia about the CoM, out of plane [kg m^2].
+        massless: only for the foot: mass and inertia are neglected.
+    """
+
+    name: str
+    mass: float
+    length: float
+    com: float
+    inertia: float
+    massless: bool = False
+
+    @property
+    def effective_mass(self) -> float:
+        """Mass used by the model [kg] (0 when neglected)."""
+        return 0.0 if self.massless else self.mass
+
+    @property
+    def effective_inertia(self) -> float:
+        """Inertia about the CoM used by the model [kg m^2] (0 when neglected)."""
+        return 0.0 if self.massless else self.inertia
+
+
+@dataclass(frozen=True)
+class Joint:
+    """An actuated revolute joint between two links.
+
+    Attributes:
+        name: unique joint name.
+        lower: lower angle limit [rad] or ``None``.
+        upper: upper angle limit [rad] or ``None``.
+        torque_limit: symmetric torque limit [N m] or ``None`` (unlimited).
+    """
+
+    name: str
+    lower: float | None = None
+    upper: float | None = None
+    torque_limit: float | None = None
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A validated planar chain: link 0 is the foot, joint i drives link i."""
+
+    name: str
+    links: tuple[Link, ...]
+    joints: tuple[Joint, ...]
+    description: str = ""
+    source: str = "<memory>"
+
+    def __post_init__(self) -> None:
+        validate_robot(self)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of actuated joints ``n``."""
+        return len(self.joints)
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass used by the model [kg]."""
+        return sum(link.effective_mass for link in self.links)
+
+    def with_foot_massless(self, massless: bool) -> Robot:
+        """The same robot with the foot's mass neglected or kept."""
+        links = (replace(self.links[0], massless=massless),) + self.links[1:]
+        return replace(self, links=links)
+
+    def with_joint_limits(
+        self,
+        torque: tuple[float | None, ...],
+        lower: tuple[float | None, ...],
+        upper: tuple[float | None, ...],
+    ) -> Robot:
+        """The same robot with per-joint torque limits [N m] and angle ranges [rad] replaced."""
+        joints = tuple(
+            replace(j, torque_limit=t, lower=lo, upper=hi)
+            for j, t, lo, hi in zip(self.joints, torque, lower, upper, strict=True)
+        )
+        return replace(self, joints=joints)
+
+
+def validate_robot(robot: Robot) -> None:
+    """Check a robot before any model is built (Pinocchio does not)."""
+    src = robot.source
+    if len(robot.links) < 2:
+        raise InputError(src, "links", len(robot.links), "at least 2 links (the foot and one more)")
+    if len(robot.joints) != len(robot.links) - 1:
+        raise InputError(
+            src, "joints", len(robot.joints), f"exactly one joint per link after the foot ({len(robot.links) - 1})"
+        )
+    names: set[str] = set()
+    for i, link in enumerate(robot.links):
+        key = f"links[{i}]"
+        if link.name in names:
+            raise InputError(src, f"{key}.name", link.name, "a name not used by another link or joint")
+        names.add(link.name)
+        cfg.number(src, f"{key}.length", link.length, low=0.0)
+        cfg.number(src, f"{key}.com", link.com)
+        if i > 0 and link.massless:
+            raise InputError(src, f"{key}.massless", True, "false: only the foot (link 0) may be massless")
+        if not link.massless:
+            cfg.number(src, f"{key}.mass", link.mass, low=0.0, low_open=True)
+            cfg.number(src, f"{key}.inertia", link.inertia, low=0.0, low_open=True)
+        else:
+            cfg.number(src, f"{key}.mass", link.mass, low=0.0)
+            cfg.number(src, f"{key}.inertia", link.inertia, low=0.0)
+    for i, joint in enumerate(robot.joints):
+        key = f"joints[{i}]"
+        if joint.name in names:
+            raise InputError(src, f"{key}.name", joint.name, "a name not used by another link or joint")
+        names.add(joint.name)
+        if joint.lower is not None and joint.upper is not None and not joint.lower < joint.upper:
+            raise InputError(
+                src,
+                f"{key}.upper_deg",
+                math.degrees(joint.upper),
+                f"greater than lower_deg ({math.degrees(joint.lower):g})",
+            )
+        if joint.torque_limit is not None:
+            cfg.number(src, f"{key}.torque_limit", joint.torque_limit, low=0.0, low_open=True)
+
+
+def _parse_link(src: str, i: int, table: Any) -> Link:
+    key = f"links[{i}]"
+    cfg.check_keys(src, table, key, LINK_KEYS, {"name", "mass", "length", "com", "inertia"})
+    return Link(
+        name=cfg.text(src, f"{key}.name", table["name"]),
+        mass=cfg.number(src, f"{key}.mass", table["mass"], low=0.0),
+        length=cfg.number(src, f"{key}.length", table["length"], low=0.0),
+        com=cfg.number(src, f"{key}.com", table["com"]),
+        inertia=cfg.number(src, f"{key}.inertia", table["inertia"], low=0.0),
+        massless=cfg.boolean(src, f"{key}.massless", table.get("massless", False)),
+    )
+
+
+def _parse_joint(src: str, i: int, table: Any) -> Joint:
+    key = f"joints[{i}]"
+    cfg.check_keys(src, table, key, JOINT_KEYS, {"name"})
+
+    def angle(k: str) -> float | None:
+        return math.radians(cfg.number(src, f"{key}.{k}", table[k])) if k in table else None
+
+    limit = table.get("torque_limit")
+    return Joint(
+        name=cfg.text(src, f"{key}.name", table["name"]),
+        lower=angle("lower_deg"),
+        upper=angle("upper_deg"),
+        torque_limit=None if limit is None else cfg.number(src, f"{key}.torque_limit", limit, low=0.0, low_open=True),
+    )
+
+
+def robot_from_dict(data: Any, source: str) -> Robot:
+    """Build and validate a :class:`Robot` from parsed TOML."""
+    cfg.check_keys(source, data, "", ROBOT_KEYS, {"name", "links", "joints"})
+    for key in ("links", "joints"):
+        if not isinstance(data[key], list):
+            raise InputError(source, key, data[key], f"an array of tables ([[{key}]])")
+    return Robot(
+        name=cfg.text(source, "name", data["name"]),
+        description=str(data.get("description", "")),
+        links=tuple(_parse_link(source, i, t) for i, t in enumerate(data["links"])),
+        joints=tuple(_parse_joint(source, i, t) for i, t in enumerate(data["joints"])),
+        source=source,
+    )
+
+
+def builtin_robots() -> list[str]:
+    """Names of the robots shipped with the package."""
+    return sorted(p.name.removesuffix(".toml") for p in resources.files("uneven.robots").iterdir() if p.name.endswith(".toml"))
+
+
+def load_robot(name_or_path: str | Path) -> Robot:
+    """Load a built-in robot by name, or a robot file by path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        return robot_from_dict(cfg.read_toml(path), str(path))
+    if str(name_or_path) not in builtin_robots():
+        raise UnknownNameError("robot", str(name_or_path), builtin_robots())
+    res = resources.files("uneven.robots") / f"{name_or_path}.toml"
+    with resources.as_file(res) as p:
+        return robot_from_dict(cfg.read_toml(p), f"robot:{name_or_path}")

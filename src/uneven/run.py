@@ -1,0 +1,102 @@
+"""Run a scenario end to end: the Python API behind ``uneven run``.
+
+Example::
+
+    import uneven
+    result = uneven.run("rotating-surface")
+    result.trajectory.t          # [s]
+    result.trajectory.com_x      # x_g [m]
+    result.trajectory.phi        # foot angle [rad]
+    result.summary["recovered"]
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from uneven.errors import SimulationError
+from uneven.metrics import summarize
+from uneven.plants.base import Plant
+from uneven.scenario import Scenario, Setup, build, load_scenario
+from uneven.simulate import Trajectory, simulate
+
+
+@dataclass
+class RunResult:
+    """A finished (or failed) run.
+
+    Attributes:
+        scenario: the validated scenario.
+        setup: the objects the run was built from (model, support, controller).
+        trajectory: the logged rows (partial if the run failed).
+        summary: outcome metrics (:func:`uneven.metrics.summarize`).
+        wall_time: wall-clock time of the simulation [s].
+        error: the error that stopped the run, if any.
+    """
+
+    scenario: Scenario
+    setup: Setup
+    trajectory: Trajectory
+    summary: dict[str, Any]
+    wall_time: float
+    error: SimulationError | None = None
+
+
+def make_plant(scenario: Scenario, setup: Setup) -> Plant:
+    """The plant named by the scenario's ``plant`` key."""
+    substeps = scenario.resolved["substeps"]
+    if scenario.resolved["plant"] == "mujoco":
+        from uneven.plants.mujoco_plant import MujocoPlant
+
+        return MujocoPlant(setup.model, scenario.resolved["support"], substeps)
+    from uneven.plants.pinocchio_plant import PinocchioPlant
+
+    return PinocchioPlant(setup.model, substeps)
+
+
+def run(
+    scenario: str | Path | Scenario,
+    overrides: list[str] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    raise_on_failure: bool = True,
+) -> RunResult:
+    """Load (if needed), build and simulate a scenario.
+
+    Args:
+        scenario: a built-in name, a path to a scenario file, or a loaded scenario.
+        overrides: ``KEY=VALUE`` strings, as ``--set`` on the command line.
+        progress: called as ``progress(k, N)`` after each control period.
+        raise_on_failure: re-raise a :class:`SimulationError`; if False, return
+            the partial run with ``error`` set and the failure in the summary.
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario, overrides)
+    setup = build(scenario)
+    plant = make_plant(scenario, setup)
+    start = time.perf_counter()
+    error: SimulationError | None = None
+    try:
+        traj = simulate(
+            setup.model,
+            setup.controller,
+            plant,
+            setup.q0,
+            setup.v0,
+            setup.mode0,
+            scenario.duration,
+            scenario.control_period,
+            setup.limits,
+            progress,
+        )
+    except SimulationError as exc:
+        if raise_on_failure:
+            raise
+        error, traj = exc, exc.trajectory
+    wall = time.perf_counter() - start
+    joint_names = [j.name for j in scenario.robot.joints]
+    summary = summarize(traj, scenario.resolved["controller"], joint_names, scenario.resolved["robot_options"]["torque_limits"])
+    return RunResult(scenario, setup, traj, summary, wall, error)

@@ -1,0 +1,438 @@
+"""Scenarios: a TOML file that says robot, support, controller, initial state and timing.
+
+Keys in SI units are bare; angle keys for people carry ``_deg`` (or ``_deg_s``
+for angular velocities). Every key, its unit and its default is listed in
+:data:`SCHEMA` (``uneven keys`` prints it). ``--set KEY=VALUE`` overrides any
+key with the same validation as the file; the value is read as TOML
+(``--set initial.theta_deg=[0,0,170]``), a bare word as a string.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uneven import config as cfg
+from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
+from uneven.controllers.base import Controller
+from uneven.dynamics import NB, PHI, XF, PlanarModel
+from uneven.errors import InputError, UnknownNameError
+from uneven.robot import Robot, load_robot
+from uneven.simulate import JointLimits
+from uneven.supports import JointedToe, RotatingSurface
+from uneven.supports.base import Mode, Support
+
+REQUIRED = object()
+#: list length placeholders, resolved against the robot's number of joints
+N_JOINTS, N_JOINTS_MINUS_1 = "n", "n-1"
+
+PLANTS = ["pinocchio", "mujoco"]
+
+
+@dataclass(frozen=True)
+class Field:
+    """One scenario key: its kind, bounds, default and documentation (with unit)."""
+
+    doc: str
+    kind: str = "number"  # number | integer | bool | text | string | choice | joints
+    default: Any = REQUIRED
+    low: float | None = None
+    low_open: bool = False
+    allow_inf: bool = False
+    options: tuple[str, ...] = ()
+    length: str = N_JOINTS
+
+    def parse(self, source: cfg.Source, key: str, value: Any, n: int) -> Any:
+        """Validate ``value``; return it in its resolved (JSON-able) form."""
+        bounds = {"low": self.low, "low_open": self.low_open, "allow_inf": self.allow_inf}
+        if self.kind == "number":
+            return cfg.number(source, key, value, **bounds)
+        if self.kind == "integer":
+            return cfg.integer(source, key, value, low=int(self.low or 0))
+        if self.kind == "bool":
+            return cfg.boolean(source, key, value)
+        if self.kind == "text":
+            return cfg.text(source, key, value)
+        if self.kind == "string":
+            if not isinstance(value, str):
+                raise cfg.fail(source, key, value, "a string")
+            return value
+        if self.kind == "choice":
+            return cfg.choice(source, key, value, list(self.options))
+        if self.kind == "joints":
+            length = n if self.length == N_JOINTS else n - 1
+            return list(cfg.number_list(source, key, value, length, **bounds))
+        raise AssertionError(self.kind)
+
+
+NONNEG = {"low": 0.0}
+POSITIVE = {"low": 0.0, "low_open": True}
+
+TOP = {
+    "name": Field("scenario name", "text"),
+    "description": Field("one line on what the scenario shows", "string", default=""),
+    "robot": Field("built-in robot name or path to a robot TOML file", "text"),
+    "duration": Field("simulated time [s]; a whole number of control periods", **POSITIVE),
+    "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
+    "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
+    "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
+}
+ROBOT_OPTIONS = {
+    "foot_massless": Field("neglect the foot's mass and inertia (default: the robot file's)", "bool", default=None),
+    "torque_limits": Field(
+        "per-joint torque limit [N m]; inf = unlimited (default: the robot file's)",
+        "joints",
+        default=None,
+        allow_inf=True,
+        **POSITIVE,
+    ),
+    "angle_lower_deg": Field(
+        "per-joint lower angle limit [deg]; -inf = none (default: the robot file's)", "joints", default=None, allow_inf=True
+    ),
+    "angle_upper_deg": Field(
+        "per-joint upper angle limit [deg]; inf = none (default: the robot file's)", "joints", default=None, allow_inf=True
+    ),
+}
+SUPPORTS: dict[str, dict[str, Field]] = {
+    "rotating-surface": {},
+    "jointed-toe": {
+        "phi_flat_deg": Field("foot angle with the heel down [deg]", default=120.0),
+        "heel_length": Field("toe-to-heel distance along the sole [m]", default=0.1, **POSITIVE),
+    },
+}
+CONTROLLERS: dict[str, dict[str, Field]] = {
+    "inertial-coupling": {
+        "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
+        "kdx": Field("CoM damping [s^-1]", **NONNEG),
+        "kpphi": Field("foot-angle stiffness [s^-2]", **NONNEG),
+        "kdphi": Field("foot-angle damping [s^-1]", **NONNEG),
+        "kdtheta": Field("self-motion damper K_dth, one per joint [s^-1]", "joints", **NONNEG),
+        "x_gd": Field("CoM target x_gd [m]", default=0.0),
+        "phi_d_deg": Field("foot-angle target phi_d [deg]", default=90.0),
+        "damper": Field(
+            "self-motion damper form", "choice", default="unprojected", options=("unprojected", "projected")
+        ),
+        "rank_tol": Field("H_fl is singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
+    },
+    "com-knee": {
+        "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
+        "kdx": Field("CoM damping [s^-1]", **NONNEG),
+        "kpth2": Field("knee stiffness [s^-2]", **NONNEG),
+        "kdth2": Field("knee damping [s^-1]", **NONNEG),
+        "kdtheta13": Field(
+            "self-motion damper on the CoM joints (all but the knee) [s^-1]", "joints", length=N_JOINTS_MINUS_1, **NONNEG
+        ),
+        "x_gd": Field("CoM target x_gd [m]", default=0.0),
+        "th2_d_deg": Field("knee target [deg]", default=0.0),
+        "knee": Field("name of the knee joint", "text", default="knee"),
+        "sign": Field("eq. 18 as corrected in NOTES.md, or as printed", "choice", default="corrected", options=("corrected", "paper")),
+        "rank_tol": Field("h_gl is singular when |h_gl| < rank_tol * |h_fl1| [-]", default=1e-6, **POSITIVE),
+    },
+}
+INITIAL = {
+    "phi_deg": Field("initial foot angle phi [deg]"),
+    "theta_deg": Field("initial joint angles (guesses for the solved ones) [deg]", "joints"),
+    "dphi_deg_s": Field("initial foot angular velocity [deg/s]", default=0.0),
+    "dtheta_deg_s": Field("initial joint velocities [deg/s]", "joints", default=None),
+}
+SOLVE_KEYS = {"free", "com_x", "link_angles_deg"}
+
+#: every section: (dotted prefix, fields); the per-type sections are listed by type
+SCHEMA: dict[str, dict[str, Field]] = {
+    "": TOP,
+    "robot_options": ROBOT_OPTIONS,
+    **{f"support (type = {k!r})": v for k, v in SUPPORTS.items()},
+    **{f"controller (type = {k!r})": v for k, v in CONTROLLERS.items()},
+    "initial": INITIAL,
+}
+
+
+def _parse_fields(source: cfg.Source, table: Any, prefix: str, fields: dict[str, Field], n: int, extra: set[str] = frozenset()) -> dict[str, Any]:
+    required = {k for k, f in fields.items() if f.default is REQUIRED}
+    cfg.check_keys(source, table, prefix, set(fields) | set(extra), required)
+    out: dict[str, Any] = {}
+    for key, f in fields.items():
+        if key in table:
+            out[key] = f.parse(source, cfg.join(prefix, key), table[key], n)
+        else:
+            out[key] = None if f.default is REQUIRED else f.default
+    return out
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes:
+        resolved: every key with its value (defaults filled in), as written to ``run.json``.
+        robot: the robot with the scenario's robot options applied.
+        source: the file the scenario came from.
+    """
+
+    resolved: dict[str, Any]
+    robot: Robot
+    source: str
+
+    @property
+    def name(self) -> str:
+        """Scenario name."""
+        return self.resolved["name"]
+
+    @property
+    def duration(self) -> float:
+        """Simulated time [s]."""
+        return self.resolved["duration"]
+
+    @property
+    def control_period(self) -> float:
+        """Control period [s]."""
+        return self.resolved["control_period"]
+
+
+def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
+    """Validate a scenario table (already carrying any ``--set`` overrides)."""
+    sections = {"robot_options", "support", "controller", "initial"}
+    cfg.check_keys(source, data, "", set(TOP) | sections, {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "controller", "initial"})
+    top = _parse_fields(source, {k: v for k, v in data.items() if k in TOP}, "", TOP, 0)
+    path = _robot_path(top["robot"], source)
+    try:
+        robot = load_robot(path)
+    except UnknownNameError as exc:
+        raise cfg.fail(source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file") from None
+    except InputError as exc:
+        if exc.key != "<file>":
+            raise  # the robot file itself is invalid: the error names that file
+        raise cfg.fail(source, "robot", top["robot"], f"a built-in robot or a readable robot file ({exc.expected})") from None
+    n = robot.n_joints
+    ratio = top["duration"] / top["control_period"]
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        raise cfg.fail(source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)")
+
+    opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
+    robot, opts = _apply_robot_options(source, robot, opts)
+
+    support = _parse_typed(source, data["support"], "support", SUPPORTS, n)
+    controller = _parse_typed(source, data["controller"], "controller", CONTROLLERS, n)
+    if controller["type"] == "com-knee":
+        names = [j.name for j in robot.joints]
+        if controller["knee"] not in names:
+            raise cfg.fail(source, "controller.knee", controller["knee"], f"a joint of robot {robot.name!r}: {', '.join(names)}")
+
+    initial = _parse_fields(source, data["initial"], "initial", INITIAL, n, extra={"solve"})
+    if initial["dtheta_deg_s"] is None:
+        initial["dtheta_deg_s"] = [0.0] * n
+    if "solve" in data["initial"]:
+        initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
+
+    resolved = {**top, "robot_options": opts, "support": support, "controller": controller, "initial": initial}
+    label = source if isinstance(source, str) else source("")
+    return Scenario(resolved=resolved, robot=robot, source=label)
+
+
+def _robot_path(ref: str, source: cfg.Source) -> str:
+    """A robot path is relative to the scenario file that names it."""
+    label = cfg.where(source, "robot")
+    if ref.endswith(".toml") and not Path(ref).is_absolute() and Path(label).is_file():
+        return str(Path(label).parent / ref)
+    return ref
+
+
+def _parse_typed(source: cfg.Source, table: Any, prefix: str, kinds: dict[str, dict[str, Field]], n: int) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise cfg.fail(source, prefix, table, "a table")
+    kind = cfg.choice(source, f"{prefix}.type", table.get("type", "<missing>"), list(kinds))
+    body = {k: v for k, v in table.items() if k != "type"}
+    return {"type": kind, **_parse_fields(source, body, prefix, kinds[kind], n)}
+
+
+def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:
+    if opts["foot_massless"] is None:
+        opts["foot_massless"] = robot.links[0].massless
+    robot = robot.with_foot_massless(opts["foot_massless"])
+
+    def given(key: str, from_robot: list[float | None], unit: float, missing: float) -> list[float]:
+        if opts[key] is None:
+            return [missing if x is None else x / unit for x in from_robot]
+        return opts[key]
+
+    deg = math.pi / 180.0
+    opts["torque_limits"] = given("torque_limits", [j.torque_limit for j in robot.joints], 1.0, math.inf)
+    opts["angle_lower_deg"] = given("angle_lower_deg", [j.lower for j in robot.joints], deg, -math.inf)
+    opts["angle_upper_deg"] = given("angle_upper_deg", [j.upper for j in robot.joints], deg, math.inf)
+    for i, (lo, hi) in enumerate(zip(opts["angle_lower_deg"], opts["angle_upper_deg"], strict=True)):
+        if not lo < hi:
+            raise cfg.fail(source, f"robot_options.angle_upper_deg[{i}]", hi, f"greater than angle_lower_deg[{i}] ({lo:g})")
+
+    def finite(x: float, unit: float = 1.0) -> float | None:
+        return None if math.isinf(x) else x * unit
+
+    robot = robot.with_joint_limits(
+        tuple(finite(x) for x in opts["torque_limits"]),
+        tuple(finite(x, deg) for x in opts["angle_lower_deg"]),
+        tuple(finite(x, deg) for x in opts["angle_upper_deg"]),
+    )
+    return robot, opts
+
+
+def _parse_solve(source: cfg.Source, table: Any, robot: Robot) -> dict[str, Any]:
+    prefix = "initial.solve"
+    cfg.check_keys(source, table, prefix, SOLVE_KEYS, {"free"})
+    joints = [j.name for j in robot.joints]
+    links = [link.name for link in robot.links]
+    free = table["free"]
+    if not isinstance(free, list) or not free or any(f not in joints for f in free) or len(set(free)) != len(free):
+        raise cfg.fail(source, f"{prefix}.free", free, f"a list of distinct joint names out of: {', '.join(joints)}")
+    out: dict[str, Any] = {"free": list(free)}
+    if "com_x" in table:
+        out["com_x"] = cfg.number(source, f"{prefix}.com_x", table["com_x"])
+    angles = table.get("link_angles_deg", {})
+    cfg.check_keys(source, angles, f"{prefix}.link_angles_deg", set(links))
+    out["link_angles_deg"] = {k: cfg.number(source, f"{prefix}.link_angles_deg.{k}", v) for k, v in angles.items()}
+    return out
+
+
+# --- loading -----------------------------------------------------------------
+def builtin_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    files = resources.files("uneven.scenarios").iterdir()
+    return sorted(p.name.removesuffix(".toml") for p in files if p.name.endswith(".toml"))
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE``; the value is read as TOML, else kept as a string."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise InputError(f"--set {text}", "<option>", text, "KEY=VALUE with a dotted KEY, e.g. controller.kpx=1000")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str]:
+    """Apply ``--set`` overrides in place; return which key came from which option."""
+    origin: dict[str, str] = {}
+    for text in overrides:
+        key, value = parse_override(text)
+        parts = key.split(".")
+        node = data
+        for i, part in enumerate(parts[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise InputError(f"--set {text}", ".".join(parts[: i + 1]), child, "a table (it is a value, not a section)")
+            node = child
+        node[parts[-1]] = value
+        origin[key] = f"--set {text}"
+    return origin
+
+
+def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        label, data = str(path), cfg.read_toml(path)
+    elif str(name_or_path) in builtin_scenarios():
+        res = resources.files("uneven.scenarios") / f"{name_or_path}.toml"
+        with resources.as_file(res) as p:
+            label, data = str(p), cfg.read_toml(p)
+    else:
+        raise UnknownNameError("scenario", str(name_or_path), builtin_scenarios())
+    origin = apply_overrides(data, list(overrides or []))
+
+    def source(key: str) -> str:
+        for k, opt in origin.items():
+            if key == k or key.startswith(k + ".") or key.startswith(k + "[") or k.startswith(key + "."):
+                return opt
+        return label
+
+    return parse_scenario(data, source if origin else label)
+
+
+# --- building the objects of a run ---------------------------------------------
+@dataclass(frozen=True)
+class Setup:
+    """Everything :func:`uneven.simulate.simulate` needs, built from a scenario."""
+
+    model: PlanarModel
+    support: Support
+    controller: Controller
+    q0: np.ndarray
+    v0: np.ndarray
+    mode0: Mode
+    limits: JointLimits
+
+
+def make_support(resolved: dict[str, Any]) -> Support:
+    """The support object of a resolved ``[support]`` table."""
+    if resolved["type"] == "rotating-surface":
+        return RotatingSurface()
+    return JointedToe(phi_flat=math.radians(resolved["phi_flat_deg"]), heel_length=resolved["heel_length"])
+
+
+def make_controller(resolved: dict[str, Any], robot: Robot) -> Controller:
+    """The controller object of a resolved ``[controller]`` table."""
+    c = resolved
+    if c["type"] == "inertial-coupling":
+        gains = InertialCouplingGains(
+            kpx=c["kpx"],
+            kdx=c["kdx"],
+            kpphi=c["kpphi"],
+            kdphi=c["kdphi"],
+            kdtheta=tuple(c["kdtheta"]),
+            x_gd=c["x_gd"],
+            phi_d=math.radians(c["phi_d_deg"]),
+            damper=c["damper"],
+            rank_tol=c["rank_tol"],
+        )
+        return InertialCouplingController(gains)
+    knee = [j.name for j in robot.joints].index(c["knee"])
+    gains_b = ComKneeGains(
+        kpx=c["kpx"],
+        kdx=c["kdx"],
+        kpth2=c["kpth2"],
+        kdth2=c["kdth2"],
+        kdtheta13=tuple(c["kdtheta13"]),
+        x_gd=c["x_gd"],
+        th2_d=math.radians(c["th2_d_deg"]),
+        knee=knee,
+        sign=c["sign"],
+        rank_tol=c["rank_tol"],
+    )
+    return ComKneeController(gains_b, robot.n_joints)
+
+
+def build(scenario: Scenario) -> Setup:
+    """Model, support, controller and initial state of a scenario."""
+    from uneven.posture import solve_posture
+
+    model = PlanarModel(scenario.robot)
+    support = make_support(scenario.resolved["support"])
+    init = scenario.resolved["initial"]
+    q0 = np.zeros(model.nv)
+    for i, value in support.pinned_coordinates().items():
+        q0[i] = value
+    q0[PHI] = math.radians(init["phi_deg"])
+    q0[NB:] = np.radians(init["theta_deg"])
+    if "solve" in init:
+        q0 = solve_posture(model, q0, init["solve"], where=f"{scenario.source}: initial.solve")
+    v0 = np.zeros(model.nv)
+    v0[PHI] = math.radians(init["dphi_deg_s"])
+    v0[NB:] = np.radians(init["dtheta_deg_s"])
+    v0[XF] = 0.0
+    return Setup(
+        model=model,
+        support=support,
+        controller=make_controller(scenario.resolved["controller"], scenario.robot),
+        q0=q0,
+        v0=v0,
+        mode0=support.initial_mode(model),
+        limits=JointLimits.from_model(model),
+    )

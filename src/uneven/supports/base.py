@@ -1,0 +1,88 @@
+"""What a support (the ground under the foot) says to the simulator.
+
+A support has *modes*. A mode names the base coordinates that are locked
+(held at their value, zero velocity); every other base coordinate is passive
+(unactuated, moved only by reaction). A mode may have *events*: scalar
+functions of the state whose sign change, in a given direction, triggers a
+*reset map* (e.g. an impact) and a switch to another mode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from uneven.dynamics import PlanarModel
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A contact mode.
+
+    Attributes:
+        name: short label written to ``timeseries.csv`` (column ``mode``).
+        locked: indices of locked coordinates in ``q`` (their velocity is 0).
+        events: the events that can end this mode.
+    """
+
+    name: str
+    locked: tuple[int, ...]
+    events: tuple[Event, ...] = field(default=())
+
+
+class Reset(NamedTuple):
+    """Result of a reset map.
+
+    Attributes:
+        q: configuration after the event.
+        v: velocity after the event.
+        mode: the mode the run continues in.
+        info: event-specific data for ``run.json`` (e.g. the impulse [N s]).
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    mode: Mode
+    info: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Event:
+    """A guard surface ``function(q, v) = 0`` and what happens on crossing it.
+
+    Attributes:
+        name: event type, e.g. ``heel_strike``.
+        function: the guard; the event fires when its sign changes.
+        direction: +1 fires only on a crossing from negative to non-negative,
+            -1 only from positive to non-positive, 0 on both.
+        reset: maps the state at the crossing to the state after it.
+    """
+
+    name: str
+    function: Callable[[np.ndarray, np.ndarray], float]
+    direction: int
+    reset: Callable[[np.ndarray, np.ndarray], Reset]
+
+    def crossed(self, before: float, after: float) -> bool:
+        """Whether going from guard value ``before`` to ``after`` fires the event."""
+        if self.direction >= 0 and before < 0.0 <= after:
+            return True
+        return self.direction <= 0 and before > 0.0 >= after
+
+
+class Support(Protocol):
+    """The ground model: initial mode and the coordinates it pins."""
+
+    name: str
+
+    def initial_mode(self, model: PlanarModel) -> Mode:
+        """The mode a run starts in; its events may use ``model`` (e.g. for an impact)."""
+        ...
+
+    def pinned_coordinates(self) -> dict[int, float]:
+        """Locked coordinates with the value they are held at, at the start."""
+        ...

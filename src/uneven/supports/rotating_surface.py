@@ -1,0 +1,23 @@
+"""Rotating surface (paper Fig. 2): the contact is pinned, the foot turns freely about it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from uneven.dynamics import XF
+from uneven.supports.base import Mode
+
+
+@dataclass(frozen=True)
+class RotatingSurface:
+    """Passive pivot at the origin: ``x_f`` locked at 0, ``phi`` passive, no events."""
+
+    name: str = "rotating-surface"
+
+    def initial_mode(self, model: object = None) -> Mode:
+        """The only mode: ``pivot``."""
+        return Mode(name="pivot", locked=(XF,))
+
+    def pinned_coordinates(self) -> dict[int, float]:
+        """The contact sits at ``x_f = 0`` [m]."""
+        return {XF: 0.0}
