@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -104,8 +103,11 @@ def format_summary(result: Any, out: Path | None) -> str:
         extra = ""
         if "impulse" in event.info:
             extra = " impulse " + ", ".join(f"{k} {v:.4g}" for k, v in event.info["impulse"].items()) + " N s"
-        lines.append(f"event: {event.name} at t = {event.time:.9f} s ({event.mode_before} -> {event.mode_after}){extra}")
-    lines.append(f"{'joint':10s} {'peak |tau| [N m]':>17s} {'steady tau [N m]':>17s} {'change last 0.5 s':>18s} {'saturated [s]':>14s}")
+        lines.append(
+            f"event: {event.name} at t = {event.time:.9f} s ({event.mode_before} -> {event.mode_after}){extra}"
+        )
+    header = ("peak |tau| [N m]", "steady tau [N m]", "change last 0.5 s", "saturated [s]")
+    lines.append(f"{'joint':10s} {header[0]:>17s} {header[1]:>17s} {header[2]:>18s} {header[3]:>14s}")
     for name, j in s["joints"].items():
         lines.append(
             f"{name:10s} {j['peak_abs_tau']:17.4f} {j['steady_torque']:17.4f} {j['torque_change_last']:18.2e} "
@@ -138,7 +140,15 @@ def write_run(result: Any, out: Path) -> None:
                     "name": sc.robot.name,
                     "links": [link.__dict__ for link in sc.robot.links],
                     "joints": [j.__dict__ for j in sc.robot.joints],
-                    "units": {"mass": "kg", "length": "m", "com": "m", "inertia": "kg m^2", "lower": "rad", "upper": "rad", "torque_limit": "N m"},
+                    "units": {
+                        "mass": "kg",
+                        "length": "m",
+                        "com": "m",
+                        "inertia": "kg m^2",
+                        "lower": "rad",
+                        "upper": "rad",
+                        "torque_limit": "N m",
+                    },
                 },
                 "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in outputs.columns(n)},
                 "joints": joint_names,
@@ -195,8 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a scenario and write timeseries.csv, run.json, figure.png, snapshots.png",
         description="Run a scenario (built-in name or path to a TOML file) and write its outputs into DIR. "
         "DIR is replaced only when everything was written; on any failure it is left as it was.",
-        epilog=UNITS_HELP
-        + "timeseries.csv: t [s], x_g [m], dx_g [m/s], phi [rad], dphi [rad/s], theta1..N [rad], "
+        epilog=UNITS_HELP + "timeseries.csv: t [s], x_g [m], dx_g [m/s], phi [rad], dphi [rad/s], theta1..N [rad], "
         "dtheta1..N [rad/s], tau1..N [N m], mode, tau_cmd1..N [N m]",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -208,7 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a scenario key, e.g. --set controller.kpx=1000 --set initial.phi_deg=91 (see `uneven keys`)",
     )
-    p.add_argument("--plant", choices=["pinocchio", "mujoco"], help="engine that integrates the robot (same as --set plant=...)")
+    p.add_argument(
+        "--plant", choices=["pinocchio", "mujoco"], help="engine that integrates the robot (same as --set plant=...)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 

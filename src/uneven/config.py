@@ -11,12 +11,12 @@ import math
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Union
+from typing import Any
 
 from uneven.errors import InputError
 
 #: where a value came from: a fixed label, or a function of the key
-Source = Union[str, Callable[[str], str]]
+Source = str | Callable[[str], str]
 
 
 def where(source: Source, key: str) -> str:
@@ -57,7 +57,9 @@ def check_keys(
         raise fail(source, prefix or "<top level>", table, "a table")
     for k in table:
         if k not in allowed:
-            raise fail(source, join(prefix, k), table[k], f"a known key; known keys here are: {', '.join(sorted(allowed))}")
+            raise fail(
+                source, join(prefix, k), table[k], f"no such key here; known keys are: {', '.join(sorted(allowed))}"
+            )
     for k in sorted(required):
         if k not in table:
             raise fail(source, join(prefix, k), "<missing>", "a required key")

@@ -41,8 +41,7 @@ class UnknownNameError(UnevenError):
         self.name = name
         self.known = known
         super().__init__(
-            f"unknown {kind} {name!r}: not a built-in {kind} and no such file; "
-            f"built-in {kind}s are: {', '.join(known)}"
+            f"unknown {kind} {name!r}: not a built-in {kind} and no such file; built-in {kind}s are: {', '.join(known)}"
         )
 
 

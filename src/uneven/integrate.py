@@ -21,13 +21,15 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.optimize import brentq
 
-from uneven.errors import DivergenceError
+from uneven.errors import DivergenceError, SimulationError
 from uneven.supports.base import Event, Mode
 
 Accel = Callable[[np.ndarray, np.ndarray, Mode], np.ndarray]
 
 #: tolerance on the located event time [s]
 EVENT_TIME_TOL = 1e-12
+#: a run stops if more events than this fire within one control period
+MAX_EVENTS_PER_PERIOD = 100
 
 
 class EventRecord(NamedTuple):
@@ -71,7 +73,14 @@ def rk4_step(accel: Accel, q: np.ndarray, v: np.ndarray, mode: Mode, h: float) -
 
 
 def _first_crossing(
-    accel: Accel, events: tuple[Event, ...], q: np.ndarray, v: np.ndarray, mode: Mode, h: float, q1: np.ndarray, v1: np.ndarray
+    accel: Accel,
+    events: tuple[Event, ...],
+    q: np.ndarray,
+    v: np.ndarray,
+    mode: Mode,
+    h: float,
+    q1: np.ndarray,
+    v1: np.ndarray,
 ) -> tuple[float, Event] | None:
     """Earliest event crossed within a step of length ``h``, with its step fraction ``s``."""
     found: tuple[float, Event] | None = None
@@ -83,10 +92,13 @@ def _first_crossing(
         def guard(s: float, event: Event = event) -> float:
             return event.function(*rk4_step(accel, q, v, mode, s))
 
-        if g1 == 0.0:
-            s = h
-        else:
+        s = h
+        if g1 != 0.0:
             s = brentq(guard, 0.0, h, xtol=EVENT_TIME_TOL, rtol=4 * np.finfo(float).eps, maxiter=200)
+            # take the state just past the surface, so that the guard does not fire again
+            # from the wrong side at the start of the next step
+            if not event.crossed(g0, guard(s)):
+                s = min(s + 2 * EVENT_TIME_TOL, h)
         if found is None or s < found[0]:
             found = (s, event)
     return found
@@ -131,9 +143,19 @@ def integrate_period(
                 q, v = q1, v1
                 break
             s, event = hit
+            if len(records) >= MAX_EVENTS_PER_PERIOD:
+                raise SimulationError(
+                    t + s,
+                    "events",
+                    event.name,
+                    f"more than {MAX_EVENTS_PER_PERIOD} events in one control period (chattering)",
+                )
             qc, vc = rk4_step(accel, q, v, mode, s)
             _check_finite(names, t + s, qc, vc)
             reset = event.reset(qc, vc)
+            v_after = reset.v.copy()
+            # a locked coordinate has zero velocity by definition: drop the reset's rounding residue
+            v_after[list(reset.mode.locked)] = 0.0
             records.append(
                 EventRecord(
                     time=t + s,
@@ -143,13 +165,11 @@ def integrate_period(
                     q_before=qc,
                     v_before=vc,
                     q_after=reset.q,
-                    v_after=reset.v,
+                    v_after=v_after,
                     info=reset.info,
                 )
             )
-            q, v, mode = reset.q, reset.v.copy(), reset.mode
-            # a locked coordinate has zero velocity by definition: drop the reset's rounding residue
-            v[list(mode.locked)] = 0.0
+            q, v, mode = reset.q, v_after, reset.mode
             t += s
             remaining = t_end - t
         t = t_end

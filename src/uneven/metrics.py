@@ -69,7 +69,9 @@ def targets(controller: dict[str, Any], joint_names: list[str]) -> dict[str, Any
     return {"x_gd": controller["x_gd"], "phi_d": phi_d, "knee": knee}
 
 
-def summarize(traj: Trajectory, controller: dict[str, Any], joint_names: list[str], torque_limits: list[float]) -> dict[str, Any]:
+def summarize(
+    traj: Trajectory, controller: dict[str, Any], joint_names: list[str], torque_limits: list[float]
+) -> dict[str, Any]:
     """The summary written to ``run.json`` and to a sweep's table (JSON-able)."""
     tg = targets(controller, joint_names)
     t = traj.t

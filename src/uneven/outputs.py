@@ -114,7 +114,10 @@ def atomic_directory(target: Path) -> Iterator[Path]:
         known = {"run.json", "validation.json", "results.parquet"}
         if any(target.iterdir()) and not any((target / k).exists() for k in known):
             raise InputError(
-                "--out", "DIR", str(target), "a new or empty directory, or an earlier uneven output (it has other files)"
+                "--out",
+                "DIR",
+                str(target),
+                "a new or empty directory, or an earlier uneven output (it has other files)",
             )
     parent = target.parent if str(target.parent) else Path(".")
     parent.mkdir(parents=True, exist_ok=True)

@@ -23,7 +23,9 @@ from uneven.errors import PostureError
 POSTURE_TOL = 1e-10
 
 
-def solve_posture(model: PlanarModel, q_guess: np.ndarray, request: dict[str, Any], where: str = "posture") -> np.ndarray:
+def solve_posture(
+    model: PlanarModel, q_guess: np.ndarray, request: dict[str, Any], where: str = "posture"
+) -> np.ndarray:
     """Configuration that meets ``request``, starting from ``q_guess``.
 
     Args:
@@ -50,7 +52,9 @@ def solve_posture(model: PlanarModel, q_guess: np.ndarray, request: dict[str, An
     if not labels:
         raise PostureError(f"{where}: no constraint given (com_x or link_angles_deg)")
     if len(labels) < len(free):
-        raise PostureError(f"{where}: {len(free)} free joints but only {len(labels)} constraints; the posture is not unique")
+        raise PostureError(
+            f"{where}: {len(free)} free joints but only {len(labels)} constraints; the posture is not unique"
+        )
 
     def residual(x: np.ndarray) -> np.ndarray:
         q = q_guess.copy()

@@ -146,12 +146,12 @@ def validate_robot(robot: Robot) -> None:
         cfg.number(src, f"{key}.com", link.com)
         if i > 0 and link.massless:
             raise InputError(src, f"{key}.massless", True, "false: only the foot (link 0) may be massless")
-        if not link.massless:
-            cfg.number(src, f"{key}.mass", link.mass, low=0.0, low_open=True)
-            cfg.number(src, f"{key}.inertia", link.inertia, low=0.0, low_open=True)
-        else:
-            cfg.number(src, f"{key}.mass", link.mass, low=0.0)
-            cfg.number(src, f"{key}.inertia", link.inertia, low=0.0)
+        hint = "" if i > 0 else " (or massless = true on the foot to neglect it)"
+        for name, value, unit in (("mass", link.mass, "kg"), ("inertia", link.inertia, "kg m^2")):
+            if link.massless:
+                cfg.number(src, f"{key}.{name}", value, low=0.0)
+            elif not (math.isfinite(value) and value > 0.0):
+                raise InputError(src, f"{key}.{name}", value, f"a finite number > 0 [{unit}] on a moving link{hint}")
     for i, joint in enumerate(robot.joints):
         key = f"joints[{i}]"
         if joint.name in names:
@@ -173,10 +173,10 @@ def _parse_link(src: str, i: int, table: Any) -> Link:
     cfg.check_keys(src, table, key, LINK_KEYS, {"name", "mass", "length", "com", "inertia"})
     return Link(
         name=cfg.text(src, f"{key}.name", table["name"]),
-        mass=cfg.number(src, f"{key}.mass", table["mass"], low=0.0),
+        mass=cfg.number(src, f"{key}.mass", table["mass"]),
         length=cfg.number(src, f"{key}.length", table["length"], low=0.0),
         com=cfg.number(src, f"{key}.com", table["com"]),
-        inertia=cfg.number(src, f"{key}.inertia", table["inertia"], low=0.0),
+        inertia=cfg.number(src, f"{key}.inertia", table["inertia"]),
         massless=cfg.boolean(src, f"{key}.massless", table.get("massless", False)),
     )
 
@@ -214,7 +214,9 @@ def robot_from_dict(data: Any, source: str) -> Robot:
 
 def builtin_robots() -> list[str]:
     """Names of the robots shipped with the package."""
-    return sorted(p.name.removesuffix(".toml") for p in resources.files("uneven.robots").iterdir() if p.name.endswith(".toml"))
+    return sorted(
+        p.name.removesuffix(".toml") for p in resources.files("uneven.robots").iterdir() if p.name.endswith(".toml")
+    )
 
 
 def load_robot(name_or_path: str | Path) -> Robot:

@@ -50,9 +50,12 @@ def make_plant(scenario: Scenario, setup: Setup) -> Plant:
     """The plant named by the scenario's ``plant`` key."""
     substeps = scenario.resolved["substeps"]
     if scenario.resolved["plant"] == "mujoco":
-        from uneven.plants.mujoco_plant import MujocoPlant
+        from uneven.plants.mujoco_plant import MujocoContactPlant, MujocoPlant
 
-        return MujocoPlant(setup.model, scenario.resolved["support"], substeps)
+        contact = scenario.resolved["contact"]
+        if contact["model"] == "real":
+            return MujocoContactPlant(setup.model, scenario.resolved["support"], contact)
+        return MujocoPlant(setup.model, scenario.resolved["support"], substeps, scenario.control_period)
     from uneven.plants.pinocchio_plant import PinocchioPlant
 
     return PinocchioPlant(setup.model, substeps)
@@ -98,5 +101,7 @@ def run(
         error, traj = exc, exc.trajectory
     wall = time.perf_counter() - start
     joint_names = [j.name for j in scenario.robot.joints]
-    summary = summarize(traj, scenario.resolved["controller"], joint_names, scenario.resolved["robot_options"]["torque_limits"])
+    summary = summarize(
+        traj, scenario.resolved["controller"], joint_names, scenario.resolved["robot_options"]["torque_limits"]
+    )
     return RunResult(scenario, setup, traj, summary, wall, error)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -23,7 +23,7 @@ from uneven.controllers import ComKneeController, ComKneeGains, InertialCoupling
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.errors import InputError, UnknownNameError
-from uneven.robot import Robot, load_robot
+from uneven.robot import Robot, builtin_robots, load_robot
 from uneven.simulate import JointLimits
 from uneven.supports import JointedToe, RotatingSurface
 from uneven.supports.base import Mode, Support
@@ -93,10 +93,16 @@ ROBOT_OPTIONS = {
         **POSITIVE,
     ),
     "angle_lower_deg": Field(
-        "per-joint lower angle limit [deg]; -inf = none (default: the robot file's)", "joints", default=None, allow_inf=True
+        "per-joint lower angle limit [deg]; -inf = none (default: the robot file's)",
+        "joints",
+        default=None,
+        allow_inf=True,
     ),
     "angle_upper_deg": Field(
-        "per-joint upper angle limit [deg]; inf = none (default: the robot file's)", "joints", default=None, allow_inf=True
+        "per-joint upper angle limit [deg]; inf = none (default: the robot file's)",
+        "joints",
+        default=None,
+        allow_inf=True,
     ),
 }
 SUPPORTS: dict[str, dict[str, Field]] = {
@@ -126,12 +132,20 @@ CONTROLLERS: dict[str, dict[str, Field]] = {
         "kpth2": Field("knee stiffness [s^-2]", **NONNEG),
         "kdth2": Field("knee damping [s^-1]", **NONNEG),
         "kdtheta13": Field(
-            "self-motion damper on the CoM joints (all but the knee) [s^-1]", "joints", length=N_JOINTS_MINUS_1, **NONNEG
+            "self-motion damper on the CoM joints (all but the knee) [s^-1]",
+            "joints",
+            length=N_JOINTS_MINUS_1,
+            **NONNEG,
         ),
         "x_gd": Field("CoM target x_gd [m]", default=0.0),
         "th2_d_deg": Field("knee target [deg]", default=0.0),
         "knee": Field("name of the knee joint", "text", default="knee"),
-        "sign": Field("eq. 18 as corrected in NOTES.md, or as printed", "choice", default="corrected", options=("corrected", "paper")),
+        "sign": Field(
+            "eq. 18 as corrected in NOTES.md, or as printed",
+            "choice",
+            default="corrected",
+            options=("corrected", "paper"),
+        ),
         "rank_tol": Field("h_gl is singular when |h_gl| < rank_tol * |h_fl1| [-]", default=1e-6, **POSITIVE),
     },
 }
@@ -142,6 +156,37 @@ INITIAL = {
     "dtheta_deg_s": Field("initial joint velocities [deg/s]", "joints", default=None),
 }
 SOLVE_KEYS = {"free", "com_x", "link_angles_deg"}
+#: [contact]: MuJoCo's real-contact scene (plant = "mujoco", model = "real"); ignored by the ideal supports
+CONTACT = {
+    "model": Field(
+        "support on the mujoco plant: ideal joints/locks, or real contact",
+        "choice",
+        default="ideal",
+        options=("ideal", "real"),
+    ),
+    "friction": Field("Coulomb friction coefficient of every contact pair [-]", default=0.8, **POSITIVE),
+    "solref_timeconst": Field(
+        "contact softness: MuJoCo solref time constant [s]; >= 2 timestep", default=0.005, **POSITIVE
+    ),
+    "solref_dampratio": Field("contact damping: MuJoCo solref damping ratio [-]", default=1.0, **POSITIVE),
+    "timestep": Field("mj_step time step [s]; a whole fraction of control_period", default=0.0002, **POSITIVE),
+    "integrator": Field(
+        "MuJoCo integrator of the real-contact scene",
+        "choice",
+        default="implicitfast",
+        options=("implicitfast", "Euler", "RK4"),
+    ),
+    "sole_thickness": Field("rigid sole thickness [m]", default=0.005, **POSITIVE),
+    "sole_length": Field("rocking board: sole length, centred on the contact [m]", default=0.1, **POSITIVE),
+    "board_length": Field("rocking board: board length, hinged at its top-face centre [m]", default=0.4, **POSITIVE),
+    "board_thickness": Field("rocking board: board thickness [m]", default=0.02, **POSITIVE),
+    "board_mass": Field("rocking board: board mass [kg]", default=0.2, **POSITIVE),
+    "step_height": Field(
+        "step edge: ground under the heel below the step top, = heel block height [m]", default=0.02, **NONNEG
+    ),
+    "toe_to_edge": Field("step edge: step top behind the toe, toe to the step's edge [m]", default=0.01, **NONNEG),
+    "heel_block_length": Field("step edge: length of the heel block along the sole [m]", default=0.02, **POSITIVE),
+}
 
 #: every section: (dotted prefix, fields); the per-type sections are listed by type
 SCHEMA: dict[str, dict[str, Field]] = {
@@ -150,10 +195,13 @@ SCHEMA: dict[str, dict[str, Field]] = {
     **{f"support (type = {k!r})": v for k, v in SUPPORTS.items()},
     **{f"controller (type = {k!r})": v for k, v in CONTROLLERS.items()},
     "initial": INITIAL,
+    "contact": CONTACT,
 }
 
 
-def _parse_fields(source: cfg.Source, table: Any, prefix: str, fields: dict[str, Field], n: int, extra: set[str] = frozenset()) -> dict[str, Any]:
+def _parse_fields(
+    source: cfg.Source, table: Any, prefix: str, fields: dict[str, Field], n: int, extra: set[str] = frozenset()
+) -> dict[str, Any]:
     required = {k for k, f in fields.items() if f.default is REQUIRED}
     cfg.check_keys(source, table, prefix, set(fields) | set(extra), required)
     out: dict[str, Any] = {}
@@ -178,6 +226,13 @@ class Scenario:
     resolved: dict[str, Any]
     robot: Robot
     source: str
+    overrides: tuple[str, ...] = ()
+
+    @property
+    def label(self) -> str:
+        """The file, and the ``--set`` options applied to it, for messages."""
+        extra = "".join(f" --set {o}" for o in self.overrides)
+        return f"{self.source}{extra}"
 
     @property
     def name(self) -> str:
@@ -197,22 +252,34 @@ class Scenario:
 
 def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     """Validate a scenario table (already carrying any ``--set`` overrides)."""
-    sections = {"robot_options", "support", "controller", "initial"}
-    cfg.check_keys(source, data, "", set(TOP) | sections, {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "controller", "initial"})
+    sections = {"robot_options", "support", "controller", "initial", "contact"}
+    cfg.check_keys(
+        source,
+        data,
+        "",
+        set(TOP) | sections,
+        {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "controller", "initial"},
+    )
     top = _parse_fields(source, {k: v for k, v in data.items() if k in TOP}, "", TOP, 0)
     path = _robot_path(top["robot"], source)
     try:
         robot = load_robot(path)
     except UnknownNameError as exc:
-        raise cfg.fail(source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file") from None
+        raise cfg.fail(
+            source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file"
+        ) from None
     except InputError as exc:
         if exc.key != "<file>":
             raise  # the robot file itself is invalid: the error names that file
-        raise cfg.fail(source, "robot", top["robot"], f"a built-in robot or a readable robot file ({exc.expected})") from None
+        known = ", ".join(builtin_robots())
+        expected = f"a built-in robot ({known}) or a readable robot file (looked for {path})"
+        raise cfg.fail(source, "robot", top["robot"], expected) from None
     n = robot.n_joints
     ratio = top["duration"] / top["control_period"]
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
-        raise cfg.fail(source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)")
+        raise cfg.fail(
+            source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
+        )
 
     opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
     robot, opts = _apply_robot_options(source, robot, opts)
@@ -222,7 +289,9 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     if controller["type"] == "com-knee":
         names = [j.name for j in robot.joints]
         if controller["knee"] not in names:
-            raise cfg.fail(source, "controller.knee", controller["knee"], f"a joint of robot {robot.name!r}: {', '.join(names)}")
+            raise cfg.fail(
+                source, "controller.knee", controller["knee"], f"a joint of robot {robot.name!r}: {', '.join(names)}"
+            )
 
     initial = _parse_fields(source, data["initial"], "initial", INITIAL, n, extra={"solve"})
     if initial["dtheta_deg_s"] is None:
@@ -230,9 +299,40 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     if "solve" in data["initial"]:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
-    resolved = {**top, "robot_options": opts, "support": support, "controller": controller, "initial": initial}
+    contact = _parse_contact(source, data.get("contact", {}), top, n)
+    resolved = {
+        **top,
+        "robot_options": opts,
+        "support": support,
+        "controller": controller,
+        "initial": initial,
+        "contact": contact,
+    }
     label = source if isinstance(source, str) else source("")
     return Scenario(resolved=resolved, robot=robot, source=label)
+
+
+def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) -> dict[str, Any]:
+    contact = _parse_fields(source, table, "contact", CONTACT, n)
+    if contact["model"] == "real" and top["plant"] != "mujoco":
+        expected = f"'ideal' with plant {top['plant']!r} (real contact needs plant = 'mujoco')"
+        raise cfg.fail(source, "contact.model", "real", expected)
+    steps = top["control_period"] / contact["timestep"]
+    if abs(steps - round(steps)) > 1e-9 * steps:
+        raise cfg.fail(
+            source,
+            "contact.timestep",
+            contact["timestep"],
+            f"a whole fraction of control_period ({top['control_period']:g} s)",
+        )
+    if contact["solref_timeconst"] < 2.0 * contact["timestep"]:
+        raise cfg.fail(
+            source,
+            "contact.solref_timeconst",
+            contact["solref_timeconst"],
+            f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
+        )
+    return contact
 
 
 def _robot_path(ref: str, source: cfg.Source) -> str:
@@ -243,7 +343,9 @@ def _robot_path(ref: str, source: cfg.Source) -> str:
     return ref
 
 
-def _parse_typed(source: cfg.Source, table: Any, prefix: str, kinds: dict[str, dict[str, Field]], n: int) -> dict[str, Any]:
+def _parse_typed(
+    source: cfg.Source, table: Any, prefix: str, kinds: dict[str, dict[str, Field]], n: int
+) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise cfg.fail(source, prefix, table, "a table")
     kind = cfg.choice(source, f"{prefix}.type", table.get("type", "<missing>"), list(kinds))
@@ -267,7 +369,9 @@ def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any])
     opts["angle_upper_deg"] = given("angle_upper_deg", [j.upper for j in robot.joints], deg, math.inf)
     for i, (lo, hi) in enumerate(zip(opts["angle_lower_deg"], opts["angle_upper_deg"], strict=True)):
         if not lo < hi:
-            raise cfg.fail(source, f"robot_options.angle_upper_deg[{i}]", hi, f"greater than angle_lower_deg[{i}] ({lo:g})")
+            raise cfg.fail(
+                source, f"robot_options.angle_upper_deg[{i}]", hi, f"greater than angle_lower_deg[{i}] ({lo:g})"
+            )
 
     def finite(x: float, unit: float = 1.0) -> float | None:
         return None if math.isinf(x) else x * unit
@@ -327,7 +431,9 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
         for i, part in enumerate(parts[:-1]):
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
-                raise InputError(f"--set {text}", ".".join(parts[: i + 1]), child, "a table (it is a value, not a section)")
+                raise InputError(
+                    f"--set {text}", ".".join(parts[: i + 1]), child, "a table (it is a value, not a section)"
+                )
             node = child
         node[parts[-1]] = value
         origin[key] = f"--set {text}"
@@ -353,7 +459,8 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
                 return opt
         return label
 
-    return parse_scenario(data, source if origin else label)
+    scenario = parse_scenario(data, source if origin else label)
+    return replace(scenario, overrides=tuple(overrides or ()))
 
 
 # --- building the objects of a run ---------------------------------------------
@@ -422,7 +529,7 @@ def build(scenario: Scenario) -> Setup:
     q0[PHI] = math.radians(init["phi_deg"])
     q0[NB:] = np.radians(init["theta_deg"])
     if "solve" in init:
-        q0 = solve_posture(model, q0, init["solve"], where=f"{scenario.source}: initial.solve")
+        q0 = solve_posture(model, q0, init["solve"], where=f"{scenario.label}: initial.solve")
     v0 = np.zeros(model.nv)
     v0[PHI] = math.radians(init["dphi_deg_s"])
     v0[NB:] = np.radians(init["dtheta_deg_s"])

@@ -1,6 +1,6 @@
 """Balance controllers: each maps a state sample to joint torques."""
 
-from uneven.controllers.base import ControlInput, ControlOutput, Controller
+from uneven.controllers.base import ControlInput, Controller, ControlOutput
 from uneven.controllers.com_knee import ComKneeController, ComKneeGains
 from uneven.controllers.inertial_coupling import InertialCouplingController, InertialCouplingGains
 
