@@ -183,6 +183,33 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- reproduce --------------------------------------------------------------------
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run both paper scenarios into DIR/<scenario>/ and check the paper's claims."""
+    from uneven import outputs
+    from uneven.paper import PAPER_SCENARIOS, check_claims, format_claims
+    from uneven.run import run
+
+    out = Path(args.out)
+    results = {}
+    with outputs.atomic_directory(out) as tmp:
+        for name in PAPER_SCENARIOS:
+            progress, close = _progress_bar(name, args.quiet)
+            try:
+                results[name] = run(name, progress=progress)
+            finally:
+                close()
+            write_run(results[name], tmp / name)
+            print(format_summary(results[name], out / name))
+            print()
+        claims = check_claims(results)
+        outputs.write_json(tmp / "claims.json", {"claims": claims})
+    print(format_claims(claims))
+    held = sum(c["holds"] for c in claims)
+    print(f"\n{held} of {len(claims)} claims of the paper hold; details in {out}/claims.json")
+    return 0 if held == len(claims) else 1
+
+
 # --- entry point ----------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
@@ -222,6 +249,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "reproduce",
+        help="run both paper scenarios and check the paper's claims (the main job)",
+        description="Run rotating-surface and jointed-toe into DIR/<scenario>/ and print, for every claim "
+        "of the paper, the measured value and whether it holds (also in DIR/claims.json).",
+        epilog=UNITS_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_reproduce)
 
     for register in _extensions():
         register(sub)

@@ -111,7 +111,7 @@ def atomic_directory(target: Path) -> Iterator[Path]:
     if target.exists():
         if not target.is_dir():
             raise InputError("--out", "DIR", str(target), "a directory path (this is a file)")
-        known = {"run.json", "validation.json", "results.parquet"}
+        known = {"run.json", "validation.json", "results.parquet", "claims.json"}
         if any(target.iterdir()) and not any((target / k).exists() for k in known):
             raise InputError(
                 "--out",
