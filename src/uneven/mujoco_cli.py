@@ -1,0 +1,89 @@
+"""``uneven validate`` and ``uneven export-mjcf``: the MuJoCo subcommands.
+
+:func:`register` adds them to ``uneven``'s parser (see ``uneven.cli._extensions``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from uneven.errors import InputError
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """Run the ideal and the real-contact version of a scenario; write validation.json and validation.png."""
+    from uneven import outputs
+    from uneven.validate import plot, report, validate
+
+    versions = validate(args.scenario, list(args.set or []))
+    out = Path(args.out)
+    data = report(versions)
+    with outputs.atomic_directory(out) as tmp:
+        outputs.write_json(tmp / "validation.json", {**data, "versions_software": outputs.versions(("mujoco",))})
+        plot(versions, tmp / "validation.png")
+    for line in data["verdict"]:
+        print(line)
+    c = data["comparison"]
+    print(
+        f"real - ideal: max |x_g| {c['max_abs_x_g_difference']:.3e} m, "
+        f"max |phi| {c['max_abs_phi_difference']:.3e} rad, "
+        f"max |tau| {c['max_abs_torque_difference']:.3e} N m"
+    )
+    print(f"wrote {out}/: validation.json, validation.png")
+    return 0
+
+
+def cmd_export_mjcf(args: argparse.Namespace) -> int:
+    """Write a scenario's MJCF (idealised support, or the real-contact scene)."""
+    from uneven.mjcf import contact_mjcf, ideal_mjcf
+    from uneven.scenario import load_scenario, make_support
+    from uneven.supports import JointedToe
+
+    overrides = list(args.set or [])
+    if args.real_contact:
+        overrides += ["plant=mujoco", "contact.model=real"]
+    sc = load_scenario(args.scenario, overrides)
+    r = sc.resolved
+    if args.real_contact:
+        if r["support"]["type"] not in ("rotating-surface", "jointed-toe"):
+            raise InputError(sc.source, "support.type", r["support"]["type"], "rotating-surface or jointed-toe")
+        xml = contact_mjcf(sc.robot, r["support"], r["contact"], r["contact"]["timestep"])
+    else:
+        support = make_support(r["support"])
+        heel = support.heel_in_foot() if isinstance(support, JointedToe) else None
+        xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel)
+    path = Path(args.file)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(xml, encoding="utf-8")
+    except OSError as exc:
+        raise InputError("export-mjcf", "FILE", str(path), f"a writable file path ({exc.strerror})") from None
+    print(f"wrote {path} ({'real-contact scene' if args.real_contact else 'idealised support'}, robot {sc.robot.name})")
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``validate`` and ``export-mjcf`` to the subcommand parser ``sub``."""
+    p = sub.add_parser(
+        "validate",
+        help="ideal support vs MuJoCo real contact, side by side: validation.json, validation.png",
+        description="Run a scenario with its ideal support and with MuJoCo real contact (rotating surface -> "
+        "rocking board, jointed toe -> step edge), the controller unchanged, and write DIR/validation.json "
+        "and DIR/validation.png. DIR is replaced only when everything was written.",
+    )
+    p.add_argument("scenario", help="rotating-surface, jointed-toe, or a scenario file with one of those supports")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a scenario key for both versions, e.g. --set contact.friction=0.3")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("export-mjcf", help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)")
+    p.add_argument("scenario", help="built-in scenario name or scenario file")
+    p.add_argument("file", help="MJCF file to write")
+    p.add_argument(
+        "--real-contact", action="store_true", help="the real-contact scene instead of the idealised support"
+    )
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
+    p.set_defaults(func=cmd_export_mjcf)

@@ -1,0 +1,354 @@
+r"""MuJoCo plants: the same robot, integrated by an engine written by other people.
+
+:class:`MujocoPlant` (idealised support) uses the scene of
+:func:`uneven.mjcf.ideal_mjcf` and the same hybrid integrator as the default
+plant (:func:`uneven.integrate.integrate_period`: RK4, event location); only
+the accelerations come from MuJoCo. At each evaluation ``mj_forward`` is called
+with ``qpos = q``, ``qvel = v`` and ``qfrc_applied = [0, 0, tau]``:
+
+- nothing locked: the accelerations are MuJoCo's ``qacc``;
+- coordinates locked (the pivot's ``x_f``, the landed foot's ``phi``): the
+  reduced equations of the free coordinates ``F``, from MuJoCo's mass matrix
+  (``mj_fullM``) and smooth force ``qfrc_smooth = qfrc_applied - qfrc_bias``:
+
+  .. math::
+
+      M_{FF}\, \dot v_F = f_{smooth,F}, \qquad \dot v_L = 0
+
+  This is exact: a locked coordinate has zero velocity, so the free rows of the
+  full equations with ``vdot_L = 0`` are the locked chain's equations (no soft
+  equality constraint, no Baumgarte terms).
+
+The heel impact of a jointed toe is solved with MuJoCo's mass matrix and
+MuJoCo's heel Jacobian (``mj_jacSite`` / ``mj_jac``) by the same impulse
+equations (:func:`uneven.supports.impact.inelastic_impact`).
+
+:class:`MujocoContactPlant` (real contact) steps MuJoCo itself (``mj_step``, an
+integer number of steps per control period) on the scene of
+:func:`uneven.mjcf.contact_mjcf`, where the foot is free in the plane, and maps
+MuJoCo's state back to ``uneven``'s: ``x_f`` is the x of the foot's contact
+point (sole centre on the board, toe on the step), ``phi`` the foot vector's
+angle, ``theta`` the joint angles; the foot's height is not part of it. It
+logs the contact states every step (:class:`ContactLog`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+from scipy.optimize import brentq
+
+from uneven.dynamics import NB, PHI, XF, PlanarModel, plane_rotation
+from uneven.errors import DivergenceError
+from uneven.integrate import EventRecord, integrate_period
+from uneven.mjcf import BOARD, GROUND, HEEL, SOLE, STEP, contact_mjcf, ideal_mjcf
+from uneven.plants.base import PlantState
+from uneven.supports.base import Event, Mode, Reset
+from uneven.supports.impact import inelastic_impact
+from uneven.supports.jointed_toe import JointedToe
+
+#: deepest initial penetration searched for the foot's resting height [m]
+MAX_PENETRATION = 0.005
+
+
+def _make_support(support: Mapping[str, Any]) -> Any:
+    from uneven.scenario import make_support
+
+    return make_support(dict(support))
+
+
+class MujocoPlant:
+    """Idealised supports (locked coordinates, heel impact) with MuJoCo dynamics.
+
+    Args:
+        model: the robot's (controller's) model; its robot is exported to MJCF.
+        support: the resolved ``[support]`` table of the scenario.
+        substeps: RK4 steps per control period.
+        period: control period [s], only written to the MJCF's ``timestep``
+            (``period / substeps``); default 0.002 s.
+    """
+
+    name = "mujoco"
+
+    def __init__(self, model: PlanarModel, support: Mapping[str, Any], substeps: int, period: float = 0.002) -> None:
+        self.model = model
+        self.substeps = substeps
+        self.support = _make_support(support)
+        heel = self.support.heel_in_foot() if isinstance(self.support, JointedToe) else None
+        self.xml = ideal_mjcf(model.robot, period / substeps, heel)
+        self.mj = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.mj)
+        names = model.coordinate_names
+        self.qadr = np.array([self.mj.joint(n).qposadr[0] for n in names])
+        self.dadr = np.array([self.mj.joint(n).dofadr[0] for n in names])
+        self._M = np.zeros((self.mj.nv, self.mj.nv))
+        self._modes: dict[int, Mode] = {}
+
+    # --- MuJoCo's dynamics, in uneven's coordinate order ----------------------------
+    def forward(self, q: np.ndarray, v: np.ndarray, generalized: np.ndarray) -> None:
+        """``mj_forward`` at ``(q, v)`` with generalized forces ``generalized`` [N, N m]."""
+        d = self.data
+        d.qpos[self.qadr] = q
+        d.qvel[self.dadr] = v
+        d.qfrc_applied[self.dadr] = generalized
+        mujoco.mj_forward(self.mj, d)
+
+    def mass_matrix(self) -> np.ndarray:
+        """MuJoCo's ``M`` (``mj_fullM``) at the last :meth:`forward`, in ``uneven``'s order."""
+        mujoco.mj_fullM(self.mj, self.data, self._M)
+        return self._M[np.ix_(self.dadr, self.dadr)].copy()
+
+    def bias(self) -> np.ndarray:
+        """MuJoCo's ``qfrc_bias`` (Coriolis, centrifugal and gravity) [N, N m] at the last :meth:`forward`."""
+        return self.data.qfrc_bias[self.dadr].copy()
+
+    def accelerations(
+        self, q: np.ndarray, v: np.ndarray, generalized: np.ndarray, locked: tuple[int, ...]
+    ) -> np.ndarray:
+        """Accelerations [m/s^2, rad/s^2] with ``locked`` coordinates held (see the module docstring)."""
+        self.forward(q, v, generalized)
+        if not locked:
+            return self.data.qacc[self.dadr].copy()
+        free = [i for i in range(len(q)) if i not in locked]
+        M = self.mass_matrix()
+        f = self.data.qfrc_smooth[self.dadr]
+        a = np.zeros(len(q))
+        a[free] = np.linalg.solve(M[np.ix_(free, free)], f[free])
+        return a
+
+    # --- the heel impact, with MuJoCo's M and Jacobian -----------------------------
+    def heel_jacobian_z(self) -> np.ndarray:
+        """Row of the heel's vertical velocity (1 x nv) at the last :meth:`forward`."""
+        m, d = self.mj, self.data
+        jacp = np.zeros((3, m.nv))
+        phi_joint = m.joint("phi")
+        body = int(phi_joint.bodyid[0])
+        if m.nsite:  # the foot has a body with a heel site
+            mujoco.mj_jacSite(m, d, jacp, None, m.site("heel").id)
+        else:  # massless foot: the heel moves with x_f and phi only
+            heel = self.support.heel_in_foot()
+            point = d.xanchor[phi_joint.id] + plane_rotation(float(d.qpos[self.qadr[PHI]])) @ np.array(
+                [heel[0], 0.0, heel[1]]
+            )
+            mujoco.mj_jac(m, d, jacp, None, point, body)
+            jacp[:, self.dadr[NB:]] = 0.0
+        return jacp[2, self.dadr]
+
+    def impact(self, q: np.ndarray, v: np.ndarray) -> Reset:
+        """Inelastic heel impact of the jointed toe: rows ``x_f`` and heel ``z``."""
+        q = q.copy()
+        q[PHI] = self.support.phi_flat
+        self.forward(q, np.zeros_like(v), np.zeros_like(v))
+        J = np.vstack([np.eye(len(q))[XF], self.heel_jacobian_z()])
+        result = inelastic_impact(self.mass_matrix(), J, v)
+        info = {
+            "impulse": {"toe_x": float(result.impulse[0]), "heel_z": float(result.impulse[1])},
+            "impulse_unit": "N s",
+        }
+        return Reset(q=q, v=result.v_plus, mode=self.support.flat_mode(), info=info)
+
+    def _plant_mode(self, mode: Mode) -> Mode:
+        """The mode with MuJoCo's impact as the heel strike's reset."""
+        key = id(mode)
+        if key not in self._modes:
+            events = tuple(
+                Event(e.name, e.function, e.direction, self.impact) if e.name == "heel_strike" else e
+                for e in mode.events
+            )
+            self._modes[key] = Mode(mode.name, mode.locked, events)
+        return self._modes[key]
+
+    def advance(
+        self, state: PlantState, tau: np.ndarray, t0: float, duration: float
+    ) -> tuple[PlantState, list[EventRecord]]:
+        """Integrate one period with ``tau`` [N m] held (zero-order hold)."""
+        generalized = np.concatenate([np.zeros(NB), tau])
+
+        def accel(q: np.ndarray, v: np.ndarray, mode: Mode) -> np.ndarray:
+            return self.accelerations(q, v, generalized, mode.locked)
+
+        q, v, mode, events = integrate_period(
+            accel, state.q, state.v, self._plant_mode(state.mode), t0, duration, self.substeps,
+            self.model.coordinate_names,
+        )
+        return PlantState(q, v, mode), events
+
+
+class ContactLog:
+    """Per-``mj_step`` record of a real-contact run.
+
+    Attributes:
+        t: time after each step [s].
+        support_contact: whether the sole touches its support (board, or step under the toe).
+        heel_contact: whether the heel touches the lower ground (step scene only).
+        slip: displacement of the contact point along the support since the start [m].
+        com_z: CoM height (MuJoCo's subtree CoM of the robot) [m].
+        board_angle: board angle [rad] (rocking board only).
+        landing_time: first time the heel touched the lower ground [s], or None.
+    """
+
+    def __init__(self) -> None:
+        self.t: list[float] = []
+        self.support_contact: list[bool] = []
+        self.heel_contact: list[bool] = []
+        self.slip: list[float] = []
+        self.com_z: list[float] = []
+        self.board_angle: list[float] = []
+        self.landing_time: float | None = None
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The records as arrays."""
+        keys = ("t", "support_contact", "heel_contact", "slip", "com_z", "board_angle")
+        return {k: np.array(getattr(self, k)) for k in keys}
+
+
+class MujocoContactPlant:
+    """Real contact: MuJoCo steps the robot standing on a rocking board or a step edge.
+
+    Args:
+        model: the controller's model (its robot is exported).
+        support: the resolved ``[support]`` table (the scene: rotating surface -> rocking
+            board, jointed toe -> step edge).
+        contact: the resolved ``[contact]`` table (friction, softness, time step, geometry).
+    """
+
+    name = "mujoco-contact"
+
+    def __init__(self, model: PlanarModel, support: Mapping[str, Any], contact: Mapping[str, Any]) -> None:
+        self.model = model
+        self.support_table = dict(support)
+        self.support = _make_support(support)
+        self.contact = dict(contact)
+        self.timestep = float(contact["timestep"])
+        self.xml = contact_mjcf(model.robot, support, contact, self.timestep)
+        self.mj = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.mj)
+        m = self.mj
+        self.qadr = np.array([m.joint(n).qposadr[0] for n in model.coordinate_names])
+        self.dadr = np.array([m.joint(n).dofadr[0] for n in model.coordinate_names])
+        self.z_adr = m.joint("z_f").qposadr[0]
+        self.foot_body = m.body(model.robot.links[0].name).id
+        self.board = support["type"] == "rotating-surface"
+        names = (SOLE, HEEL, BOARD, STEP, GROUND)
+        geom = {name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name) for name in names}
+        if self.board:
+            self.board_adr = m.joint("board").qposadr[0]
+            self.board_body = m.body("board").id
+            self._support_pair = {geom[SOLE], geom[BOARD]}
+            self._heel_pair: set[int] | None = None
+        else:
+            self._support_pair = {geom[SOLE], geom[STEP]}
+            heel = geom[HEEL] if geom[HEEL] >= 0 else geom[SOLE]
+            self._heel_pair = {heel, geom[GROUND]}
+        self.log = ContactLog()
+        self._last_q: np.ndarray | None = None
+        self._mode: Mode | None = None
+        self._slip0 = 0.0
+
+    def _slip_coordinate(self) -> float:
+        """Contact point along the support [m]: world x on the step, x in the board's frame on the board."""
+        d = self.data
+        p = d.xpos[self.foot_body]
+        if self.board:
+            R = d.xmat[self.board_body].reshape(3, 3)
+            return float((R.T @ (p - d.xpos[self.board_body]))[0])
+        return float(p[0])
+
+    def reset(self, state: PlantState, tau: np.ndarray) -> None:
+        """Put MuJoCo at ``uneven``'s state, the sole resting on its support.
+
+        The board lies under the sole (board angle ``phi - 90 deg``). The foot's
+        height ``z_f`` is the contact's static penetration: the root in
+        ``[-MAX_PENETRATION, 0]`` of MuJoCo's vertical foot acceleration with
+        ``tau`` [N m] applied (``brentq`` on ``qacc``), so the run does not start
+        with a drop onto the support (the ideal pin holds from ``t = 0``).
+        """
+        m, d = self.mj, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self.qadr] = state.q
+        d.qvel[self.dadr] = state.v
+        d.qfrc_applied[self.dadr[NB:]] = tau
+        if self.board:
+            d.qpos[self.board_adr] = state.q[PHI] - 0.5 * math.pi  # the sole lies flat on the board
+            d.qvel[self.board_adr] = state.v[PHI]
+        z_dof = m.joint("z_f").dofadr[0]
+
+        def vertical_acceleration(z: float) -> float:
+            d.qpos[self.z_adr] = z
+            mujoco.mj_forward(m, d)
+            return float(d.qacc[z_dof])
+
+        if vertical_acceleration(-MAX_PENETRATION) > 0.0 > vertical_acceleration(0.0):
+            brentq(vertical_acceleration, -MAX_PENETRATION, 0.0, xtol=1e-12)
+        else:
+            vertical_acceleration(0.0)
+        self.log = ContactLog()
+        self._slip0 = self._slip_coordinate()
+        self._mode = state.mode
+        self._record()
+
+    def _pairs(self) -> list[set[int]]:
+        d = self.data
+        return [set(g) for g in d.contact.geom[: d.ncon].tolist()]
+
+    def _record(self) -> None:
+        d, log = self.data, self.log
+        pairs = self._pairs()
+        log.t.append(float(d.time))
+        log.support_contact.append(self._support_pair in pairs)
+        log.heel_contact.append(self._heel_pair in pairs if self._heel_pair is not None else False)
+        log.slip.append(self._slip_coordinate() - self._slip0)
+        log.com_z.append(float(d.subtree_com[self.foot_body][2]))
+        log.board_angle.append(float(d.qpos[self.board_adr]) if self.board else math.nan)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``uneven``'s ``(q, v)`` of MuJoCo's current state."""
+        return self.data.qpos[self.qadr].copy(), self.data.qvel[self.dadr].copy()
+
+    def advance(
+        self, state: PlantState, tau: np.ndarray, t0: float, duration: float
+    ) -> tuple[PlantState, list[EventRecord]]:
+        """``mj_step`` over one period with ``tau`` [N m] held on the joints.
+
+        The plant keeps MuJoCo's full state (foot height, board angle, contact
+        forces' warm start) between periods; it re-initialises from ``state``
+        when a run starts (``t0 = 0``) or ``state`` is not the one it returned.
+        """
+        if t0 == 0.0 or self._last_q is None or not np.array_equal(state.q, self._last_q):
+            self.reset(state, tau)
+        m, d = self.mj, self.data
+        d.qfrc_applied[:] = 0.0
+        d.qfrc_applied[self.dadr[NB:]] = tau
+        n_steps = int(round(duration / self.timestep))
+        events: list[EventRecord] = []
+        bad = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS]
+        for k in range(n_steps):
+            q_before, v_before = self.state()
+            mujoco.mj_step(m, d)
+            if any(d.warning[w].number > 0 for w in bad) or not np.all(np.isfinite(d.qpos)):
+                # MuJoCo has reset its data (autoreset): the time is ours, not d.time
+                raise DivergenceError(
+                    t0 + (k + 1) * self.timestep, "state", "mujoco",
+                    "MuJoCo's state or accelerations became NaN, infinite or huge "
+                    "(its 'simulation is unstable' warning)",
+                )
+            self._record()
+            if self.log.heel_contact[-1] and self.log.landing_time is None:
+                self.log.landing_time = float(d.time)
+                flat = self.support.flat_mode()
+                q_after, v_after = self.state()
+                events.append(
+                    EventRecord(
+                        time=float(d.time), name="heel_strike", mode_before=self._mode.name, mode_after=flat.name,
+                        q_before=q_before, v_before=v_before, q_after=q_after, v_after=v_after,
+                        info={"detected_by": "contact", "timestep": self.timestep},
+                    )
+                )
+                self._mode = flat  # the foot's angle is locked in the controller's model from now on
+        q, v = self.state()
+        self._last_q = q
+        return PlantState(q, v, self._mode), events
