@@ -43,7 +43,11 @@ def test_layout_section_names_existing_paths():
             if part.endswith("*.toml"):
                 assert list((ROOT / Path(part).parent).glob("*.toml")), part
             elif "/" in part or part.endswith(".py"):
-                base = ROOT / part if part.startswith(("src", "tests", "benchmarks", "scripts")) else ROOT / "src/uneven" / part
+                base = (
+                    ROOT / part
+                    if part.startswith(("src", "tests", "benchmarks", "scripts"))
+                    else ROOT / "src/uneven" / part
+                )
                 assert base.exists(), part
 
 

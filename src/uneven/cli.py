@@ -64,8 +64,13 @@ def cmd_keys(args: argparse.Namespace) -> int:
     for section, fields in SCHEMA.items():
         print(f"[{section or 'top level'}]")
         for key, f in fields.items():
-            default = "required" if f.default is REQUIRED else f"default {f.default!r}"
-            print(f"  {key:18s} {f.doc} ({default})")
+            if f.default is REQUIRED:
+                default = " (required)"
+            elif f.default is None:
+                default = ""  # the doc says where the default comes from
+            else:
+                default = f" (default {f.default!r})"
+            print(f"  {key:18s} {f.doc}{default}")
     print("[initial.solve] (optional)")
     print("  free               joint names whose initial angles are solved")
     print("  com_x              CoM x position to meet [m]")
@@ -160,7 +165,10 @@ def write_run(result: Any, out: Path) -> None:
         )
         title = f"{sc.name}: {sc.resolved['description']}"
         plots.time_histories(result.trajectory, joint_names, title, tmp / "figure.png")
-        plots.snapshots(result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png")
+        heel = getattr(result.setup.support, "heel_in_foot", None)
+        plots.snapshots(
+            result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png", heel_in_foot=heel() if heel else None
+        )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -302,6 +310,9 @@ def main(argv: list[str] | None = None) -> int:
     except UnevenError as exc:
         print(f"uneven: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("uneven: interrupted; no output was written", file=sys.stderr)
         return 130

@@ -54,7 +54,13 @@ def _phi_after_landing(result: RunResult) -> float:
 
 
 CLAIMS = [
-    Claim("rotating-surface", "x_g converges to 0: |x_g(3 s)| < 1e-5 m", lambda r: abs(r.trajectory.com_x[-1]), lambda x: x < 1e-5, "m"),
+    Claim(
+        "rotating-surface",
+        "x_g converges to 0: |x_g(3 s)| < 1e-5 m",
+        lambda r: abs(r.trajectory.com_x[-1]),
+        lambda x: x < 1e-5,
+        "m",
+    ),
     Claim(
         "rotating-surface",
         "phi converges to 90 deg: |phi(3 s) - 90| < 0.01 deg",
@@ -69,7 +75,13 @@ CLAIMS = [
         lambda x: x < 1e-2,
         "rad/s",
     ),
-    Claim("rotating-surface", "torques settle: change over last 0.5 s < 1e-2 N m", _torque_change, lambda x: x < 1e-2, "N m"),
+    Claim(
+        "rotating-surface",
+        "torques settle: change over last 0.5 s < 1e-2 N m",
+        _torque_change,
+        lambda x: x < 1e-2,
+        "N m",
+    ),
     Claim(
         "jointed-toe",
         "phi drops by 10 deg, then stays: max |phi - (phi0 + 10 deg)| after landing <= 1e-9 rad",
@@ -80,13 +92,21 @@ CLAIMS = [
     Claim(
         "jointed-toe",
         "the landing disturbs x_g: max |x_g| after landing > 1e-3 m",
-        lambda r: float(np.abs(r.trajectory.com_x[r.trajectory.t > r.trajectory.events[0].time]).max())
-        if r.trajectory.events
-        else 0.0,
+        lambda r: (
+            float(np.abs(r.trajectory.com_x[r.trajectory.t > r.trajectory.events[0].time]).max())
+            if r.trajectory.events
+            else 0.0
+        ),
         lambda x: x > 1e-3,
         "m",
     ),
-    Claim("jointed-toe", "x_g returns to 0: |x_g(3 s)| < 1e-4 m", lambda r: abs(r.trajectory.com_x[-1]), lambda x: x < 1e-4, "m"),
+    Claim(
+        "jointed-toe",
+        "x_g returns to 0: |x_g(3 s)| < 1e-4 m",
+        lambda r: abs(r.trajectory.com_x[-1]),
+        lambda x: x < 1e-4,
+        "m",
+    ),
     Claim(
         "jointed-toe",
         "the knee ends straight: |theta_2(3 s)| < 0.2 deg",
@@ -101,7 +121,9 @@ CLAIMS = [
         lambda x: x < 1e-2,
         "rad/s",
     ),
-    Claim("jointed-toe", "torques settle: change over last 0.5 s < 1e-2 N m", _torque_change, lambda x: x < 1e-2, "N m"),
+    Claim(
+        "jointed-toe", "torques settle: change over last 0.5 s < 1e-2 N m", _torque_change, lambda x: x < 1e-2, "N m"
+    ),
     Claim(
         "jointed-toe",
         "torques settle near 2 N m: largest steady |tau| in [1, 3] N m",
@@ -120,7 +142,13 @@ def check_claims(results: dict[str, RunResult]) -> list[dict[str, Any]]:
             continue
         value = claim.measure(results[claim.scenario])
         rows.append(
-            {"scenario": claim.scenario, "claim": claim.text, "measured": value, "unit": claim.unit, "holds": bool(claim.holds(value))}
+            {
+                "scenario": claim.scenario,
+                "claim": claim.text,
+                "measured": value,
+                "unit": claim.unit,
+                "holds": bool(claim.holds(value)),
+            }
         )
     return rows
 
@@ -129,5 +157,7 @@ def format_claims(rows: list[dict[str, Any]]) -> str:
     """The claims as a table for the terminal."""
     lines = [f"{'scenario':17s} {'holds':5s} {'measured':>12s}  claim"]
     for r in rows:
-        lines.append(f"{r['scenario']:17s} {'yes' if r['holds'] else 'NO':5s} {r['measured']:12.3e}  {r['claim']} [{r['unit']}]")
+        lines.append(
+            f"{r['scenario']:17s} {'yes' if r['holds'] else 'NO':5s} {r['measured']:12.3e}  {r['claim']} [{r['unit']}]"
+        )
     return "\n".join(lines)

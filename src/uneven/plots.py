@@ -58,8 +58,24 @@ def time_histories(traj: Trajectory, joint_names: list[str], title: str, path: P
     plt.close(fig)
 
 
-def snapshots(model: PlanarModel, traj: Trajectory, title: str, path: Path, count: int = 7) -> None:
-    """The robot to scale as stick figures at ``count`` evenly spaced times, side by side."""
+def snapshots(
+    model: PlanarModel,
+    traj: Trajectory,
+    title: str,
+    path: Path,
+    count: int = 7,
+    heel_in_foot: np.ndarray | None = None,
+) -> None:
+    """The robot to scale as stick figures at ``count`` evenly spaced times, side by side.
+
+    Args:
+        model: the robot's model (for the kinematics).
+        traj: the run.
+        title: figure title.
+        path: PNG file to write.
+        count: number of snapshots.
+        heel_in_foot: if given, the heel [m] in the foot frame; the sole (contact -> heel -> ankle) is drawn.
+    """
     index = np.linspace(0, len(traj.t) - 1, count).round().astype(int)
     frames = [model.chain_points(traj.q[k]) for k in index]
     allpts = np.vstack(frames)
@@ -69,6 +85,12 @@ def snapshots(model: PlanarModel, traj: Trajectory, title: str, path: Path, coun
     center = float(np.mean(allpts[:, 0]))
     for ax, k, pts in zip(axes, index, frames, strict=True):
         ax.axhline(0.0, color="0.5", lw=1)
+        if heel_in_foot is not None:
+            angle = traj.phi[k]
+            rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+            heel = pts[0] + rot @ heel_in_foot
+            sole = np.array([pts[0], heel, pts[1]])
+            ax.fill(sole[:, 0], sole[:, 1], color="C0", alpha=0.35, lw=0)
         ax.plot(pts[:, 0], pts[:, 1], "-", color="C0", lw=2.5, solid_capstyle="round")
         ax.plot(pts[:-1, 0], pts[:-1, 1], "o", color="k", ms=3)
         ax.plot(traj.com_x[k], _com_z(model, traj.q[k]), "x", color="C3", ms=7, mew=2)

@@ -153,7 +153,7 @@ INITIAL = {
     "phi_deg": Field("initial foot angle phi [deg]"),
     "theta_deg": Field("initial joint angles (guesses for the solved ones) [deg]", "joints"),
     "dphi_deg_s": Field("initial foot angular velocity [deg/s]", default=0.0),
-    "dtheta_deg_s": Field("initial joint velocities [deg/s]", "joints", default=None),
+    "dtheta_deg_s": Field("initial joint velocities [deg/s] (default: zeros)", "joints", default=None),
 }
 SOLVE_KEYS = {"free", "com_x", "link_angles_deg"}
 #: [contact]: MuJoCo's real-contact scene (plant = "mujoco", model = "real"); ignored by the ideal supports
