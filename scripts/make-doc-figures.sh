@@ -17,3 +17,7 @@ for s in rotating-surface jointed-toe; do
   uneven validate "$s" --out "$out/validate-$s" --quiet
   cp "$out/validate-$s/validation.png" "$fig/validation-$s.png"
 done
+
+uneven sweep rotating-surface --param 'robot_options.torque_limits[0,1]=4:40:10' \
+  --param 'initial.phi_deg=90.2:92.6:13' --out "$out/tilt-vs-limit" --quiet
+cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"

@@ -21,7 +21,8 @@ scenario keys ending in _deg are degrees, _deg_s degrees per second.
 """
 
 
-def _progress_bar(total_label: str, quiet: bool) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
+def progress_bar(total_label: str, quiet: bool) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
+    """A tqdm bar over the control periods of a run (on stderr), and the function that closes it."""
     if quiet:
         return None, lambda: None
     from tqdm import tqdm
@@ -181,7 +182,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides.append(f"plant={args.plant}")
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out)
-    progress, close = _progress_bar(scenario.name, args.quiet)
+    progress, close = progress_bar(scenario.name, args.quiet)
     try:
         result = run(scenario, progress=progress)
     finally:
@@ -202,7 +203,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     results = {}
     with outputs.atomic_directory(out) as tmp:
         for name in PAPER_SCENARIOS:
-            progress, close = _progress_bar(name, args.quiet)
+            progress, close = progress_bar(name, args.quiet)
             try:
                 results[name] = run(name, progress=progress)
             finally:

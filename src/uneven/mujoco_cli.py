@@ -15,9 +15,21 @@ from uneven.errors import InputError
 def cmd_validate(args: argparse.Namespace) -> int:
     """Run the ideal and the real-contact version of a scenario; write validation.json and validation.png."""
     from uneven import outputs
+    from uneven.cli import progress_bar
     from uneven.validate import plot, report, validate
 
-    versions = validate(args.scenario, list(args.set or []))
+    bars = []
+
+    def progress(label: str):
+        update, close = progress_bar(label, args.quiet)
+        bars.append(close)
+        return update
+
+    try:
+        versions = validate(args.scenario, list(args.set or []), progress)
+    finally:
+        for close in bars:
+            close()
     out = Path(args.out)
     data = report(versions)
     with outputs.atomic_directory(out) as tmp:
@@ -77,6 +89,7 @@ def register(sub: Any) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a scenario key for both versions, e.g. --set contact.friction=0.3")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("export-mjcf", help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)")

@@ -36,6 +36,7 @@ class RunResult:
         summary: outcome metrics (:func:`uneven.metrics.summarize`).
         wall_time: wall-clock time of the simulation [s].
         error: the error that stopped the run, if any.
+        plant: the plant the run was integrated on (e.g. its contact log).
     """
 
     scenario: Scenario
@@ -44,6 +45,7 @@ class RunResult:
     summary: dict[str, Any]
     wall_time: float
     error: SimulationError | None = None
+    plant: Plant | None = None
 
 
 def make_plant(scenario: Scenario, setup: Setup) -> Plant:
@@ -104,4 +106,4 @@ def run(
     summary = summarize(
         traj, scenario.resolved["controller"], joint_names, scenario.resolved["robot_options"]["torque_limits"]
     )
-    return RunResult(scenario, setup, traj, summary, wall, error)
+    return RunResult(scenario, setup, traj, summary, wall, error, plant)

@@ -33,17 +33,18 @@ For the ideal version slip and lift are zero by construction (a pin does not sli
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uneven.errors import InputError, SimulationError
-from uneven.metrics import settling_time, summarize, targets
-from uneven.run import make_plant
-from uneven.scenario import Scenario, build, load_scenario
-from uneven.simulate import Trajectory, simulate
+from uneven.errors import InputError
+from uneven.metrics import settling_time, targets
+from uneven.run import run
+from uneven.scenario import Scenario, load_scenario
+from uneven.simulate import Trajectory
 
 #: a sole that moved more than this along its support slipped [m]
 SLIP_LIMIT = 1e-3
@@ -70,26 +71,16 @@ class Version:
     log: dict[str, np.ndarray] | None
 
 
-def _simulate(scenario: Scenario) -> tuple[Trajectory, Any, Any]:
-    setup = build(scenario)
-    plant = make_plant(scenario, setup)
-    try:
-        traj = simulate(setup.model, setup.controller, plant, setup.q0, setup.v0, setup.mode0,
-                        scenario.duration, scenario.control_period, setup.limits)
-    except SimulationError as exc:
-        traj = exc.trajectory
-    return traj, plant, setup
-
-
 def _lost_time(t: np.ndarray, touching: np.ndarray, dt: float, start: float = -math.inf) -> float:
     """Time [s] without contact, counted in steps of ``dt`` after ``start``."""
     return float(np.count_nonzero(~touching & (t > start)) * dt)
 
 
-def _metrics(scenario: Scenario, traj: Trajectory, plant: Any) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
+def _metrics(
+    scenario: Scenario, traj: Trajectory, plant: Any, summary: dict[str, Any]
+) -> tuple[dict[str, Any], dict[str, np.ndarray] | None]:
     r = scenario.resolved
     joints = [j.name for j in scenario.robot.joints]
-    summary = summarize(traj, r["controller"], joints, r["robot_options"]["torque_limits"])
     tg = targets(r["controller"], joints)
     if r["support"]["type"] == "jointed-toe":
         phi_ref = math.radians(r["support"]["phi_flat_deg"])
@@ -150,12 +141,17 @@ def _metrics(scenario: Scenario, traj: Trajectory, plant: Any) -> tuple[dict[str
     return out, log
 
 
-def validate(scenario: str | Path, overrides: list[str] | None = None) -> dict[str, Version]:
+def validate(
+    scenario: str | Path,
+    overrides: list[str] | None = None,
+    progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
+) -> dict[str, Version]:
     """Run the ideal and the real-contact version of a scenario.
 
     Args:
         scenario: built-in name or scenario file with a rotating-surface or jointed-toe support.
         overrides: ``KEY=VALUE`` strings applied to both versions (``--set``).
+        progress: given a version's label, returns the ``progress(k, N)`` callback of its run.
 
     Raises:
         InputError: when the support has no real-contact scene.
@@ -171,9 +167,9 @@ def validate(scenario: str | Path, overrides: list[str] | None = None) -> dict[s
     real = load_scenario(scenario, overrides + ["plant=mujoco", "contact.model=real"])
     out: dict[str, Version] = {}
     for label, sc in (("ideal", ideal), ("real_contact", real)):
-        traj, plant, _ = _simulate(sc)
-        metrics, log = _metrics(sc, traj, plant)
-        out[label] = Version(label, sc, traj, metrics, log)
+        result = run(sc, progress=progress(label) if progress else None, raise_on_failure=False)
+        metrics, log = _metrics(sc, result.trajectory, result.plant, result.summary)
+        out[label] = Version(label, sc, result.trajectory, metrics, log)
     return out
 
 

@@ -1,0 +1,197 @@
+"""The sweep loop: validate every point, hand the unfinished ones to a backend, store rows as they come."""
+
+from __future__ import annotations
+
+import contextlib
+import shlex
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import pyarrow as pa
+
+from uneven.errors import InputError
+from uneven.sweep.backends import Backend, make_backend
+from uneven.sweep.row import Column, Outcome, columns, run_task
+from uneven.sweep.spec import SweepSpec, plan
+from uneven.sweep.store import ResultStore
+
+#: metric drawn in map.png unless --metric says otherwise
+DEFAULT_METRIC = "max_abs_x_g_error"
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a sweep; the finished rows are kept and ``--resume`` completes it.
+
+    Attributes:
+        out: the sweep directory.
+        finished: runs finished (and stored).
+        total: runs in the sweep.
+        resume_command: the command that completes the sweep.
+    """
+
+    def __init__(self, out: Path, finished: int, total: int, resume_command: str) -> None:
+        self.out = out
+        self.finished = finished
+        self.total = total
+        self.resume_command = resume_command
+        super().__init__(f"interrupted: {finished} of {total} runs finished and kept in {out}")
+
+
+class SweepResult(NamedTuple):
+    """A completed sweep.
+
+    Attributes:
+        out: the sweep directory.
+        table: every row, sorted by ``run_index``.
+        counts: finished runs by status.
+        ran: runs executed now (the others were finished before ``--resume``).
+        backend: description of the backend used.
+        wall_time: wall-clock time of this invocation [s].
+        map_path: ``map.png``, or ``None`` if the sweep has more than two parameters.
+    """
+
+    out: Path
+    table: pa.Table
+    counts: dict[str, int]
+    ran: int
+    backend: str
+    wall_time: float
+    map_path: Path | None
+
+
+def check_metric(metric: str | None, cols: list[Column], params: list[str]) -> str:
+    """The metric to map: a numeric result column."""
+    metric = metric or DEFAULT_METRIC
+    allowed = [c.name for c in cols if c.kind in ("float", "int", "bool") and c.name not in ("run_index", *params)]
+    if metric not in allowed:
+        raise InputError("--metric", "NAME", metric, f"a numeric result column: {', '.join(allowed)}")
+    return metric
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    ray: str | None = None,
+    backend: Backend | None = None,
+    resume: bool = False,
+    metric: str | None = None,
+    progress: bool = True,
+    on_outcome: Callable[[Outcome], None] | None = None,
+) -> SweepResult:
+    """Run (or, with ``resume``, complete) a sweep into ``out``.
+
+    Args:
+        spec: what to sweep.
+        out: the sweep directory (new or empty; or the earlier one with ``resume``).
+        workers: local processes (default: every core; 1 runs in this process).
+        ray: ``auto`` or a Ray cluster address, instead of local processes.
+        backend: a ready backend, instead of ``workers``/``ray`` (tests, benchmarks); it is closed at the end.
+        resume: complete the sweep already in ``out``, running only the missing runs.
+        metric: column drawn in ``map.png`` (default :data:`DEFAULT_METRIC`).
+        progress: show a progress bar on stderr.
+        on_outcome: called with each worker's :class:`~uneven.sweep.row.Outcome` after its row is stored.
+
+    Raises:
+        InputError: a bad parameter, value, metric or directory, before any run.
+        SweepInterrupted: on Ctrl-C, after storing every finished row.
+    """
+    start = time.perf_counter()
+    out = Path(out)
+    validated = plan(spec)
+    cols = columns(validated.base, spec.columns)
+    metric = check_metric(metric, cols, spec.columns)
+    total = len(validated.tasks)
+    scenario_info = {"source": validated.base.source, "resolved": validated.base.resolved}
+    info = ResultStore.info_for(spec.as_dict(), scenario_info, cols, total)
+    info["metric"] = metric
+    if resume:
+        store = ResultStore.resume(out, cols, info, total)
+        todo = [t for t in validated.tasks if t.index not in store.done]
+    else:
+        ResultStore.check_new(out)
+        todo = validated.tasks
+    if backend is None and todo:
+        backend = make_backend(workers, ray)  # after validation: bad input never starts workers
+    if not resume:
+        store = ResultStore.create(out, cols, info, total)
+    resume_command = shlex.join([*spec.command(out), "--resume"])
+    bar = _bar(f"sweep {validated.base.name}", total, total - len(todo), progress, backend)
+    ran = 0
+    try:
+        try:
+            for outcome in backend.map_unordered(run_task, todo) if todo else ():
+                with _sigint_deferred():  # a row is stored whole (journal, table, counts) or not at all
+                    store.add([outcome.row])
+                ran += 1
+                if bar is not None:
+                    c = store.counts()
+                    bar.set_postfix_str(
+                        f"recovered {c['recovered']}, not {c['not_recovered']}, failed {c['failed']}", refresh=False
+                    )
+                    bar.update(1)
+                if on_outcome is not None:
+                    on_outcome(outcome)
+        except BaseException:
+            if backend is not None:
+                backend.close(cancel=True)
+            raise
+        if backend is not None:
+            backend.close()
+    except KeyboardInterrupt:
+        store.close("interrupted")
+        if bar is not None:
+            bar.close()
+        raise SweepInterrupted(out, len(store.done), total, resume_command) from None
+    except BaseException:
+        store.close("stopped")
+        if bar is not None:
+            bar.close()
+        raise
+    if bar is not None:
+        bar.close()
+    store.close("complete")
+    table = store.table()
+    map_path = None
+    if len(spec.params) <= 2:
+        from uneven.sweep.plot import draw_map
+
+        map_path = out / "map.png"
+        draw_map(table, spec, metric, {c.name: c.unit for c in cols}, validated.base.name, map_path)
+    return SweepResult(
+        out, table, store.counts(), ran, backend.name if backend else "none", time.perf_counter() - start, map_path
+    )
+
+
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[None]:
+    """Hold Ctrl-C until the block is done, then raise it (main thread only; elsewhere a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and previous is not signal.SIG_IGN:
+        raise KeyboardInterrupt
+
+
+def _bar(desc: str, total: int, initial: int, show: bool, backend: Backend | None) -> Any:
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    if backend is not None:
+        desc = f"{desc} [{backend.name}]"
+    return tqdm(
+        total=total, initial=initial, desc=desc, unit="run", file=sys.stderr, dynamic_ncols=True, smoothing=0.05
+    )

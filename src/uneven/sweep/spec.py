@@ -1,0 +1,186 @@
+"""What a sweep runs: the scenario, the swept parameters and how their values are chosen.
+
+Run order (the ``run_index`` of each point) is deterministic:
+
+- **grid** (every ``--param`` has a COUNT): the Cartesian product of the
+  parameters' values ``numpy.linspace(START, STOP, COUNT)``, in the order the
+  ``--param`` options are given, the *last* one varying fastest (row-major,
+  like :func:`itertools.product`). ``run_index`` counts from 0.
+- **random** (``--random N --seed S``): ``numpy.random.default_rng(S).uniform(
+  START, STOP, size=(N, P))`` with one column per ``--param`` in the order
+  given; row ``i`` is run ``i``.
+
+Every point is validated with the scenario's own validation before any run,
+so a bad key or value fails at once with the :class:`~uneven.errors.InputError`
+message, naming the ``--param`` option it came from.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from uneven.errors import InputError
+from uneven.scenario import Scenario, load_scenario
+from uneven.sweep.params import Param, parse_param
+
+
+class Task(NamedTuple):
+    """One run of a sweep, self-contained so that any worker can rebuild it.
+
+    Attributes:
+        index: run index (position in the deterministic order).
+        scenario: built-in scenario name or absolute path of a scenario file.
+        overrides: ``--set`` overrides, the sweep's own last.
+        values: swept value of each parameter column [unit of its key].
+    """
+
+    index: int
+    scenario: str
+    overrides: tuple[str, ...]
+    values: dict[str, float]
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep as given on the command line.
+
+    Attributes:
+        scenario: built-in scenario name or path of a scenario file.
+        params: the swept parameters, in the order given.
+        overrides: fixed ``--set KEY=VALUE`` overrides applied to every run.
+        random: number of random samples, or ``None`` for a grid.
+        seed: seed of the random sampling (required with ``random``).
+    """
+
+    scenario: str
+    params: tuple[Param, ...]
+    overrides: tuple[str, ...] = ()
+    random: int | None = None
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.params:
+            raise InputError("uneven sweep", "--param", None, "at least one --param KEY=START:STOP:COUNT")
+        seen: set[str] = set()
+        for p in self.params:
+            if p.column in seen:
+                raise InputError(p.source, p.column, p.text, "each KEY swept by one --param only")
+            seen.add(p.column)
+            if (p.count is None) != (self.random is not None):
+                raise InputError(
+                    p.source, p.column, p.text, "KEY=START:STOP:COUNT for a grid, KEY=START:STOP with --random"
+                )
+        if self.random is not None:
+            if isinstance(self.random, bool) or not isinstance(self.random, int) or self.random < 1:
+                raise InputError("--random", "N", self.random, "a whole number of runs >= 1")
+            if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+                raise InputError(
+                    f"--random {self.random}",
+                    "--seed",
+                    self.seed,
+                    "a whole number >= 0 (random sweeps need --seed S to be reproducible)",
+                )
+        elif self.seed is not None:
+            raise InputError("--seed", "S", self.seed, "--seed only together with --random N")
+
+    @staticmethod
+    def from_options(
+        scenario: str,
+        params: list[str],
+        overrides: list[str] | None = None,
+        random: int | None = None,
+        seed: int | None = None,
+    ) -> SweepSpec:
+        """Build a spec from command-line strings (``--param`` texts, ``--set`` texts)."""
+        ref = (
+            str(Path(scenario).resolve()) if (Path(scenario).suffix == ".toml" or Path(scenario).exists()) else scenario
+        )
+        parsed = tuple(parse_param(text, random is not None) for text in params)
+        return SweepSpec(ref, parsed, tuple(overrides or ()), random, seed)
+
+    @property
+    def kind(self) -> str:
+        """``grid`` or ``random``."""
+        return "grid" if self.random is None else "random"
+
+    @property
+    def columns(self) -> list[str]:
+        """Parameter column names, in ``--param`` order."""
+        return [p.column for p in self.params]
+
+    def values(self) -> np.ndarray:
+        """Swept values, one row per run in run-index order [unit of each key] (runs, params)."""
+        if self.random is None:
+            axes = [np.linspace(p.start, p.stop, p.count) for p in self.params]
+            return np.array(list(itertools.product(*axes)), dtype=float).reshape(-1, len(self.params))
+        rng = np.random.default_rng(self.seed)
+        low = np.array([p.start for p in self.params])
+        high = np.array([p.stop for p in self.params])
+        return rng.uniform(low, high, size=(self.random, len(self.params)))
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON form recorded in ``sweep.json`` (and compared on ``--resume``)."""
+        sampling: dict[str, Any] = {"kind": self.kind}
+        if self.random is not None:
+            sampling.update(n=self.random, seed=self.seed)
+        return {
+            "scenario": self.scenario,
+            "params": [p.text for p in self.params],
+            "set": list(self.overrides),
+            "sampling": sampling,
+        }
+
+    def command(self, out: Path) -> list[str]:
+        """The ``uneven sweep`` arguments that reproduce this sweep into ``out``."""
+        argv = ["uneven", "sweep", self.scenario]
+        for p in self.params:
+            argv += ["--param", p.text]
+        if self.random is not None:
+            argv += ["--random", str(self.random), "--seed", str(self.seed)]
+        for o in self.overrides:
+            argv += ["--set", o]
+        return argv + ["--out", str(out)]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A validated sweep: the base scenario and every run.
+
+    Attributes:
+        spec: the sweep.
+        base: the scenario with the fixed overrides only.
+        tasks: one per run, in run-index order.
+    """
+
+    spec: SweepSpec
+    base: Scenario
+    tasks: list[Task]
+
+
+def plan(spec: SweepSpec) -> Plan:
+    """Expand and validate every point of a sweep (no run yet).
+
+    Raises:
+        InputError: a bad key or value; names the ``--param`` (or ``--set``) it came from.
+        UnknownNameError: the scenario does not exist.
+    """
+    base = load_scenario(spec.scenario, list(spec.overrides))
+    tasks = []
+    for index, row in enumerate(spec.values()):
+        own = [p.override(float(v), base.resolved) for p, v in zip(spec.params, row, strict=True)]
+        overrides = (*spec.overrides, *own)
+        try:
+            load_scenario(spec.scenario, list(overrides))
+        except InputError as exc:
+            for p, text in zip(spec.params, own, strict=True):
+                if exc.source == f"--set {text}":
+                    raise InputError(p.source, exc.key, exc.value, exc.expected) from None
+            raise
+        values = {p.column: float(v) for p, v in zip(spec.params, row, strict=True)}
+        tasks.append(Task(index, spec.scenario, overrides, values))
+    return Plan(spec, base, tasks)
