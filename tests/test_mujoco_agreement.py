@@ -125,3 +125,36 @@ def test_jointed_toe_on_mujoco_follows_pinocchio() -> None:
     assert ea.name == eb.name == "heel_strike"
     assert abs(ea.time - eb.time) < 1e-9
     assert rel_err(eb.v_after, ea.v_after) < 1e-6
+
+
+def test_cli_plant_option_gives_the_same_outputs(tmp_path) -> None:
+    """`uneven run ... --plant mujoco` writes the same files, columns and (to 1e-6) values as the default plant."""
+    import csv
+    import json
+
+    from uneven.cli import main
+
+    args = ["run", "jointed-toe", "--set", "duration=1.0", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "pin")]) == 0
+    assert main([*args, "--plant", "mujoco", "--out", str(tmp_path / "mj")]) == 0
+    names = sorted(p.name for p in (tmp_path / "pin").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "mj").iterdir()) == [
+        "figure.png",
+        "run.json",
+        "snapshots.png",
+        "timeseries.csv",
+    ]
+    rows = {}
+    for plant in ("pin", "mj"):
+        with open(tmp_path / plant / "timeseries.csv", newline="") as f:
+            rows[plant] = list(csv.reader(f))
+    assert rows["pin"][0] == rows["mj"][0]
+    mode = rows["pin"][0].index("mode")
+    assert [r[mode] for r in rows["pin"]] == [r[mode] for r in rows["mj"]]
+    numeric = [[float(x) for i, x in enumerate(r) if i != mode] for r in rows["pin"][1:]]
+    numeric_mj = [[float(x) for i, x in enumerate(r) if i != mode] for r in rows["mj"][1:]]
+    assert np.abs(np.array(numeric) - np.array(numeric_mj)).max() < 1e-6
+    info_pin, info_mj = (json.loads((tmp_path / p / "run.json").read_text()) for p in ("pin", "mj"))
+    assert info_pin.keys() == info_mj.keys()
+    assert info_mj["scenario"]["plant"] == "mujoco" and info_mj["versions"]["mujoco"] != "not installed"
+    assert len(info_pin["events"]) == len(info_mj["events"]) == 1
