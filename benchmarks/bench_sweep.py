@@ -2,7 +2,7 @@
 
 Runs the rotating-surface scenario over ``initial.phi_deg = 90 .. 91`` (2000
 grid points) with ``duration = 0.05 s`` (25 control periods, 16 RK4 substeps
-each), through the full sweep machinery (validation, parquet parts,
+each), through the full sweep machinery (validation, row journal, parquet
 consolidation), and reports:
 
 - runs per second of a sweep in this process (``--workers 1``), of the local

@@ -86,7 +86,7 @@ class MujocoPlant:
         self.qadr = np.array([self.mj.joint(n).qposadr[0] for n in names])
         self.dadr = np.array([self.mj.joint(n).dofadr[0] for n in names])
         self._M = np.zeros((self.mj.nv, self.mj.nv))
-        self._modes: dict[int, Mode] = {}
+        self._modes: dict[tuple[str, tuple[int, ...]], Mode] = {}
 
     # --- MuJoCo's dynamics, in uneven's coordinate order ----------------------------
     def forward(self, q: np.ndarray, v: np.ndarray, generalized: np.ndarray) -> None:
@@ -152,8 +152,8 @@ class MujocoPlant:
         return Reset(q=q, v=result.v_plus, mode=self.support.flat_mode(), info=info)
 
     def _plant_mode(self, mode: Mode) -> Mode:
-        """The mode with MuJoCo's impact as the heel strike's reset."""
-        key = id(mode)
+        """The mode with MuJoCo's impact as the heel strike's reset (cached per mode name and lock)."""
+        key = (mode.name, mode.locked)
         if key not in self._modes:
             events = tuple(
                 Event(e.name, e.function, e.direction, self.impact) if e.name == "heel_strike" else e
