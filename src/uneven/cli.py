@@ -125,55 +125,9 @@ def format_summary(result: Any, out: Path | None) -> str:
     return "\n".join(lines)
 
 
-def write_run(result: Any, out: Path) -> None:
-    """Write a run's files into ``out`` atomically."""
-    from uneven import outputs, plots
-
-    sc = result.scenario
-    joint_names = [j.name for j in sc.robot.joints]
-    n = len(joint_names)
-    extra = ("mujoco",) if sc.resolved["plant"] == "mujoco" else ()
-    with outputs.atomic_directory(out) as tmp:
-        outputs.write_timeseries(tmp / "timeseries.csv", result.trajectory)
-        from uneven.metrics import DEFINITIONS
-
-        outputs.write_json(
-            tmp / "run.json",
-            {
-                "scenario": sc.resolved,
-                "scenario_source": sc.source,
-                "robot": {
-                    "name": sc.robot.name,
-                    "links": [link.__dict__ for link in sc.robot.links],
-                    "joints": [j.__dict__ for j in sc.robot.joints],
-                    "units": {
-                        "mass": "kg",
-                        "length": "m",
-                        "com": "m",
-                        "inertia": "kg m^2",
-                        "lower": "rad",
-                        "upper": "rad",
-                        "torque_limit": "N m",
-                    },
-                },
-                "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in outputs.columns(n)},
-                "joints": joint_names,
-                "versions": outputs.versions(extra),
-                "wall_time_s": result.wall_time,
-                "summary": {**result.summary, "definitions": DEFINITIONS},
-                "events": [outputs.event_dict(e) for e in result.trajectory.events],
-            },
-        )
-        title = f"{sc.name}: {sc.resolved['description']}"
-        plots.time_histories(result.trajectory, joint_names, title, tmp / "figure.png")
-        heel = getattr(result.setup.support, "heel_in_foot", None)
-        plots.snapshots(
-            result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png", heel_in_foot=heel() if heel else None
-        )
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario and write its outputs."""
+    from uneven import outputs
     from uneven.run import run
     from uneven.scenario import load_scenario
 
@@ -187,7 +141,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = run(scenario, progress=progress)
     finally:
         close()
-    write_run(result, out)
+    outputs.write_run(result, out)
     print(format_summary(result, out))
     return 0
 
@@ -208,7 +162,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
                 results[name] = run(name, progress=progress)
             finally:
                 close()
-            write_run(results[name], tmp / name)
+            outputs.write_run(results[name], tmp / name)
             print(format_summary(results[name], out / name))
             print()
         claims = check_claims(results)

@@ -7,6 +7,7 @@ place only when complete, so a failure leaves DIR as it was.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -22,7 +23,19 @@ import numpy as np
 
 from uneven.errors import InputError
 from uneven.integrate import EventRecord
+from uneven.metrics import DEFINITIONS
 from uneven.simulate import Trajectory
+
+#: units of the robot table's fields in ``run.json``
+ROBOT_UNITS = {
+    "mass": "kg",
+    "length": "m",
+    "com": "m",
+    "inertia": "kg m^2",
+    "lower": "rad",
+    "upper": "rad",
+    "torque_limit": "N m",
+}
 
 
 def columns(n: int) -> list[tuple[str, str, str]]:
@@ -135,3 +148,44 @@ def atomic_directory(target: Path) -> Iterator[Path]:
     os.rename(tmp, target)
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
+
+
+def run_record(result: Any) -> dict[str, Any]:
+    """The content of ``run.json`` for a :class:`~uneven.run.RunResult`."""
+    sc = result.scenario
+    joint_names = [j.name for j in sc.robot.joints]
+    extra = ("mujoco",) if sc.resolved["plant"] == "mujoco" else ()
+    return {
+        "scenario": sc.resolved,
+        "scenario_source": sc.source,
+        "robot": {
+            "name": sc.robot.name,
+            "links": [dataclasses.asdict(link) for link in sc.robot.links],
+            "joints": [dataclasses.asdict(j) for j in sc.robot.joints],
+            "units": ROBOT_UNITS,
+        },
+        "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in columns(len(joint_names))},
+        "joints": joint_names,
+        "versions": versions(extra),
+        "wall_time_s": result.wall_time,
+        "summary": {**result.summary, "definitions": DEFINITIONS},
+        "events": [event_dict(e) for e in result.trajectory.events],
+    }
+
+
+def write_run(result: Any, out: Path) -> None:
+    """Write a run's ``timeseries.csv``, ``run.json``, ``figure.png`` and ``snapshots.png`` into ``out`` atomically."""
+    from uneven import plots
+
+    sc = result.scenario
+    joint_names = [j.name for j in sc.robot.joints]
+    with atomic_directory(out) as tmp:
+        write_timeseries(tmp / "timeseries.csv", result.trajectory)
+        write_json(tmp / "run.json", run_record(result))
+        plots.time_histories(
+            result.trajectory, joint_names, f"{sc.name}: {sc.resolved['description']}", tmp / "figure.png"
+        )
+        heel = getattr(result.setup.support, "heel_in_foot", None)
+        plots.snapshots(
+            result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png", heel_in_foot=heel() if heel else None
+        )
