@@ -68,3 +68,14 @@ def test_reproduce_prints_the_table_shown_in_the_readme(tmp_path, capsys):
     printed = capsys.readouterr().out
     table = printed[printed.index("scenario          holds") :].replace(str(tmp_path / "paper"), "paper").strip()
     assert table in README
+
+
+def test_layout_section_covers_every_module():
+    layout = README.split("## Layout", 1)[1]
+    named = set(re.findall(r"([\w-]+\.py|[\w-]+/)`?", layout))
+    package = ROOT / "src" / "uneven"
+    for path in sorted(package.iterdir()):
+        if path.name.startswith("__") or path.suffix not in (".py", ""):
+            continue
+        label = path.name if path.suffix == ".py" else f"{path.name}/"
+        assert label in named or f"{path.name}/*.toml" in layout, f"{label} is not in the README's layout section"
