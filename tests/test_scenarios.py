@@ -152,3 +152,5 @@ def test_same_inputs_give_identical_outputs(tmp_path):
     assert main([*args, "--out", str(a)]) == 0
     assert main([*args, "--out", str(b)]) == 0
     assert (a / "timeseries.csv").read_bytes() == (b / "timeseries.csv").read_bytes()
+    info_a, info_b = (json.loads((d / "run.json").read_text()) for d in (a, b))
+    assert [k for k in info_a if info_a[k] != info_b[k]] == ["wall_time_s"]
