@@ -98,3 +98,46 @@ def test_printed_sign_makes_the_com_diverge():
     stop = int(np.argmax(x_paper > 0.1))
     assert stop - start > 50
     assert np.all(np.diff(x_paper[start:stop]) > 0)
+
+
+def test_landed_target_applies_only_once_the_foot_is_locked(setting, rng):
+    """x_gd_landed (not in the paper) replaces x_gd in eq. 19 in the flat mode only."""
+    import dataclasses
+
+    model, _, modes = setting
+    base = gains()
+    landed = dataclasses.replace(base, x_gd_landed=-0.01)
+    for mode_name, expected_target in (("toe", base.x_gd), ("flat", -0.01)):
+        inp = sample(model, modes[mode_name], rng)
+        out = ComKneeController(landed, model.n_joints).compute(inp)
+        xdd_gref = 60.0 * (expected_target - inp.com_x) - 20.0 * inp.com_xdot
+        assert out.base_ref[0] == pytest.approx(xdd_gref, rel=1e-14)
+
+
+def test_vanishing_h_gl_raises_singular_coupling(setting, rng):
+    """|h_gl| / |h_fl1| <= 1 always, so rank_tol = 2 must trip the check; 1e-6 must not at a normal posture."""
+    import dataclasses
+
+    from uneven.errors import SingularCouplingError
+
+    model, _, modes = setting
+    inp = sample(model, modes["toe"], rng)
+    assert np.all(np.isfinite(ComKneeController(gains(), model.n_joints).compute(inp).tau))
+    with pytest.raises(SingularCouplingError) as info:
+        ComKneeController(dataclasses.replace(gains(), rank_tol=2.0), model.n_joints).compute(inp)
+    assert info.value.where == "h_gl = H_fl[0, CoM joints]"
+    assert "|h_gl| =" in info.value.detail
+
+
+def test_landed_target_scenario_settles_on_the_new_target():
+    import uneven
+
+    result = uneven.run("jointed-toe", overrides=["controller.x_gd_landed=-0.01"])
+    tr = result.trajectory
+    assert len(tr.events) == 1
+    assert abs(tr.com_x[-1] - (-0.01)) < 1e-4
+    assert result.summary["recovered"]
+    assert abs(result.summary["final"]["x_g_error"]) < 1e-4
+    # before the landing the target was still x_gd = 0: the early motion equals the default run's
+    default = uneven.run("jointed-toe", overrides=["duration=0.5"])
+    assert np.abs(tr.com_x[: len(default.trajectory.t)] - default.trajectory.com_x).max() == 0.0

@@ -104,3 +104,21 @@ def test_export_mjcf_loads_in_mujoco(tmp_path, name: str, real: bool) -> None:
     m = mujoco.MjModel.from_xml_string(path.read_text())
     robot = load_scenario(name).robot
     assert m.nu == 0 and m.nv == robot.n_joints + (2 if not real else 3 + (name == "rotating-surface"))
+
+
+@pytest.mark.slow
+def test_step_edge_heel_stays_down_only_with_the_landed_com_target() -> None:
+    """The negative result, and its measured fix.
+
+    With the paper's target (CoM over the toe) the real heel carries no load and
+    is off the ground for most of the time after landing; moving the CoM target
+    1 cm behind the toe once the foot is locked keeps it down most of the time.
+    """
+    from uneven.validate import validate
+
+    paper = validate("jointed-toe")["real_contact"].metrics
+    landed = validate("jointed-toe", ["controller.x_gd_landed=-0.01"])["real_contact"].metrics
+    assert not paper["fell"] and not landed["fell"]
+    assert paper["heel_stayed_down"] is False and paper["heel_lift_after_landing"] > 2.0
+    assert landed["heel_lift_after_landing"] < 0.3
+    assert abs(landed["final_foot_angle_error"]) < abs(paper["final_foot_angle_error"]) / 5

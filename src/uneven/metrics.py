@@ -33,7 +33,10 @@ RECOVERED_PHI = math.radians(0.1)
 STEADY_WINDOW = 0.5
 
 DEFINITIONS = {
-    "error": "value minus target: x_g - x_gd [m], phi - phi_d [rad], knee - knee target [rad]",
+    "error": (
+        "value minus target: x_g - x_gd [m] (x_gd_landed where the foot is locked, if set), "
+        "phi - phi_d [rad], knee - knee target [rad]"
+    ),
     "settling_time": (
         f"first time after which |error| stays within max({SETTLE_FRACTION} * peak |error|, {SETTLE_FLOOR}) [s]"
     ),
@@ -61,12 +64,24 @@ def settling_time(t: np.ndarray, error: np.ndarray) -> float | None:
 
 
 def targets(controller: dict[str, Any], joint_names: list[str]) -> dict[str, Any]:
-    """Targets a controller tracks: ``x_gd`` [m], ``phi_d`` [rad] or None, knee (index, [rad]) or None."""
+    """Targets a controller tracks.
+
+    Returns:
+        ``x_gd`` [m], ``x_gd_landed`` [m] or None, ``phi_d`` [rad] or None,
+        ``knee`` as (joint index, target [rad]) or None.
+    """
     phi_d = math.radians(controller["phi_d_deg"]) if "phi_d_deg" in controller else None
     knee = None
     if "knee" in controller:
         knee = (joint_names.index(controller["knee"]), math.radians(controller["th2_d_deg"]))
-    return {"x_gd": controller["x_gd"], "phi_d": phi_d, "knee": knee}
+    return {"x_gd": controller["x_gd"], "x_gd_landed": controller.get("x_gd_landed"), "phi_d": phi_d, "knee": knee}
+
+
+def com_target(traj: Trajectory, tg: dict[str, Any]) -> np.ndarray | float:
+    """The CoM target of every row [m]: ``x_gd``, or ``x_gd_landed`` where the foot is locked."""
+    if tg.get("x_gd_landed") is None:
+        return tg["x_gd"]
+    return np.where(traj.foot_locked, tg["x_gd_landed"], tg["x_gd"])
 
 
 def summarize(
@@ -75,7 +90,7 @@ def summarize(
     """The summary written to ``run.json`` and to a sweep's table (JSON-able)."""
     tg = targets(controller, joint_names)
     t = traj.t
-    ex = traj.com_x - tg["x_gd"]
+    ex = traj.com_x - com_target(traj, tg)
     out: dict[str, Any] = {
         "completed": traj.complete,
         "failure": traj.failure,

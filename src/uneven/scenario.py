@@ -139,6 +139,9 @@ CONTROLLERS: dict[str, dict[str, Field]] = {
         ),
         "x_gd": Field("CoM target x_gd [m]", default=0.0),
         "th2_d_deg": Field("knee target [deg]", default=0.0),
+        "x_gd_landed": Field(
+            "CoM target once the heel is down and the foot locked [m] (not in the paper; default: x_gd)", default=None
+        ),
         "knee": Field("name of the knee joint", "text", default="knee"),
         "sign": Field(
             "eq. 18 as corrected in NOTES.md, or as printed",
@@ -512,6 +515,7 @@ def make_controller(resolved: dict[str, Any], robot: Robot) -> Controller:
         knee=knee,
         sign=c["sign"],
         rank_tol=c["rank_tol"],
+        x_gd_landed=c["x_gd_landed"],
     )
     return ComKneeController(gains_b, robot.n_joints)
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uneven.controllers.base import ControlInput, Controller
-from uneven.dynamics import NB, PlanarModel
+from uneven.dynamics import NB, PHI, PlanarModel
 from uneven.errors import DivergenceError, LimitViolationError, SimulationError
 from uneven.integrate import EventRecord
 from uneven.plants.base import Plant, PlantState
@@ -36,6 +36,7 @@ class Trajectory:
         com_x: CoM horizontal position ``x_g`` [m] (N + 1).
         com_xdot: CoM horizontal velocity [m/s] (N + 1).
         mode: contact mode name of each row.
+        foot_locked: whether the foot angle ``phi`` is locked in each row's mode.
         events: events in time order.
         coordinate_names: names of the entries of ``q``.
         period: control period [s].
@@ -49,6 +50,7 @@ class Trajectory:
     com_x: np.ndarray
     com_xdot: np.ndarray
     mode: list[str]
+    foot_locked: np.ndarray
     events: list[EventRecord]
     coordinate_names: list[str]
     period: float
@@ -148,7 +150,7 @@ def simulate(
     n_periods = int(round(duration / period))
     n = model.n_joints
     names = model.coordinate_names
-    rows_q, rows_v, rows_tau, rows_cmd, rows_x, rows_xd, rows_mode = [], [], [], [], [], [], []
+    rows_q, rows_v, rows_tau, rows_cmd, rows_x, rows_xd, rows_mode, rows_locked = [], [], [], [], [], [], [], []
     events: list[EventRecord] = []
     state = PlantState(np.array(q0, dtype=float), np.array(v0, dtype=float), mode0)
 
@@ -163,6 +165,7 @@ def simulate(
             com_x=np.array(rows_x[:k]),
             com_xdot=np.array(rows_xd[:k]),
             mode=rows_mode[:k],
+            foot_locked=np.array(rows_locked[:k], dtype=bool),
             events=events,
             coordinate_names=names,
             period=period,
@@ -180,6 +183,7 @@ def simulate(
             rows_x.append(com[0])
             rows_xd.append(vcom[0])
             rows_mode.append(state.mode.name)
+            rows_locked.append(PHI in state.mode.locked)
             limits.check_angles(t, q[NB:], names[NB:])
             terms = model.terms(q, v)
             out = controller.compute(ControlInput(t, q, v, state.mode, terms, float(com[0]), float(vcom[0])))

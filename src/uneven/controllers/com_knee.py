@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uneven.controllers.base import ControlInput, ControlOutput, checked_pinv, underactuated_torque
-from uneven.dynamics import NB
+from uneven.controllers.base import ControlInput, ControlOutput, underactuated_torque
+from uneven.dynamics import NB, PHI
+from uneven.errors import SingularCouplingError
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,10 @@ class ComKneeGains:
         sign: ``"corrected"`` (NOTES.md) or ``"paper"`` (printed eq. 18).
         rank_tol: ``h_gl`` counts as singular when its norm is below this
             fraction of the norm of the first row of ``H_fl`` [-].
+        x_gd_landed: CoM target once the foot is locked (heel down) [m];
+            ``None``: ``x_gd`` throughout. Not in the paper: with ``x_gd = 0``
+            the CoM sits over the toe, the edge of the support, so a real heel
+            carries no load (see ``uneven validate jointed-toe``).
     """
 
     kpx: float
@@ -52,6 +57,7 @@ class ComKneeGains:
     knee: int = 1
     sign: str = "corrected"
     rank_tol: float = 1e-6
+    x_gd_landed: float | None = None
 
 
 class ComKneeController:
@@ -70,10 +76,19 @@ class ComKneeController:
         theta, thdot = inp.q[NB:], inp.v[NB:]
         k = g.knee
         thdd2 = g.kpth2 * (g.th2_d - theta[k]) - g.kdth2 * thdot[k]
-        xdd_gref = g.kpx * (g.x_gd - inp.com_x) - g.kdx * inp.com_xdot
+        landed = g.x_gd_landed is not None and PHI in inp.mode.locked
+        x_target = g.x_gd_landed if landed else g.x_gd
+        xdd_gref = g.kpx * (x_target - inp.com_x) - g.kdx * inp.com_xdot
         row = T.H_fl[0]
-        h_gl = row[self.others][None, :]
-        h_gl_pinv = checked_pinv(h_gl, g.rank_tol, inp.t, "h_gl = H_fl[0, CoM joints]")[:, 0]
+        h_gl = row[self.others]
+        if not np.linalg.norm(h_gl) >= g.rank_tol * np.linalg.norm(row):
+            raise SingularCouplingError(
+                inp.t,
+                "coupling inertia",
+                "h_gl = H_fl[0, CoM joints]",
+                f"|h_gl| = {np.linalg.norm(h_gl):.3e} < rank_tol {g.rank_tol:g} x |h_fl1| = {np.linalg.norm(row):.3e}",
+            )
+        h_gl_pinv = h_gl / (h_gl @ h_gl)  # pseudo-inverse of a non-zero row
         if g.sign == "corrected":
             target = T.H_f[0, 0] * xdd_gref - row[k] * thdd2 - T.c_f[0] - T.g_f[0]
         else:  # as printed in the paper
