@@ -24,8 +24,10 @@ REL = 1e-9
 #: condition number of M above which an unconstrained forward-dynamics comparison is meaningless at REL
 MAX_COND = 1e6
 ROBOTS = [(name, massless) for name in ("tamegaya-table1", "tamegaya-table2") for massless in (True, False)]
-SUPPORTS = {"rotating-surface": {"type": "rotating-surface"},
-            "jointed-toe": {"type": "jointed-toe", "phi_flat_deg": 120.0, "heel_length": 0.1}}
+SUPPORTS = {
+    "rotating-surface": {"type": "rotating-surface"},
+    "jointed-toe": {"type": "jointed-toe", "phi_flat_deg": 120.0, "heel_length": 0.1},
+}
 
 
 def rel_err(a: np.ndarray, b: np.ndarray) -> float:
@@ -138,12 +140,16 @@ def test_cli_plant_option_gives_the_same_outputs(tmp_path) -> None:
     assert main([*args, "--out", str(tmp_path / "pin")]) == 0
     assert main([*args, "--plant", "mujoco", "--out", str(tmp_path / "mj")]) == 0
     names = sorted(p.name for p in (tmp_path / "pin").iterdir())
-    assert names == sorted(p.name for p in (tmp_path / "mj").iterdir()) == [
-        "figure.png",
-        "run.json",
-        "snapshots.png",
-        "timeseries.csv",
-    ]
+    assert (
+        names
+        == sorted(p.name for p in (tmp_path / "mj").iterdir())
+        == [
+            "figure.png",
+            "run.json",
+            "snapshots.png",
+            "timeseries.csv",
+        ]
+    )
     rows = {}
     for plant in ("pin", "mj"):
         with open(tmp_path / plant / "timeseries.csv", newline="") as f:

@@ -57,12 +57,21 @@ def test_slip_is_measured_and_reported() -> None:
 @pytest.mark.parametrize(
     ("overrides", "key", "message"),
     [
-        (["contact.model=real"], "contact.model",
-         "value 'real' is invalid: 'ideal' with plant 'pinocchio' (real contact needs plant = 'mujoco')"),
-        (["contact.timestep=0.0003"], "contact.timestep",
-         "value 0.0003 is invalid: a whole fraction of control_period (0.002 s)"),
-        (["contact.solref_timeconst=0.0001"], "contact.solref_timeconst",
-         "value 0.0001 is invalid: >= 2 x contact.timestep (0.0004 s), or MuJoCo's contact is unstable"),
+        (
+            ["contact.model=real"],
+            "contact.model",
+            "value 'real' is invalid: 'ideal' with plant 'pinocchio' (real contact needs plant = 'mujoco')",
+        ),
+        (
+            ["contact.timestep=0.0003"],
+            "contact.timestep",
+            "value 0.0003 is invalid: a whole fraction of control_period (0.002 s)",
+        ),
+        (
+            ["contact.solref_timeconst=0.0001"],
+            "contact.solref_timeconst",
+            "value 0.0001 is invalid: >= 2 x contact.timestep (0.0004 s), or MuJoCo's contact is unstable",
+        ),
         (["contact.friction=-1"], "contact.friction", "value -1 is invalid: a finite number > 0"),
     ],
 )
@@ -80,8 +89,18 @@ def test_validate_command_writes_json_and_figure(tmp_path, capsys) -> None:
     assert (out / "validation.png").stat().st_size > 10_000
     for version in ("ideal", "real_contact"):
         m = data["versions"][version]
-        for key in ("final_x_g_error", "final_foot_angle_error", "settling_time", "peak_abs_torque", "slipped",
-                    "slip", "lifted", "lift_time", "landing_time", "fell"):
+        for key in (
+            "final_x_g_error",
+            "final_foot_angle_error",
+            "settling_time",
+            "peak_abs_torque",
+            "slipped",
+            "slip",
+            "lifted",
+            "lift_time",
+            "landing_time",
+            "fell",
+        ):
             assert key in m, (version, key)
     assert data["versions"]["real_contact"]["plant"] == "mujoco-contact"
     printed = capsys.readouterr().out

@@ -99,7 +99,7 @@ def _links(robot: Robot, indent: int, first_joints: list[str] | None = None) -> 
     for i, (link, joint) in enumerate(zip(links[1:], robot.joints, strict=True)):
         p = pad + "  " * i
         pos = links[i].length
-        lines.append(f"{p}<body name={quoteattr(link.name)} pos=\"{_f(pos)} 0 0\">")
+        lines.append(f'{p}<body name={quoteattr(link.name)} pos="{_f(pos)} 0 0">')
         if i == 0 and first_joints:
             lines += [p + "  " + j for j in first_joints]
         lines.append(f'{p}  <joint name={quoteattr(joint.name)} type="hinge" axis="{HINGE_AXIS}"/>')
@@ -210,8 +210,10 @@ def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str,
         ]
         # the sole is normal to the foot vector, centred on the contact
         pos, axes = _sole_frame(math.pi / 2, c["sole_length"], t, -0.5 * c["sole_length"])
-        foot_geoms.append(f'<geom name="{SOLE}" type="box" pos="{pos}" xyaxes="{axes}" '
-                          f'size="{_vec(0.5 * c["sole_length"], 0.5 * width, 0.5 * t)}" {pair}/>')
+        foot_geoms.append(
+            f'<geom name="{SOLE}" type="box" pos="{pos}" xyaxes="{axes}" '
+            f'size="{_vec(0.5 * c["sole_length"], 0.5 * width, 0.5 * t)}" {pair}/>'
+        )
     elif support["type"] == "jointed-toe":
         phi_flat = math.radians(support["phi_flat_deg"])
         heel_length, h, e = support["heel_length"], c["step_height"], c["toe_to_edge"]
@@ -222,14 +224,18 @@ def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str,
             f'size="{_vec(0.15, width, 0.5 * STEP_DEPTH)}" {pair} rgba="0.6 0.4 0.2 1"/>',
         ]
         pos, axes = _sole_frame(sole_angle, heel_length, t, 0.0)
-        foot_geoms.append(f'<geom name="{SOLE}" type="box" pos="{pos}" xyaxes="{axes}" '
-                          f'size="{_vec(0.5 * heel_length, 0.5 * width, 0.5 * t)}" {pair}/>')
+        foot_geoms.append(
+            f'<geom name="{SOLE}" type="box" pos="{pos}" xyaxes="{axes}" '
+            f'size="{_vec(0.5 * heel_length, 0.5 * width, 0.5 * t)}" {pair}/>'
+        )
         if h > 0.0:
             # heel block below the sole line, as tall as the step: the heel lands at phi_flat
             block = c["heel_block_length"]
             pos, axes = _sole_frame(sole_angle, block, -h, heel_length - block)
-            foot_geoms.append(f'<geom name="{HEEL}" type="box" pos="{pos}" xyaxes="{axes}" '
-                              f'size="{_vec(0.5 * block, 0.5 * width, 0.5 * h)}" {pair}/>')
+            foot_geoms.append(
+                f'<geom name="{HEEL}" type="box" pos="{pos}" xyaxes="{axes}" '
+                f'size="{_vec(0.5 * block, 0.5 * width, 0.5 * h)}" {pair}/>'
+            )
     else:
         raise ValueError(f"no real-contact scene for support type {support['type']!r}")
     lines = _header(robot.name + "-contact", timestep, c["integrator"], contact=True)

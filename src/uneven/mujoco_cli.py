@@ -87,8 +87,12 @@ def register(sub: Any) -> None:
     )
     p.add_argument("scenario", help="rotating-surface, jointed-toe, or a scenario file with one of those supports")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override a scenario key for both versions, e.g. --set contact.friction=0.3")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a scenario key for both versions, e.g. --set contact.friction=0.3",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_validate)
 

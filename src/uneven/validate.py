@@ -203,6 +203,7 @@ def verdict_lines(versions: dict[str, Version]) -> list[str]:
     else:
         lines.append("real contact: the sole never lost contact with its support")
     if ideal["landing_time"] is not None or m["landing_time"] is not None:
+
         def fmt(x: float | None) -> str:
             return "never" if x is None else f"{x:.4f} s"
 
@@ -241,9 +242,11 @@ def report(versions: dict[str, Version]) -> dict[str, Any]:
             "heel_stayed_down": f"heel_lift_after_landing <= {HEEL_LIFT_LIMIT} s",
             "landing_time": "heel strike: located event (ideal), first mj_step with heel contact (real) [s]",
             "final_foot_angle_error": "phi - phi_d (rotating surface), phi - phi_flat (jointed toe) at the end [rad]",
-            "fell": (f"run stopped, or final |x_g - x_gd| > {FALL_COM_ERROR} m, or CoM dropped > {FALL_COM_DROP} m, "
-                     f"or |foot angle error| > {math.degrees(FALL_FOOT_ANGLE):g} deg, "
-                     "or sole off its support at the end"),
+            "fell": (
+                f"run stopped, or final |x_g - x_gd| > {FALL_COM_ERROR} m, or CoM dropped > {FALL_COM_DROP} m, "
+                f"or |foot angle error| > {math.degrees(FALL_FOOT_ANGLE):g} deg, "
+                "or sole off its support at the end"
+            ),
         },
     }
 

@@ -172,7 +172,13 @@ class MujocoPlant:
             return self.accelerations(q, v, generalized, mode.locked)
 
         q, v, mode, events = integrate_period(
-            accel, state.q, state.v, self._plant_mode(state.mode), t0, duration, self.substeps,
+            accel,
+            state.q,
+            state.v,
+            self._plant_mode(state.mode),
+            t0,
+            duration,
+            self.substeps,
             self.model.coordinate_names,
         )
         return PlantState(q, v, mode), events
@@ -332,7 +338,9 @@ class MujocoContactPlant:
             if any(d.warning[w].number > 0 for w in bad) or not np.all(np.isfinite(d.qpos)):
                 # MuJoCo has reset its data (autoreset): the time is ours, not d.time
                 raise DivergenceError(
-                    t0 + (k + 1) * self.timestep, "state", "mujoco",
+                    t0 + (k + 1) * self.timestep,
+                    "state",
+                    "mujoco",
                     "MuJoCo's state or accelerations became NaN, infinite or huge "
                     "(its 'simulation is unstable' warning)",
                 )
@@ -343,8 +351,14 @@ class MujocoContactPlant:
                 q_after, v_after = self.state()
                 events.append(
                     EventRecord(
-                        time=float(d.time), name="heel_strike", mode_before=self._mode.name, mode_after=flat.name,
-                        q_before=q_before, v_before=v_before, q_after=q_after, v_after=v_after,
+                        time=float(d.time),
+                        name="heel_strike",
+                        mode_before=self._mode.name,
+                        mode_after=flat.name,
+                        q_before=q_before,
+                        v_before=v_before,
+                        q_after=q_after,
+                        v_after=v_after,
                         info={"detected_by": "contact", "timestep": self.timestep},
                     )
                 )
