@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from uneven.errors import InputError, PostureError, SimulationError, UnevenError, UnknownNameError
+from uneven.errors import SimulationError, UnevenError
 
 UNITS_HELP = """\
 units: SI throughout (m, s, kg, N m, rad) in files written and in the Python API;
@@ -225,23 +225,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)
 
-    for register in _extensions():
-        register(sub)
+    # subcommands defined next to their code: MuJoCo export/validation, sweeps
+    from uneven import mujoco_cli
+    from uneven.sweep import cli as sweep_cli
+
+    mujoco_cli.register(sub)
+    sweep_cli.register(sub)
     return parser
-
-
-def _extensions() -> list[Callable[[Any], None]]:
-    """Subcommands defined next to their code (MuJoCo export/validation, sweeps)."""
-    import importlib
-
-    found = []
-    for module in ("uneven.mujoco_cli", "uneven.sweep.cli"):
-        try:
-            found.append(importlib.import_module(module).register)
-        except ModuleNotFoundError as exc:
-            if exc.name is None or not module.startswith(exc.name):
-                raise
-    return found
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -259,10 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("  no output was written", file=sys.stderr)
         return 1
-    except (InputError, UnknownNameError, PostureError) as exc:
-        print(f"uneven: error: {exc}", file=sys.stderr)
-        return 2
-    except UnevenError as exc:
+    except UnevenError as exc:  # bad input: file, key, value, name, posture
         print(f"uneven: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`

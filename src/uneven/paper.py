@@ -41,6 +41,14 @@ def _last(result: RunResult, seconds: float = 0.5) -> np.ndarray:
     return t >= t[-1] - seconds - 1e-12
 
 
+def _final_abs_x_g(result: RunResult) -> float:
+    return abs(float(result.trajectory.com_x[-1]))
+
+
+def _final_joint_speed(result: RunResult) -> float:
+    return float(np.abs(result.trajectory.theta_dot[-1]).max())
+
+
 def _torque_change(result: RunResult) -> float:
     return float(np.ptp(result.trajectory.tau[_last(result)], axis=0).max())
 
@@ -57,7 +65,7 @@ CLAIMS = [
     Claim(
         "rotating-surface",
         "x_g converges to 0: |x_g(3 s)| < 1e-5 m",
-        lambda r: abs(r.trajectory.com_x[-1]),
+        _final_abs_x_g,
         lambda x: x < 1e-5,
         "m",
     ),
@@ -71,7 +79,7 @@ CLAIMS = [
     Claim(
         "rotating-surface",
         "self-motion suppressed: max |dtheta(3 s)| < 1e-2 rad/s",
-        lambda r: float(np.abs(r.trajectory.theta_dot[-1]).max()),
+        _final_joint_speed,
         lambda x: x < 1e-2,
         "rad/s",
     ),
@@ -103,7 +111,7 @@ CLAIMS = [
     Claim(
         "jointed-toe",
         "x_g returns to 0: |x_g(3 s)| < 1e-4 m",
-        lambda r: abs(r.trajectory.com_x[-1]),
+        _final_abs_x_g,
         lambda x: x < 1e-4,
         "m",
     ),
@@ -117,7 +125,7 @@ CLAIMS = [
     Claim(
         "jointed-toe",
         "joint velocities go to 0: max |dtheta(3 s)| < 1e-2 rad/s",
-        lambda r: float(np.abs(r.trajectory.theta_dot[-1]).max()),
+        _final_joint_speed,
         lambda x: x < 1e-2,
         "rad/s",
     ),
