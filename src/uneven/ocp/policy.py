@@ -1,0 +1,107 @@
+r"""A box-FDDP solution as an ``uneven`` controller, so uneven's own simulator verifies it.
+
+At the sample ``t_k = k dt`` the controller measures ``x`` and returns the
+joint rows of
+
+.. math::
+
+    u_k = \bar u_k - K_k (x - \bar x_k)
+
+(feed-forward torque plus the solver's time-varying feedback gains), which the
+simulator holds over the period like any controller's torque and saturates
+at the torque limits. After the last knot the policy is the stationary LQR
+of the running cost at the last knot's configuration at rest, about the
+torque that holds the joints there (the discrete algebraic Riccati equation
+of the mode's Crocoddyl linearisation, joint torques only),
+so that a run longer than the horizon keeps the robot where the solution
+left it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from uneven.controllers.base import ControlInput, ControlOutput, underactuated_torque
+from uneven.errors import SimulationError
+from uneven.ocp.chain import ModeChain
+from uneven.ocp.solve import Solution
+
+
+class ModeMismatchError(SimulationError):
+    """The policy was planned for another contact mode than the one the robot is in."""
+
+    reason = "error"
+
+
+def stationary_gain(chain: ModeChain, running_model: Any, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Infinite-horizon LQR gain on the joint torques at ``(x, tau)`` ((n, nx)), from the model's derivatives."""
+    data = running_model.createData()
+    u = chain.control(tau)
+    running_model.calc(data, x, u)
+    running_model.calcDiff(data, x, u)
+    A = np.array(data.Fx)
+    B = np.array(data.Fu)[:, chain.joints]
+    Q = np.array(data.Lxx)
+    R = np.array(data.Luu)[np.ix_(chain.joints, chain.joints)]
+    S = np.array(data.Lxu)[:, chain.joints]
+    Q = 0.5 * (Q + Q.T) + 1e-12 * np.eye(len(x))
+    P = scipy.linalg.solve_discrete_are(A, B, Q, R, s=S)
+    return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A + S.T)
+
+
+class PolicyController:
+    """Feed-forward plus feedback from a solution, then the stationary LQR.
+
+    Args:
+        solution: the box-FDDP solution (its knots spaced by the control period).
+        running_model: the running action model of the problem (for the stationary LQR).
+        replan: called with the sample when the robot is in another mode than the solution's;
+            returns the controller to use from then on. ``None``: that is an error.
+    """
+
+    name = "ocp-policy"
+
+    def __init__(
+        self,
+        solution: Solution,
+        running_model: Any,
+        replan: Callable[[ControlInput], PolicyController] | None = None,
+    ) -> None:
+        self.solution = solution
+        self.chain = solution.chain
+        self.replan = replan
+        self.t0 = 0.0
+        q_end, _ = self.chain.from_x(solution.xs[-1])
+        v_rest = np.zeros_like(q_end)
+        terms = self.chain.model.terms(q_end, v_rest)
+        self.x_end = self.chain.to_x(q_end, v_rest)
+        self.tau_end = underactuated_torque(terms, self.chain.mode, np.zeros(len(self.chain.joints)))
+        x_end = self.x_end
+        self.K_end = stationary_gain(self.chain, running_model, x_end, self.tau_end)
+        self._next: PolicyController | None = None
+
+    def compute(self, inp: ControlInput) -> ControlOutput:
+        """Joint torques [N m] of the policy at this sample."""
+        if self._next is not None:
+            return self._next.compute(inp)
+        if inp.mode.locked != self.chain.mode.locked:
+            if self.replan is None:
+                raise ModeMismatchError(
+                    inp.t, "contact mode", inp.mode.name, f"the policy was planned for mode {self.chain.mode.name!r}"
+                )
+            self._next = self.replan(inp)
+            return self._next.compute(inp)
+        sol = self.solution
+        x = self.chain.to_x(inp.q, inp.v)
+        k = int(round((inp.t - self.t0) / sol.dt))
+        if k < len(sol.us):
+            u = sol.us[k] - sol.K[k] @ (x - sol.xs[k])
+            tau = self.chain.joint_torque(u)
+        else:
+            tau = self.tau_end - self.K_end @ (x - self.x_end)
+        n = len(self.chain.joints)
+        return ControlOutput(tau=tau, thdd_ref=np.full(n, np.nan), base_ref=np.full(2, np.nan))

@@ -1,0 +1,169 @@
+r"""The balance problem as a Crocoddyl shooting problem at the control period.
+
+Dynamics: :class:`crocoddyl.DifferentialActionModelFreeFwdDynamics` (Pinocchio's
+ABA on the mode's model, :mod:`uneven.ocp.chain`) integrated over one control
+period by :class:`crocoddyl.IntegratedActionModelRK` (RK4) with the
+zero-order-hold control parametrisation: the control of knot ``k`` is held
+over ``[t_k, t_k + dt)``, as ``uneven``'s simulator holds a controller's torque.
+
+Cost (running terms are integrated over time, Crocoddyl multiplies them by
+``dt``; the terminal terms are multiplied by ``terminal``):
+
+.. math::
+
+    \ell = w_x (x_g - x_{gd})^2 + w_\phi (\phi - \phi_d)^2
+         + w_\theta \lVert\theta - \theta_{ref}\rVert^2 + w_v \lVert v \rVert^2
+         + w_\tau \lVert\tau\rVert^2 + w_{lim}\, b(\theta)
+
+``b`` is Crocoddyl's quadratic barrier, zero inside each joint's range (shrunk
+by :attr:`Weights.range_margin`) and quadratic outside. Torque limits are the
+control bounds of box-FDDP (the passive channel bounded to 0). Balance is
+``x_g = x_gd`` (the CoM over the contact), ``phi = phi_d`` (where the foot is
+passive and the scenario has a foot target) and ``v = 0`` (joints at rest);
+``theta_ref`` only regularises which of the balanced postures is reached.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from uneven.dynamics import PHI
+from uneven.ocp import require_crocoddyl
+from uneven.ocp.chain import ModeChain
+
+#: a bound that Crocoddyl's barrier treats as absent [rad]
+_FAR = 1e6
+
+
+@dataclass(frozen=True)
+class Goal:
+    """What balance means for the problem.
+
+    Attributes:
+        x_gd: CoM horizontal target [m].
+        phi_d: foot-angle target [rad]; ``None``: the foot angle is free.
+        theta_ref: joint posture the regularisation pulls towards [rad] (n).
+    """
+
+    x_gd: float
+    phi_d: float | None
+    theta_ref: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Cost weights; running weights are per second of the horizon.
+
+    Attributes:
+        com: CoM error weight [1/(m^2 s)].
+        foot: foot-angle error weight [1/(rad^2 s)].
+        posture: joint posture weight [1/(rad^2 s)].
+        velocity: velocity weight (foot and joints) [s/rad^2].
+        torque: torque weight [1/(N^2 m^2 s)].
+        limits: joint-range barrier weight [1/(rad^2 s)].
+        terminal: multiplier of the CoM, foot, posture and velocity weights at the last knot [s].
+        range_margin: the barrier acts this far inside each joint range [rad].
+    """
+
+    com: float = 1e4
+    foot: float = 3e3
+    posture: float = 1.0
+    velocity: float = 1.0
+    torque: float = 1e-3
+    limits: float = 1e5
+    terminal: float = 100.0
+    range_margin: float = field(default=math.radians(0.5))
+
+    def as_dict(self) -> dict[str, float]:
+        """JSON form for ``bound.json``."""
+        return {k: float(getattr(self, k)) for k in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Torque limits and joint ranges the problem respects.
+
+    Attributes:
+        torque: per-joint symmetric torque limit [N m]; ``None``: unlimited.
+        lower: per-joint lower angle [rad]; ``None``: none.
+        upper: per-joint upper angle [rad]; ``None``: none.
+    """
+
+    torque: tuple[float | None, ...]
+    lower: tuple[float | None, ...]
+    upper: tuple[float | None, ...]
+
+
+def _state_weights(chain: ModeChain, goal: Goal, w: Weights, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reference state and per-entry weights of the state cost."""
+    nq = chain.nq
+    xref = np.zeros(2 * nq)
+    weights = np.zeros(2 * nq)
+    for k, i in enumerate(chain.free):
+        if i == PHI:
+            if goal.phi_d is not None:
+                xref[k], weights[k] = goal.phi_d, w.foot * scale
+        elif i >= 2:
+            xref[k], weights[k] = goal.theta_ref[i - 2], w.posture * scale
+    weights[nq:] = w.velocity * scale
+    return xref, weights
+
+
+def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: bool) -> Any:
+    crocoddyl = require_crocoddyl()
+    state, nu = chain.state, chain.nu
+    scale = w.terminal if terminal else 1.0
+    costs = crocoddyl.CostModelSum(state, nu)
+    com = crocoddyl.ResidualModelCoMPosition(state, np.array([goal.x_gd, 0.0, 0.0]), nu)
+    act = crocoddyl.ActivationModelWeightedQuad(np.array([1.0, 0.0, 0.0]))
+    costs.addCost("com", crocoddyl.CostModelResidual(state, act, com), w.com * scale)
+    xref, weights = _state_weights(chain, goal, w, scale)
+    res = crocoddyl.ResidualModelState(state, xref, nu)
+    costs.addCost("state", crocoddyl.CostModelResidual(state, crocoddyl.ActivationModelWeightedQuad(weights), res), 1.0)
+    lb = np.full(2 * chain.nq, -_FAR)
+    ub = np.full(2 * chain.nq, _FAR)
+    for k, i in enumerate(chain.free):
+        if i >= 2:
+            lo, hi = limits.lower[i - 2], limits.upper[i - 2]
+            if lo is not None:
+                lb[k] = lo + w.range_margin
+            if hi is not None:
+                ub[k] = hi - w.range_margin
+    if np.any(lb > -_FAR) or np.any(ub < _FAR):
+        bounds = crocoddyl.ActivationBounds(lb, ub)
+        barrier = crocoddyl.ActivationModelQuadraticBarrier(bounds)
+        res = crocoddyl.ResidualModelState(state, np.zeros(2 * chain.nq), nu)
+        costs.addCost("joint_range", crocoddyl.CostModelResidual(state, barrier, res), w.limits)
+    if not terminal:
+        costs.addCost("torque", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)), w.torque)
+    return costs
+
+
+def action_models(chain: ModeChain, goal: Goal, weights: Weights, limits: Limits, dt: float) -> tuple[Any, Any]:
+    """Running and terminal integrated action models at time step ``dt`` [s], with the control bounds set."""
+    crocoddyl = require_crocoddyl()
+    lb, ub = chain.control_bounds(limits.torque)
+    models = []
+    for terminal in (False, True):
+        diff = crocoddyl.DifferentialActionModelFreeFwdDynamics(
+            chain.state, chain.actuation, _costs(chain, goal, weights, limits, terminal)
+        )
+        diff.u_lb, diff.u_ub = lb, ub
+        control = crocoddyl.ControlParametrizationModelPolyZero(chain.nu)
+        model = crocoddyl.IntegratedActionModelRK(diff, control, crocoddyl.RKType.four, 0.0 if terminal else dt)
+        model.u_lb, model.u_ub = lb, ub
+        models.append(model)
+    return models[0], models[1]
+
+
+def shooting_problem(
+    chain: ModeChain, x0: np.ndarray, goal: Goal, weights: Weights, limits: Limits, dt: float, knots: int
+) -> Any:
+    """The problem from ``x0`` over ``knots`` control periods of ``dt`` [s]."""
+    crocoddyl = require_crocoddyl()
+    running, terminal = action_models(chain, goal, weights, limits, dt)
+    return crocoddyl.ShootingProblem(np.asarray(x0, dtype=float), [running] * knots, terminal)
