@@ -94,15 +94,16 @@ def format_summary(result: Any, out: Path | None) -> str:
         f"{r['substeps']} RK4 substeps, {result.wall_time:.2f} s wall",
     ]
     fin = s["final"]
-    parts = [f"x_g - x_gd = {fin['x_g_error']:+.3e} m"]
+    parts = [f"x_g - x_gd = {fin['x_g_error']:+.3e} m"] if "x_g_error" in fin else []
     if "phi_error" in fin:
         parts.append(f"phi - phi_d = {math.degrees(fin['phi_error']):+.3e} deg")
     if "phi_change" in fin:
         parts.append(f"phi change = {math.degrees(fin['phi_change']):+.6f} deg")
     if "knee_error" in fin:
         parts.append(f"knee = {math.degrees(fin['knee_error']):+.3e} deg")
-    parts.append(f"max |dtheta| = {fin['max_abs_joint_velocity']:.2e} rad/s")
-    lines.append("final: " + ", ".join(parts))
+    if "max_abs_joint_velocity" in fin:
+        parts.append(f"max |dtheta| = {fin['max_abs_joint_velocity']:.2e} rad/s")
+    lines.append("final: " + (", ".join(parts) or "no sample"))
     settle = ", ".join(f"{k} {'never' if v is None else f'{v:.3f} s'}" for k, v in s["settling_time"].items())
     lines.append(f"settling time: {settle}")
     for event in traj.events:
@@ -112,13 +113,16 @@ def format_summary(result: Any, out: Path | None) -> str:
         lines.append(
             f"event: {event.name} at t = {event.time:.9f} s ({event.mode_before} -> {event.mode_after}){extra}"
         )
-    header = ("peak |tau| [N m]", "steady tau [N m]", "change last 0.5 s", "saturated [s]")
+    header = ("peak |tau| [N m]", "steady tau [N m]", f"change last {r['recovery']['window']:g} s", "saturated [s]")
     lines.append(f"{'joint':10s} {header[0]:>17s} {header[1]:>17s} {header[2]:>18s} {header[3]:>14s}")
-    for name, j in s["joints"].items():
+    for name, j in s.get("joints", {}).items():
         lines.append(
             f"{name:10s} {j['peak_abs_tau']:17.4f} {j['steady_torque']:17.4f} {j['torque_change_last']:18.2e} "
             f"{j['saturation_time']:14.3f}"
         )
+    if s.get("failure"):
+        f = s["failure"]
+        lines.append(f"stopped: {f['reason']} at t = {f['time']:.6f} s: {f['quantity']} at {f['where']}: {f['detail']}")
     lines.append(f"recovered: {'yes' if s['recovered'] else 'no'}")
     if out is not None:
         lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png")
@@ -138,11 +142,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     progress, close = progress_bar(scenario.name, args.quiet)
     try:
-        result = run(scenario, progress=progress)
+        result = run(scenario, progress=progress, raise_on_failure=False)
     finally:
         close()
-    outputs.write_run(result, out)
+    if result.error is not None and len(result.trajectory.t) == 0:
+        raise result.error  # stopped at the first sample: nothing to write
+    outputs.write_run(result, out)  # a run that stopped is written too: its rows up to the stop, and why
     print(format_summary(result, out))
+    if result.error is not None:
+        print(f"uneven: simulation stopped ({result.error.reason}): {result.error}", file=sys.stderr)
+        return 1
     return 0
 
 

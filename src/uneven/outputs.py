@@ -23,7 +23,7 @@ import numpy as np
 
 from uneven.errors import InputError
 from uneven.integrate import EventRecord
-from uneven.metrics import DEFINITIONS
+from uneven.metrics import definitions
 from uneven.simulate import Trajectory
 
 #: units of the robot table's fields in ``run.json``
@@ -168,7 +168,7 @@ def run_record(result: Any) -> dict[str, Any]:
         "joints": joint_names,
         "versions": versions(extra),
         "wall_time_s": result.wall_time,
-        "summary": {**result.summary, "definitions": DEFINITIONS},
+        "summary": {**result.summary, "definitions": definitions(sc.resolved["recovery"])},
         "events": [event_dict(e) for e in result.trajectory.events],
     }
 

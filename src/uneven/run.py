@@ -96,6 +96,7 @@ def run(
             scenario.control_period,
             setup.limits,
             progress,
+            setup.falls,
         )
     except SimulationError as exc:
         if raise_on_failure:
@@ -104,6 +105,10 @@ def run(
     wall = time.perf_counter() - start
     joint_names = [j.name for j in scenario.robot.joints]
     summary = summarize(
-        traj, scenario.resolved["controller"], joint_names, scenario.resolved["robot_options"]["torque_limits"]
+        traj,
+        scenario.resolved["controller"],
+        joint_names,
+        scenario.resolved["robot_options"]["torque_limits"],
+        scenario.resolved["recovery"],
     )
     return RunResult(scenario, setup, traj, summary, wall, error, plant)

@@ -23,6 +23,8 @@ from uneven.controllers import ComKneeController, ComKneeGains, InertialCoupling
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.errors import InputError, UnknownNameError
+from uneven.falls import FallCriteria, default_max_torque
+from uneven.metrics import RECOVERY_DEFAULTS
 from uneven.robot import Robot, builtin_robots, load_robot
 from uneven.simulate import JointLimits
 from uneven.supports import JointedToe, RotatingSurface
@@ -44,13 +46,14 @@ class Field:
     default: Any = REQUIRED
     low: float | None = None
     low_open: bool = False
+    high: float | None = None
     allow_inf: bool = False
     options: tuple[str, ...] = ()
     length: str = N_JOINTS
 
     def parse(self, source: cfg.Source, key: str, value: Any, n: int) -> Any:
         """Validate ``value``; return it in its resolved (JSON-able) form."""
-        bounds = {"low": self.low, "low_open": self.low_open, "allow_inf": self.allow_inf}
+        bounds = {"low": self.low, "low_open": self.low_open, "high": self.high, "allow_inf": self.allow_inf}
         if self.kind == "number":
             return cfg.number(source, key, value, **bounds)
         if self.kind == "integer":
@@ -191,6 +194,62 @@ CONTACT = {
     "heel_block_length": Field("step edge: length of the heel block along the sole [m]", default=0.02, **POSITIVE),
 }
 
+#: [failure]: physical failure criteria checked at every control sample (uneven.falls)
+FAILURE = {
+    "enabled": Field("check the failure criteria below at every control sample", "bool", default=True),
+    "phi_min_deg": Field(
+        "fell when the foot angle phi < this [deg] (0: the ankle at the contact's level); -inf: never",
+        default=0.0,
+        allow_inf=True,
+    ),
+    "phi_max_deg": Field("fell when the foot angle phi > this [deg]; inf: never", default=180.0, allow_inf=True),
+    "com_height_fraction": Field(
+        "fell when the CoM height above the contact < this x its initial height [-] (0: only below the contact)",
+        default=0.5,
+        low=0.0,
+        high=1.0,
+    ),
+    "max_joint_speed": Field(
+        "fell when some |joint velocity| > this [rad/s]; inf: never", default=50.0, allow_inf=True, **POSITIVE
+    ),
+    "max_torque": Field(
+        "fell when |torque| > this on a joint with no torque limit [N m]; inf: never "
+        "(default: 10 M g L, M the robot's mass, L its links' lengths summed, g = 9.81 m/s^2)",
+        default=None,
+        allow_inf=True,
+        **POSITIVE,
+    ),
+}
+#: [recovery]: what "recovered" requires of a completed run (uneven.metrics)
+RECOVERY = {
+    "x_g_tolerance": Field(
+        "final |x_g - x_gd| at most this [m]", default=RECOVERY_DEFAULTS["x_g_tolerance"], allow_inf=True, **NONNEG
+    ),
+    "phi_tolerance_deg": Field(
+        "final |phi - phi_d| at most this, if the controller has a foot-angle target [deg]",
+        default=RECOVERY_DEFAULTS["phi_tolerance_deg"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "joint_speed": Field(
+        "final max |joint velocity| at most this [rad/s]",
+        default=RECOVERY_DEFAULTS["joint_speed"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "torque_change": Field(
+        "max over joints of (max - min applied torque over the last window) at most this [N m]",
+        default=RECOVERY_DEFAULTS["torque_change"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "window": Field(
+        "the end of the run over which torque_change (and steady torques) are taken [s]",
+        default=RECOVERY_DEFAULTS["window"],
+        **POSITIVE,
+    ),
+}
+
 #: every section: (dotted prefix, fields); the per-type sections are listed by type
 SCHEMA: dict[str, dict[str, Field]] = {
     "": TOP,
@@ -199,6 +258,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
     **{f"controller (type = {k!r})": v for k, v in CONTROLLERS.items()},
     "initial": INITIAL,
     "contact": CONTACT,
+    "failure": FAILURE,
+    "recovery": RECOVERY,
 }
 
 
@@ -255,7 +316,7 @@ class Scenario:
 
 def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     """Validate a scenario table (already carrying any ``--set`` overrides)."""
-    sections = {"robot_options", "support", "controller", "initial", "contact"}
+    sections = {"robot_options", "support", "controller", "initial", "contact", "failure", "recovery"}
     cfg.check_keys(
         source,
         data,
@@ -303,6 +364,8 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
+    failure = _parse_failure(source, data.get("failure", {}), robot)
+    recovery = _parse_fields(source, data.get("recovery", {}), "recovery", RECOVERY, n)
     resolved = {
         **top,
         "robot_options": opts,
@@ -310,6 +373,8 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         "controller": controller,
         "initial": initial,
         "contact": contact,
+        "failure": failure,
+        "recovery": recovery,
     }
     label = source if isinstance(source, str) else source("")
     return Scenario(resolved=resolved, robot=robot, source=label)
@@ -336,6 +401,20 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _parse_failure(source: cfg.Source, table: Any, robot: Robot) -> dict[str, Any]:
+    failure = _parse_fields(source, table, "failure", FAILURE, robot.n_joints)
+    if not failure["phi_min_deg"] < failure["phi_max_deg"]:
+        raise cfg.fail(
+            source,
+            "failure.phi_max_deg",
+            failure["phi_max_deg"],
+            f"greater than failure.phi_min_deg ({failure['phi_min_deg']:g})",
+        )
+    if failure["max_torque"] is None:
+        failure["max_torque"] = default_max_torque(robot.total_mass, sum(link.length for link in robot.links))
+    return failure
 
 
 def _robot_path(ref: str, source: cfg.Source) -> str:
@@ -478,6 +557,7 @@ class Setup:
     v0: np.ndarray
     mode0: Mode
     limits: JointLimits
+    falls: FallCriteria | None = None
 
 
 def make_support(resolved: dict[str, Any]) -> Support:
@@ -546,4 +626,9 @@ def build(scenario: Scenario) -> Setup:
         v0=v0,
         mode0=support.initial_mode(model),
         limits=JointLimits.from_model(model),
+        falls=FallCriteria.from_resolved(
+            scenario.resolved["failure"],
+            [j.torque_limit for j in scenario.robot.joints],
+            [j.name for j in scenario.robot.joints],
+        ),
     )

@@ -14,6 +14,7 @@ import numpy as np
 from uneven.controllers.base import ControlInput, Controller
 from uneven.dynamics import NB, PHI, PlanarModel
 from uneven.errors import DivergenceError, LimitViolationError, SimulationError
+from uneven.falls import FallCriteria, check
 from uneven.integrate import EventRecord
 from uneven.plants.base import Plant, PlantState
 from uneven.supports.base import Mode
@@ -127,8 +128,18 @@ def simulate(
     period: float,
     limits: JointLimits | None = None,
     progress: Callable[[int, int], None] | None = None,
+    falls: FallCriteria | None = None,
 ) -> Trajectory:
     """Run the sampled control loop.
+
+    At each sample ``t_k`` the loop, in this order: logs the state; raises
+    :class:`LimitViolationError` if a joint left its angle range (the row is
+    dropped); asks the controller for a torque and raises
+    :class:`DivergenceError` if it is not finite (the row is dropped);
+    saturates it and logs it, which completes row ``k``; raises
+    :class:`~uneven.falls.FellError` if row ``k`` meets a failure criterion
+    (:func:`uneven.falls.check`; row ``k`` is the last row kept); and advances
+    the plant over the period.
 
     Args:
         model: the controller's model (also gives the logged CoM).
@@ -141,10 +152,11 @@ def simulate(
         period: control period [s].
         limits: torque saturation and angle ranges (default: the robot's).
         progress: called as ``progress(k, N)`` after each period.
+        falls: the physical failure criteria (None: none are checked).
 
     Raises:
-        SimulationError: on divergence, a singular coupling inertia or a joint
-            leaving its range; its ``trajectory`` attribute holds the rows so far.
+        SimulationError: on divergence, a singular coupling inertia, a joint
+            leaving its range or a fall; its ``trajectory`` attribute holds the rows so far.
     """
     limits = limits or JointLimits.from_model(model)
     n_periods = int(round(duration / period))
@@ -153,6 +165,7 @@ def simulate(
     rows_q, rows_v, rows_tau, rows_cmd, rows_x, rows_xd, rows_mode, rows_locked = [], [], [], [], [], [], [], []
     events: list[EventRecord] = []
     state = PlantState(np.array(q0, dtype=float), np.array(v0, dtype=float), mode0)
+    height0 = float(model.com(state.q, state.v)[0][1])  # the first row's CoM height above the contact [m]
 
     def trajectory(complete: bool, failure: dict | None = None) -> Trajectory:
         k = len(rows_tau)
@@ -193,6 +206,10 @@ def simulate(
             tau = limits.saturate(out.tau)
             rows_cmd.append(out.tau)
             rows_tau.append(tau)
+            if falls is not None:
+                fell = check(falls, t, q[PHI], float(com[1]), height0, v[NB:], tau)
+                if fell is not None:
+                    raise fell
             if k < n_periods:
                 state, new_events = plant.advance(state, tau, t, period)
                 events.extend(new_events)

@@ -5,9 +5,13 @@ Columns (units in brackets; also in the parquet schema metadata and ``sweep.json
 - ``run_index`` [-], then one column per swept parameter [unit of its key];
 - ``status``: ``recovered`` | ``not recovered`` | ``failed`` (see
   :data:`uneven.metrics.DEFINITIONS`); ``recovered`` [bool];
-- ``failure_reason`` (``diverged``, ``singular_coupling``, ``joint_limit``,
-  ``posture``, ``error``), ``failure_time`` [s], ``failure_quantity``, ``failure_where``,
-  ``failure_detail``; null when the run completed;
+- ``failure_reason`` (``fell``: a physical failure criterion of ``[failure]``;
+  ``diverged``: a number became NaN or infinite; ``singular_coupling``,
+  ``joint_limit``, ``posture``, ``error``), ``failure_time`` [s],
+  ``failure_quantity``, ``failure_where``, ``failure_detail``; for ``fell`` also
+  ``failure_criterion`` (``foot_angle``, ``com_height``, ``joint_speed``,
+  ``torque``), ``failure_value`` and ``failure_bound`` [rad, m, rad/s or N m];
+  null when the run completed;
 - ``duration_simulated`` [s], ``max_abs_x_g_error`` [m],
   ``settling_time_<signal>`` [s] (null: never settled),
   ``final_<error>`` [m or rad], ``final_max_abs_joint_velocity`` [rad/s];
@@ -27,11 +31,9 @@ import time
 from typing import Any, NamedTuple
 
 from uneven.errors import PostureError, SimulationError, UnevenError
-from uneven.metrics import DEFINITIONS, targets
+from uneven.metrics import DEFINITIONS, definitions, targets
 from uneven.scenario import Scenario
 from uneven.sweep.spec import Task
-
-STATUSES = ("recovered", "not recovered", "failed")
 
 #: per-joint metrics: name -> (unit, meaning)
 JOINT_METRICS = {
@@ -80,21 +82,25 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
     """Every column of a sweep's table, in order, for runs of ``base`` (units from the scenario keys)."""
     joint_names = [j.name for j in base.robot.joints]
     tg = targets(base.resolved["controller"], joint_names)
+    recovered = definitions(base.resolved["recovery"])["recovered"]
     cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
     cols += [Column(p, "float", _key_unit(p), "swept scenario key (as --set)") for p in params]
     cols += [
-        Column("status", "str", "-", "recovered | not recovered | failed; " + DEFINITIONS["recovered"]),
-        Column("recovered", "bool", "-", DEFINITIONS["recovered"]),
+        Column("status", "str", "-", "recovered | not recovered | failed (stopped early); recovered: " + recovered),
+        Column("recovered", "bool", "-", recovered),
         Column(
             "failure_reason",
             "str",
             "-",
-            "diverged | singular_coupling | joint_limit | posture | error; null: completed",
+            "fell | diverged | singular_coupling | joint_limit | posture | error; null: completed",
         ),
         Column("failure_time", "float", "s", "simulated time at which the run stopped"),
         Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
         Column("failure_where", "str", "-", "coordinate or joint concerned"),
         Column("failure_detail", "str", "-", "one sentence on the failure"),
+        Column("failure_criterion", "str", "-", "fell: foot_angle | com_height | joint_speed | torque"),
+        Column("failure_value", "float", "rad, m, rad/s or N m", "fell: the value that broke the bound (SI)"),
+        Column("failure_bound", "float", "rad, m, rad/s or N m", "fell: the bound it broke (SI)"),
         Column("duration_simulated", "float", "s", "simulated time reached"),
         Column("max_abs_x_g_error", "float", "m", "max |x_g - x_gd| over the run"),
         Column("settling_time_x_g", "float", "s", DEFINITIONS["settling_time"] + " for x_g"),
@@ -146,6 +152,9 @@ def flatten(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str
         "failure_quantity": failure.get("quantity"),
         "failure_where": failure.get("where"),
         "failure_detail": failure.get("detail"),
+        "failure_criterion": failure.get("criterion"),
+        "failure_value": failure.get("value"),
+        "failure_bound": failure.get("bound"),
         "duration_simulated": summary.get("duration_simulated", 0.0),
         "max_abs_x_g_error": summary.get("max_abs_x_g_error"),
     }
@@ -162,7 +171,7 @@ def flatten(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str
 def run_task(task: Task) -> Outcome:
     """Run one point: ``uneven.run(load_scenario(scenario, overrides), raise_on_failure=False)``.
 
-    A run that stops (divergence, singular coupling, joint limit) or whose
+    A run that stops (a fall, divergence, singular coupling, joint limit) or whose
     initial posture cannot be solved is a ``failed`` row with its reason; it
     does not raise. Any other error (a bug) propagates and stops the sweep.
     """

@@ -1,0 +1,142 @@
+"""Input hardening and honest outcomes (issue 8): falls, strict recovery, API misuse, size guards, names."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import uneven
+from uneven.cli import main
+from uneven.errors import DivergenceError, InputError
+from uneven.falls import FallCriteria, FellError, check
+from uneven.run import run
+from uneven.scenario import load_scenario
+from uneven.sweep.row import flatten
+
+
+# --- defect 11: falls are detected when they happen -------------------------------------------
+def test_a_fall_stops_the_run_when_it_happens_not_at_nan():
+    with pytest.raises(FellError) as info:
+        run("rotating-surface", overrides=["initial.phi_deg=95"])
+    exc = info.value
+    assert exc.reason == "fell" and exc.criterion == "torque" and exc.where == "hip"
+    assert exc.value > exc.bound == pytest.approx(10 * 7.075 * 9.81 * 0.5712)
+    # before the fix the run went on to t = 0.061 s with phi = -603 deg and |tau| = 2e6 N m
+    assert exc.time == pytest.approx(0.036)
+    tr = exc.trajectory
+    assert tr.t[-1] == pytest.approx(exc.time)  # the row that broke the bound is the last one kept
+    assert np.abs(tr.tau[-1]).max() == pytest.approx(exc.value)
+    assert 90 < math.degrees(tr.phi.min()) and math.degrees(tr.phi.max()) < 100
+    assert np.isfinite(tr.q).all()
+
+
+def test_without_failure_criteria_the_same_run_diverges_late():
+    with pytest.raises(DivergenceError) as info:
+        run("rotating-surface", overrides=["initial.phi_deg=95", "failure.enabled=false"])
+    assert info.value.reason == "diverged" and info.value.time > 0.06
+
+
+@pytest.mark.parametrize(
+    ("overrides", "criterion", "where"),
+    [
+        (["initial.phi_deg=95", "failure.phi_max_deg=94.99"], "foot_angle", "phi"),
+        (["initial.phi_deg=92.6", "failure.com_height_fraction=0.9"], "com_height", "com"),
+        (["initial.phi_deg=95", "failure.max_joint_speed=5"], "joint_speed", None),
+    ],
+)
+def test_each_criterion_is_a_scenario_key(overrides, criterion, where):
+    result = run("rotating-surface", overrides=overrides, raise_on_failure=False)
+    failure = result.summary["failure"]
+    assert failure["reason"] == "fell" and failure["criterion"] == criterion
+    assert where is None or failure["where"] == where
+    assert result.summary["status"] == "failed" and not result.summary["recovered"]
+
+
+def test_a_torque_limited_joint_is_not_a_fall_by_torque():
+    criteria = FallCriteria(0.0, math.pi, 0.5, 50.0, (math.inf, 100.0), ("a", "b"))
+    tau = np.array([1e6, 50.0])  # joint a is limited (saturated elsewhere): never a fall by torque
+    assert check(criteria, 0.0, 1.5, 0.2, 0.2, np.zeros(2), tau) is None
+    fell = check(criteria, 0.0, 1.5, 0.2, 0.2, np.zeros(2), np.array([0.0, -101.0]))
+    assert (fell.criterion, fell.where, fell.value, fell.bound) == ("torque", "b", 101.0, 100.0)
+
+
+def test_check_order_and_nan():
+    c = FallCriteria(0.0, math.pi, 0.5, 50.0, (100.0, 100.0), ("a", "b"))
+    everything = check(c, 1.0, -0.1, 0.0, 0.2, np.array([60.0, 0.0]), np.array([200.0, 0.0]))
+    assert everything.criterion == "foot_angle" and everything.bound == 0.0
+    assert check(c, 1.0, 1.5, 0.09, 0.2, np.array([60.0, 0.0]), np.zeros(2)).criterion == "com_height"
+    speed = check(c, 1.0, 1.5, 0.2, 0.2, np.array([60.0, -70.0]), np.zeros(2))
+    assert (speed.criterion, speed.where, speed.value) == ("joint_speed", "b", 70.0)
+    # NaN meets no criterion: a non-finite number is divergence, not a fall
+    assert check(c, 1.0, math.nan, math.nan, 0.2, np.full(2, math.nan), np.full(2, math.nan)) is None
+
+
+def test_failure_keys_are_validated():
+    with pytest.raises(InputError, match=r"failure.phi_max_deg.*greater than failure.phi_min_deg"):
+        load_scenario("rotating-surface", ["failure.phi_max_deg=-1"])
+    with pytest.raises(InputError, match=r"failure.com_height_fraction.*<= 1"):
+        load_scenario("rotating-surface", ["failure.com_height_fraction=2"])
+    sc = load_scenario("rotating-surface")
+    assert sc.resolved["failure"]["max_torque"] == pytest.approx(10 * sc.robot.total_mass * 9.81 * 0.5712)
+
+
+def test_cli_writes_a_fallen_run_with_its_reason(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", "rotating-surface", "--set", "initial.phi_deg=95", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "simulation stopped (fell)" in err and "Traceback" not in err
+    summary = json.loads((out / "run.json").read_text())["summary"]
+    assert summary["status"] == "failed" and summary["completed"] is False
+    assert summary["failure"]["reason"] == "fell" and summary["failure"]["criterion"] == "torque"
+    assert summary["failure"]["time"] == pytest.approx(0.036)
+    assert "fell" in summary["definitions"]["failure"]
+    rows = (out / "timeseries.csv").read_text().splitlines()
+    assert float(rows[-1].split(",")[0]) == pytest.approx(0.036)
+
+
+def test_sweep_row_has_the_fall():
+    exc = FellError(0.5, "joint_speed", "hip", 60.0, 50.0, "too fast")
+    row = flatten({}, exc.as_dict())
+    assert row["status"] == "failed" and row["failure_reason"] == "fell"
+    assert (row["failure_criterion"], row["failure_value"], row["failure_bound"]) == ("joint_speed", 60.0, 50.0)
+    diverged = flatten({}, DivergenceError(0.5, "state", "phi", "nan").as_dict())
+    assert diverged["failure_reason"] == "diverged" and diverged["failure_criterion"] is None
+
+
+# --- defect 12: "recovered" needs the joints at rest -------------------------------------------
+def test_recovered_needs_the_joints_at_rest():
+    # 92.6 deg: CoM and foot angle back on target (the old definition said recovered) but the
+    # joints still move 0.088 rad/s and the torques change 0.059 N m over the last 0.5 s
+    result = run("rotating-surface", overrides=["initial.phi_deg=92.6"])
+    s = result.summary
+    checks = s["recovery_checks"]
+    assert checks["x_g_error"]["ok"] and checks["phi_error"]["ok"]
+    assert not checks["joint_speed"]["ok"] and checks["joint_speed"]["value"] > 0.05
+    assert not checks["torque_change"]["ok"]
+    assert s["recovered"] is False and s["status"] == "not recovered"
+    # the thresholds are scenario keys
+    lenient = run(
+        "rotating-surface", overrides=["initial.phi_deg=92.6", "recovery.joint_speed=0.1", "recovery.torque_change=0.1"]
+    )
+    assert lenient.summary["recovered"] is True
+
+
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_the_paper_scenarios_recover(name):
+    s = run(name).summary
+    assert s["recovered"] is True and s["status"] == "recovered"
+    assert all(c["ok"] for c in s["recovery_checks"].values())
+
+
+def test_recovered_definition_is_stated():
+    from uneven.metrics import definitions
+
+    text = definitions(load_scenario("rotating-surface", ["recovery.joint_speed=0.02"]).resolved["recovery"])
+    assert "max |dtheta| <= 0.02 rad/s" in text["recovered"] and "0.01 N m" in text["recovered"]
+
+
+def test_api_still_importable():
+    assert callable(uneven.run)
