@@ -236,10 +236,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     # subcommands defined next to their code: MuJoCo export/validation, sweeps
     from uneven import mujoco_cli
+    from uneven.ocp import cli as ocp_cli
     from uneven.sweep import cli as sweep_cli
 
     mujoco_cli.register(sub)
     sweep_cli.register(sub)
+    ocp_cli.register(sub)
     return parser
 
 

@@ -10,11 +10,10 @@ joint rows of
 (feed-forward torque plus the solver's time-varying feedback gains), which the
 simulator holds over the period like any controller's torque and saturates
 at the torque limits. After the last knot the policy is the stationary LQR
-of the running cost at the last knot's configuration at rest, about the
-torque that holds the joints there (the discrete algebraic Riccati equation
-of the mode's Crocoddyl linearisation, joint torques only),
-so that a run longer than the horizon keeps the robot where the solution
-left it.
+of the running cost about the goal (the balanced posture at rest, held by
+its gravity torques; the discrete algebraic Riccati equation of the mode's
+Crocoddyl linearisation there, joint torques only), so that a run longer
+than the horizon is brought the rest of the way to balance and kept there.
 """
 
 from __future__ import annotations
@@ -59,8 +58,10 @@ class PolicyController:
     Args:
         solution: the box-FDDP solution (its knots spaced by the control period).
         running_model: the running action model of the problem (for the stationary LQR).
+        goal_x: the balanced state the stationary LQR holds (Crocoddyl state of the chain; velocities ignored).
         replan: called with the sample when the robot is in another mode than the solution's;
             returns the controller to use from then on. ``None``: that is an error.
+        t0: time of the solution's first knot [s].
     """
 
     name = "ocp-policy"
@@ -69,19 +70,20 @@ class PolicyController:
         self,
         solution: Solution,
         running_model: Any,
+        goal_x: np.ndarray,
         replan: Callable[[ControlInput], PolicyController] | None = None,
+        t0: float = 0.0,
     ) -> None:
         self.solution = solution
         self.chain = solution.chain
         self.replan = replan
-        self.t0 = 0.0
-        q_end, _ = self.chain.from_x(solution.xs[-1])
-        v_rest = np.zeros_like(q_end)
-        terms = self.chain.model.terms(q_end, v_rest)
-        self.x_end = self.chain.to_x(q_end, v_rest)
+        self.t0 = t0
+        q_goal, v_rest = self.chain.from_x(goal_x)
+        v_rest[:] = 0.0
+        terms = self.chain.model.terms(q_goal, v_rest)
+        self.x_end = self.chain.to_x(q_goal, v_rest)
         self.tau_end = underactuated_torque(terms, self.chain.mode, np.zeros(len(self.chain.joints)))
-        x_end = self.x_end
-        self.K_end = stationary_gain(self.chain, running_model, x_end, self.tau_end)
+        self.K_end = stationary_gain(self.chain, running_model, self.x_end, self.tau_end)
         self._next: PolicyController | None = None
 
     def compute(self, inp: ControlInput) -> ControlOutput:

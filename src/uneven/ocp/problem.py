@@ -30,8 +30,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
-from uneven.dynamics import PHI
+from uneven.dynamics import NB, PHI, PlanarModel
 from uneven.ocp import require_crocoddyl
 from uneven.ocp.chain import ModeChain
 
@@ -46,7 +47,8 @@ class Goal:
     Attributes:
         x_gd: CoM horizontal target [m].
         phi_d: foot-angle target [rad]; ``None``: the foot angle is free.
-        theta_ref: joint posture the regularisation pulls towards [rad] (n).
+        theta_ref: joint posture the regularisation pulls towards [rad] (n); a balanced one
+            (:func:`balanced_posture`), so that it does not compete with the targets.
     """
 
     x_gd: float
@@ -71,8 +73,8 @@ class Weights:
 
     com: float = 1e4
     foot: float = 3e3
-    posture: float = 1.0
-    velocity: float = 1.0
+    posture: float = 100.0
+    velocity: float = 10.0
     torque: float = 1e-3
     limits: float = 1e5
     terminal: float = 100.0
@@ -98,6 +100,25 @@ class Limits:
     upper: tuple[float | None, ...]
 
 
+def balanced_posture(model: PlanarModel, q: np.ndarray, x_gd: float, phi_d: float | None) -> np.ndarray:
+    """The joint angles nearest ``q``'s [rad] that put the CoM at ``x_gd`` [m] with the foot at ``phi_d``.
+
+    Gauss-Newton on ``x_g(theta) = x_gd`` with the minimum-norm step (so the
+    posture moves as little as possible); ``phi_d = None`` keeps ``q``'s foot angle.
+    The posture cost pulls towards this posture, so it never competes with the CoM and foot targets.
+    """
+    q = np.array(q, dtype=float)
+    if phi_d is not None:
+        q[PHI] = phi_d
+    for _ in range(50):
+        x_g = model.com(q, np.zeros(model.nv))[0][0]
+        if abs(x_g - x_gd) < 1e-12:
+            break
+        J = pin.jacobianCenterOfMass(model.model, model.data, q)[0, NB:]
+        q[NB:] -= J * (x_g - x_gd) / (J @ J)
+    return q[NB:].copy()
+
+
 def _state_weights(chain: ModeChain, goal: Goal, w: Weights, scale: float) -> tuple[np.ndarray, np.ndarray]:
     """Reference state and per-entry weights of the state cost."""
     nq = chain.nq
@@ -107,8 +128,8 @@ def _state_weights(chain: ModeChain, goal: Goal, w: Weights, scale: float) -> tu
         if i == PHI:
             if goal.phi_d is not None:
                 xref[k], weights[k] = goal.phi_d, w.foot * scale
-        elif i >= 2:
-            xref[k], weights[k] = goal.theta_ref[i - 2], w.posture * scale
+        elif i >= NB:
+            xref[k], weights[k] = goal.theta_ref[i - NB], w.posture * scale
     weights[nq:] = w.velocity * scale
     return xref, weights
 
@@ -127,8 +148,8 @@ def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: b
     lb = np.full(2 * chain.nq, -_FAR)
     ub = np.full(2 * chain.nq, _FAR)
     for k, i in enumerate(chain.free):
-        if i >= 2:
-            lo, hi = limits.lower[i - 2], limits.upper[i - 2]
+        if i >= NB:
+            lo, hi = limits.lower[i - NB], limits.upper[i - NB]
             if lo is not None:
                 lb[k] = lo + w.range_margin
             if hi is not None:

@@ -17,7 +17,7 @@ import pyarrow as pa
 from uneven.errors import InputError
 from uneven.sweep.backends import Backend, make_backend
 from uneven.sweep.row import Column, Outcome, columns, run_task
-from uneven.sweep.spec import SweepSpec, plan
+from uneven.sweep.spec import SweepSpec, Task, plan
 from uneven.sweep.store import ResultStore
 
 #: metric drawn in map.png unless --metric says otherwise
@@ -84,6 +84,10 @@ def run_sweep(
     metric: str | None = None,
     progress: bool = True,
     on_outcome: Callable[[Outcome], None] | None = None,
+    task: Callable[[Task], Outcome] = run_task,
+    extra_columns: list[Column] = (),
+    command: str = "sweep",
+    map_name: str = "map.png",
 ) -> SweepResult:
     """Run (or, with ``resume``, complete) a sweep into ``out``.
 
@@ -97,6 +101,11 @@ def run_sweep(
         metric: column drawn in ``map.png`` (default :data:`DEFAULT_METRIC`).
         progress: show a progress bar on stderr.
         on_outcome: called with each worker's :class:`~uneven.sweep.row.Outcome` after its row is stored.
+        task: what each point runs (a module-level function, so that worker processes can import it);
+            default :func:`~uneven.sweep.row.run_task`. ``uneven bound`` passes its own.
+        extra_columns: columns ``task`` adds to the standard ones.
+        command: the ``uneven`` subcommand that reruns this sweep (in the ``--resume`` hint).
+        map_name: file name of the map drawn at the end.
 
     Raises:
         InputError: a bad parameter, value, metric or directory, before any run.
@@ -105,7 +114,7 @@ def run_sweep(
     start = time.perf_counter()
     out = Path(out)
     validated = plan(spec)
-    cols = columns(validated.base, spec.columns)
+    cols = columns(validated.base, spec.columns) + list(extra_columns)
     metric = check_metric(metric, cols, spec.columns)
     total = len(validated.tasks)
     scenario_info = {"source": validated.base.source, "resolved": validated.base.resolved}
@@ -121,12 +130,12 @@ def run_sweep(
         backend = make_backend(workers, ray)  # after validation: bad input never starts workers
     if not resume:
         store = ResultStore.create(out, cols, info, total)
-    resume_command = shlex.join([*spec.command(out), "--resume"])
+    resume_command = shlex.join([*spec.command(out, command), "--resume"])
     bar = _bar(f"sweep {validated.base.name}", total, total - len(todo), progress, backend)
     ran = 0
     try:
         try:
-            for outcome in backend.map_unordered(run_task, todo) if todo else ():
+            for outcome in backend.map_unordered(task, todo) if todo else ():
                 with _sigint_deferred():  # a row is stored whole (journal, table, counts) or not at all
                     store.add([outcome.row])
                 ran += 1
@@ -162,7 +171,7 @@ def run_sweep(
     if len(spec.params) <= 2:
         from uneven.sweep.plot import draw_map
 
-        map_path = out / "map.png"
+        map_path = out / map_name
         draw_map(table, spec, metric, {c.name: c.unit for c in cols}, validated.base.name, map_path)
     return SweepResult(
         out, table, store.counts(), ran, backend.name if backend else "none", time.perf_counter() - start, map_path

@@ -135,9 +135,9 @@ class SweepSpec:
             "sampling": sampling,
         }
 
-    def command(self, out: Path) -> list[str]:
-        """The ``uneven sweep`` arguments that reproduce this sweep into ``out``."""
-        argv = ["uneven", "sweep", self.scenario]
+    def command(self, out: Path, subcommand: str = "sweep") -> list[str]:
+        """The ``uneven sweep`` (or ``subcommand``) arguments that reproduce this sweep into ``out``."""
+        argv = ["uneven", subcommand, self.scenario]
         for p in self.params:
             argv += ["--param", p.text]
         if self.random is not None:
