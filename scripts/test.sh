@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Install uneven with its test and Ray extras, start a local Ray head on loopback
+# Install uneven with its test, Ray and ocp extras, start a local Ray head on loopback
 # for the Ray backend test, run the whole test suite, stop Ray. Exit code: pytest's.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-python -m pip install --quiet ".[test,ray]" || exit 1
+python -m pip install --quiet ".[test,ray,ocp]" || exit 1
 port=6390
 # Ray 2.5x+ refuses to start a head without an authentication token; this one
 # lives only in this script's environment.

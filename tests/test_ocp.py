@@ -1,0 +1,104 @@
+"""Optimal-control building blocks on Crocoddyl: dynamics, passive channel, policy, missing extra."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("crocoddyl")
+
+from uneven.dynamics import NB, PHI, PlanarModel  # noqa: E402
+from uneven.ocp.bound import Planner, goal_of, verify  # noqa: E402
+from uneven.ocp.chain import ModeChain  # noqa: E402
+from uneven.ocp.problem import Goal, Limits, Weights, action_models, shooting_problem  # noqa: E402
+from uneven.ocp.solve import hold_guess, solve  # noqa: E402
+from uneven.scenario import build, load_scenario  # noqa: E402
+from uneven.supports import JointedToe, RotatingSurface  # noqa: E402
+
+
+def _modes(model: PlanarModel):
+    toe = JointedToe()
+    return [RotatingSurface().initial_mode(model), toe.initial_mode(model), toe.flat_mode()]
+
+
+@pytest.mark.parametrize("scenario", ["rotating-surface", "jointed-toe"])
+def test_crocoddyl_dynamics_equal_uneven_forward_dynamics(scenario):
+    setup = build(load_scenario(scenario))
+    model = setup.model
+    rng = np.random.default_rng(12)
+    for mode in _modes(model):
+        for _ in range(20):
+            q = setup.q0 + rng.normal(scale=0.5, size=model.nv)
+            q[list(mode.locked)] = setup.q0[list(mode.locked)] + rng.normal(scale=0.3, size=len(mode.locked))
+            v = rng.normal(size=model.nv)
+            v[list(mode.locked)] = 0.0
+            tau = rng.normal(scale=5.0, size=model.n_joints)
+            chain = ModeChain(model, mode, q)
+            limits = Limits((None,) * model.n_joints, (None,) * model.n_joints, (None,) * model.n_joints)
+            goal = Goal(0.0, math.radians(90.0), tuple(q[NB:]))
+            running, _ = action_models(chain, goal, Weights(), limits, 0.002)
+            diff = running.differential
+            data = diff.createData()
+            diff.calc(data, chain.to_x(q, v), chain.control(tau))
+            expected = model.forward_dynamics(q, v, np.concatenate([np.zeros(NB), tau]), mode.locked)
+            assert np.max(np.abs(np.array(data.xout) - expected[chain.free])) < 1e-12
+
+
+def test_chain_state_round_trip():
+    setup = build(load_scenario("rotating-surface"))
+    chain = ModeChain(setup.model, setup.mode0, setup.q0)
+    q, v = setup.q0 + 0.1, np.arange(setup.model.nv, dtype=float)
+    q[0], v[0] = setup.q0[0], 0.0
+    q2, v2 = chain.from_x(chain.to_x(q, v))
+    assert np.array_equal(q2, q) and np.array_equal(v2, v)
+    assert list(chain.free) == [PHI, *range(NB, setup.model.nv)]
+    assert list(chain.passive) == [0]
+
+
+@pytest.mark.parametrize("phi_deg", [90.5, 91.5])
+def test_passive_channel_torque_exactly_zero_in_every_solution(phi_deg):
+    sc = load_scenario("rotating-surface", [f"initial.phi_deg={phi_deg}", "robot_options.torque_limits=[10.0,10.0,inf]"])
+    setup = build(sc)
+    planner = Planner(sc, setup)
+    chain = ModeChain(setup.model, setup.mode0, setup.q0)
+    x0 = chain.to_x(setup.q0, setup.v0)
+    goal = goal_of(sc, setup, setup.q0)
+    knots = 100
+    problem = shooting_problem(chain, x0, goal, Weights(), planner.limits, 0.002, knots)
+    g = setup.model.terms(setup.q0, setup.v0).g[NB:]
+    sol = solve(problem, chain, hold_guess(chain, x0, g, knots, planner.limits.torque), 30, 0.002)
+    assert sol.iterations > 0
+    assert np.all(sol.us[:, chain.passive] == 0.0)
+    assert np.all(sol.K[:, chain.passive, :] == 0.0)
+    # the joints do work: the solution is not trivially zero, and it respects the torque bounds
+    assert np.abs(sol.us[:, chain.joints]).max() > 0.1
+    assert np.all(np.abs(sol.us[:, chain.joints[:2]]) <= 10.0)
+
+
+@pytest.mark.slow
+def test_policy_recovers_in_uneven_simulator_beyond_paper_controller():
+    # at 10 N m the paper's controller does not recover 91.4 deg (checked here); the OCP's policy does
+    over = ["initial.phi_deg=91.4", "robot_options.torque_limits=[10.0,10.0,inf]"]
+    import uneven
+
+    assert uneven.run("rotating-surface", overrides=over, raise_on_failure=False).summary["recovered"] is False
+    sc = load_scenario("rotating-surface", over)
+    setup = build(sc)
+    solution, policy = Planner(sc, setup).attempt(setup.q0, setup.v0, setup.mode0, 0.8, "hold")
+    summary, failure = verify(sc, setup, policy)
+    assert failure is None
+    assert summary["recovered"], summary["recovery_checks"]
+    assert summary["joints"]["ankle"]["peak_abs_tau"] <= 10.0 + 1e-9
+
+
+def test_missing_crocoddyl_names_the_extra(monkeypatch, capsys):
+    from uneven.cli import main
+
+    monkeypatch.setitem(sys.modules, "crocoddyl", None)  # import crocoddyl -> ImportError
+    code = main(["bound", "rotating-surface", "--param", "initial.phi_deg=90.5:91:2", "--out", "/nonexistent/x"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and "pip install 'uneven[ocp]'" in err[0]
