@@ -60,7 +60,9 @@ def test_chain_state_round_trip():
 
 @pytest.mark.parametrize("phi_deg", [90.5, 91.5])
 def test_passive_channel_torque_exactly_zero_in_every_solution(phi_deg):
-    sc = load_scenario("rotating-surface", [f"initial.phi_deg={phi_deg}", "robot_options.torque_limits=[10.0,10.0,inf]"])
+    sc = load_scenario(
+        "rotating-surface", [f"initial.phi_deg={phi_deg}", "robot_options.torque_limits=[10.0,10.0,inf]"]
+    )
     setup = build(sc)
     planner = Planner(sc, setup)
     chain = ModeChain(setup.model, setup.mode0, setup.q0)

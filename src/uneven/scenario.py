@@ -129,6 +129,24 @@ CONTROLLERS: dict[str, dict[str, Field]] = {
         ),
         "rank_tol": Field("H_fl is singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
     },
+    "mpc": {
+        "x_gd": Field("CoM target x_gd [m]", default=0.0),
+        "phi_d_deg": Field("foot-angle target phi_d [deg] (default: none, the foot angle is free)", default=None),
+        "horizon": Field("receding horizon; knots at the control period [s]", default=0.3, **POSITIVE),
+        "replan_period": Field(
+            "time between solves (Riccati feedback in between); a whole number of control periods [s]",
+            default=0.01,
+            **POSITIVE,
+        ),
+        "iterations": Field("box-FDDP iterations per solve [-]", "integer", default=3, low=1),
+        "first_iterations": Field(
+            "box-FDDP iterations of the cold start, the first sample in a contact mode [-]",
+            "integer",
+            default=50,
+            low=1,
+        ),
+        "torque_weight": Field("weight of the torque cost [1/(N^2 m^2 s)]", default=1e-3, **POSITIVE),
+    },
     "com-knee": {
         "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
         "kdx": Field("CoM damping [s^-1]", **NONNEG),
@@ -567,9 +585,31 @@ def make_support(resolved: dict[str, Any]) -> Support:
     return JointedToe(phi_flat=math.radians(resolved["phi_flat_deg"]), heel_length=resolved["heel_length"])
 
 
-def make_controller(resolved: dict[str, Any], robot: Robot) -> Controller:
-    """The controller object of a resolved ``[controller]`` table."""
+def make_controller(resolved: dict[str, Any], robot: Robot, control_period: float = 0.002) -> Controller:
+    """The controller object of a resolved ``[controller]`` table (``control_period`` [s] for ``mpc``)."""
     c = resolved
+    if c["type"] == "mpc":
+        from uneven.controllers.mpc import MpcController, MpcSettings
+
+        phi_d = None if c["phi_d_deg"] is None else math.radians(c["phi_d_deg"])
+        settings = MpcSettings(
+            c["x_gd"],
+            phi_d,
+            c["horizon"],
+            c["replan_period"],
+            c["iterations"],
+            control_period,
+            c["first_iterations"],
+            c["torque_weight"],
+        )
+        joints = robot.joints
+        return MpcController(
+            settings,
+            PlanarModel(robot),
+            [j.torque_limit for j in joints],
+            [j.lower for j in joints],
+            [j.upper for j in joints],
+        )
     if c["type"] == "inertial-coupling":
         gains = InertialCouplingGains(
             kpx=c["kpx"],
@@ -621,7 +661,7 @@ def build(scenario: Scenario) -> Setup:
     return Setup(
         model=model,
         support=support,
-        controller=make_controller(scenario.resolved["controller"], scenario.robot),
+        controller=make_controller(scenario.resolved["controller"], scenario.robot, scenario.control_period),
         q0=q0,
         v0=v0,
         mode0=support.initial_mode(model),

@@ -1,0 +1,158 @@
+r"""``mpc``: receding-horizon balance control on Crocoddyl (box-FDDP), warm-started from the previous solution.
+
+Every ``replan_period`` the controller sets the measured state as the
+initial state of the balance problem of :mod:`uneven.ocp.problem` over
+``horizon`` seconds (the same costs, torque limits as control bounds, joint
+ranges as barriers and the passive foot channel bounded to 0 as
+``uneven bound``; knots at the control period) and runs ``iterations``
+box-FDDP iterations, warm-started from the previous solution shifted by the
+time elapsed (the last knot's control held at the end), rolled out from the
+measured state so that the warm start has no gaps. At every control period
+in between it applies that solution's policy, feed-forward plus the
+solver's Riccati feedback:
+
+.. math::
+
+    u_k = \bar u_k - K_k (x - \bar x_k)
+
+(joint rows; the simulator holds it over the period and saturates it). The
+first sample in a contact mode is a cold start (hold of the measured state,
+``first_iterations``); a change of contact mode (e.g. a heel strike)
+rebuilds the problem for the new mode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from uneven.controllers.base import ControlInput, ControlOutput
+from uneven.dynamics import NB, PlanarModel
+from uneven.errors import DivergenceError
+
+
+@dataclass(frozen=True)
+class MpcSettings:
+    """Settings of the ``mpc`` controller.
+
+    Attributes:
+        x_gd: CoM target [m].
+        phi_d: foot-angle target [rad]; ``None``: the foot angle is free.
+        horizon: length of the horizon [s].
+        replan_period: time between solves; a whole number of control periods [s].
+        iterations: box-FDDP iterations per solve [-].
+        control_period: the control period (the knot spacing) [s].
+        first_iterations: box-FDDP iterations of the cold start (first sample in a mode) [-].
+        torque_weight: weight of the torque cost [1/(N^2 m^2 s)] (the other weights are ``uneven bound``'s).
+    """
+
+    x_gd: float
+    phi_d: float | None
+    horizon: float
+    replan_period: float
+    iterations: int
+    control_period: float
+    first_iterations: int = 50
+    torque_weight: float = 1e-3
+
+
+class _ModeProblem:
+    """The problem, solver and latest solution of one contact mode."""
+
+    def __init__(self, model: PlanarModel, mode, q, settings: MpcSettings, limits, weights) -> None:
+        from uneven.ocp import require_crocoddyl
+        from uneven.ocp.chain import ModeChain
+        from uneven.ocp.problem import Goal, balanced_posture, shooting_problem
+
+        crocoddyl = require_crocoddyl()
+        self.chain = ModeChain(model, mode, q)
+        theta = balanced_posture(model, q, settings.x_gd, settings.phi_d)
+        goal = Goal(settings.x_gd, settings.phi_d, tuple(theta))
+        self.knots = max(1, int(round(settings.horizon / settings.control_period)))
+        x0 = self.chain.to_x(q, np.zeros(model.nv))
+        self.problem = shooting_problem(self.chain, x0, goal, weights, limits, settings.control_period, self.knots)
+        self.solver = crocoddyl.SolverBoxFDDP(self.problem)
+        self.t_solved: float | None = None
+        self.xs: np.ndarray | None = None
+        self.us: np.ndarray | None = None
+        self.K: np.ndarray | None = None
+
+    def warm_controls(self, shift: int, tau_hold: np.ndarray) -> list[np.ndarray]:
+        """The previous controls shifted by ``shift`` knots (the last held), or ``tau_hold`` [N m] throughout."""
+        if self.us is None:
+            return [self.chain.control(tau_hold) for _ in range(self.knots)]
+        us = list(self.us[shift:]) + [self.us[-1]] * min(shift, self.knots)
+        return [np.array(u) for u in us[: self.knots]]
+
+
+class MpcController:
+    """Receding-horizon box-FDDP with Riccati feedback between solves (see the module docstring).
+
+    Args:
+        settings: horizon, iterations and targets.
+        model: the robot's model.
+        torque: per-joint torque limits [N m] (``None``: unlimited).
+        lower: per-joint lower angles [rad] (``None``: none).
+        upper: per-joint upper angles [rad] (``None``: none).
+    """
+
+    name = "mpc"
+
+    def __init__(self, settings: MpcSettings, model: PlanarModel, torque, lower, upper) -> None:
+        from uneven.ocp import require_crocoddyl
+        from uneven.ocp.problem import Limits, Weights
+
+        require_crocoddyl()
+        self.settings = settings
+        self.model = model
+        self.limits = Limits(tuple(torque), tuple(lower), tuple(upper))
+        self.weights = replace(Weights(), torque=settings.torque_weight)
+        self.every = max(1, int(round(settings.replan_period / settings.control_period)))
+        self._problems: dict[tuple, _ModeProblem] = {}
+        self._active: _ModeProblem | None = None
+        #: box-FDDP iterations of each solve (for benchmarks)
+        self.iterations_run: list[int] = []
+
+    def _problem(self, inp: ControlInput) -> _ModeProblem:
+        key = tuple((i, float(inp.q[i])) for i in sorted(inp.mode.locked))
+        p = self._problems.get(key)
+        if p is None:
+            p = self._problems[key] = _ModeProblem(
+                self.model, inp.mode, inp.q, self.settings, self.limits, self.weights
+            )
+        return p
+
+    def _solve(self, p: _ModeProblem, inp: ControlInput, x: np.ndarray) -> None:
+        cold = p is not self._active or p.us is None
+        if cold:
+            p.us = None
+            shift = 0
+        else:
+            shift = int(round((inp.t - p.t_solved) / self.settings.control_period))
+        lb, ub = p.chain.control_bounds(self.limits.torque)
+        tau_hold = np.clip(inp.terms.g[NB:], lb[p.chain.joints], ub[p.chain.joints])
+        us = p.warm_controls(shift, tau_hold)
+        p.problem.x0 = x
+        xs = p.problem.rollout(us)
+        iterations = self.settings.first_iterations if cold else self.settings.iterations
+        p.solver.solve(xs, us, iterations, True, 1e-9)
+        p.xs, p.us, p.K = np.array(p.solver.xs), np.array(p.solver.us), np.array(p.solver.K)
+        p.t_solved = inp.t
+        self._active = p
+        self.iterations_run.append(int(p.solver.iter))
+
+    def compute(self, inp: ControlInput) -> ControlOutput:
+        """Joint torques [N m]: re-solve when due, then the current solution's policy at this sample."""
+        p = self._problem(inp)
+        x = p.chain.to_x(inp.q, inp.v)
+        k = 0 if p.t_solved is None else int(round((inp.t - p.t_solved) / self.settings.control_period))
+        if p is not self._active or p.us is None or k >= self.every or k >= p.knots:
+            self._solve(p, inp, x)
+            k = 0
+        u = p.us[k] - p.K[k] @ (x - p.xs[k])
+        tau = p.chain.joint_torque(u)
+        if not np.all(np.isfinite(tau)):
+            raise DivergenceError(inp.t, "torque", "mpc", f"box-FDDP returned {tau}")
+        n = len(tau)
+        return ControlOutput(tau=tau, thdd_ref=np.full(n, np.nan), base_ref=np.full(2, np.nan))
