@@ -36,6 +36,7 @@ from uneven.controllers.base import ControlInput
 from uneven.dynamics import NB, PHI
 from uneven.errors import PostureError, SimulationError, UnevenError
 from uneven.metrics import summarize, targets
+from uneven.ocp import require_crocoddyl
 from uneven.ocp.chain import ModeChain
 from uneven.ocp.policy import PolicyController
 from uneven.ocp.problem import Goal, Limits, Weights, balanced_posture, shooting_problem
@@ -170,7 +171,7 @@ def bound_point(scenario: Scenario) -> dict[str, Any]:
             attempts += 1
             try:
                 solution, policy = planner.attempt(setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj)
-            except (ValueError, np.linalg.LinAlgError, RuntimeError) as exc:
+            except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception) as exc:
                 record = {
                     **flatten({}, None),
                     "solver_status": "error",

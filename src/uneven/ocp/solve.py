@@ -104,22 +104,30 @@ def solve(problem: Any, chain: ModeChain, guess: Guess, max_iter: int, dt: float
     converged = bool(solver.solve(xs, us, max_iter, False, 1e-9))
     # The gains of the last iteration carry its regularisation (it grows when the
     # line search stalls, and shrinks the gains towards 0): recompute them at the
-    # solution with the smallest regularisation, so the policy has the true
+    # solution with the smallest regularisation that keeps Quu positive definite
+    # (reg_min, then 1e-6, 1e-3; else the last iteration's), so the policy has the
     # Riccati gains of the problem linearised about its solution.
+    K = np.array(solver.K)
+    gap = float(solver.ffeas)
     solver.setCandidate(solver.xs, solver.us, True)
-    solver.preg = solver.reg_min
-    solver.dreg = solver.reg_min
     solver.calcDiff()
-    solver.backwardPass()
+    for reg in (solver.reg_min, 1e-6, 1e-3):
+        solver.preg = solver.dreg = reg
+        try:
+            solver.backwardPass()
+        except crocoddyl.Exception:  # Quu not positive definite at this regularisation
+            continue
+        K = np.array(solver.K)
+        break
     return Solution(
         chain=chain,
         guess=guess.name,
         xs=np.array(solver.xs),
         us=np.array(solver.us),
-        K=np.array(solver.K),
+        K=K,
         converged=converged,
         iterations=int(solver.iter),
         cost=float(solver.cost),
-        gap=float(solver.ffeas),
+        gap=gap,
         dt=dt,
     )
