@@ -140,3 +140,52 @@ def test_recovered_definition_is_stated():
 
 def test_api_still_importable():
     assert callable(uneven.run)
+
+
+# --- defect 2: a sweep table holds the values its runs used --------------------------------------
+def test_overlapping_sweep_keys_are_refused():
+    from uneven.sweep import SweepSpec
+
+    with pytest.raises(InputError) as info:
+        SweepSpec.from_options(
+            "rotating-surface",
+            ["robot_options.torque_limits[0]=5:10:2", "robot_options.torque_limits[0,1]=20:30:2"],
+            ["duration=0.1"],
+        )
+    msg = str(info.value)
+    assert msg.startswith("--param robot_options.torque_limits[0,1]=20:30:2: key 'robot_options.torque_limits[0,1]'")
+    assert "robot_options.torque_limits[0] is already swept by --param robot_options.torque_limits[0]=5:10:2" in msg
+    with pytest.raises(InputError, match="already swept"):
+        SweepSpec.from_options(
+            "rotating-surface", ["robot_options.torque_limits=5:10:2", "robot_options.torque_limits[2]=1:2:2"]
+        )
+
+
+def test_every_row_holds_the_values_its_run_used(tmp_path):
+    from uneven.sweep import SweepSpec, plan
+    from uneven.sweep.backends.serial import SerialBackend
+    from uneven.sweep.params import lookup
+    from uneven.sweep.runner import run_sweep
+
+    spec = SweepSpec.from_options(
+        "rotating-surface",
+        ["robot_options.torque_limits[0]=5:10:2", "robot_options.torque_limits[1,2]=20:30:2", "substeps=4:8:2"],
+        ["duration=0.01", "initial.phi_deg=91"],
+    )
+    result = run_sweep(spec, tmp_path / "s", backend=SerialBackend(), progress=False)
+    tasks = {t.index: t for t in plan(spec).tasks}
+    rows = result.table.to_pylist()
+    assert len(rows) == 8
+    for row in rows:
+        resolved = load_scenario(spec.scenario, list(tasks[row["run_index"]].overrides)).resolved
+        limits = resolved["robot_options"]["torque_limits"]
+        assert row["robot_options.torque_limits[0]"] == limits[0]
+        assert row["robot_options.torque_limits[1,2]"] == limits[1] == limits[2]
+        assert row["substeps"] == resolved["substeps"] == lookup(resolved, "substeps")
+        assert resolved["initial"]["phi_deg"] == 91.0
+    assert {(r["robot_options.torque_limits[0]"], r["robot_options.torque_limits[1,2]"]) for r in rows} == {
+        (5.0, 20.0),
+        (5.0, 30.0),
+        (10.0, 20.0),
+        (10.0, 30.0),
+    }

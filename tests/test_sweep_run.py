@@ -62,12 +62,18 @@ def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(refer
     assert [r["initial.phi_deg"] for r in by_status["recovered"]] == [90.0, 90.0, 90.0]
     assert len(by_status["failed"]) == 6
     for r in by_status["failed"]:
-        assert r["failure_reason"] == "diverged"
+        # they fall (a physical criterion) before any number becomes NaN
+        assert r["failure_reason"] == "fell"
         assert r["recovered"] is False
         assert 0.0 < r["failure_time"] < 0.2
-        assert r["duration_simulated"] < 0.2
-        assert r["failure_where"] in {"phi", "x_f", "ankle", "hip", "shoulder"}
-        assert "became" in r["failure_detail"]
+        assert r["duration_simulated"] == r["failure_time"]
+        assert r["failure_criterion"] in {"foot_angle", "com_height", "joint_speed", "torque"}
+        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder"}
+        assert abs(r["failure_value"]) > abs(r["failure_bound"]) or r["failure_criterion"] in {
+            "foot_angle",
+            "com_height",
+        }
+        assert "above" in r["failure_detail"] or "outside" in r["failure_detail"] or "below" in r["failure_detail"]
     for r in by_status["not recovered"] + by_status["recovered"]:
         assert r["failure_reason"] is None and r["failure_time"] is None
         assert r["duration_simulated"] == pytest.approx(0.2)

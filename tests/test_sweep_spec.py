@@ -168,7 +168,7 @@ def test_spec_level_errors() -> None:
     )
     with pytest.raises(InputError) as exc:
         spec(["initial.phi_deg=90:92:2", "initial.phi_deg=90:91:2"])
-    assert exc.value.expected == "each KEY swept by one --param only"
+    assert exc.value.expected.startswith("each KEY or list entry swept by one --param only")
     with pytest.raises(InputError) as exc:
         SweepSpec.from_options("rotating-surface", [])
     assert (
@@ -181,7 +181,9 @@ def test_bad_metric_and_busy_directory_are_rejected_before_any_run(tmp_path) -> 
     with pytest.raises(InputError) as exc:
         run_sweep(spec(["initial.phi_deg=90:91:2"]), tmp_path / "a", metric="nope", workers=1, progress=False)
     assert exc.value.source == "--metric"
-    assert exc.value.expected.startswith("a numeric result column: recovered, failure_time, duration_simulated, ")
+    assert exc.value.expected.startswith(
+        "a numeric result column: recovered, failure_time, failure_value, failure_bound, duration_simulated, "
+    )
     assert "status" not in exc.value.expected and "initial.phi_deg" not in exc.value.expected
     assert "max_abs_x_g_error" in exc.value.expected and "saturation_time_hip" in exc.value.expected
     busy = tmp_path / "busy"

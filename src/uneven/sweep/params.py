@@ -7,15 +7,21 @@ then sets each selected entry while the others keep the scenario's value::
     robot_options.torque_limits[0]=5:40:8      # ankle only
     robot_options.torque_limits[0,1]=5:40:8    # ankle and hip, the same value
 
-Indices count from 0 in the robot's joint order. The value of each point is
-passed to the scenario as a ``--set`` override (a float written with ``repr``,
-so it round-trips exactly), and validated like one.
+Indices count from 0 in the robot's joint order. Parameters on disjoint
+entries of the same list (``torque_limits[0]`` and ``torque_limits[1]``) are
+merged into one override; parameters that overlap (``torque_limits[0]`` and
+``torque_limits[0,1]``, or ``torque_limits`` and ``torque_limits[0]``) are
+refused, so every row's values are the values its run used. The value of each
+point is passed to the scenario as a ``--set`` override (a float written with
+``repr``, so it round-trips exactly; a whole number as an integer where the key
+is an integer, such as ``substeps``), and validated like one.
 """
 
 from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,16 +62,14 @@ class Param:
         """Label of this option in error messages."""
         return f"--param {self.text}"
 
-    def override(self, value: float, resolved: dict[str, Any]) -> str:
-        """The ``--set`` override that gives this parameter ``value``.
+    def overlaps(self, other: Param) -> bool:
+        """Whether both parameters set the same value (the same key, and a shared or whole-list entry)."""
+        if self.key != other.key:
+            return False
+        return not self.indices or not other.indices or bool(set(self.indices) & set(other.indices))
 
-        Args:
-            value: the swept value [unit of the key].
-            resolved: the base scenario's resolved keys, which supply the
-                unselected entries of an indexed list.
-        """
-        if not self.indices:
-            return f"{self.key}={value!r}"
+    def base_list(self, resolved: dict[str, Any]) -> list[Any]:
+        """The scenario's list this parameter selects entries of, checked against its indices."""
         base = lookup(resolved, self.key)
         if not isinstance(base, list):
             raise InputError(
@@ -78,8 +82,56 @@ class Param:
                 list(self.indices),
                 f"indices within 0..{len(base) - 1} (the list has {len(base)} entries)",
             )
-        entries = [value if i in self.indices else float(x) for i, x in enumerate(base)]
-        return f"{self.key}=[{', '.join(repr(float(x)) for x in entries)}]"
+        return base
+
+    def override(self, value: float, resolved: dict[str, Any]) -> str:
+        """The ``--set`` override that gives this parameter ``value`` (alone on its key).
+
+        Args:
+            value: the swept value [unit of the key].
+            resolved: the base scenario's resolved keys, which supply the
+                unselected entries of an indexed list.
+        """
+        return point_overrides([self], [value], resolved)[0][1]
+
+
+def format_value(value: float, like: Any = None) -> str:
+    """A swept value as TOML: ``repr`` of the float (exact), or an integer where the key's value ``like`` is one."""
+    if isinstance(like, int) and not isinstance(like, bool) and value.is_integer() and abs(value) < 2**53:
+        return str(int(value))
+    return repr(float(value))
+
+
+def point_overrides(
+    params: Sequence[Param], values: Sequence[float], resolved: dict[str, Any]
+) -> list[tuple[Param, str]]:
+    """The ``--set`` overrides of one point, one per key, each with the first parameter it comes from.
+
+    Parameters on entries of the same list are merged into one override, the
+    other entries keeping the scenario's values.
+
+    Args:
+        params: the swept parameters (no two overlapping, see :meth:`Param.overlaps`).
+        values: one value per parameter [unit of its key].
+        resolved: the base scenario's resolved keys.
+    """
+    out: list[tuple[Param, str]] = []
+    done: set[str] = set()
+    for p, value in zip(params, values, strict=True):
+        if p.key in done:
+            continue
+        done.add(p.key)
+        if not p.indices:
+            out.append((p, f"{p.key}={format_value(float(value), lookup(resolved, p.key))}"))
+            continue
+        entries = [float(x) for x in p.base_list(resolved)]
+        for q, v in zip(params, values, strict=True):
+            if q.key == p.key:
+                q.base_list(resolved)
+                for i in q.indices:
+                    entries[i] = float(v)
+        out.append((p, f"{p.key}=[{', '.join(format_value(x) for x in entries)}]"))
+    return out
 
 
 def lookup(resolved: dict[str, Any], key: str) -> Any:

@@ -26,7 +26,7 @@ import numpy as np
 
 from uneven.errors import InputError
 from uneven.scenario import Scenario, load_scenario
-from uneven.sweep.params import Param, parse_param
+from uneven.sweep.params import Param, parse_param, point_overrides
 
 
 class Task(NamedTuple):
@@ -66,11 +66,16 @@ class SweepSpec:
     def __post_init__(self) -> None:
         if not self.params:
             raise InputError("uneven sweep", "--param", None, "at least one --param KEY=START:STOP:COUNT")
-        seen: set[str] = set()
-        for p in self.params:
-            if p.column in seen:
-                raise InputError(p.source, p.column, p.text, "each KEY swept by one --param only")
-            seen.add(p.column)
+        for i, p in enumerate(self.params):
+            for q in self.params[:i]:
+                if p.overlaps(q):
+                    raise InputError(
+                        p.source,
+                        p.column,
+                        p.text,
+                        f"each KEY or list entry swept by one --param only ({q.column} is already swept by "
+                        f"--param {q.text}; entries that share a value are swept as one KEY[i,j])",
+                    )
             if (p.count is None) != (self.random is not None):
                 raise InputError(
                     p.source, p.column, p.text, "KEY=START:STOP:COUNT for a grid, KEY=START:STOP with --random"
@@ -172,12 +177,12 @@ def plan(spec: SweepSpec) -> Plan:
     base = load_scenario(spec.scenario, list(spec.overrides))
     tasks = []
     for index, row in enumerate(spec.values()):
-        own = [p.override(float(v), base.resolved) for p, v in zip(spec.params, row, strict=True)]
-        overrides = (*spec.overrides, *own)
+        own = point_overrides(spec.params, [float(v) for v in row], base.resolved)
+        overrides = (*spec.overrides, *(text for _, text in own))
         try:
             load_scenario(spec.scenario, list(overrides))
         except InputError as exc:
-            for p, text in zip(spec.params, own, strict=True):
+            for p, text in own:
                 if exc.source == f"--set {text}":
                     raise InputError(p.source, exc.key, exc.value, exc.expected) from None
             raise
