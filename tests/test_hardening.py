@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -189,3 +190,47 @@ def test_every_row_holds_the_values_its_run_used(tmp_path):
         (10.0, 20.0),
         (10.0, 30.0),
     }
+
+
+# --- defect 3: the Python API applies or refuses what it is given --------------------------------
+def test_api_applies_overrides_to_a_loaded_scenario():
+    sc = uneven.load_scenario("rotating-surface")
+    result = uneven.run(sc, overrides=["controller.kpx=1", "duration=0.01"])
+    assert result.scenario.resolved["controller"]["kpx"] == 1.0 and result.trajectory.t[-1] == pytest.approx(0.01)
+    assert sc.resolved["controller"]["kpx"] == 1500.0  # the given scenario is not changed
+    with pytest.raises(InputError, match=r"^--set controller.kpx=-1: key 'controller.kpx'"):
+        uneven.run(sc, overrides=["controller.kpx=-1"])
+
+
+def test_api_takes_one_override_as_a_string():
+    result = uneven.run("rotating-surface", overrides="duration=0.01")
+    assert result.scenario.duration == 0.01
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (
+            lambda: uneven.run(123),
+            "uneven.run: argument 'scenario' is 123 (int); accepted: a built-in scenario name (str, see uneven list), "
+            "a path to a scenario TOML file (str or os.PathLike), or a Scenario",
+        ),
+        (lambda: uneven.run(None), "uneven.run: argument 'scenario' is None (NoneType); accepted: a built-in"),
+        (lambda: uneven.run("rotating-surface", overrides=5), "argument 'overrides' is 5 (int); accepted: None, one"),
+        (
+            lambda: uneven.run("rotating-surface", overrides=["duration=0.01", 2.0]),
+            "uneven.run: argument 'overrides[1]' is 2.0 (float); accepted: a 'KEY=VALUE' string",
+        ),
+        (lambda: uneven.run("rotating-surface", progress=3), "argument 'progress' is 3 (int); accepted: None or a"),
+        (lambda: uneven.load_scenario(None), "uneven.load_scenario: argument 'name_or_path' is None (NoneType)"),
+        (
+            lambda: uneven.run(replace(uneven.load_scenario("rotating-surface"), data=None), overrides="duration=1"),
+            "accepted: None for a Scenario not loaded by uneven.load_scenario",
+        ),
+    ],
+)
+def test_api_misuse_is_an_error_that_names_the_argument(call, message):
+    with pytest.raises(uneven.ArgumentError) as info:
+        call()
+    assert isinstance(info.value, uneven.UnevenError) and isinstance(info.value, TypeError)
+    assert message in str(info.value)

@@ -8,6 +8,7 @@ The main entry points::
 """
 
 from uneven.errors import (
+    ArgumentError,
     InputError,
     PostureError,
     SimulationError,
@@ -21,6 +22,7 @@ from uneven.scenario import Scenario, load_scenario
 __version__ = "0.1.0"
 
 __all__ = [
+    "ArgumentError",
     "InputError",
     "PostureError",
     "Robot",

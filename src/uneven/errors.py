@@ -33,6 +33,26 @@ class InputError(UnevenError):
         super().__init__(f"{source}: key '{key}': value {value!r} is invalid: {expected}")
 
 
+class ArgumentError(UnevenError, TypeError):
+    """A Python API function was called with an argument it does not accept (also a :class:`TypeError`).
+
+    Args:
+        function: the function, e.g. ``uneven.run``.
+        argument: the argument's name, e.g. ``overrides`` or ``overrides[1]``.
+        value: the value given.
+        accepted: what it accepts, in words.
+    """
+
+    def __init__(self, function: str, argument: str, value: Any, accepted: str) -> None:
+        self.function = function
+        self.argument = argument
+        self.value = value
+        self.accepted = accepted
+        shown = repr(value)
+        shown = shown if len(shown) <= 80 else shown[:77] + "..."
+        super().__init__(f"{function}: argument '{argument}' is {shown} ({type(value).__name__}); accepted: {accepted}")
+
+
 class UnknownNameError(UnevenError):
     """A built-in robot or scenario name that does not exist (and is no file)."""
 

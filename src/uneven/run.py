@@ -12,16 +12,25 @@ Example::
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uneven.errors import SimulationError
+from uneven.errors import ArgumentError, SimulationError
 from uneven.metrics import summarize
 from uneven.plants.base import Plant
-from uneven.scenario import Scenario, Setup, build, load_scenario
+from uneven.scenario import (
+    SCENARIO_ACCEPTED,
+    Scenario,
+    Setup,
+    build,
+    check_overrides,
+    load_scenario,
+    with_overrides,
+)
 from uneven.simulate import Trajectory, simulate
 
 
@@ -65,7 +74,7 @@ def make_plant(scenario: Scenario, setup: Setup) -> Plant:
 
 def run(
     scenario: str | Path | Scenario,
-    overrides: list[str] | None = None,
+    overrides: list[str] | str | None = None,
     progress: Callable[[int, int], None] | None = None,
     raise_on_failure: bool = True,
 ) -> RunResult:
@@ -73,13 +82,28 @@ def run(
 
     Args:
         scenario: a built-in name, a path to a scenario file, or a loaded scenario.
-        overrides: ``KEY=VALUE`` strings, as ``--set`` on the command line.
+        overrides: ``KEY=VALUE`` strings, as ``--set`` on the command line (one
+            string is one override); applied to a loaded scenario too.
         progress: called as ``progress(k, N)`` after each control period.
         raise_on_failure: re-raise a :class:`SimulationError`; if False, return
             the partial run with ``error`` set and the failure in the summary.
+
+    Raises:
+        ArgumentError: an argument of the wrong type (also a :class:`TypeError`).
+        InputError: a bad scenario file, key or value.
+        SimulationError: the run stopped (if ``raise_on_failure``).
     """
-    if not isinstance(scenario, Scenario):
+    overrides = check_overrides("uneven.run", overrides)
+    if isinstance(scenario, Scenario):
+        scenario = with_overrides(scenario, overrides)
+    elif isinstance(scenario, (str, os.PathLike)) and not isinstance(scenario, bool):
         scenario = load_scenario(scenario, overrides)
+    else:
+        raise ArgumentError("uneven.run", "scenario", scenario, SCENARIO_ACCEPTED + ", or a Scenario")
+    if progress is not None and not callable(progress):
+        raise ArgumentError("uneven.run", "progress", progress, "None or a function progress(k, N)")
+    if not isinstance(raise_on_failure, bool):
+        raise ArgumentError("uneven.run", "raise_on_failure", raise_on_failure, "True or False")
     setup = build(scenario)
     plant = make_plant(scenario, setup)
     start = time.perf_counter()

@@ -9,9 +9,11 @@ key with the same validation as the file; the value is read as TOML
 
 from __future__ import annotations
 
+import copy
 import math
+import os
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -22,7 +24,7 @@ from uneven import config as cfg
 from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.errors import InputError, UnknownNameError
+from uneven.errors import ArgumentError, InputError, UnknownNameError
 from uneven.falls import FallCriteria, default_max_torque
 from uneven.metrics import RECOVERY_DEFAULTS
 from uneven.robot import Robot, builtin_robots, load_robot
@@ -291,6 +293,8 @@ class Scenario:
     robot: Robot
     source: str
     overrides: tuple[str, ...] = ()
+    #: the file's table before any override (None if the scenario was not loaded from a file)
+    data: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -522,8 +526,45 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
     return origin
 
 
-def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
-    """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides."""
+SCENARIO_ACCEPTED = (
+    "a built-in scenario name (str, see uneven list), a path to a scenario TOML file (str or os.PathLike)"
+)
+OVERRIDES_ACCEPTED = "None, one 'KEY=VALUE' string, or a list or tuple of 'KEY=VALUE' strings (as --set)"
+
+
+def check_overrides(function: str, overrides: Any) -> list[str]:
+    """The ``overrides`` argument of an API function as a list of strings.
+
+    Raises:
+        ArgumentError: it is not None, a string or a list/tuple of strings.
+    """
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    if not isinstance(overrides, (list, tuple)):
+        raise ArgumentError(function, "overrides", overrides, OVERRIDES_ACCEPTED)
+    for i, text in enumerate(overrides):
+        if not isinstance(text, str):
+            raise ArgumentError(function, f"overrides[{i}]", text, "a 'KEY=VALUE' string, e.g. 'controller.kpx=1000'")
+    return list(overrides)
+
+
+def load_scenario(name_or_path: str | os.PathLike, overrides: list[str] | str | None = None) -> Scenario:
+    """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides.
+
+    Args:
+        name_or_path: a built-in scenario name, or a path to a scenario TOML file.
+        overrides: ``KEY=VALUE`` strings as ``--set`` (one string is one override).
+
+    Raises:
+        ArgumentError: an argument of the wrong type.
+        UnknownNameError: no such built-in scenario or file.
+        InputError: the file, a key or a value is invalid.
+    """
+    if isinstance(name_or_path, bool) or not isinstance(name_or_path, (str, os.PathLike)):
+        raise ArgumentError("uneven.load_scenario", "name_or_path", name_or_path, SCENARIO_ACCEPTED)
+    overrides = check_overrides("uneven.load_scenario", overrides)
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         label, data = str(path), cfg.read_toml(path)
@@ -533,7 +574,12 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
             label, data = str(p), cfg.read_toml(p)
     else:
         raise UnknownNameError("scenario", str(name_or_path), builtin_scenarios())
-    origin = apply_overrides(data, list(overrides or []))
+    return _from_data(label, data, overrides)
+
+
+def _from_data(label: str, data: dict[str, Any], overrides: list[str]) -> Scenario:
+    base = copy.deepcopy(data)
+    origin = apply_overrides(data, overrides)
 
     def source(key: str) -> str:
         for k, opt in origin.items():
@@ -542,7 +588,27 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
         return label
 
     scenario = parse_scenario(data, source if origin else label)
-    return replace(scenario, overrides=tuple(overrides or ()))
+    return replace(scenario, overrides=tuple(overrides), data=base)
+
+
+def with_overrides(scenario: Scenario, overrides: list[str] | str | None, function: str = "uneven.run") -> Scenario:
+    """A loaded scenario with more ``--set`` overrides applied (validated as if given on the command line).
+
+    Raises:
+        ArgumentError: ``overrides`` is of the wrong type, or ``scenario`` was not loaded from a file
+            (then its original table is unknown: pass the overrides to :func:`load_scenario`).
+    """
+    extra = check_overrides(function, overrides)
+    if not extra:
+        return scenario
+    if scenario.data is None:
+        raise ArgumentError(
+            function,
+            "overrides",
+            extra,
+            "None for a Scenario not loaded by uneven.load_scenario (pass the overrides to it instead)",
+        )
+    return _from_data(scenario.source, copy.deepcopy(scenario.data), [*scenario.overrides, *extra])
 
 
 # --- building the objects of a run ---------------------------------------------
