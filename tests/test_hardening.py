@@ -234,3 +234,35 @@ def test_api_misuse_is_an_error_that_names_the_argument(call, message):
         call()
     assert isinstance(info.value, uneven.UnevenError) and isinstance(info.value, TypeError)
     assert message in str(info.value)
+
+
+# --- defect 6: a robot file's syntax error says where ----------------------------------------------
+def test_robot_file_syntax_error_names_file_line_and_column(tmp_path, capsys):
+    robot = tmp_path / "r.toml"
+    robot.write_text('name = "r"\n[[links]\nmass = 1\n')
+    scenario = tmp_path / "s.toml"
+    text = (resources_text("rotating-surface")).replace('robot = "tamegaya-table1"', 'robot = "r.toml"')
+    scenario.write_text(text)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"uneven: error: {robot}: line 2, column 8: not valid TOML: Expected ']]' at the end of an array declaration "
+        f"(the robot file of key 'robot' in {scenario})\n"
+    )
+
+
+def test_robot_that_is_not_toml_at_all(tmp_path, capsys):
+    assert main(["run", "rotating-surface", "--set", "robot=/etc/passwd", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uneven: error: /etc/passwd: line 1, column ")
+    assert err.endswith("(the robot file of key 'robot' in --set robot=/etc/passwd)\n") and err.count("\n") == 1
+    binary = tmp_path / "b.toml"
+    binary.write_bytes(b'name = "\xff"\n')
+    with pytest.raises(InputError, match=r"b.toml: line 1, column 9: not valid TOML: not UTF-8 text \(byte 0xff\)"):
+        uneven.load_robot(binary)
+
+
+def resources_text(name: str) -> str:
+    from importlib import resources
+
+    return (resources.files("uneven.scenarios") / f"{name}.toml").read_text()

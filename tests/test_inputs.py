@@ -107,7 +107,9 @@ def test_robot_file_that_is_not_toml(tmp_path):
     path.write_text("[[links]\nname = 'x'\n")
     with pytest.raises(Exception) as info:
         load_robot(path)
-    assert str(info.value).startswith(f"{path}: key '<file>': value '<unparsable>' is invalid: valid TOML (")
+    assert (
+        str(info.value) == f"{path}: line 1, column 8: not valid TOML: Expected ']]' at the end of an array declaration"
+    )
 
 
 # --- scenario files ----------------------------------------------------------------

@@ -8,12 +8,13 @@ the key that says ``--set KEY=VALUE`` for overridden keys) and the dotted
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from uneven.errors import InputError
+from uneven.errors import FileSyntaxError, InputError
 
 #: where a value came from: a fixed label, or a function of the key
 Source = str | Callable[[str], str]
@@ -29,15 +30,36 @@ def fail(source: Source, key: str, value: Any, expected: str) -> InputError:
     return InputError(where(source, key), key, value, expected)
 
 
+_AT = re.compile(r"\s*\(at (?:line (\d+), column (\d+)|end of document)\)\s*$")
+
+
 def read_toml(path: Path) -> dict[str, Any]:
-    """Read a TOML file, turning syntax and I/O errors into :class:`InputError`."""
+    """Read a TOML file.
+
+    Raises:
+        FileSyntaxError: not valid TOML or not UTF-8 text; names the line and column.
+        InputError: the file cannot be read (key ``<file>``).
+    """
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(str(path), "<file>", "<unparsable>", f"valid TOML ({exc})") from None
+            raw = f.read()
     except OSError as exc:
         raise InputError(str(path), "<file>", str(path), f"a readable file ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        column = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise FileSyntaxError(str(path), line, column, f"not UTF-8 text (byte {raw[exc.start]:#04x})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        message = str(exc)
+        match = _AT.search(message)
+        problem = message[: match.start()] if match else message
+        line = int(match[1]) if match and match[1] else None
+        column = int(match[2]) if match and match[2] else None
+        raise FileSyntaxError(str(path), line, column, problem) from None
 
 
 def join(prefix: str, key: str) -> str:

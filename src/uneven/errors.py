@@ -33,6 +33,28 @@ class InputError(UnevenError):
         super().__init__(f"{source}: key '{key}': value {value!r} is invalid: {expected}")
 
 
+class FileSyntaxError(InputError):
+    """A robot or scenario file is not valid TOML (or not UTF-8 text).
+
+    Args:
+        path: the file.
+        line: line of the error, from 1 (None: at the end of the file).
+        column: column of the error, from 1 (None if unknown).
+        problem: what the parser says is wrong.
+    """
+
+    def __init__(self, path: str, line: int | None, column: int | None, problem: str) -> None:
+        self.line = line
+        self.column = column
+        self.problem = problem
+        self.source, self.key, self.value, self.expected = path, "<file>", "<unparsable>", f"valid TOML ({problem})"
+        if line is None:
+            where = f"{path}: at the end of the file"
+        else:
+            where = f"{path}: line {line}" + (f", column {column}" if column is not None else "")
+        UnevenError.__init__(self, f"{where}: not valid TOML: {problem}")
+
+
 class ArgumentError(UnevenError, TypeError):
     """A Python API function was called with an argument it does not accept (also a :class:`TypeError`).
 

@@ -24,7 +24,7 @@ from uneven import config as cfg
 from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.errors import ArgumentError, InputError, UnknownNameError
+from uneven.errors import ArgumentError, FileSyntaxError, InputError, UnknownNameError
 from uneven.falls import FallCriteria, default_max_torque
 from uneven.metrics import RECOVERY_DEFAULTS
 from uneven.robot import Robot, builtin_robots, load_robot
@@ -335,6 +335,13 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     except UnknownNameError as exc:
         raise cfg.fail(
             source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file"
+        ) from None
+    except FileSyntaxError as exc:
+        raise FileSyntaxError(
+            exc.source,
+            exc.line,
+            exc.column,
+            f"{exc.problem} (the robot file of key 'robot' in {cfg.where(source, 'robot')})",
         ) from None
     except InputError as exc:
         if exc.key != "<file>":
