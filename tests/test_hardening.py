@@ -266,3 +266,41 @@ def resources_text(name: str) -> str:
     from importlib import resources
 
     return (resources.files("uneven.scenarios") / f"{name}.toml").read_text()
+
+
+# --- defect 7: a constraint is checked where it applies, and blames the key the user set ------------
+def test_control_period_is_free_on_the_pinocchio_plant():
+    sc = load_scenario("rotating-surface", ["control_period=0.0015"])
+    assert sc.control_period == 0.0015
+    load_scenario("rotating-surface", ["control_period=0.0015", "plant=mujoco"])  # ideal MuJoCo: substeps
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (
+            ["plant=mujoco", "contact.model=real", "control_period=0.0015"],
+            "--set control_period=0.0015: key 'control_period': value 0.0015 is invalid: "
+            "a whole multiple of contact.timestep (0.0002 s, MuJoCo's real contact)",
+        ),
+        (
+            ["plant=mujoco", "contact.model=real", "contact.timestep=0.0015"],
+            "--set contact.timestep=0.0015: key 'contact.timestep': value 0.0015 is invalid: "
+            "a whole fraction of control_period (0.002 s)",
+        ),
+        (
+            ["control_period=0.0007"],
+            "--set control_period=0.0007: key 'control_period': value 0.0007 is invalid: "
+            "a whole fraction of duration (3 s)",
+        ),
+        (
+            ["duration=0.0031"],
+            "--set duration=0.0031: key 'duration': value 0.0031 is invalid: "
+            "a whole multiple of control_period (0.002 s)",
+        ),
+    ],
+)
+def test_conflicting_keys_blame_the_one_set(overrides, message):
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", overrides)
+    assert str(info.value) == message

@@ -63,12 +63,12 @@ def test_slip_is_measured_and_reported() -> None:
             "value 'real' is invalid: 'ideal' with plant 'pinocchio' (real contact needs plant = 'mujoco')",
         ),
         (
-            ["contact.timestep=0.0003"],
+            ["plant=mujoco", "contact.model=real", "contact.timestep=0.0003"],
             "contact.timestep",
             "value 0.0003 is invalid: a whole fraction of control_period (0.002 s)",
         ),
         (
-            ["contact.solref_timeconst=0.0001"],
+            ["plant=mujoco", "contact.model=real", "contact.solref_timeconst=0.0001"],
             "contact.solref_timeconst",
             "value 0.0001 is invalid: >= 2 x contact.timestep (0.0004 s), or MuJoCo's contact is unstable",
         ),
@@ -79,7 +79,7 @@ def test_contact_keys_are_validated(overrides: list[str], key: str, message: str
     with pytest.raises(InputError) as info:
         load_scenario("rotating-surface", overrides)
     assert info.value.key == key
-    assert str(info.value) == f"--set {overrides[0]}: key '{key}': {message}"
+    assert str(info.value) == f"--set {overrides[-1]}: key '{key}': {message}"
 
 
 def test_validate_command_writes_json_and_figure(tmp_path, capsys) -> None:

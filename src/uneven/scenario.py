@@ -352,6 +352,9 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     n = robot.n_joints
     ratio = top["duration"] / top["control_period"]
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        if _blame(source, "duration", "control_period") == "control_period":
+            expected = f"a whole fraction of duration ({top['duration']:g} s)"
+            raise cfg.fail(source, "control_period", top["control_period"], expected)
         raise cfg.fail(
             source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
         )
@@ -396,8 +399,13 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
     if contact["model"] == "real" and top["plant"] != "mujoco":
         expected = f"'ideal' with plant {top['plant']!r} (real contact needs plant = 'mujoco')"
         raise cfg.fail(source, "contact.model", "real", expected)
+    if contact["model"] != "real":
+        return contact  # the timestep and solref keys are used by MuJoCo's real contact only
     steps = top["control_period"] / contact["timestep"]
     if abs(steps - round(steps)) > 1e-9 * steps:
+        if _blame(source, "contact.timestep", "control_period") == "control_period":
+            expected = f"a whole multiple of contact.timestep ({contact['timestep']:g} s, MuJoCo's real contact)"
+            raise cfg.fail(source, "control_period", top["control_period"], expected)
         raise cfg.fail(
             source,
             "contact.timestep",
@@ -405,6 +413,10 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f"a whole fraction of control_period ({top['control_period']:g} s)",
         )
     if contact["solref_timeconst"] < 2.0 * contact["timestep"]:
+        if _blame(source, "contact.solref_timeconst", "contact.timestep") == "contact.timestep":
+            half = contact["solref_timeconst"] / 2
+            expected = f"<= contact.solref_timeconst / 2 ({half:g} s), or MuJoCo's contact is unstable"
+            raise cfg.fail(source, "contact.timestep", contact["timestep"], expected)
         raise cfg.fail(
             source,
             "contact.solref_timeconst",
@@ -412,6 +424,15 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _blame(source: cfg.Source, key: str, other: str) -> str:
+    """Which of two keys that conflict to name: ``other`` if only it was set by ``--set``, else ``key``."""
+
+    def overridden(k: str) -> bool:
+        return cfg.where(source, k).startswith("--set ")
+
+    return other if overridden(other) and not overridden(key) else key
 
 
 def _parse_failure(source: cfg.Source, table: Any, robot: Robot) -> dict[str, Any]:
