@@ -304,3 +304,30 @@ def test_conflicting_keys_blame_the_one_set(overrides, message):
     with pytest.raises(InputError) as info:
         load_scenario("rotating-surface", overrides)
     assert str(info.value) == message
+
+
+# --- defect 8: a type chosen with --set says which keys it needs --------------------------------
+def test_controller_type_set_on_the_command_line_names_the_keys_it_needs():
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", ["controller.type=com-knee"])
+    assert str(info.value) == (
+        "--set controller.type=com-knee: key 'controller.type': value 'com-knee' is invalid: a controller type whose "
+        "keys are given: 'com-knee' needs kpx, kdx, kpth2, kdth2, kdtheta13 (and accepts x_gd, th2_d_deg, "
+        "x_gd_landed, knee, sign, rank_tol); missing: kpth2, kdth2, kdtheta13; add --set controller.KEY=VALUE for "
+        "each (see uneven keys)"
+    )
+
+
+def test_a_type_set_on_the_command_line_with_its_keys_runs():
+    overrides = [
+        "controller.type=com-knee",
+        "controller.kpth2=100",
+        "controller.kdth2=60",
+        "controller.kdtheta13=[5, 5]",
+        "controller.knee=hip",
+    ]
+    sc = load_scenario("rotating-surface", overrides)
+    ctrl = sc.resolved["controller"]
+    assert ctrl["type"] == "com-knee" and "kpphi" not in ctrl and ctrl["kpx"] == 1500.0  # kpx kept from the file
+    with pytest.raises(InputError, match=r"^--set controller.kpphi=3: key 'controller.kpphi'.*no such key here"):
+        load_scenario("rotating-surface", [*overrides, "controller.kpphi=3"])

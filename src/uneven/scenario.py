@@ -462,9 +462,32 @@ def _parse_typed(
 ) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise cfg.fail(source, prefix, table, "a table")
-    kind = cfg.choice(source, f"{prefix}.type", table.get("type", "<missing>"), list(kinds))
+    type_key = f"{prefix}.type"
+    kind = cfg.choice(source, type_key, table.get("type", "<missing>"), list(kinds))
+    fields = kinds[kind]
     body = {k: v for k, v in table.items() if k != "type"}
-    return {"type": kind, **_parse_fields(source, body, prefix, kinds[kind], n)}
+    type_origin = cfg.where(source, type_key)
+    if type_origin.startswith("--set "):
+        # the type was chosen on the command line: the file's keys that this type does not have belong
+        # to the file's own type and are left out (the resolved scenario shows what is used); keys given
+        # with --set are all checked
+        def kept(k: str) -> bool:
+            return k in fields or cfg.where(source, cfg.join(prefix, k)).startswith("--set ")
+
+        body = {k: v for k, v in body.items() if kept(k)}
+        required = [k for k, f in fields.items() if f.default is REQUIRED]
+        missing = [k for k in required if k not in body]
+        if missing:
+            optional = [k for k in fields if k not in required]
+            raise cfg.fail(
+                source,
+                type_key,
+                kind,
+                f"a {prefix} type whose keys are given: {kind!r} needs {', '.join(required)}"
+                + (f" (and accepts {', '.join(optional)})" if optional else "")
+                + f"; missing: {', '.join(missing)}; add --set {prefix}.KEY=VALUE for each (see uneven keys)",
+            )
+    return {"type": kind, **_parse_fields(source, body, prefix, fields, n)}
 
 
 def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:
