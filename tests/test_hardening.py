@@ -331,3 +331,77 @@ def test_a_type_set_on_the_command_line_with_its_keys_runs():
     assert ctrl["type"] == "com-knee" and "kpphi" not in ctrl and ctrl["kpx"] == 1500.0  # kpx kept from the file
     with pytest.raises(InputError, match=r"^--set controller.kpphi=3: key 'controller.kpphi'.*no such key here"):
         load_scenario("rotating-surface", [*overrides, "controller.kpphi=3"])
+
+
+# --- defect 9: size guards -------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            "duration=1e9",
+            "--set duration=1e9: key 'duration': value 1000000000.0 is invalid: at most max_samples = 250000 control "
+            "samples per run (this is duration / control_period + 1 = 500000000001); raise the bound with "
+            "--set max_samples=N",
+        ),
+        (
+            "substeps=1000000",
+            "--set substeps=1000000: key 'substeps': value 1000000 is invalid: at most max_steps = 10000000 "
+            "integration steps per run (this is 1500 periods x 1000000 steps = 1500000000); raise the bound with "
+            "--set max_steps=N",
+        ),
+        (
+            "control_period=1e-6",
+            "--set control_period=1e-6: key 'control_period': value 1e-06 is invalid: at most max_samples = 250000",
+        ),
+    ],
+)
+def test_runs_beyond_the_size_guards_are_refused(override, message):
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", [override])
+    assert str(info.value).startswith(message)
+
+
+def test_size_guards_can_be_raised():
+    sc = load_scenario("rotating-surface", ["duration=600", "max_samples=300001", "max_steps=4800000"])
+    assert sc.duration == 600
+    with pytest.raises(InputError, match=r"key 'contact.timestep'.*at most max_steps = 10000000"):
+        load_scenario(
+            "rotating-surface",
+            ["plant=mujoco", "contact.model=real", "contact.timestep=2e-8", "contact.solref_timeconst=0.001"],
+        )
+
+
+def test_a_huge_sweep_is_refused_before_it_is_expanded(tmp_path, capsys):
+    argv = ["sweep", "rotating-surface", "--param", "initial.phi_deg=90:91:1000000", "--out", str(tmp_path / "s")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "uneven: error: uneven sweep: key '--max-runs': value 1000000 is invalid: at most 100000 runs per sweep "
+        "(this sweep has 1000000 = 1000000 runs); raise the bound with --max-runs N\n"
+    )
+    assert not (tmp_path / "s").exists()
+    with pytest.raises(InputError, match=r"--random 200000\)"):
+        from uneven.sweep import SweepSpec
+
+        SweepSpec.from_options("rotating-surface", ["initial.phi_deg=90:91"], random=200000, seed=1)
+
+
+def test_a_large_sweep_is_validated_representatively(monkeypatch):
+    from uneven.sweep import SweepSpec
+    from uneven.sweep import spec as spec_module
+
+    calls = []
+    real = spec_module.load_scenario
+    monkeypatch.setattr(spec_module, "load_scenario", lambda *a: calls.append(a) or real(*a))
+    big = SweepSpec.from_options(
+        "rotating-surface", ["initial.phi_deg=90:91:300", "controller.kpx=1000:2000:300"], ["duration=0.01"]
+    )
+    plan = spec_module.plan(big)
+    assert len(plan.tasks) == 90_000
+    assert len(calls) <= 1 + 2 * spec_module.VALUES_PER_PARAM + 4 + 2  # not 90 000 scenario builds
+    # a bad value at one end of a range is still found before any run
+    bad = SweepSpec.from_options(
+        "rotating-surface", ["initial.phi_deg=90:91:300", "failure.com_height_fraction=0.5:1.5:300"], ["duration=0.01"]
+    )
+    with pytest.raises(InputError, match=r"^--param failure.com_height_fraction=0.5:1.5:300: key 'failure.com_h"):
+        spec_module.plan(bad)

@@ -33,6 +33,9 @@ from uneven.supports import JointedToe, RotatingSurface
 from uneven.supports.base import Mode, Support
 
 REQUIRED = object()
+#: defaults of the size guards max_samples and max_steps [-]
+MAX_SAMPLES = 250_000
+MAX_STEPS = 10_000_000
 #: list length placeholders, resolved against the robot's number of joints
 N_JOINTS, N_JOINTS_MINUS_1 = "n", "n-1"
 
@@ -87,6 +90,20 @@ TOP = {
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
     "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
     "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
+    "max_samples": Field(
+        "size guard: most control samples a run may have, duration / control_period + 1 [-] "
+        "(each takes about 1 kB of memory and 0.3 kB of timeseries.csv)",
+        "integer",
+        default=MAX_SAMPLES,
+        low=1,
+    ),
+    "max_steps": Field(
+        "size guard: most integration steps a run may take, periods x substeps "
+        "(x control_period / contact.timestep on MuJoCo's real contact) [-] (about 1e5 per second of wall time)",
+        "integer",
+        default=MAX_STEPS,
+        low=1,
+    ),
 }
 ROBOT_OPTIONS = {
     "foot_massless": Field("neglect the foot's mass and inertia (default: the robot file's)", "bool", default=None),
@@ -358,6 +375,16 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         raise cfg.fail(
             source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
         )
+    periods = round(ratio)
+    if periods + 1 > top["max_samples"]:
+        key = _blame(source, "duration", "control_period")
+        raise cfg.fail(
+            source,
+            key,
+            top[key],
+            f"at most max_samples = {top['max_samples']} control samples per run (this is "
+            f"duration / control_period + 1 = {periods + 1}); raise the bound with --set max_samples=N",
+        )
 
     opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
     robot, opts = _apply_robot_options(source, robot, opts)
@@ -378,6 +405,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
+    _check_steps(source, top, contact, periods)
     failure = _parse_failure(source, data.get("failure", {}), robot)
     recovery = _parse_fields(source, data.get("recovery", {}), "recovery", RECOVERY, n)
     resolved = {
@@ -424,6 +452,25 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _check_steps(source: cfg.Source, top: dict[str, Any], contact: dict[str, Any], periods: int) -> None:
+    """Refuse a run of more than ``max_steps`` integration steps, naming the key that makes it long."""
+    if top["plant"] == "mujoco" and contact["model"] == "real":
+        per_period, step_key = round(top["control_period"] / contact["timestep"]), "contact.timestep"
+    else:
+        per_period, step_key = top["substeps"], "substeps"
+    if periods * per_period <= top["max_steps"]:
+        return
+    key = _blame(source, step_key, "duration")
+    value = top[key] if key in top else contact["timestep"]
+    raise cfg.fail(
+        source,
+        key,
+        value,
+        f"at most max_steps = {top['max_steps']} integration steps per run (this is {periods} periods x "
+        f"{per_period} steps = {periods * per_period}); raise the bound with --set max_steps=N",
+    )
 
 
 def _blame(source: cfg.Source, key: str, other: str) -> str:

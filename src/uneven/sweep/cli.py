@@ -43,6 +43,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--random", type=int, metavar="N", help="draw N random points instead of a grid")
     p.add_argument("--seed", type=int, metavar="S", help="seed of --random (required with it)")
     p.add_argument(
+        "--max-runs",
+        type=int,
+        metavar="N",
+        help="size guard: refuse a sweep of more than N runs (default 100000)",
+    )
+    p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="fixed override for every run, as in `uneven run`"
     )
     p.add_argument(
@@ -64,7 +70,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from uneven.sweep.runner import SweepInterrupted, run_sweep
     from uneven.sweep.spec import SweepSpec
 
-    spec = SweepSpec.from_options(args.scenario, args.param, args.set, args.random, args.seed)
+    spec = SweepSpec.from_options(args.scenario, args.param, args.set, args.random, args.seed, args.max_runs)
     try:
         result = run_sweep(
             spec,

@@ -10,14 +10,23 @@ Run order (the ``run_index`` of each point) is deterministic:
   START, STOP, size=(N, P))`` with one column per ``--param`` in the order
   given; row ``i`` is run ``i``.
 
-Every point is validated with the scenario's own validation before any run,
-so a bad key or value fails at once with the :class:`~uneven.errors.InputError`
-message, naming the ``--param`` option it came from.
+Points are validated with the scenario's own validation before any run, so a
+bad key or value fails at once with the :class:`~uneven.errors.InputError`
+message, naming the ``--param`` option it came from: every point of a sweep of
+at most :data:`FULL_VALIDATION` runs; for a larger one, a representative set
+(every corner of the parameter box, up to :data:`VALUES_PER_PARAM` values of
+each parameter with the others at their first value, and the first and last
+points), so that validation takes seconds. A point of a large sweep that is
+still invalid (a combination of values) becomes a row with reason ``error``.
+
+Size guard: a sweep of more than ``max_runs`` runs (default :data:`MAX_RUNS`,
+``--max-runs N`` on the command line) is refused before anything is expanded.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -27,6 +36,15 @@ import numpy as np
 from uneven.errors import InputError
 from uneven.scenario import Scenario, load_scenario
 from uneven.sweep.params import Param, parse_param, point_overrides
+
+#: default bound on the number of runs of one sweep (--max-runs)
+MAX_RUNS = 100_000
+#: sweeps of at most this many runs have every point validated before any run
+FULL_VALIDATION = 1_000
+#: in a larger sweep, at most this many values of each parameter are validated
+VALUES_PER_PARAM = 100
+#: ... and every corner of the parameter box when there are at most this many parameters
+MAX_CORNER_PARAMS = 8
 
 
 class Task(NamedTuple):
@@ -55,6 +73,7 @@ class SweepSpec:
         overrides: fixed ``--set KEY=VALUE`` overrides applied to every run.
         random: number of random samples, or ``None`` for a grid.
         seed: seed of the random sampling (required with ``random``).
+        max_runs: size guard: most runs the sweep may have (not part of the sweep's identity).
     """
 
     scenario: str
@@ -62,6 +81,7 @@ class SweepSpec:
     overrides: tuple[str, ...] = ()
     random: int | None = None
     seed: int | None = None
+    max_runs: int = MAX_RUNS
 
     def __post_init__(self) -> None:
         if not self.params:
@@ -92,6 +112,26 @@ class SweepSpec:
                 )
         elif self.seed is not None:
             raise InputError("--seed", "S", self.seed, "--seed only together with --random N")
+        if isinstance(self.max_runs, bool) or not isinstance(self.max_runs, int) or self.max_runs < 1:
+            raise InputError("--max-runs", "N", self.max_runs, "a whole number >= 1")
+        if self.total > self.max_runs:
+            if self.random is not None:
+                what = f"--random {self.random}"
+            else:
+                what = " x ".join(str(p.count) for p in self.params) + f" = {self.total} runs"
+            raise InputError(
+                "uneven sweep",
+                "--max-runs",
+                self.total,
+                f"at most {self.max_runs} runs per sweep (this sweep has {what}); raise the bound with --max-runs N",
+            )
+
+    @property
+    def total(self) -> int:
+        """Number of runs."""
+        if self.random is not None:
+            return self.random
+        return math.prod(p.count or 1 for p in self.params)
 
     @staticmethod
     def from_options(
@@ -100,13 +140,14 @@ class SweepSpec:
         overrides: list[str] | None = None,
         random: int | None = None,
         seed: int | None = None,
+        max_runs: int | None = None,
     ) -> SweepSpec:
         """Build a spec from command-line strings (``--param`` texts, ``--set`` texts)."""
         ref = (
             str(Path(scenario).resolve()) if (Path(scenario).suffix == ".toml" or Path(scenario).exists()) else scenario
         )
         parsed = tuple(parse_param(text, random is not None) for text in params)
-        return SweepSpec(ref, parsed, tuple(overrides or ()), random, seed)
+        return SweepSpec(ref, parsed, tuple(overrides or ()), random, seed, MAX_RUNS if max_runs is None else max_runs)
 
     @property
     def kind(self) -> str:
@@ -168,24 +209,55 @@ class Plan:
 
 
 def plan(spec: SweepSpec) -> Plan:
-    """Expand and validate every point of a sweep (no run yet).
+    """Expand every point of a sweep and validate them (every point, or a representative set; no run yet).
 
     Raises:
         InputError: a bad key or value; names the ``--param`` (or ``--set``) it came from.
         UnknownNameError: the scenario does not exist.
     """
     base = load_scenario(spec.scenario, list(spec.overrides))
+    values = spec.values()
     tasks = []
-    for index, row in enumerate(spec.values()):
+    for index, row in enumerate(values):
         own = point_overrides(spec.params, [float(v) for v in row], base.resolved)
         overrides = (*spec.overrides, *(text for _, text in own))
-        try:
-            load_scenario(spec.scenario, list(overrides))
-        except InputError as exc:
-            for p, text in own:
-                if exc.source == f"--set {text}":
-                    raise InputError(p.source, exc.key, exc.value, exc.expected) from None
-            raise
-        values = {p.column: float(v) for p, v in zip(spec.params, row, strict=True)}
-        tasks.append(Task(index, spec.scenario, overrides, values))
+        values_by_column = {p.column: float(v) for p, v in zip(spec.params, row, strict=True)}
+        tasks.append(Task(index, spec.scenario, overrides, values_by_column))
+    checked = range(len(tasks)) if len(tasks) <= FULL_VALIDATION else representative(spec, values)
+    for index in checked:
+        _validate(spec, base, values[index])
     return Plan(spec, base, tasks)
+
+
+def representative(spec: SweepSpec, values: np.ndarray) -> list[int]:
+    """Run indices to validate in a large sweep: the corners, each parameter's values, first and last.
+
+    Args:
+        spec: the sweep.
+        values: its points (runs, params).
+    """
+    n = len(values)
+    picked = {0, n - 1}
+    if spec.random is not None:
+        picked.update(range(min(n, FULL_VALIDATION)))
+        return sorted(picked)
+    counts = [p.count or 1 for p in spec.params]
+    strides = [math.prod(counts[j + 1 :]) for j in range(len(counts))]  # row-major, last fastest
+    for j, c in enumerate(counts):  # each parameter alone, the others at their first value
+        for i in np.unique(np.linspace(0, c - 1, min(c, VALUES_PER_PARAM)).round().astype(int)):
+            picked.add(int(i) * strides[j])
+    if len(counts) <= MAX_CORNER_PARAMS:
+        for corner in itertools.product(*[(0, c - 1) for c in counts]):
+            picked.add(sum(i * st for i, st in zip(corner, strides, strict=True)))
+    return sorted(picked)
+
+
+def _validate(spec: SweepSpec, base: Scenario, row: np.ndarray) -> None:
+    own = point_overrides(spec.params, [float(v) for v in row], base.resolved)
+    try:
+        load_scenario(spec.scenario, [*spec.overrides, *(text for _, text in own)])
+    except InputError as exc:
+        for p, text in own:
+            if exc.source == f"--set {text}":
+                raise InputError(p.source, exc.key, exc.value, exc.expected) from None
+        raise
