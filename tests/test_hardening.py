@@ -405,3 +405,35 @@ def test_a_large_sweep_is_validated_representatively(monkeypatch):
     )
     with pytest.raises(InputError, match=r"^--param failure.com_height_fraction=0.5:1.5:300: key 'failure.com_h"):
         spec_module.plan(bad)
+
+
+# --- defect 10: names are valid MJCF names ----------------------------------------------------
+def _robot_file(tmp_path, foot_name: str):
+    from importlib import resources
+
+    text = (resources.files("uneven.robots") / "tamegaya-table2.toml").read_text()
+    path = tmp_path / "r.toml"
+    path.write_text(text.replace('name = "foot"', f"name = {json.dumps(foot_name)}"))
+    return path
+
+
+@pytest.mark.parametrize("name", ["foot-->x<y&z", 'a"b', "foot--x", "9foot", "foot-", "x_f", "phi", "board", "fuß"])
+def test_names_outside_the_documented_set_are_refused_at_load(tmp_path, capsys, name):
+    robot = _robot_file(tmp_path, name)
+    out = tmp_path / "x.xml"
+    assert main(["export-mjcf", "jointed-toe", str(out), "--set", f"robot={robot}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"uneven: error: {robot}: key 'links[0].name': value {name!r} is invalid: a name ")
+    assert err.count("\n") == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("real_contact", [False, True])
+def test_allowed_names_give_loadable_mjcf(tmp_path, real_contact):
+    import mujoco
+
+    robot = _robot_file(tmp_path, "foot-1.left_a")
+    out = tmp_path / "x.xml"
+    argv = ["export-mjcf", "jointed-toe", str(out), "--set", f"robot={robot}"]
+    assert main(argv + (["--real-contact"] if real_contact else [])) == 0
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.nbody >= 4

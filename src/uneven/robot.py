@@ -18,11 +18,18 @@ keys carry ``_deg``. Example (Table 1 of the paper)::
 
 The foot (link 0 only) may say ``massless = true``: its mass and inertia are
 kept for reference but neglected in the model (the paper does so in §3).
+
+Link and joint names are words of ASCII letters, digits and ``_`` joined by
+single ``-`` or ``.`` (:data:`NAME_PATTERN`, e.g. ``left_knee``, ``arm-2``),
+and not one of :data:`RESERVED_NAMES` (the base coordinates and the bodies and
+geoms of the MuJoCo scenes), so that they are valid, unique MJCF names and
+column labels everywhere.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
@@ -31,6 +38,11 @@ from typing import Any
 from uneven import config as cfg
 from uneven.errors import InputError, UnknownNameError
 
+#: allowed link and joint names
+NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(?:[-.][A-Za-z0-9_]+)*$")
+NAME_RULE = "letters, digits and _ (not starting with a digit), words joined by single - or ., e.g. left_knee"
+#: names the models use themselves: base coordinates, MuJoCo bodies, joints, geoms and sites
+RESERVED_NAMES = ("x_f", "z_f", "phi", "board", "sole", "heel", "step", "ground")
 LINK_KEYS = {"name", "mass", "length", "com", "inertia", "massless"}
 JOINT_KEYS = {"name", "lower_deg", "upper_deg", "torque_limit"}
 ROBOT_KEYS = {"name", "description", "links", "joints"}
@@ -137,6 +149,13 @@ def validate_robot(robot: Robot) -> None:
             src, "joints", len(robot.joints), f"exactly one joint per link after the foot ({len(robot.links) - 1})"
         )
     names: set[str] = set()
+    for key, name in [(f"links[{i}].name", x.name) for i, x in enumerate(robot.links)] + [
+        (f"joints[{i}].name", x.name) for i, x in enumerate(robot.joints)
+    ]:
+        if not NAME_PATTERN.match(name):
+            raise InputError(src, key, name, f"a name of {NAME_RULE}")
+        if name in RESERVED_NAMES:
+            raise InputError(src, key, name, f"a name other than {', '.join(RESERVED_NAMES)} (used by the models)")
     for i, link in enumerate(robot.links):
         key = f"links[{i}]"
         if link.name in names:
