@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from uneven.cli import main
+from uneven.outdir import write_manifest
 from uneven.robot import load_robot
 from uneven.scenario import load_scenario
 
@@ -20,6 +21,7 @@ def earlier_output(tmp_path):
     out.mkdir()
     (out / "run.json").write_text('{"earlier": true}\n')
     (out / "timeseries.csv").write_text("t\n0.0\n")
+    write_manifest(out, "run")  # as uneven marks its outputs, so --overwrite may replace it
     return out
 
 
@@ -29,7 +31,7 @@ def snapshot(directory: Path) -> dict[str, bytes]:
 
 def run_cli(args, out, capsys):
     before = snapshot(out)
-    code = main(["run", *args, "--out", str(out), "--quiet"])
+    code = main(["run", *args, "--out", str(out), "--quiet", "--overwrite"])
     err = capsys.readouterr().err
     assert snapshot(out) == before
     assert not [p for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.")]  # no temp dirs left
@@ -228,7 +230,11 @@ def test_dir_with_foreign_files_is_refused(tmp_path, capsys):
     (out / "thesis.tex").write_text("precious")
     assert main(["run", "rotating-surface", "--set", "duration=0.01", "--out", str(out), "--quiet"]) == 2
     assert (out / "thesis.tex").read_text() == "precious"
-    assert "a new or empty directory, or an earlier uneven output" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert err == (
+        f"uneven: error: --out {out}: the directory is not empty (1 files: thesis.tex); give a new or empty "
+        "directory, or add --overwrite to replace an earlier uneven output\n"
+    )
 
 
 def test_set_override_is_applied_and_recorded():

@@ -108,7 +108,13 @@ def test_files_carry_units_spec_and_state(reference) -> None:
     assert info["scenario"]["resolved"]["duration"] == 0.2
     assert info["versions"]["pyarrow"] != "not installed"
     assert not (out / "rows.jsonl").exists()
-    assert sorted(p.name for p in out.iterdir()) == ["map.png", "results.parquet", "sweep.json"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "map.png",
+        "results.parquet",
+        "sweep.json",
+        "sweep.lock",
+        "uneven-manifest.json",
+    ]
 
 
 def test_same_table_from_one_and_two_workers(reference, tmp_path) -> None:
@@ -251,12 +257,16 @@ def test_sigkill_halfway_then_resume_gives_the_uninterrupted_table(tmp_path) -> 
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
+    assert json.loads((out / "sweep.json").read_text())["state"] == "running"  # as the killed process left it
     kept = read_results(out)  # readable after kill -9
     finished = kept.num_rows
     assert 10 <= finished < 40, finished
     if (out / "results.parquet").exists():
         assert pq.read_table(out / "results.parquet").num_rows <= finished
-    assert json.loads((out / "sweep.json").read_text())["state"] == "running"
+    # the read saw the journal and the free lock: the writer is dead, and the counts are the rows kept
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["state"] == "killed"
+    assert info["runs"]["finished"] == finished
     reference = {r["run_index"]: r for r in whole.table.to_pylist()}
     for r in kept.to_pylist():
         assert all(same(r[k], reference[r["run_index"]][k]) for k in r)

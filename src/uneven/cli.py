@@ -1,37 +1,54 @@
 """The ``uneven`` command: one function per subcommand.
 
-Exit codes: 0 success, 1 the simulation stopped (diverged, singular coupling,
-joint limit), 2 bad input (file, key, value, name).
+Exit codes: see :data:`EXIT_CODES` (also in ``uneven --help`` and the README).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from uneven.errors import SimulationError, UnevenError
+from uneven.errors import FileSystemError, SimulationError, UnevenError
+from uneven.interrupts import signal_number, sigterm_as_interrupt
 
 UNITS_HELP = """\
 units: SI throughout (m, s, kg, N m, rad) in files written and in the Python API;
 scenario keys ending in _deg are degrees, _deg_s degrees per second.
 """
 
+#: exit codes of every subcommand
+EXIT_CODES = """\
+exit codes: 0 done; 1 a simulation stopped before the end (run: nothing written;
+validate: both versions written, the verdict says which stopped, when and why;
+reproduce: a claim of the paper does not hold); 2 bad input or a refused output
+path (file, key, value, name; --out holding other files); 3 the file system
+refused (parent is a file, read-only, disk full: the path and the reason are
+printed; nothing partial is left); 130 Ctrl-C, 143 SIGTERM (nothing partial is
+left; a sweep keeps its finished rows and --resume completes it).
+"""
+
+OUTPUT_RULE = (
+    "uneven never deletes or overwrites a file it did not write: DIR must be new or empty, or hold an "
+    "earlier uneven output and --overwrite be given (files not listed in DIR/uneven-manifest.json are never replaced)"
+)
+
 
 def progress_bar(total_label: str, quiet: bool) -> tuple[Callable[[int, int], None] | None, Callable[[], None]]:
-    """A tqdm bar over the control periods of a run (on stderr), and the function that closes it."""
+    """Progress over the control periods of a run on stderr (see :mod:`uneven.progress`), and its closer."""
     if quiet:
         return None, lambda: None
-    from tqdm import tqdm
+    from uneven.progress import progress
 
     bar: dict[str, Any] = {}
 
     def update(k: int, n: int) -> None:
         if "bar" not in bar:
-            bar["bar"] = tqdm(total=n + 1, desc=total_label, unit="period", file=sys.stderr, leave=False)
+            bar["bar"] = progress(total_label, n + 1, "period")
         bar["bar"].update(1)
 
     def close() -> None:
@@ -127,7 +144,7 @@ def format_summary(result: Any, out: Path | None) -> str:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario and write its outputs."""
-    from uneven import outputs
+    from uneven import outdir, outputs
     from uneven.run import run
     from uneven.scenario import load_scenario
 
@@ -136,12 +153,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         overrides.append(f"plant={args.plant}")
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out)
+    outdir.check_target(out, args.overwrite)  # refuse before simulating, not after
     progress, close = progress_bar(scenario.name, args.quiet)
     try:
         result = run(scenario, progress=progress)
     finally:
         close()
-    outputs.write_run(result, out)
+    outputs.write_run(result, out, overwrite=args.overwrite)
     print(format_summary(result, out))
     return 0
 
@@ -149,13 +167,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 # --- reproduce --------------------------------------------------------------------
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run both paper scenarios into DIR/<scenario>/ and check the paper's claims."""
-    from uneven import outputs
+    from uneven import outdir, outputs
     from uneven.paper import PAPER_SCENARIOS, check_claims, format_claims
     from uneven.run import run
 
     out = Path(args.out)
     results = {}
-    with outputs.atomic_directory(out) as tmp:
+    with outdir.atomic_directory(out, overwrite=args.overwrite, command="reproduce") as tmp:
         for name in PAPER_SCENARIOS:
             progress, close = progress_bar(name, args.quiet)
             try:
@@ -174,12 +192,24 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 # --- entry point ----------------------------------------------------------------
+def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneven output in DIR") -> None:
+    """``--overwrite`` and ``--quiet``, shared by the subcommands that write outputs."""
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help=f"replace {what} (refused if it holds any file no uneven command wrote)",
+    )
+    p.add_argument(
+        "--quiet", action="store_true", help="no progress (a bar on a terminal, else a line every 10 s or 10%%)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(
         prog="uneven",
         description="Humanoid balance on uneven ground: simulate, control (inertial coupling), compare, map.",
-        epilog=UNITS_HELP,
+        epilog=UNITS_HELP + EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -194,8 +224,10 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="run a scenario and write timeseries.csv, run.json, figure.png, snapshots.png",
         description="Run a scenario (built-in name or path to a TOML file) and write its outputs into DIR. "
-        "DIR is replaced only when everything was written; on any failure it is left as it was.",
-        epilog=UNITS_HELP + "timeseries.csv: t [s], x_g [m], dx_g [m/s], phi [rad], dphi [rad/s], theta1..N [rad], "
+        "DIR is replaced only when everything was written; on any failure it is left as it was. " + OUTPUT_RULE + ".",
+        epilog=UNITS_HELP
+        + EXIT_CODES
+        + "timeseries.csv: t [s], x_g [m], dx_g [m/s], phi [rad], dphi [rad/s], theta1..N [rad], "
         "dtheta1..N [rad/s], tau1..N [N m], mode, tau_cmd1..N [N m]",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -210,19 +242,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--plant", choices=["pinocchio", "mujoco"], help="engine that integrates the robot (same as --set plant=...)"
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_output_options(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser(
         "reproduce",
         help="run both paper scenarios and check the paper's claims (the main job)",
         description="Run rotating-surface and jointed-toe into DIR/<scenario>/ and print, for every claim "
-        "of the paper, the measured value and whether it holds (also in DIR/claims.json).",
-        epilog=UNITS_HELP,
+        "of the paper, the measured value and whether it holds (also in DIR/claims.json). " + OUTPUT_RULE + ".",
+        epilog=UNITS_HELP + EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_output_options(p)
     p.set_defaults(func=cmd_reproduce)
 
     # subcommands defined next to their code: MuJoCo export/validation, sweeps
@@ -235,11 +267,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``uneven`` command."""
+    """Entry point of the ``uneven`` command; returns the exit code (:data:`EXIT_CODES`)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args) or 0)
+        with sigterm_as_interrupt():
+            return int(args.func(args) or 0)
     except SimulationError as exc:
         print(f"uneven: simulation stopped: {exc}", file=sys.stderr)
         print(
@@ -249,15 +282,23 @@ def main(argv: list[str] | None = None) -> int:
         )
         print("  no output was written", file=sys.stderr)
         return 1
-    except UnevenError as exc:  # bad input: file, key, value, name, posture
+    except FileSystemError as exc:
+        print(f"uneven: error: {exc}", file=sys.stderr)
+        return 3
+    except UnevenError as exc:  # bad input: file, key, value, name, posture; refused output path
         print(f"uneven: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print("uneven: interrupted; no output was written", file=sys.stderr)
-        return 130
+    except OSError as exc:  # any other file-system refusal: one line with the path and the reason
+        print(f"uneven: error: {FileSystemError.from_os(exc, 'write or read')}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt as exc:
+        signum = signal_number(exc)
+        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        print(f"uneven: interrupted ({name}); no output was written", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":

@@ -95,3 +95,41 @@ class LimitViolationError(SimulationError):
     """A joint left its angle range."""
 
     reason = "joint_limit"
+
+
+class OutputExistsError(UnevenError):
+    """An output path holds something ``uneven`` may not replace (user files, a running sweep).
+
+    Args:
+        path: the output file or directory.
+        contents: what is there, in words (e.g. the first file names).
+        remedy: what the user can do, naming the flag (``--overwrite``, ``--resume``).
+    """
+
+    def __init__(self, path: str, contents: str, remedy: str) -> None:
+        self.path = path
+        self.contents = contents
+        self.remedy = remedy
+        super().__init__(f"{path}: {contents}; {remedy}")
+
+
+class FileSystemError(UnevenError):
+    """The file system refused an operation (parent is a file, read-only, disk full, ...).
+
+    Args:
+        path: the file or directory concerned.
+        action: what ``uneven`` was doing, e.g. ``create the output directory``.
+        reason: the operating system's reason (``strerror``), e.g. ``No space left on device``.
+    """
+
+    def __init__(self, path: str, action: str, reason: str) -> None:
+        self.path = path
+        self.action = action
+        self.reason = reason
+        super().__init__(f"cannot {action} {path}: {reason}")
+
+    @classmethod
+    def from_os(cls, exc: OSError, action: str, path: str | None = None) -> FileSystemError:
+        """Wrap an :class:`OSError`, naming the path it concerns (its ``filename`` if it has one)."""
+        where = exc.filename if exc.filename is not None else path
+        return cls(str(where) if where is not None else "?", action, exc.strerror or str(exc))

@@ -11,12 +11,18 @@ from typing import Any
 
 from uneven.errors import InputError
 
+#: first-line comment of every file ``export-mjcf`` writes; ``--overwrite`` replaces only such files
+MARKER = "written by uneven export-mjcf;"
+
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """Run the ideal and the real-contact version of a scenario; write validation.json and validation.png."""
-    from uneven import outputs
+    from uneven import outdir, outputs
     from uneven.cli import progress_bar
     from uneven.validate import plot, report, validate
+
+    out = Path(args.out)
+    outdir.check_target(out, args.overwrite)  # refuse before simulating, not after
 
     bars = []
 
@@ -30,9 +36,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     finally:
         for close in bars:
             close()
-    out = Path(args.out)
     data = report(versions)
-    with outputs.atomic_directory(out) as tmp:
+    with outdir.atomic_directory(out, overwrite=args.overwrite, command="validate") as tmp:
         outputs.write_json(tmp / "validation.json", {**data, "versions_software": outputs.versions(("mujoco",))})
         plot(versions, tmp / "validation.png")
     for line in data["verdict"]:
@@ -44,11 +49,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
         f"max |tau| {c['max_abs_torque_difference']:.3e} N m"
     )
     print(f"wrote {out}/: validation.json, validation.png")
-    return 0
+    return 1 if data["stopped"] else 0
 
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     """Write a scenario's MJCF (idealised support, or the real-contact scene)."""
+    from uneven import outdir
     from uneven.mjcf import contact_mjcf, ideal_mjcf
     from uneven.scenario import load_scenario, make_support
     from uneven.supports import JointedToe
@@ -56,6 +62,8 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     overrides = list(args.set or [])
     if args.real_contact:
         overrides += ["plant=mujoco", "contact.model=real"]
+    path = Path(args.file)
+    outdir.check_file_target(path, args.overwrite, MARKER)
     sc = load_scenario(args.scenario, overrides)
     r = sc.resolved
     if args.real_contact:
@@ -66,24 +74,25 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
         support = make_support(r["support"])
         heel = support.heel_in_foot() if isinstance(support, JointedToe) else None
         xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel)
-    path = Path(args.file)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(xml, encoding="utf-8")
-    except OSError as exc:
-        raise InputError("export-mjcf", "FILE", str(path), f"a writable file path ({exc.strerror})") from None
+    outdir.check_file_target(path, args.overwrite, MARKER)  # again: it may have appeared meanwhile
+    header = f"<!-- {MARKER} uneven replaces this file only when asked (its overwrite option) -->"
+    outdir.write_file_atomic(path, f"{header}\n{xml}\n")
     print(f"wrote {path} ({'real-contact scene' if args.real_contact else 'idealised support'}, robot {sc.robot.name})")
     return 0
 
 
 def register(sub: Any) -> None:
     """Add ``validate`` and ``export-mjcf`` to the subcommand parser ``sub``."""
+    from uneven.cli import EXIT_CODES, OUTPUT_RULE, add_output_options
+
     p = sub.add_parser(
         "validate",
         help="ideal support vs MuJoCo real contact, side by side: validation.json, validation.png",
         description="Run a scenario with its ideal support and with MuJoCo real contact (rotating surface -> "
         "rocking board, jointed toe -> step edge), the controller unchanged, and write DIR/validation.json "
-        "and DIR/validation.png. DIR is replaced only when everything was written.",
+        "and DIR/validation.png. DIR is replaced only when everything was written. " + OUTPUT_RULE + ".",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="rotating-surface, jointed-toe, or a scenario file with one of those supports")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
@@ -93,14 +102,23 @@ def register(sub: Any) -> None:
         metavar="KEY=VALUE",
         help="override a scenario key for both versions, e.g. --set contact.friction=0.3",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_output_options(p)
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("export-mjcf", help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)")
+    p = sub.add_parser(
+        "export-mjcf",
+        help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)",
+        description="Write the MJCF of a scenario's robot and support to FILE (a temporary file renamed into "
+        "place, so a failure leaves no partial file). An existing FILE is replaced only with --overwrite, and "
+        "only if uneven wrote it (its first line says so).",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("scenario", help="built-in scenario name or scenario file")
     p.add_argument("file", help="MJCF file to write")
     p.add_argument(
         "--real-contact", action="store_true", help="the real-contact scene instead of the idealised support"
     )
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a scenario key")
+    p.add_argument("--overwrite", action="store_true", help="replace FILE if an earlier export-mjcf wrote it")
     p.set_defaults(func=cmd_export_mjcf)

@@ -1,29 +1,25 @@
 """Files a run writes: ``timeseries.csv``, ``run.json``, figures; all into DIR atomically.
 
 Everything is written into a temporary directory beside DIR and moved into
-place only when complete, so a failure leaves DIR as it was.
+place only when complete, so a failure leaves DIR as it was; DIR is replaced
+only by the rule of :mod:`uneven.outdir` (never a file ``uneven`` did not write).
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
-import os
 import platform
-import shutil
-import tempfile
-from collections.abc import Iterator
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uneven.errors import InputError
 from uneven.integrate import EventRecord
 from uneven.metrics import DEFINITIONS
+from uneven.outdir import atomic_directory
 from uneven.simulate import Trajectory
 
 #: units of the robot table's fields in ``run.json``
@@ -112,44 +108,6 @@ def write_json(path: Path, data: dict[str, Any]) -> None:
         f.write("\n")
 
 
-@contextlib.contextmanager
-def atomic_directory(target: Path) -> Iterator[Path]:
-    """Yield a temporary directory that replaces ``target`` only if the block succeeds.
-
-    ``target`` may not exist yet, be empty, or hold an earlier ``uneven``
-    output (it has a ``run.json``, ``validation.json`` or ``results.parquet``);
-    any other existing directory is refused, so user files are never deleted.
-    """
-    target = Path(target)
-    if target.exists():
-        if not target.is_dir():
-            raise InputError("--out", "DIR", str(target), "a directory path (this is a file)")
-        known = {"run.json", "validation.json", "results.parquet", "claims.json"}
-        if any(target.iterdir()) and not any((target / k).exists() for k in known):
-            raise InputError(
-                "--out",
-                "DIR",
-                str(target),
-                "a new or empty directory, or an earlier uneven output (it has other files)",
-            )
-    parent = target.parent if str(target.parent) else Path(".")
-    parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=parent))
-    try:
-        yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=parent))
-        os.rmdir(old)
-        os.rename(target, old)
-    os.rename(tmp, target)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-
-
 def run_record(result: Any) -> dict[str, Any]:
     """The content of ``run.json`` for a :class:`~uneven.run.RunResult`."""
     sc = result.scenario
@@ -173,13 +131,19 @@ def run_record(result: Any) -> dict[str, Any]:
     }
 
 
-def write_run(result: Any, out: Path) -> None:
-    """Write a run's ``timeseries.csv``, ``run.json``, ``figure.png`` and ``snapshots.png`` into ``out`` atomically."""
+def write_run(result: Any, out: Path, overwrite: bool = False) -> None:
+    """Write a run's ``timeseries.csv``, ``run.json``, ``figure.png`` and ``snapshots.png`` into ``out`` atomically.
+
+    Args:
+        result: the run.
+        out: the output directory (see :func:`uneven.outdir.atomic_directory` for when it may be replaced).
+        overwrite: replace an earlier ``uneven`` output in ``out`` (``--overwrite``).
+    """
     from uneven import plots
 
     sc = result.scenario
     joint_names = [j.name for j in sc.robot.joints]
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, overwrite=overwrite, command="run") as tmp:
         write_timeseries(tmp / "timeseries.csv", result.trajectory)
         write_json(tmp / "run.json", run_record(result))
         plots.time_histories(

@@ -191,9 +191,13 @@ def verdict_lines(versions: dict[str, Version]) -> list[str]:
     ideal = versions["ideal"].metrics
     kind = versions["real_contact"].scenario.resolved["support"]["type"]
     lines = [f"real contact ({SCENES[kind]}): " + ("THE ROBOT FELL" if m["fell"] else "the robot stayed up")]
-    if m["failure"] is not None:
-        f = m["failure"]
-        lines.append(f"real contact: THE SIMULATION STOPPED at t = {f['time']:.4f} s ({f['reason']}: {f['detail']})")
+    for label, name in (("ideal", "ideal"), ("real_contact", "real contact")):
+        f = versions[label].metrics["failure"]
+        if f is not None:
+            end = versions[label].scenario.duration
+            lines.append(
+                f"{name}: THE SIMULATION STOPPED at t = {f['time']:.4f} s of {end:g} s ({f['reason']}: {f['detail']})"
+            )
     if m["slipped"]:
         lines.append(f"real contact: THE SOLE SLIPPED {m['slip'] * 1e3:.3f} mm (> {SLIP_LIMIT * 1e3:g} mm)")
     else:
@@ -216,8 +220,9 @@ def verdict_lines(versions: dict[str, Version]) -> list[str]:
             )
     for label in ("ideal", "real_contact"):
         v = versions[label].metrics
+        when = "final" if v["failure"] is None else f"stopped at t = {v['failure']['time']:.4f} s:"
         lines.append(
-            f"{label:12s}: final x_g error {v['final_x_g_error']:+.3e} m, foot angle error "
+            f"{label:12s}: {when} x_g error {v['final_x_g_error']:+.3e} m, foot angle error "
             f"{math.degrees(v['final_foot_angle_error']):+.3e} deg, peak |tau| "
             + ", ".join(f"{k} {x:.3f}" for k, x in v["peak_abs_torque"].items())
             + " N m"
@@ -235,6 +240,7 @@ def report(versions: dict[str, Version]) -> dict[str, Any]:
         "versions": {k: v.metrics for k, v in versions.items()},
         "comparison": comparison(versions),
         "verdict": verdict_lines(versions),
+        "stopped": {k: v.metrics["failure"] for k, v in versions.items() if v.metrics["failure"] is not None},
         "definitions": {
             "slip": f"largest displacement of the contact point along its support [m]; slipped if > {SLIP_LIMIT} m",
             "lift_time": "total time the sole was off its support (board; step under the toe) [s]",
@@ -242,6 +248,10 @@ def report(versions: dict[str, Version]) -> dict[str, Any]:
             "heel_stayed_down": f"heel_lift_after_landing <= {HEEL_LIFT_LIMIT} s",
             "landing_time": "heel strike: located event (ideal), first mj_step with heel contact (real) [s]",
             "final_foot_angle_error": "phi - phi_d (rotating surface), phi - phi_flat (jointed toe) at the end [rad]",
+            "final": "final_* values are at the last sample: for a version that stopped (completed false, "
+            "failure set) that is the time it stopped, not the scenario's end",
+            "stopped": "the versions whose simulation stopped before the end, with time [s], reason and detail; "
+            "`uneven validate` exits with 1 if any did",
             "fell": (
                 f"run stopped, or final |x_g - x_gd| > {FALL_COM_ERROR} m, or CoM dropped > {FALL_COM_DROP} m, "
                 f"or |foot angle error| > {math.degrees(FALL_FOOT_ANGLE):g} deg, "

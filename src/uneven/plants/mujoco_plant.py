@@ -34,6 +34,7 @@ logs the contact states every step (:class:`ContactLog`).
 
 from __future__ import annotations
 
+import collections
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -50,6 +51,18 @@ from uneven.plants.base import PlantState
 from uneven.supports.base import Event, Mode, Reset
 from uneven.supports.impact import inelastic_impact
 from uneven.supports.jointed_toe import JointedToe
+
+#: MuJoCo's warnings in this process, newest last. MuJoCo's default handler would append them to
+#: MUJOCO_LOG.TXT in the working directory; ``uneven`` writes nothing outside its outputs, so it
+#: keeps them here and puts the latest in the error of a run MuJoCo stopped.
+WARNINGS: collections.deque[str] = collections.deque(maxlen=100)
+
+
+def _keep_warning(message: str) -> None:
+    WARNINGS.append(message.strip())
+
+
+mujoco.set_mju_user_warning(_keep_warning)
 
 #: deepest initial penetration searched for the foot's resting height [m]
 MAX_PENETRATION = 0.005
@@ -342,7 +355,7 @@ class MujocoContactPlant:
                     "state",
                     "mujoco",
                     "MuJoCo's state or accelerations became NaN, infinite or huge "
-                    "(its 'simulation is unstable' warning)",
+                    "(its 'simulation is unstable' warning" + (f": {WARNINGS[-1]})" if WARNINGS else ")"),
                 )
             self._record()
             if self.log.heel_contact[-1] and self.log.landing_time is None:

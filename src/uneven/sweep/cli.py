@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+from uneven.errors import InputError
+
 EPILOG = """\
 KEY is any scenario key, as for --set (see `uneven keys`); a per-joint list key
 selects entries by index and sets each of them to the swept value, the others
@@ -17,8 +19,14 @@ DIR gets results.parquet (one row per run; units in the schema metadata),
 sweep.json (spec, scenario, versions, columns and units) and map.png. Rows are
 stored as runs finish (each file written to a temporary name, then renamed), so
 an interrupted or killed sweep keeps its finished rows; --resume completes it.
-Exit codes: 0 complete (failed runs are rows, not errors), 2 bad input,
-130 interrupted.
+One process writes DIR at a time (it holds DIR/sweep.lock): a second sweep on
+it is refused. A new sweep refuses a DIR that holds files; --overwrite replaces
+an earlier uneven output (never a file no uneven command wrote).
+Exit codes: 0 complete (failed runs are rows, not errors), 2 bad input or a
+refused DIR, 3 the file system refused (path and reason printed; the rows
+stored until then are kept), 130 Ctrl-C, 143 SIGTERM (rows kept; --resume
+completes the sweep). Progress: a bar on a terminal, else a line every 10 s
+or 10%.
 """
 
 
@@ -54,7 +62,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
     p.add_argument("--resume", action="store_true", help="complete the sweep in DIR, skipping finished runs")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start afresh in DIR, replacing an earlier uneven output (refused if DIR holds other files)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress (a bar on a terminal, else periodic lines)")
     p.set_defaults(func=cmd_sweep)
 
 
@@ -64,6 +77,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from uneven.sweep.runner import SweepInterrupted, run_sweep
     from uneven.sweep.spec import SweepSpec
 
+    if args.resume and args.overwrite:
+        expected = "one of --resume (complete DIR) or --overwrite (start afresh), not both"
+        raise InputError("--overwrite", "--resume", True, expected)
     spec = SweepSpec.from_options(args.scenario, args.param, args.set, args.random, args.seed)
     try:
         result = run_sweep(
@@ -72,12 +88,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             workers=args.workers,
             ray=args.ray,
             resume=args.resume,
+            overwrite=args.overwrite,
             metric=args.metric,
             progress=not args.quiet,
         )
     except SweepInterrupted as exc:
         print(f"uneven: sweep {exc}; complete it with:\n  {exc.resume_command}", file=sys.stderr)
-        return 130
+        return 128 + exc.signum
     c = result.counts
     print(
         f"sweep of {c['finished']} runs ({result.ran} run now on {result.backend}, {result.wall_time:.1f} s): "

@@ -5,16 +5,15 @@ from __future__ import annotations
 import contextlib
 import shlex
 import signal
-import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import pyarrow as pa
 
-from uneven.errors import InputError
+from uneven.errors import FileSystemError, InputError
+from uneven.interrupts import deferred, signal_number
 from uneven.sweep.backends import Backend, make_backend
 from uneven.sweep.row import Column, Outcome, columns, run_task
 from uneven.sweep.spec import SweepSpec, plan
@@ -25,17 +24,19 @@ DEFAULT_METRIC = "max_abs_x_g_error"
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C stopped a sweep; the finished rows are kept and ``--resume`` completes it.
+    """Ctrl-C or SIGTERM stopped a sweep; the finished rows are kept and ``--resume`` completes it.
 
     Attributes:
         out: the sweep directory.
         finished: runs finished (and stored).
         total: runs in the sweep.
         resume_command: the command that completes the sweep.
+        signum: the signal that stopped it (SIGINT for Ctrl-C, SIGTERM).
     """
 
-    def __init__(self, out: Path, finished: int, total: int, resume_command: str) -> None:
+    def __init__(self, out: Path, finished: int, total: int, resume_command: str, signum: int = signal.SIGINT) -> None:
         self.out = out
+        self.signum = signum
         self.finished = finished
         self.total = total
         self.resume_command = resume_command
@@ -81,6 +82,7 @@ def run_sweep(
     ray: str | None = None,
     backend: Backend | None = None,
     resume: bool = False,
+    overwrite: bool = False,
     metric: str | None = None,
     progress: bool = True,
     on_outcome: Callable[[Outcome], None] | None = None,
@@ -94,13 +96,16 @@ def run_sweep(
         ray: ``auto`` or a Ray cluster address, instead of local processes.
         backend: a ready backend, instead of ``workers``/``ray`` (tests, benchmarks); it is closed at the end.
         resume: complete the sweep already in ``out``, running only the missing runs.
+        overwrite: replace an earlier ``uneven`` output in ``out`` (never a file uneven did not write).
         metric: column drawn in ``map.png`` (default :data:`DEFAULT_METRIC`).
         progress: show a progress bar on stderr.
         on_outcome: called with each worker's :class:`~uneven.sweep.row.Outcome` after its row is stored.
 
     Raises:
         InputError: a bad parameter, value, metric or directory, before any run.
-        SweepInterrupted: on Ctrl-C, after storing every finished row.
+        OutputExistsError: ``out`` holds files (without ``resume``/``overwrite``), or another sweep writes it.
+        FileSystemError: the file system refused a write (the rows stored until then are kept).
+        SweepInterrupted: on Ctrl-C or SIGTERM, after storing every finished row.
     """
     start = time.perf_counter()
     out = Path(out)
@@ -115,19 +120,24 @@ def run_sweep(
         store = ResultStore.resume(out, cols, info, total)
         todo = [t for t in validated.tasks if t.index not in store.done]
     else:
-        ResultStore.check_new(out)
+        ResultStore.check_new(out, overwrite)
         todo = validated.tasks
     if backend is None and todo:
-        backend = make_backend(workers, ray)  # after validation: bad input never starts workers
+        try:
+            backend = make_backend(workers, ray)  # after validation: bad input never starts workers
+        except BaseException:
+            if resume:
+                store.close("stopped")
+            raise
     if not resume:
-        store = ResultStore.create(out, cols, info, total)
+        store = ResultStore.create(out, cols, info, total, overwrite)
     resume_command = shlex.join([*spec.command(out), "--resume"])
     bar = _bar(f"sweep {validated.base.name}", total, total - len(todo), progress, backend)
     ran = 0
     try:
         try:
             for outcome in backend.map_unordered(run_task, todo) if todo else ():
-                with _sigint_deferred():  # a row is stored whole (journal, table, counts) or not at all
+                with deferred():  # a row is stored whole (journal, table, counts) or not at all
                     store.add([outcome.row])
                 ran += 1
                 if bar is not None:
@@ -144,54 +154,53 @@ def run_sweep(
             raise
         if backend is not None:
             backend.close()
-    except KeyboardInterrupt:
-        store.close("interrupted")
-        if bar is not None:
-            bar.close()
-        raise SweepInterrupted(out, len(store.done), total, resume_command) from None
-    except BaseException:
-        store.close("stopped")
-        if bar is not None:
-            bar.close()
+    except KeyboardInterrupt as exc:
+        with deferred():  # a second Ctrl-C must not stop the bookkeeping halfway
+            with contextlib.suppress(OSError):
+                store.close("interrupted")
+            if bar is not None:
+                bar.close()
+        raise SweepInterrupted(out, len(store.done), total, resume_command, signal_number(exc)) from None
+    except BaseException as exc:
+        with deferred():
+            try:
+                store.close("stopped")
+            except OSError:
+                store.release()
+            if bar is not None:
+                bar.close()
+        if isinstance(exc, OSError):
+            raise FileSystemError.from_os(exc, "write the sweep in", str(out)) from None
         raise
     if bar is not None:
         bar.close()
-    store.close("complete")
     table = store.table()
     map_path = None
-    if len(spec.params) <= 2:
-        from uneven.sweep.plot import draw_map
+    try:
+        if len(spec.params) <= 2:
+            from uneven.sweep.plot import draw_map
 
-        map_path = out / "map.png"
-        draw_map(table, spec, metric, {c.name: c.unit for c in cols}, validated.base.name, map_path)
+            map_path = out / "map.png"
+            draw_map(table, spec, metric, {c.name: c.unit for c in cols}, validated.base.name, map_path)
+        with deferred():
+            store.close("complete")
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            store.close("stopped")
+        store.release()
+        raise FileSystemError.from_os(exc, "write the sweep in", str(out)) from None
+    finally:
+        store.release()
     return SweepResult(
         out, table, store.counts(), ran, backend.name if backend else "none", time.perf_counter() - start, map_path
     )
 
 
-@contextlib.contextmanager
-def _sigint_deferred() -> Iterator[None]:
-    """Hold Ctrl-C until the block is done, then raise it (main thread only; elsewhere a no-op)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if caught and previous is not signal.SIG_IGN:
-        raise KeyboardInterrupt
-
-
 def _bar(desc: str, total: int, initial: int, show: bool, backend: Backend | None) -> Any:
     if not show:
         return None
-    from tqdm import tqdm
+    from uneven.progress import progress
 
     if backend is not None:
         desc = f"{desc} [{backend.name}]"
-    return tqdm(
-        total=total, initial=initial, desc=desc, unit="run", file=sys.stderr, dynamic_ncols=True, smoothing=0.05
-    )
+    return progress(desc, total, "run", initial=initial, leave=True)
