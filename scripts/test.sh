@@ -1,18 +1,82 @@
 #!/usr/bin/env bash
-# Install uneven with its test and Ray extras, start a local Ray head on loopback
-# for the Ray backend test, run the whole test suite, stop Ray. Exit code: pytest's.
+# The test command (README, .ci/run): install uneven with its test and Ray extras,
+# start a private local Ray head for the Ray backend test, run the whole suite,
+# stop that head. Exit code: pytest's (1 if set-up failed).
+#
+# Safe on a shared machine: every Ray port is a free one picked now (bound to
+# port 0 by the OS), Ray's temporary directory and the logs are in a fresh
+# mktemp directory (removed at the end), and only the head this script started
+# is stopped (its process group; never `ray stop`, which stops every Ray on the
+# machine). Extra set-up steps (e.g. a browser for a UI test) go in "set-up".
 set -uo pipefail
 cd "$(dirname "$0")/.."
+
+work=$(mktemp -d "${TMPDIR:-/tmp}/uneven-test.XXXXXX") || exit 1
+ray_pid=""
+
+stop_ray() {
+  # SIGTERM to the head's process group: `ray start --block` then shuts down the
+  # processes it started (they also die with it: Ray's kernel fate-sharing).
+  if [ -n "$ray_pid" ] && kill -0 "$ray_pid" 2>/dev/null; then
+    kill -TERM -- "-$ray_pid" 2>/dev/null
+    for _ in $(seq 1 30); do
+      kill -0 "$ray_pid" 2>/dev/null || break
+      sleep 1
+    done
+    kill -KILL -- "-$ray_pid" 2>/dev/null
+  fi
+  ray_pid=""
+}
+cleanup() {
+  stop_ray
+  rm -rf "$work"
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+# --- set-up ------------------------------------------------------------------
 python -m pip install --quiet ".[test,ray]" || exit 1
-port=6390
+
+# --- a private Ray head --------------------------------------------------------
+# eight distinct free ports on loopback, held open together so they differ
+read -r gcs node_manager object_manager client agent_listen agent_grpc metrics runtime_env < <(
+  python - <<'EOF'
+import socket
+socks = [socket.socket() for _ in range(8)]
+for s in socks:
+    s.bind(("127.0.0.1", 0))
+print(*(s.getsockname()[1] for s in socks))
+for s in socks:
+    s.close()
+EOF
+) || exit 1
 # Ray 2.5x+ refuses to start a head without an authentication token; this one
 # lives only in this script's environment.
 RAY_AUTH_TOKEN=$(python -c 'import secrets; print(secrets.token_hex(32))')
 export RAY_AUTH_TOKEN
-ray start --head --node-ip-address=127.0.0.1 --port=$port --num-cpus=2 \
-  --include-dashboard=false --disable-usage-stats >/tmp/uneven-ray-start.log 2>&1 \
-  || { cat /tmp/uneven-ray-start.log; exit 1; }
-RAY_ADDRESS=127.0.0.1:$port python -m pytest
+# setsid: the head leads its own process group, which stop_ray signals
+setsid ray start --head --block --node-ip-address=127.0.0.1 --port="$gcs" \
+  --node-manager-port="$node_manager" --object-manager-port="$object_manager" \
+  --ray-client-server-port="$client" --dashboard-agent-listen-port="$agent_listen" \
+  --dashboard-agent-grpc-port="$agent_grpc" --metrics-export-port="$metrics" \
+  --runtime-env-agent-port="$runtime_env" --temp-dir="$work/ray" --num-cpus=2 \
+  --include-dashboard=false --disable-usage-stats >"$work/ray-start.log" 2>&1 &
+ray_pid=$!
+# the head is up once it has written its address into its temporary directory
+for _ in $(seq 1 120); do
+  [ -s "$work/ray/ray_current_cluster" ] && break
+  kill -0 "$ray_pid" 2>/dev/null || break
+  sleep 1
+done
+if [ ! -s "$work/ray/ray_current_cluster" ]; then
+  echo "scripts/test.sh: the Ray head did not start; its log:" >&2
+  cat "$work/ray-start.log" >&2
+  exit 1
+fi
+
+# --- the suite -----------------------------------------------------------------
+RAY_ADDRESS="127.0.0.1:$gcs" python -m pytest "$@"
 status=$?
-ray stop --force >/dev/null 2>&1
+stop_ray
 exit $status

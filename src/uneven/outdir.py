@@ -272,18 +272,31 @@ def atomic_directory(target: Path, *, overwrite: bool = False, command: str = "r
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=parent))
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; the output is an ordinary directory
     except OSError as exc:
-        raise FileSystemError.from_os(exc, "create the output directory", str(target)) from None
+        raise _fs_error(exc, "create the output directory", target) from None
     try:
         try:
             yield tmp
             write_manifest(tmp, command)
         except OSError as exc:
-            raise FileSystemError.from_os(exc, "write", str(target)) from None
+            raise _fs_error(exc, "write", target, tmp) from None
         check_target(target, overwrite)  # files may have appeared while the run ran
         with deferred():  # Ctrl-C or SIGTERM between the two renames would leave no output in place
             _replace(tmp, target)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _fs_error(exc: OSError, action: str, target: Path, tmp: Path | None = None) -> FileSystemError:
+    """A :class:`FileSystemError` naming the user's path: ``tmp/x`` becomes ``target/x``."""
+    name = exc.filename
+    if name is not None and tmp is not None:
+        try:
+            name = str(target / Path(os.fsdecode(name)).relative_to(tmp))
+        except ValueError:
+            name = str(target)
+    elif name is not None and Path(os.fsdecode(name)).name.startswith(f".{target.name}."):
+        name = str(target)  # a temporary twin: the user knows the target
+    return FileSystemError(str(name if name is not None else target), action, exc.strerror or str(exc))
 
 
 def _umask() -> int:
@@ -305,7 +318,7 @@ def _replace(tmp: Path, target: Path) -> None:
         if old is not None and not target.exists():
             with contextlib.suppress(OSError):
                 os.rename(old, target)
-        raise FileSystemError.from_os(exc, "move the finished output into place at", str(target)) from None
+        raise _fs_error(exc, "move the finished output into place at", target) from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 
@@ -368,7 +381,7 @@ def write_file_atomic(path: Path, text: str) -> None:
             os.replace(tmp, path)
         tmp = None
     except OSError as exc:
-        raise FileSystemError.from_os(exc, "write", str(path)) from None
+        raise _fs_error(exc, "write", path) from None
     finally:
         if tmp is not None:
             with contextlib.suppress(OSError):

@@ -52,7 +52,7 @@ class LineProgress:
         self._closed = False
 
     def _steps(self) -> int:
-        return int(self.n / self.total / LINE_STEP) if self.total else 0
+        return (self.n * round(1.0 / LINE_STEP)) // self.total if self.total else 0  # exact for whole percents
 
     def set_postfix_str(self, text: str, refresh: bool = False) -> None:
         """Text appended to each line, e.g. counts by status."""
