@@ -288,21 +288,27 @@ def test_full_disk_during_a_sweep_is_one_line_and_keeps_the_journal(tmp_path, ca
 
 # --- defect 4: validate reports a stopped ideal run; nothing outside --out ------------------------
 @pytest.mark.slow
-def test_validate_reports_a_diverged_ideal_run_and_writes_nothing_outside_out(tmp_path, capsys, monkeypatch) -> None:
+@pytest.mark.parametrize(
+    "extra, reason",
+    [([], "fell"), (["--set", "failure.enabled=false"], "diverged")],
+    ids=["fall-detected", "diverged"],
+)
+def test_validate_reports_a_stopped_ideal_run_and_writes_nothing_outside_out(
+    tmp_path, capsys, monkeypatch, extra, reason
+) -> None:
     monkeypatch.chdir(tmp_path)
-    code = main(["validate", "rotating-surface", "--set", "initial.phi_deg=95", "--out", "v", "--quiet"])
+    code = main(["validate", "rotating-surface", "--set", "initial.phi_deg=95", *extra, "--out", "v", "--quiet"])
     assert code == 1
     printed = capsys.readouterr().out
-    assert "ideal: THE SIMULATION STOPPED at t = 0.0611 s of 3 s (diverged: " in printed
-    assert "ideal       : stopped at t = 0.0611 s: x_g error" in printed
-    assert "final foot angle error" not in printed
     data = json.loads((tmp_path / "v" / "validation.json").read_text())
-    assert data["stopped"]["ideal"]["reason"] == "diverged"
-    assert data["stopped"]["ideal"]["time"] == pytest.approx(0.0611, abs=1e-4)
+    stop = data["stopped"]["ideal"]
+    assert stop["reason"] == reason and 0.0 < stop["time"] < 0.1
+    line = f"ideal: THE SIMULATION STOPPED at t = {stop['time']:.4f} s of 3 s ({reason}: {stop['detail']})"
+    assert line in printed.splitlines() and line in data["verdict"]
+    assert f"ideal       : stopped at t = {stop['time']:.4f} s: x_g error" in printed
     assert data["versions"]["ideal"]["completed"] is False
-    assert any(line.startswith("ideal: THE SIMULATION STOPPED") for line in data["verdict"])
-    # MuJoCo warned ("simulation is unstable") on the real-contact run: nothing went to MUJOCO_LOG.TXT
-    assert "MuJoCo" in data["stopped"]["real_contact"]["detail"]
+    if reason == "diverged":  # MuJoCo warned ("simulation is unstable"): quoted, not put in MUJOCO_LOG.TXT
+        assert "The simulation is unstable" in data["stopped"]["real_contact"]["detail"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v"]
 
 

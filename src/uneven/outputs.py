@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from uneven.integrate import EventRecord
-from uneven.metrics import DEFINITIONS
+from uneven.metrics import definitions
 from uneven.outdir import atomic_directory
 from uneven.simulate import Trajectory
 
@@ -126,7 +126,7 @@ def run_record(result: Any) -> dict[str, Any]:
         "joints": joint_names,
         "versions": versions(extra),
         "wall_time_s": result.wall_time,
-        "summary": {**result.summary, "definitions": DEFINITIONS},
+        "summary": {**result.summary, "definitions": definitions(sc.resolved["recovery"])},
         "events": [event_dict(e) for e in result.trajectory.events],
     }
 
