@@ -317,3 +317,24 @@ def test_validate_of_a_run_that_completes_exits_0(tmp_path, capsys) -> None:
     data = json.loads((tmp_path / "v" / "validation.json").read_text())
     assert data["stopped"] == {}
     assert sorted(p.name for p in (tmp_path / "v").iterdir()) == [outdir.MANIFEST, "validation.json", "validation.png"]
+
+
+def test_a_symbolic_link_as_out_is_refused(tmp_path, capsys) -> None:
+    real = tmp_path / "real"
+    assert run(real) == 0
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    before = tree(real)
+    assert run(link, "--overwrite") == 2
+    assert one_error_line(capsys.readouterr().err).startswith(f"uneven: error: --out {link}: this is a symbolic link")
+    assert tree(real) == before and link.is_symlink()
+
+
+def test_full_disk_when_a_sweep_starts_is_one_line(tmp_path, capsys, monkeypatch) -> None:
+    out = tmp_path / "S"
+    monkeypatch.setattr(store, "write_json", _disk_full)
+    assert main([*SWEEP, "--out", str(out), "--quiet"]) == 3
+    line = one_error_line(capsys.readouterr().err)
+    assert line.startswith("uneven: error: cannot write the sweep in ") and line.endswith(": No space left on device")
+    monkeypatch.undo()
+    assert outdir.sweep_locked(out) is None  # the lock was released

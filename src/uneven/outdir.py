@@ -176,6 +176,12 @@ def check_target(target: Path, overwrite: bool, flag: str = "--out") -> None:
     _check_parent(target)
     if not target.exists() and not target.is_symlink():
         return
+    if target.is_symlink():
+        raise OutputExistsError(
+            f"{flag} {target}",
+            "this is a symbolic link (replacing it would replace the link, not what it points to)",
+            "give the directory itself (nothing was written)",
+        )
     if not target.is_dir():
         raise OutputExistsError(
             f"{flag} {target}", "this is a file, not a directory", "give a directory path (nothing was written)"

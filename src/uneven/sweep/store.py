@@ -266,6 +266,9 @@ class ResultStore:
             outdir.write_manifest(out, "sweep", growing=FILES)
             store._lock_fd = lock_fd
             store._write_info("running")
+        except OSError as exc:
+            os.close(lock_fd)
+            raise FileSystemError.from_os(exc, "write the sweep in", str(out)) from None
         except BaseException:
             os.close(lock_fd)
             raise
