@@ -39,11 +39,12 @@ trap 'exit 143' TERM
 python -m pip install --quiet ".[test,ray]" || exit 1
 
 # --- a private Ray head --------------------------------------------------------
-# eight distinct free ports on loopback, held open together so they differ
-read -r gcs node_manager object_manager client agent_listen agent_grpc metrics runtime_env < <(
+# nine distinct free ports on loopback, held open together so they differ (the
+# dashboard process runs even with --include-dashboard=false, on 8265 by default)
+read -r gcs node_manager object_manager client agent_listen agent_grpc metrics runtime_env dashboard < <(
   python - <<'EOF'
 import socket
-socks = [socket.socket() for _ in range(8)]
+socks = [socket.socket() for _ in range(9)]
 for s in socks:
     s.bind(("127.0.0.1", 0))
 print(*(s.getsockname()[1] for s in socks))
@@ -60,8 +61,8 @@ setsid ray start --head --block --node-ip-address=127.0.0.1 --port="$gcs" \
   --node-manager-port="$node_manager" --object-manager-port="$object_manager" \
   --ray-client-server-port="$client" --dashboard-agent-listen-port="$agent_listen" \
   --dashboard-agent-grpc-port="$agent_grpc" --metrics-export-port="$metrics" \
-  --runtime-env-agent-port="$runtime_env" --temp-dir="$work/ray" --num-cpus=2 \
-  --include-dashboard=false --disable-usage-stats >"$work/ray-start.log" 2>&1 &
+  --runtime-env-agent-port="$runtime_env" --dashboard-port="$dashboard" \
+  --temp-dir="$work/ray" --num-cpus=2 --include-dashboard=false --disable-usage-stats >"$work/ray-start.log" 2>&1 &
 ray_pid=$!
 # the head is up once it has written its address into its temporary directory
 for _ in $(seq 1 120); do

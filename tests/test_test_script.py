@@ -26,6 +26,7 @@ def test_no_fixed_port_and_every_ray_port_is_picked_free() -> None:
         "--dashboard-agent-grpc-port",
         "--metrics-export-port",
         "--runtime-env-agent-port",
+        "--dashboard-port",
     ):
         assert re.search(rf'{option}="\$\w+"', CODE), option
 
