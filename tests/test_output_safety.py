@@ -338,3 +338,15 @@ def test_full_disk_when_a_sweep_starts_is_one_line(tmp_path, capsys, monkeypatch
     assert line.startswith("uneven: error: cannot write the sweep in ") and line.endswith(": No space left on device")
     monkeypatch.undo()
     assert outdir.sweep_locked(out) is None  # the lock was released
+
+
+def test_exit_codes_are_documented_in_help_and_readme(capsys) -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    for argv in (["--help"], ["run", "--help"], ["validate", "--help"], ["export-mjcf", "--help"], ["sweep", "--help"]):
+        with pytest.raises(SystemExit):
+            main(argv)
+        text = " ".join(capsys.readouterr().out.split())
+        assert "3 the file system refused" in text, argv
+        assert "143 SIGTERM" in text, argv
+    for code in ("| 0 |", "| 1 |", "| 2 |", "| 3 |", "| 130, 143 |"):
+        assert code in readme
