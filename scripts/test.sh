@@ -16,13 +16,14 @@ ray_pid=""
 
 stop_ray() {
   # SIGTERM to the head's process group: `ray start --block` then shuts down the
-  # processes it started (they also die with it: Ray's kernel fate-sharing).
-  if [ -n "$ray_pid" ] && kill -0 "$ray_pid" 2>/dev/null; then
+  # processes it started (they also die with it: Ray's kernel fate-sharing);
+  # whatever is left of the group after 30 s gets SIGKILL.
+  if [ -n "$ray_pid" ]; then
     kill -TERM -- "-$ray_pid" 2>/dev/null
-    for _ in $(seq 1 30); do
-      kill -0 "$ray_pid" 2>/dev/null || break
-      sleep 1
-    done
+    (sleep 30; kill -KILL -- "-$ray_pid" 2>/dev/null) &
+    local timer=$!
+    wait "$ray_pid" 2>/dev/null
+    kill "$timer" 2>/dev/null
     kill -KILL -- "-$ray_pid" 2>/dev/null
   fi
   ray_pid=""
@@ -56,8 +57,9 @@ EOF
 # lives only in this script's environment.
 RAY_AUTH_TOKEN=$(python -c 'import secrets; print(secrets.token_hex(32))')
 export RAY_AUTH_TOKEN
-# setsid: the head leads its own process group, which stop_ray signals
-setsid ray start --head --block --node-ip-address=127.0.0.1 --port="$gcs" \
+# setsid: the head leads its own process group, which stop_ray signals; no
+# drain wait on SIGTERM (nothing here needs one)
+RAY_GRACEFUL_SHUTDOWN_DRAIN_TIMEOUT_S=0 setsid ray start --head --block --node-ip-address=127.0.0.1 --port="$gcs" \
   --node-manager-port="$node_manager" --object-manager-port="$object_manager" \
   --ray-client-server-port="$client" --dashboard-agent-listen-port="$agent_listen" \
   --dashboard-agent-grpc-port="$agent_grpc" --metrics-export-port="$metrics" \

@@ -160,6 +160,7 @@ def test_second_writer_is_refused_while_the_lock_is_held(tmp_path, capsys, whole
     before = tree(out)
     fd = os.open(out / LOCK, os.O_RDWR)  # another process writing: it holds the lock
     fcntl.flock(fd, fcntl.LOCK_EX)
+    os.ftruncate(fd, 0)
     os.pwrite(fd, b"4242\n", 0)
     try:
         argv = ["sweep", SCENARIO, "--param", "initial.phi_deg=90:90.78:3", "--set", SET[0], "--quiet"]
@@ -177,7 +178,7 @@ def test_second_writer_is_refused_while_the_lock_is_held(tmp_path, capsys, whole
     finally:
         os.close(fd)
     after = tree(out)
-    assert after.pop(LOCK) == b"4242\n\n"  # (what the test wrote)
+    assert after.pop(LOCK) == b"4242\n"  # (what the test wrote)
     before.pop(LOCK)
     assert after == before
 
