@@ -1,23 +1,86 @@
 #!/usr/bin/env bash
-# Regenerate every figure in docs/figures from the code in this repository.
-# Usage (from the repository root, with uneven installed): bash scripts/make-doc-figures.sh
+# Regenerate the figures in docs/figures from the code in this repository.
+# Usage (from the repository root, with uneven installed):
+#   bash scripts/make-doc-figures.sh            # every figure
+#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep eq18
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 fig=docs/figures
 mkdir -p "$fig"
 
-uneven reproduce --out "$out/paper" --quiet
-for s in rotating-surface jointed-toe; do
-  cp "$out/paper/$s/figure.png" "$fig/$s-figure.png"
-  cp "$out/paper/$s/snapshots.png" "$fig/$s-snapshots.png"
-done
+paper() {
+  uneven reproduce --out "$out/paper" --quiet
+  for s in rotating-surface jointed-toe; do
+    cp "$out/paper/$s/figure.png" "$fig/$s-figure.png"
+    cp "$out/paper/$s/snapshots.png" "$fig/$s-snapshots.png"
+  done
+}
 
-for s in rotating-surface jointed-toe; do
-  uneven validate "$s" --out "$out/validate-$s" --quiet
-  cp "$out/validate-$s/validation.png" "$fig/validation-$s.png"
-done
+validate() {
+  for s in rotating-surface jointed-toe; do
+    uneven validate "$s" --out "$out/validate-$s" --quiet
+    cp "$out/validate-$s/validation.png" "$fig/validation-$s.png"
+  done
+}
 
-uneven sweep rotating-surface --param 'robot_options.torque_limits[0,1]=4:40:10' \
-  --param 'initial.phi_deg=90.2:92.6:13' --out "$out/tilt-vs-limit" --quiet
-cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"
+sweep() {
+  uneven sweep rotating-surface --param 'robot_options.torque_limits[0,1]=4:40:10' \
+    --param 'initial.phi_deg=90.2:92.6:13' --out "$out/tilt-vs-limit" --quiet
+  cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"
+}
+
+# docs/method.md, "Eq. 18": the printed eq. 18 (controller.sign=paper) against the corrected one
+# on the jointed toe. The command line equivalent of the printed run is
+#   uneven run jointed-toe --set controller.sign=paper --out DIR
+# (it stops with exit code 1 when the state becomes NaN, so the figure uses the Python API).
+eq18() {
+  MPLBACKEND=Agg python - "$fig/eq18-printed-vs-corrected.png" <<'PY'
+import sys
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+import uneven
+
+runs = {
+    "corrected eq. 18 (default)": uneven.run("jointed-toe", raise_on_failure=False),
+    "printed eq. 18 (controller.sign=paper)": uneven.run(
+        "jointed-toe", overrides=["controller.sign=paper"], raise_on_failure=False
+    ),
+}
+fig, (ax_x, ax_phi) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True, constrained_layout=True)
+for (label, result), colour in zip(runs.items(), ["tab:blue", "tab:red"], strict=True):
+    traj = result.trajectory
+    end = "ran to 3 s" if traj.complete else f"stopped at t = {traj.t[-1]:.3f} s ({traj.failure['reason']})"
+    ax_x.plot(traj.t, 100 * traj.com_x, color=colour, label=f"{label}: {end}")
+    ax_phi.plot(traj.t, np.degrees(traj.phi), color=colour)
+    for event in traj.events:
+        for ax in (ax_x, ax_phi):
+            ax.axvline(event.time, color=colour, ls="--", lw=0.8)
+ax_x.axhline(0.0, color="0.5", lw=0.8)
+ax_x.set_ylabel("CoM x_g - x_gd [cm]")
+ax_x.legend(loc="lower left", fontsize=8)
+ax_phi.set_ylabel("foot angle phi [deg]")
+ax_phi.set_xlabel("t [s] (dashed: heel strike)")
+fig.suptitle("jointed-toe: printed vs corrected eq. 18 (pinocchio plant)")
+fig.savefig(sys.argv[1], dpi=110)
+for label, result in runs.items():
+    traj = result.trajectory
+    far = np.flatnonzero(np.abs(traj.com_x) > 0.1)
+    print(
+        f"{label}: heel strike at {[round(e.time, 4) for e in traj.events]} s, "
+        f"|x_g| > 0.1 m first at {traj.t[far[0]] if far.size else None} s, "
+        f"last sample {traj.t[-1]:.4f} s, complete {traj.complete}"
+    )
+PY
+}
+
+groups=("$@")
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18)
+for g in "${groups[@]}"; do
+  case "$g" in
+    paper | validate | sweep | eq18) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18)" >&2; exit 2 ;;
+  esac
+done

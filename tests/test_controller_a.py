@@ -63,7 +63,7 @@ def test_unprojected_damper_disturbs_the_base_by_the_damper_term(table1, rng):
 
 @pytest.mark.parametrize("damper", ["unprojected", "projected"])
 def test_eq16_is_eq14_substituted_into_the_joint_rows_of_eq8(table1, rng, damper):
-    """tau equals the paper's expanded eq. 16 (with NOTES.md's damping term) to 1e-12."""
+    """tau equals the paper's expanded eq. 16 (with the corrected damping term of docs/method.md) to 1e-12."""
     g = gains(damper)
     controller = InertialCouplingController(g)
     for _ in range(20):

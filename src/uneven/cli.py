@@ -41,6 +41,18 @@ def progress_bar(total_label: str, quiet: bool) -> tuple[Callable[[int, int], No
     return update, close
 
 
+def package_version() -> str:
+    """The installed distribution's version (``importlib.metadata``), e.g. ``0.1.0``."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("uneven")
+    except PackageNotFoundError:  # running from a source tree that was never installed
+        from uneven import __version__
+
+        return f"{__version__} (not installed)"
+
+
 # --- list ---------------------------------------------------------------------
 def cmd_list(args: argparse.Namespace) -> int:
     """Print the built-in robots and scenarios."""
@@ -182,6 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=UNITS_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=f"uneven {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("list", help="show the built-in robots and scenarios")

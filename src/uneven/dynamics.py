@@ -1,6 +1,6 @@
 r"""Rigid-body dynamics of the planar chain, on Pinocchio.
 
-Generalized coordinates, in NOTES.md's conventions (``x`` forward, ``z`` up,
+Generalized coordinates, in the conventions of docs/method.md (``x`` forward, ``z`` up,
 angles counter-clockwise positive seen with ``x`` to the right and ``z`` up,
 i.e. about the world's ``-y`` axis)::
 

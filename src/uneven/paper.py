@@ -1,6 +1,6 @@
 """Reproduce the seed paper: run both scenarios and compare with what the paper reports.
 
-The paper's claims are qualitative (NOTES.md, "What the paper reports"); each
+The paper's claims are qualitative (docs/method.md, "Outcome of a run"); each
 is turned here into a measured number and a stated threshold, the same ones
 the test suite asserts.
 """

@@ -144,7 +144,7 @@ CONTROLLERS: dict[str, dict[str, Field]] = {
         ),
         "knee": Field("name of the knee joint", "text", default="knee"),
         "sign": Field(
-            "eq. 18 as corrected in NOTES.md, or as printed",
+            "eq. 18 as corrected (docs/method.md), or as printed",
             "choice",
             default="corrected",
             options=("corrected", "paper"),

@@ -7,7 +7,7 @@ r"""Controller B: CoM balance and knee straightening on a jointed toe (paper §3
     \ddot\theta_{13,ref} &= h_{gl}^+(h_{f11}\ddot x_{g,ref} - h_{fl12}\ddot\theta_{2,ref} - c_{f1} - g_{f1})
                            - K_{d\theta13}\dot\theta_{13}                                   && (18)
 
-with :math:`h_{gl} = [h_{fl11}, h_{fl13}]`; eq. 18 as corrected in NOTES.md
+with :math:`h_{gl} = [h_{fl11}, h_{fl13}]`; eq. 18 as corrected in docs/method.md
 (``sign = "paper"`` selects the printed form, whose CoM loop has positive
 feedback; it exists to document that). The foot angle is not controlled.
 Torque: exact inverse dynamics of the chain in its current mode (passive foot
@@ -38,7 +38,7 @@ class ComKneeGains:
         x_gd: CoM target [m].
         th2_d: knee target [rad].
         knee: index of the knee among the joints (0-based).
-        sign: ``"corrected"`` (NOTES.md) or ``"paper"`` (printed eq. 18).
+        sign: ``"corrected"`` (docs/method.md) or ``"paper"`` (printed eq. 18).
         rank_tol: ``h_gl`` counts as singular when its norm is below this
             fraction of the norm of the first row of ``H_fl`` [-].
         x_gd_landed: CoM target once the foot is locked (heel down) [m];

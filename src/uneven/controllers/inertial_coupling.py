@@ -8,7 +8,7 @@ r"""Controller A: inertial-coupling balance on a rotating surface (paper §2).
     \tilde H_g &= \mathrm{diag}(-h_{f11}, h_{f22})                          && (15) \\
     \tau &= H_{lg}\dot\nu_{g,ref} + H_l \ddot\theta_{ref} + c_l + g_l,\quad H_{lg} = [0,\ h_{fl2}^T] && (16)
 
-Eq. 16 as corrected in NOTES.md (the printed damping term does not conform).
+Eq. 16 as corrected in docs/method.md (the printed damping term does not conform).
 With ``damper = "projected"`` the damper is
 :math:`-(I - H_{fl}^+ H_{fl}) K_{d\theta}\dot\theta`, which leaves the base
 accelerations untouched.
