@@ -2,7 +2,7 @@
 # Regenerate the figures in docs/figures from the code in this repository.
 # Usage (from the repository root, with uneven installed):
 #   bash scripts/make-doc-figures.sh            # every figure
-#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep eq18
+#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep eq18 viewer
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -76,11 +76,20 @@ for label, result in runs.items():
 PY
 }
 
+# README, "Viewer": a screenshot of animation.html in headless Chromium (Debian package `chromium`)
+viewer() {
+  uneven run jointed-toe --out "$out/viewer" --quiet >/dev/null
+  chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking \
+    --disable-component-update --disable-sync --hide-scrollbars --force-device-scale-factor=1 \
+    --user-data-dir="$out/chromium-profile" --window-size=1180,720 \
+    --screenshot="$fig/viewer-jointed-toe.png" "file://$(realpath "$out/viewer/animation.html")?t=0.9" 2>/dev/null
+}
+
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer)
 for g in "${groups[@]}"; do
   case "$g" in
-    paper | validate | sweep | eq18) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18)" >&2; exit 2 ;;
+    paper | validate | sweep | eq18 | viewer) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer)" >&2; exit 2 ;;
   esac
 done

@@ -4,6 +4,12 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 python -m pip install --quiet ".[test,ray]" || exit 1
+# tests/test_viewer.py drives a headless Chromium from the distribution (it skips without one)
+if ! command -v chromium >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+  sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo -n"
+  { $sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq chromium; } >/dev/null 2>&1 \
+    || echo "test.sh: could not install chromium; the browser test will be skipped" >&2
+fi
 port=6390
 # Ray 2.5x+ refuses to start a head without an authentication token; this one
 # lives only in this script's environment.

@@ -144,6 +144,7 @@ def test_cli_plant_option_gives_the_same_outputs(tmp_path) -> None:
         names
         == sorted(p.name for p in (tmp_path / "mj").iterdir())
         == [
+            "animation.html",
             "figure.png",
             "run.json",
             "snapshots.png",

@@ -65,7 +65,8 @@ def test_the_reference_check_finds_a_planted_reference(tmp_path):
     clean = tmp_path / "clean.md"
     clean.write_text("see docs/method.md\n")
     planted = tmp_path / "planted.py"
-    planted.write_text('"""Eq. 18 as corrected in ' + "NOTES" + '.md."""\nx = "../' + 'shared/paper"\n')
+    notes, shared = "NOTES" + ".md", ".." + "/sha" + "red/pa" + "per"
+    planted.write_text(f'"""Eq. 18 as corrected in {notes}."""\nx = "{shared}"\n')
     hits = outside_references([clean, planted])
     assert len(hits) == 2
     assert all("planted.py" in h for h in hits)

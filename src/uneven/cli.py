@@ -133,7 +133,7 @@ def format_summary(result: Any, out: Path | None) -> str:
         )
     lines.append(f"recovered: {'yes' if s['recovered'] else 'no'}")
     if out is not None:
-        lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png")
+        lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png, animation.html")
     return "\n".join(lines)
 
 
@@ -205,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "run",
-        help="run a scenario and write timeseries.csv, run.json, figure.png, snapshots.png",
+        help="run a scenario and write timeseries.csv, run.json, figure.png, snapshots.png, animation.html",
         description="Run a scenario (built-in name or path to a TOML file) and write its outputs into DIR. "
         "DIR is replaced only when everything was written; on any failure it is left as it was.",
         epilog=UNITS_HELP + "timeseries.csv: t [s], x_g [m], dx_g [m/s], phi [rad], dphi [rad/s], theta1..N [rad], "
