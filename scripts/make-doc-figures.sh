@@ -33,7 +33,7 @@ sweep() {
 # docs/method.md, "Eq. 18": the printed eq. 18 (controller.sign=paper) against the corrected one
 # on the jointed toe. The command line equivalent of the printed run is
 #   uneven run jointed-toe --set controller.sign=paper --out DIR
-# (it stops with exit code 1 when the state becomes NaN, so the figure uses the Python API).
+# (it stops as `fell`, exit code 1); the figure also runs it with the fall criteria off, to the NaN.
 eq18() {
   MPLBACKEND=Agg python - "$fig/eq18-printed-vs-corrected.png" <<'PY'
 import sys
@@ -43,26 +43,31 @@ import numpy as np
 
 import uneven
 
+printed = ["controller.sign=paper"]
 runs = {
     "corrected eq. 18 (default)": uneven.run("jointed-toe", raise_on_failure=False),
-    "printed eq. 18 (controller.sign=paper)": uneven.run(
-        "jointed-toe", overrides=["controller.sign=paper"], raise_on_failure=False
+    "printed eq. 18 (controller.sign=paper)": uneven.run("jointed-toe", overrides=printed, raise_on_failure=False),
+    "printed eq. 18, fall criteria off": uneven.run(
+        "jointed-toe", overrides=[*printed, "failure.enabled=false"], raise_on_failure=False
     ),
 }
 fig, (ax_x, ax_phi) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True, constrained_layout=True)
-for (label, result), colour in zip(runs.items(), ["tab:blue", "tab:red"], strict=True):
+styles = [("tab:blue", "-", 2.5), ("tab:red", "-", 2.5), ("tab:red", ":", 1.2)]
+for (label, result), (colour, ls, lw) in zip(runs.items(), styles, strict=True):
     traj = result.trajectory
     end = "ran to 3 s" if traj.complete else f"stopped at t = {traj.t[-1]:.3f} s ({traj.failure['reason']})"
-    ax_x.plot(traj.t, 100 * traj.com_x, color=colour, label=f"{label}: {end}")
-    ax_phi.plot(traj.t, np.degrees(traj.phi), color=colour)
+    ax_x.plot(traj.t, 100 * traj.com_x, color=colour, ls=ls, lw=lw, label=f"{label}: {end}")
+    ax_phi.plot(traj.t, np.degrees(traj.phi), color=colour, ls=ls, lw=lw)
+    if not traj.complete:
+        ax_x.plot(traj.t[-1], 100 * traj.com_x[-1], "x", color=colour, ms=8, mew=2)
     for event in traj.events:
         for ax in (ax_x, ax_phi):
             ax.axvline(event.time, color=colour, ls="--", lw=0.8)
 ax_x.axhline(0.0, color="0.5", lw=0.8)
 ax_x.set_ylabel("CoM x_g - x_gd [cm]")
-ax_x.legend(loc="lower left", fontsize=8)
+ax_phi.legend(*ax_x.get_legend_handles_labels(), loc="lower right", fontsize=8)
 ax_phi.set_ylabel("foot angle phi [deg]")
-ax_phi.set_xlabel("t [s] (dashed: heel strike)")
+ax_phi.set_xlabel("t [s] (dashed: heel strike; x: where the run stopped)")
 fig.suptitle("jointed-toe: printed vs corrected eq. 18 (pinocchio plant)")
 fig.savefig(sys.argv[1], dpi=110)
 for label, result in runs.items():
@@ -71,7 +76,7 @@ for label, result in runs.items():
     print(
         f"{label}: heel strike at {[round(e.time, 4) for e in traj.events]} s, "
         f"|x_g| > 0.1 m first at {traj.t[far[0]] if far.size else None} s, "
-        f"last sample {traj.t[-1]:.4f} s, complete {traj.complete}"
+        f"last sample {traj.t[-1]:.4f} s, stopped: {traj.failure}"
     )
 PY
 }

@@ -99,7 +99,9 @@ def test_a_failed_run_still_renders(tmp_path):
     path = tmp_path / "animation.html"
     viewer.write_animation(result, path)
     (run,) = embedded(path)["runs"]
-    assert run["complete"] is False and run["failure"]["reason"] == "diverged"
+    assert run["complete"] is False and run["failure"]["reason"] in ("fell", "diverged")
+    assert run["t"][-1] == pytest.approx(result.trajectory.t[-1])
+    assert len(run["points"]) == len(run["t"]) == len(result.trajectory.t)
 
 
 # --- in a real browser -------------------------------------------------------
