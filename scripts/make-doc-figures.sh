@@ -2,7 +2,7 @@
 # Regenerate the figures in docs/figures from the code in this repository.
 # Usage (from the repository root, with uneven installed):
 #   bash scripts/make-doc-figures.sh            # every figure
-#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep eq18 viewer
+#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep eq18 viewer animations
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -90,11 +90,19 @@ viewer() {
     --screenshot="$fig/viewer-jointed-toe.png" "file://$(realpath "$out/viewer/animation.html")?t=0.9" 2>/dev/null
 }
 
+# README: GIF animations of both paper scenarios (uneven animate)
+animations() {
+  for s in rotating-surface jointed-toe; do
+    uneven run "$s" --out "$out/anim-$s" --quiet >/dev/null
+    uneven animate "$out/anim-$s" --format gif --fps 15 --out "$fig/$s-animation.gif" --overwrite
+  done
+}
+
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer animations)
 for g in "${groups[@]}"; do
   case "$g" in
-    paper | validate | sweep | eq18 | viewer) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer)" >&2; exit 2 ;;
+    paper | validate | sweep | eq18 | viewer | animations) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer animations)" >&2; exit 2 ;;
   esac
 done

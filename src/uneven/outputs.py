@@ -158,6 +158,7 @@ def run_record(result: Any) -> dict[str, Any]:
     return {
         "scenario": sc.resolved,
         "scenario_source": sc.source,
+        "overrides": list(sc.overrides),
         "robot": {
             "name": sc.robot.name,
             "links": [dataclasses.asdict(link) for link in sc.robot.links],

@@ -1,0 +1,113 @@
+"""uneven animate: GIF and MP4 of a run directory; refusals; the same geometry as the run itself."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import uneven
+from uneven import animate
+from uneven.cli import main
+from uneven.outputs import write_run
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    result = uneven.run("jointed-toe", overrides=["duration=0.9"])  # the heel lands at 0.796 s
+    d = tmp_path_factory.mktemp("jt") / "run"
+    write_run(result, d)
+    return result, d
+
+
+def test_run_directory_gives_the_geometry_of_the_run(run_dir):
+    result, d = run_dir
+    from_dir, direct = animate.load_run_dir(d), animate.from_result(result)
+    assert np.abs(from_dir.points - direct.points).max() <= 1e-12
+    assert np.abs(from_dir.heel - direct.heel).max() <= 1e-12
+    assert np.abs(from_dir.com - direct.com).max() <= 1e-12
+    assert from_dir.mode == direct.mode and from_dir.events == direct.events
+    assert from_dir.title == direct.title == "jointed-toe: controller com-knee, plant pinocchio, --set duration=0.9"
+
+
+def test_contact_position_is_recovered_from_x_g(tmp_path):
+    """A run whose contact is not at the origin (a shifted start) is drawn where it was."""
+    result = uneven.run("rotating-surface", overrides=["duration=0.1"])
+    result.trajectory.q[:, 0] = 0.25  # as if the contact had slid 25 cm
+    result.trajectory.com_x[:] = [result.setup.model.com(q, q * 0)[0][0] for q in result.trajectory.q]
+    write_run(result, tmp_path / "r")
+    pts = animate.load_run_dir(tmp_path / "r").points
+    assert np.abs(pts[:, 0, 0] - 0.25).max() <= 1e-12
+
+
+def test_gif_frames_follow_the_clock(run_dir, capsys):
+    _, d = run_dir
+    out = d / "x.gif"
+    assert main(["animate", str(d), "--fps", "10", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.startswith(f"wrote {out}: 10 frames at 10 fps")
+    with Image.open(out) as im:
+        assert im.n_frames == 10  # t = 0, 0.1, ..., 0.9 s
+        assert im.size == (832, 336)
+        im.seek(0)
+        first = np.asarray(im.convert("RGB")).astype(int)
+        im.seek(9)
+        last = np.asarray(im.convert("RGB")).astype(int)
+    assert (np.abs(first - last).sum(axis=2) > 0).sum() > 500  # the robot and the cursors moved
+
+
+def test_mp4_is_h264_with_every_frame(run_dir):
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    _, d = run_dir
+    out = d / "x.mp4"
+    assert main(["animate", str(d), "--format", "mp4", "--fps", "20", "--out", str(out)]) == 0
+    assert out.read_bytes()[4:8] == b"ftyp"
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    assert tuple(meta["size"]) == (832, 336) and meta["fps"] == pytest.approx(20)
+    assert sum(1 for _ in reader) == 19  # t = 0, 0.05, ..., 0.9 s
+
+
+def test_refuses_to_replace_a_file_without_overwrite(run_dir, capsys):
+    _, d = run_dir
+    out = d / "notes.gif"
+    out.write_text("mine")
+    assert main(["animate", str(d), "--fps", "5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "uneven: error:" in err and "--overwrite" in err and str(out) in err
+    assert out.read_text() == "mine"
+    assert main(["animate", str(d), "--fps", "5", "--out", str(out), "--overwrite"]) == 0
+    assert out.read_bytes()[:6] == b"GIF89a"
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--fps", "0"], "a frame rate in [1, 120] frames per second"),
+        (["--fps", "500"], "a frame rate in [1, 120] frames per second"),
+    ],
+)
+def test_bad_fps_is_one_line(run_dir, capsys, args, expected):
+    _, d = run_dir
+    assert main(["animate", str(d), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err
+
+
+def test_not_a_run_directory(tmp_path, capsys):
+    assert main(["animate", str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "a run directory written by `uneven run` (no run.json in it)" in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_failed_write_leaves_no_file(run_dir, monkeypatch):
+    _, d = run_dir
+    before = sorted(p.name for p in d.iterdir())
+
+    def broken(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(Image.Image, "save", broken)
+    with pytest.raises(OSError):
+        animate.write_video(animate.load_run_dir(d), d / "y.gif", "gif", 5)
+    assert sorted(p.name for p in d.iterdir()) == before
