@@ -38,6 +38,12 @@ trap 'exit 143' TERM
 
 # --- set-up ------------------------------------------------------------------
 python -m pip install --quiet ".[test,ray]" || exit 1
+# tests/test_viewer.py drives a headless Chromium from the distribution (it skips without one)
+if ! command -v chromium >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+  sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo -n"
+  { $sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq chromium; } >/dev/null 2>&1 \
+    || echo "test.sh: could not install chromium; the browser test will be skipped" >&2
+fi
 
 # --- a private Ray head --------------------------------------------------------
 # nine distinct free ports on loopback, held open together so they differ (the

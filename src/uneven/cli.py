@@ -59,6 +59,18 @@ def progress_bar(total_label: str, quiet: bool) -> tuple[Callable[[int, int], No
     return update, close
 
 
+def package_version() -> str:
+    """The installed distribution's version (``importlib.metadata``), e.g. ``0.1.0``."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("uneven")
+    except PackageNotFoundError:  # running from a source tree that was never installed
+        from uneven import __version__
+
+        return f"{__version__} (not installed)"
+
+
 # --- list ---------------------------------------------------------------------
 def cmd_list(args: argparse.Namespace) -> int:
     """Print the built-in robots and scenarios."""
@@ -143,7 +155,7 @@ def format_summary(result: Any, out: Path | None) -> str:
         lines.append(f"stopped: {f['reason']} at t = {f['time']:.6f} s: {f['quantity']} at {f['where']}: {f['detail']}")
     lines.append(f"recovered: {'yes' if s['recovered'] else 'no'}")
     if out is not None:
-        lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png")
+        lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png, animation.html")
     return "\n".join(lines)
 
 
@@ -223,6 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=UNITS_HELP + EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=f"uneven {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("list", help="show the built-in robots and scenarios")
@@ -233,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "run",
-        help="run a scenario and write timeseries.csv, run.json, figure.png, snapshots.png",
+        help="run a scenario and write timeseries.csv, run.json, figure.png, snapshots.png, animation.html",
         description="Run a scenario (built-in name or path to a TOML file) and write its outputs into DIR. "
         "DIR is replaced only when everything was written; on any failure it is left as it was. " + OUTPUT_RULE + ".",
         epilog=UNITS_HELP
@@ -269,11 +282,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     # subcommands defined next to their code: MuJoCo export/validation, sweeps
-    from uneven import mujoco_cli
+    from uneven import animate, mujoco_cli
     from uneven.sweep import cli as sweep_cli
 
     mujoco_cli.register(sub)
     sweep_cli.register(sub)
+    animate.register(sub)
     return parser
 
 

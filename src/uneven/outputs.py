@@ -116,6 +116,7 @@ def run_record(result: Any) -> dict[str, Any]:
     return {
         "scenario": sc.resolved,
         "scenario_source": sc.source,
+        "overrides": list(sc.overrides),
         "robot": {
             "name": sc.robot.name,
             "links": [dataclasses.asdict(link) for link in sc.robot.links],
@@ -132,14 +133,14 @@ def run_record(result: Any) -> dict[str, Any]:
 
 
 def write_run(result: Any, out: Path, overwrite: bool = False) -> None:
-    """Write a run's ``timeseries.csv``, ``run.json``, ``figure.png`` and ``snapshots.png`` into ``out`` atomically.
+    """Write a run's CSV, ``run.json``, figures and ``animation.html`` into ``out`` atomically.
 
     Args:
         result: the run.
         out: the output directory (see :func:`uneven.outdir.atomic_directory` for when it may be replaced).
         overwrite: replace an earlier ``uneven`` output in ``out`` (``--overwrite``).
     """
-    from uneven import plots
+    from uneven import plots, viewer
 
     sc = result.scenario
     joint_names = [j.name for j in sc.robot.joints]
@@ -149,6 +150,7 @@ def write_run(result: Any, out: Path, overwrite: bool = False) -> None:
         plots.time_histories(
             result.trajectory, joint_names, f"{sc.name}: {sc.resolved['description']}", tmp / "figure.png"
         )
+        viewer.write_animation(result, tmp / "animation.html")
         heel = getattr(result.setup.support, "heel_in_foot", None)
         plots.snapshots(
             result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png", heel_in_foot=heel() if heel else None
