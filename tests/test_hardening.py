@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -140,3 +141,299 @@ def test_recovered_definition_is_stated():
 
 def test_api_still_importable():
     assert callable(uneven.run)
+
+
+# --- defect 2: a sweep table holds the values its runs used --------------------------------------
+def test_overlapping_sweep_keys_are_refused():
+    from uneven.sweep import SweepSpec
+
+    with pytest.raises(InputError) as info:
+        SweepSpec.from_options(
+            "rotating-surface",
+            ["robot_options.torque_limits[0]=5:10:2", "robot_options.torque_limits[0,1]=20:30:2"],
+            ["duration=0.1"],
+        )
+    msg = str(info.value)
+    assert msg.startswith("--param robot_options.torque_limits[0,1]=20:30:2: key 'robot_options.torque_limits[0,1]'")
+    assert "robot_options.torque_limits[0] is already swept by --param robot_options.torque_limits[0]=5:10:2" in msg
+    with pytest.raises(InputError, match="already swept"):
+        SweepSpec.from_options(
+            "rotating-surface", ["robot_options.torque_limits=5:10:2", "robot_options.torque_limits[2]=1:2:2"]
+        )
+
+
+def test_every_row_holds_the_values_its_run_used(tmp_path):
+    from uneven.sweep import SweepSpec, plan
+    from uneven.sweep.backends.serial import SerialBackend
+    from uneven.sweep.params import lookup
+    from uneven.sweep.runner import run_sweep
+
+    spec = SweepSpec.from_options(
+        "rotating-surface",
+        ["robot_options.torque_limits[0]=5:10:2", "robot_options.torque_limits[1,2]=20:30:2", "substeps=4:8:2"],
+        ["duration=0.01", "initial.phi_deg=91"],
+    )
+    result = run_sweep(spec, tmp_path / "s", backend=SerialBackend(), progress=False)
+    tasks = {t.index: t for t in plan(spec).tasks}
+    rows = result.table.to_pylist()
+    assert len(rows) == 8
+    for row in rows:
+        resolved = load_scenario(spec.scenario, list(tasks[row["run_index"]].overrides)).resolved
+        limits = resolved["robot_options"]["torque_limits"]
+        assert row["robot_options.torque_limits[0]"] == limits[0]
+        assert row["robot_options.torque_limits[1,2]"] == limits[1] == limits[2]
+        assert row["substeps"] == resolved["substeps"] == lookup(resolved, "substeps")
+        assert resolved["initial"]["phi_deg"] == 91.0
+    assert {(r["robot_options.torque_limits[0]"], r["robot_options.torque_limits[1,2]"]) for r in rows} == {
+        (5.0, 20.0),
+        (5.0, 30.0),
+        (10.0, 20.0),
+        (10.0, 30.0),
+    }
+
+
+# --- defect 3: the Python API applies or refuses what it is given --------------------------------
+def test_api_applies_overrides_to_a_loaded_scenario():
+    sc = uneven.load_scenario("rotating-surface")
+    result = uneven.run(sc, overrides=["controller.kpx=1", "duration=0.01"])
+    assert result.scenario.resolved["controller"]["kpx"] == 1.0 and result.trajectory.t[-1] == pytest.approx(0.01)
+    assert sc.resolved["controller"]["kpx"] == 1500.0  # the given scenario is not changed
+    with pytest.raises(InputError, match=r"^--set controller.kpx=-1: key 'controller.kpx'"):
+        uneven.run(sc, overrides=["controller.kpx=-1"])
+
+
+def test_api_takes_one_override_as_a_string():
+    result = uneven.run("rotating-surface", overrides="duration=0.01")
+    assert result.scenario.duration == 0.01
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (
+            lambda: uneven.run(123),
+            "uneven.run: argument 'scenario' is 123 (int); accepted: a built-in scenario name (str, see uneven list), "
+            "a path to a scenario TOML file (str or os.PathLike), or a Scenario",
+        ),
+        (lambda: uneven.run(None), "uneven.run: argument 'scenario' is None (NoneType); accepted: a built-in"),
+        (lambda: uneven.run("rotating-surface", overrides=5), "argument 'overrides' is 5 (int); accepted: None, one"),
+        (
+            lambda: uneven.run("rotating-surface", overrides=["duration=0.01", 2.0]),
+            "uneven.run: argument 'overrides[1]' is 2.0 (float); accepted: a 'KEY=VALUE' string",
+        ),
+        (lambda: uneven.run("rotating-surface", progress=3), "argument 'progress' is 3 (int); accepted: None or a"),
+        (lambda: uneven.load_scenario(None), "uneven.load_scenario: argument 'name_or_path' is None (NoneType)"),
+        (
+            lambda: uneven.run(replace(uneven.load_scenario("rotating-surface"), data=None), overrides="duration=1"),
+            "accepted: None for a Scenario not loaded by uneven.load_scenario",
+        ),
+    ],
+)
+def test_api_misuse_is_an_error_that_names_the_argument(call, message):
+    with pytest.raises(uneven.ArgumentError) as info:
+        call()
+    assert isinstance(info.value, uneven.UnevenError) and isinstance(info.value, TypeError)
+    assert message in str(info.value)
+
+
+# --- defect 6: a robot file's syntax error says where ----------------------------------------------
+def test_robot_file_syntax_error_names_file_line_and_column(tmp_path, capsys):
+    robot = tmp_path / "r.toml"
+    robot.write_text('name = "r"\n[[links]\nmass = 1\n')
+    scenario = tmp_path / "s.toml"
+    text = (resources_text("rotating-surface")).replace('robot = "tamegaya-table1"', 'robot = "r.toml"')
+    scenario.write_text(text)
+    assert main(["run", str(scenario), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        f"uneven: error: {robot}: line 2, column 8: not valid TOML: Expected ']]' at the end of an array declaration "
+        f"(the robot file of key 'robot' in {scenario})\n"
+    )
+
+
+def test_robot_that_is_not_toml_at_all(tmp_path, capsys):
+    assert main(["run", "rotating-surface", "--set", "robot=/etc/passwd", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uneven: error: /etc/passwd: line 1, column ")
+    assert err.endswith("(the robot file of key 'robot' in --set robot=/etc/passwd)\n") and err.count("\n") == 1
+    binary = tmp_path / "b.toml"
+    binary.write_bytes(b'name = "\xff"\n')
+    with pytest.raises(InputError, match=r"b.toml: line 1, column 9: not valid TOML: not UTF-8 text \(byte 0xff\)"):
+        uneven.load_robot(binary)
+
+
+def resources_text(name: str) -> str:
+    from importlib import resources
+
+    return (resources.files("uneven.scenarios") / f"{name}.toml").read_text()
+
+
+# --- defect 7: a constraint is checked where it applies, and blames the key the user set ------------
+def test_control_period_is_free_on_the_pinocchio_plant():
+    sc = load_scenario("rotating-surface", ["control_period=0.0015"])
+    assert sc.control_period == 0.0015
+    load_scenario("rotating-surface", ["control_period=0.0015", "plant=mujoco"])  # ideal MuJoCo: substeps
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (
+            ["plant=mujoco", "contact.model=real", "control_period=0.0015"],
+            "--set control_period=0.0015: key 'control_period': value 0.0015 is invalid: "
+            "a whole multiple of contact.timestep (0.0002 s, MuJoCo's real contact)",
+        ),
+        (
+            ["plant=mujoco", "contact.model=real", "contact.timestep=0.0015"],
+            "--set contact.timestep=0.0015: key 'contact.timestep': value 0.0015 is invalid: "
+            "a whole fraction of control_period (0.002 s)",
+        ),
+        (
+            ["control_period=0.0007"],
+            "--set control_period=0.0007: key 'control_period': value 0.0007 is invalid: "
+            "a whole fraction of duration (3 s)",
+        ),
+        (
+            ["duration=0.0031"],
+            "--set duration=0.0031: key 'duration': value 0.0031 is invalid: "
+            "a whole multiple of control_period (0.002 s)",
+        ),
+    ],
+)
+def test_conflicting_keys_blame_the_one_set(overrides, message):
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", overrides)
+    assert str(info.value) == message
+
+
+# --- defect 8: a type chosen with --set says which keys it needs --------------------------------
+def test_controller_type_set_on_the_command_line_names_the_keys_it_needs():
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", ["controller.type=com-knee"])
+    assert str(info.value) == (
+        "--set controller.type=com-knee: key 'controller.type': value 'com-knee' is invalid: a controller type whose "
+        "keys are given: 'com-knee' needs kpx, kdx, kpth2, kdth2, kdtheta13 (and accepts x_gd, th2_d_deg, "
+        "x_gd_landed, knee, sign, rank_tol); missing: kpth2, kdth2, kdtheta13; add --set controller.KEY=VALUE for "
+        "each (see uneven keys)"
+    )
+
+
+def test_a_type_set_on_the_command_line_with_its_keys_runs():
+    overrides = [
+        "controller.type=com-knee",
+        "controller.kpth2=100",
+        "controller.kdth2=60",
+        "controller.kdtheta13=[5, 5]",
+        "controller.knee=hip",
+    ]
+    sc = load_scenario("rotating-surface", overrides)
+    ctrl = sc.resolved["controller"]
+    assert ctrl["type"] == "com-knee" and "kpphi" not in ctrl and ctrl["kpx"] == 1500.0  # kpx kept from the file
+    with pytest.raises(InputError, match=r"^--set controller.kpphi=3: key 'controller.kpphi'.*no such key here"):
+        load_scenario("rotating-surface", [*overrides, "controller.kpphi=3"])
+
+
+# --- defect 9: size guards -------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            "duration=1e9",
+            "--set duration=1e9: key 'duration': value 1000000000.0 is invalid: at most max_samples = 250000 control "
+            "samples per run (this is duration / control_period + 1 = 500000000001); raise the bound with "
+            "--set max_samples=N",
+        ),
+        (
+            "substeps=1000000",
+            "--set substeps=1000000: key 'substeps': value 1000000 is invalid: at most max_steps = 10000000 "
+            "integration steps per run (this is 1500 periods x 1000000 steps = 1500000000); raise the bound with "
+            "--set max_steps=N",
+        ),
+        (
+            "control_period=1e-6",
+            "--set control_period=1e-6: key 'control_period': value 1e-06 is invalid: at most max_samples = 250000",
+        ),
+    ],
+)
+def test_runs_beyond_the_size_guards_are_refused(override, message):
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", [override])
+    assert str(info.value).startswith(message)
+
+
+def test_size_guards_can_be_raised():
+    sc = load_scenario("rotating-surface", ["duration=600", "max_samples=300001", "max_steps=4800000"])
+    assert sc.duration == 600
+    with pytest.raises(InputError, match=r"key 'contact.timestep'.*at most max_steps = 10000000"):
+        load_scenario(
+            "rotating-surface",
+            ["plant=mujoco", "contact.model=real", "contact.timestep=2e-8", "contact.solref_timeconst=0.001"],
+        )
+
+
+def test_a_huge_sweep_is_refused_before_it_is_expanded(tmp_path, capsys):
+    argv = ["sweep", "rotating-surface", "--param", "initial.phi_deg=90:91:1000000", "--out", str(tmp_path / "s")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "uneven: error: uneven sweep: key '--max-runs': value 1000000 is invalid: at most 100000 runs per sweep "
+        "(this sweep has 1000000 = 1000000 runs); raise the bound with --max-runs N\n"
+    )
+    assert not (tmp_path / "s").exists()
+    with pytest.raises(InputError, match=r"--random 200000\)"):
+        from uneven.sweep import SweepSpec
+
+        SweepSpec.from_options("rotating-surface", ["initial.phi_deg=90:91"], random=200000, seed=1)
+
+
+def test_a_large_sweep_is_validated_representatively(monkeypatch):
+    from uneven.sweep import SweepSpec
+    from uneven.sweep import spec as spec_module
+
+    calls = []
+    real = spec_module.load_scenario
+    monkeypatch.setattr(spec_module, "load_scenario", lambda *a: calls.append(a) or real(*a))
+    big = SweepSpec.from_options(
+        "rotating-surface", ["initial.phi_deg=90:91:300", "controller.kpx=1000:2000:300"], ["duration=0.01"]
+    )
+    plan = spec_module.plan(big)
+    assert len(plan.tasks) == 90_000
+    assert len(calls) <= 1 + 2 * spec_module.VALUES_PER_PARAM + 4 + 2  # not 90 000 scenario builds
+    # a bad value at one end of a range is still found before any run
+    bad = SweepSpec.from_options(
+        "rotating-surface", ["initial.phi_deg=90:91:300", "failure.com_height_fraction=0.5:1.5:300"], ["duration=0.01"]
+    )
+    with pytest.raises(InputError, match=r"^--param failure.com_height_fraction=0.5:1.5:300: key 'failure.com_h"):
+        spec_module.plan(bad)
+
+
+# --- defect 10: names are valid MJCF names ----------------------------------------------------
+def _robot_file(tmp_path, foot_name: str):
+    from importlib import resources
+
+    text = (resources.files("uneven.robots") / "tamegaya-table2.toml").read_text()
+    path = tmp_path / "r.toml"
+    path.write_text(text.replace('name = "foot"', f"name = {json.dumps(foot_name)}"))
+    return path
+
+
+@pytest.mark.parametrize("name", ["foot-->x<y&z", 'a"b', "foot--x", "9foot", "foot-", "x_f", "phi", "board", "fuß"])
+def test_names_outside_the_documented_set_are_refused_at_load(tmp_path, capsys, name):
+    robot = _robot_file(tmp_path, name)
+    out = tmp_path / "x.xml"
+    assert main(["export-mjcf", "jointed-toe", str(out), "--set", f"robot={robot}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"uneven: error: {robot}: key 'links[0].name': value {name!r} is invalid: a name ")
+    assert err.count("\n") == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("real_contact", [False, True])
+def test_allowed_names_give_loadable_mjcf(tmp_path, real_contact):
+    import mujoco
+
+    robot = _robot_file(tmp_path, "foot-1.left_a")
+    out = tmp_path / "x.xml"
+    argv = ["export-mjcf", "jointed-toe", str(out), "--set", f"robot={robot}"]
+    assert main(argv + (["--real-contact"] if real_contact else [])) == 0
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.nbody >= 4

@@ -62,12 +62,18 @@ def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(refer
     assert [r["initial.phi_deg"] for r in by_status["recovered"]] == [90.0, 90.0, 90.0]
     assert len(by_status["failed"]) == 6
     for r in by_status["failed"]:
-        assert r["failure_reason"] == "diverged"
+        # they fall (a physical criterion) before any number becomes NaN
+        assert r["failure_reason"] == "fell"
         assert r["recovered"] is False
         assert 0.0 < r["failure_time"] < 0.2
-        assert r["duration_simulated"] < 0.2
-        assert r["failure_where"] in {"phi", "x_f", "ankle", "hip", "shoulder"}
-        assert "became" in r["failure_detail"]
+        assert r["duration_simulated"] == r["failure_time"]
+        assert r["failure_criterion"] in {"foot_angle", "com_height", "joint_speed", "torque"}
+        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder"}
+        assert abs(r["failure_value"]) > abs(r["failure_bound"]) or r["failure_criterion"] in {
+            "foot_angle",
+            "com_height",
+        }
+        assert "above" in r["failure_detail"] or "outside" in r["failure_detail"] or "below" in r["failure_detail"]
     for r in by_status["not recovered"] + by_status["recovered"]:
         assert r["failure_reason"] is None and r["failure_time"] is None
         assert r["duration_simulated"] == pytest.approx(0.2)
@@ -108,7 +114,13 @@ def test_files_carry_units_spec_and_state(reference) -> None:
     assert info["scenario"]["resolved"]["duration"] == 0.2
     assert info["versions"]["pyarrow"] != "not installed"
     assert not (out / "rows.jsonl").exists()
-    assert sorted(p.name for p in out.iterdir()) == ["map.png", "results.parquet", "sweep.json"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "map.png",
+        "results.parquet",
+        "sweep.json",
+        "sweep.lock",
+        "uneven-manifest.json",
+    ]
 
 
 def test_same_table_from_one_and_two_workers(reference, tmp_path) -> None:
@@ -251,12 +263,16 @@ def test_sigkill_halfway_then_resume_gives_the_uninterrupted_table(tmp_path) -> 
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
+    assert json.loads((out / "sweep.json").read_text())["state"] == "running"  # as the killed process left it
     kept = read_results(out)  # readable after kill -9
     finished = kept.num_rows
     assert 10 <= finished < 40, finished
     if (out / "results.parquet").exists():
         assert pq.read_table(out / "results.parquet").num_rows <= finished
-    assert json.loads((out / "sweep.json").read_text())["state"] == "running"
+    # the read saw the journal and the free lock: the writer is dead, and the counts are the rows kept
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["state"] == "killed"
+    assert info["runs"]["finished"] == finished
     reference = {r["run_index"]: r for r in whole.table.to_pylist()}
     for r in kept.to_pylist():
         assert all(same(r[k], reference[r["run_index"]][k]) for k in r)

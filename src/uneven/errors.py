@@ -33,6 +33,48 @@ class InputError(UnevenError):
         super().__init__(f"{source}: key '{key}': value {value!r} is invalid: {expected}")
 
 
+class FileSyntaxError(InputError):
+    """A robot or scenario file is not valid TOML (or not UTF-8 text).
+
+    Args:
+        path: the file.
+        line: line of the error, from 1 (None: at the end of the file).
+        column: column of the error, from 1 (None if unknown).
+        problem: what the parser says is wrong.
+    """
+
+    def __init__(self, path: str, line: int | None, column: int | None, problem: str) -> None:
+        self.line = line
+        self.column = column
+        self.problem = problem
+        self.source, self.key, self.value, self.expected = path, "<file>", "<unparsable>", f"valid TOML ({problem})"
+        if line is None:
+            where = f"{path}: at the end of the file"
+        else:
+            where = f"{path}: line {line}" + (f", column {column}" if column is not None else "")
+        UnevenError.__init__(self, f"{where}: not valid TOML: {problem}")
+
+
+class ArgumentError(UnevenError, TypeError):
+    """A Python API function was called with an argument it does not accept (also a :class:`TypeError`).
+
+    Args:
+        function: the function, e.g. ``uneven.run``.
+        argument: the argument's name, e.g. ``overrides`` or ``overrides[1]``.
+        value: the value given.
+        accepted: what it accepts, in words.
+    """
+
+    def __init__(self, function: str, argument: str, value: Any, accepted: str) -> None:
+        self.function = function
+        self.argument = argument
+        self.value = value
+        self.accepted = accepted
+        shown = repr(value)
+        shown = shown if len(shown) <= 80 else shown[:77] + "..."
+        super().__init__(f"{function}: argument '{argument}' is {shown} ({type(value).__name__}); accepted: {accepted}")
+
+
 class UnknownNameError(UnevenError):
     """A built-in robot or scenario name that does not exist (and is no file)."""
 
@@ -95,3 +137,41 @@ class LimitViolationError(SimulationError):
     """A joint left its angle range."""
 
     reason = "joint_limit"
+
+
+class OutputExistsError(UnevenError):
+    """An output path holds something ``uneven`` may not replace (user files, a running sweep).
+
+    Args:
+        path: the output file or directory.
+        contents: what is there, in words (e.g. the first file names).
+        remedy: what the user can do, naming the flag (``--overwrite``, ``--resume``).
+    """
+
+    def __init__(self, path: str, contents: str, remedy: str) -> None:
+        self.path = path
+        self.contents = contents
+        self.remedy = remedy
+        super().__init__(f"{path}: {contents}; {remedy}")
+
+
+class FileSystemError(UnevenError):
+    """The file system refused an operation (parent is a file, read-only, disk full, ...).
+
+    Args:
+        path: the file or directory concerned.
+        action: what ``uneven`` was doing, e.g. ``create the output directory``.
+        reason: the operating system's reason (``strerror``), e.g. ``No space left on device``.
+    """
+
+    def __init__(self, path: str, action: str, reason: str) -> None:
+        self.path = path
+        self.action = action
+        self.reason = reason
+        super().__init__(f"cannot {action} {path}: {reason}")
+
+    @classmethod
+    def from_os(cls, exc: OSError, action: str, path: str | None = None) -> FileSystemError:
+        """Wrap an :class:`OSError`, naming the path it concerns (its ``filename`` if it has one)."""
+        where = exc.filename if exc.filename is not None else path
+        return cls(str(where) if where is not None else "?", action, exc.strerror or str(exc))

@@ -9,9 +9,11 @@ key with the same validation as the file; the value is read as TOML
 
 from __future__ import annotations
 
+import copy
 import math
+import os
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -22,7 +24,7 @@ from uneven import config as cfg
 from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.errors import InputError, UnknownNameError
+from uneven.errors import ArgumentError, FileSyntaxError, InputError, UnknownNameError
 from uneven.falls import FallCriteria, default_max_torque
 from uneven.metrics import RECOVERY_DEFAULTS
 from uneven.robot import Robot, builtin_robots, load_robot
@@ -31,6 +33,9 @@ from uneven.supports import JointedToe, RotatingSurface
 from uneven.supports.base import Mode, Support
 
 REQUIRED = object()
+#: defaults of the size guards max_samples and max_steps [-]
+MAX_SAMPLES = 250_000
+MAX_STEPS = 10_000_000
 #: list length placeholders, resolved against the robot's number of joints
 N_JOINTS, N_JOINTS_MINUS_1 = "n", "n-1"
 
@@ -85,6 +90,20 @@ TOP = {
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
     "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
     "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
+    "max_samples": Field(
+        "size guard: most control samples a run may have, duration / control_period + 1 [-] "
+        "(each takes about 1 kB of memory and 0.3 kB of timeseries.csv)",
+        "integer",
+        default=MAX_SAMPLES,
+        low=1,
+    ),
+    "max_steps": Field(
+        "size guard: most integration steps a run may take, periods x substeps "
+        "(x control_period / contact.timestep on MuJoCo's real contact) [-] (about 1e5 per second of wall time)",
+        "integer",
+        default=MAX_STEPS,
+        low=1,
+    ),
 }
 ROBOT_OPTIONS = {
     "foot_massless": Field("neglect the foot's mass and inertia (default: the robot file's)", "bool", default=None),
@@ -165,7 +184,7 @@ CONTROLLERS: dict[str, dict[str, Field]] = {
         ),
         "knee": Field("name of the knee joint", "text", default="knee"),
         "sign": Field(
-            "eq. 18 as corrected in NOTES.md, or as printed",
+            "eq. 18 as corrected (docs/method.md), or as printed",
             "choice",
             default="corrected",
             options=("corrected", "paper"),
@@ -309,6 +328,8 @@ class Scenario:
     robot: Robot
     source: str
     overrides: tuple[str, ...] = ()
+    #: the file's table before any override (None if the scenario was not loaded from a file)
+    data: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -350,6 +371,13 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         raise cfg.fail(
             source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file"
         ) from None
+    except FileSyntaxError as exc:
+        raise FileSyntaxError(
+            exc.source,
+            exc.line,
+            exc.column,
+            f"{exc.problem} (the robot file of key 'robot' in {cfg.where(source, 'robot')})",
+        ) from None
     except InputError as exc:
         if exc.key != "<file>":
             raise  # the robot file itself is invalid: the error names that file
@@ -359,8 +387,21 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     n = robot.n_joints
     ratio = top["duration"] / top["control_period"]
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        if _blame(source, "duration", "control_period") == "control_period":
+            expected = f"a whole fraction of duration ({top['duration']:g} s)"
+            raise cfg.fail(source, "control_period", top["control_period"], expected)
         raise cfg.fail(
             source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
+        )
+    periods = round(ratio)
+    if periods + 1 > top["max_samples"]:
+        key = _blame(source, "duration", "control_period")
+        raise cfg.fail(
+            source,
+            key,
+            top[key],
+            f"at most max_samples = {top['max_samples']} control samples per run (this is "
+            f"duration / control_period + 1 = {periods + 1}); raise the bound with --set max_samples=N",
         )
 
     opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
@@ -382,6 +423,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
+    _check_steps(source, top, contact, periods)
     failure = _parse_failure(source, data.get("failure", {}), robot)
     recovery = _parse_fields(source, data.get("recovery", {}), "recovery", RECOVERY, n)
     resolved = {
@@ -403,8 +445,13 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
     if contact["model"] == "real" and top["plant"] != "mujoco":
         expected = f"'ideal' with plant {top['plant']!r} (real contact needs plant = 'mujoco')"
         raise cfg.fail(source, "contact.model", "real", expected)
+    if contact["model"] != "real":
+        return contact  # the timestep and solref keys are used by MuJoCo's real contact only
     steps = top["control_period"] / contact["timestep"]
     if abs(steps - round(steps)) > 1e-9 * steps:
+        if _blame(source, "contact.timestep", "control_period") == "control_period":
+            expected = f"a whole multiple of contact.timestep ({contact['timestep']:g} s, MuJoCo's real contact)"
+            raise cfg.fail(source, "control_period", top["control_period"], expected)
         raise cfg.fail(
             source,
             "contact.timestep",
@@ -412,6 +459,10 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f"a whole fraction of control_period ({top['control_period']:g} s)",
         )
     if contact["solref_timeconst"] < 2.0 * contact["timestep"]:
+        if _blame(source, "contact.solref_timeconst", "contact.timestep") == "contact.timestep":
+            half = contact["solref_timeconst"] / 2
+            expected = f"<= contact.solref_timeconst / 2 ({half:g} s), or MuJoCo's contact is unstable"
+            raise cfg.fail(source, "contact.timestep", contact["timestep"], expected)
         raise cfg.fail(
             source,
             "contact.solref_timeconst",
@@ -419,6 +470,34 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _check_steps(source: cfg.Source, top: dict[str, Any], contact: dict[str, Any], periods: int) -> None:
+    """Refuse a run of more than ``max_steps`` integration steps, naming the key that makes it long."""
+    if top["plant"] == "mujoco" and contact["model"] == "real":
+        per_period, step_key = round(top["control_period"] / contact["timestep"]), "contact.timestep"
+    else:
+        per_period, step_key = top["substeps"], "substeps"
+    if periods * per_period <= top["max_steps"]:
+        return
+    key = _blame(source, step_key, "duration")
+    value = top[key] if key in top else contact["timestep"]
+    raise cfg.fail(
+        source,
+        key,
+        value,
+        f"at most max_steps = {top['max_steps']} integration steps per run (this is {periods} periods x "
+        f"{per_period} steps = {periods * per_period}); raise the bound with --set max_steps=N",
+    )
+
+
+def _blame(source: cfg.Source, key: str, other: str) -> str:
+    """Which of two keys that conflict to name: ``other`` if only it was set by ``--set``, else ``key``."""
+
+    def overridden(k: str) -> bool:
+        return cfg.where(source, k).startswith("--set ")
+
+    return other if overridden(other) and not overridden(key) else key
 
 
 def _parse_failure(source: cfg.Source, table: Any, robot: Robot) -> dict[str, Any]:
@@ -448,9 +527,32 @@ def _parse_typed(
 ) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise cfg.fail(source, prefix, table, "a table")
-    kind = cfg.choice(source, f"{prefix}.type", table.get("type", "<missing>"), list(kinds))
+    type_key = f"{prefix}.type"
+    kind = cfg.choice(source, type_key, table.get("type", "<missing>"), list(kinds))
+    fields = kinds[kind]
     body = {k: v for k, v in table.items() if k != "type"}
-    return {"type": kind, **_parse_fields(source, body, prefix, kinds[kind], n)}
+    type_origin = cfg.where(source, type_key)
+    if type_origin.startswith("--set "):
+        # the type was chosen on the command line: the file's keys that this type does not have belong
+        # to the file's own type and are left out (the resolved scenario shows what is used); keys given
+        # with --set are all checked
+        def kept(k: str) -> bool:
+            return k in fields or cfg.where(source, cfg.join(prefix, k)).startswith("--set ")
+
+        body = {k: v for k, v in body.items() if kept(k)}
+        required = [k for k, f in fields.items() if f.default is REQUIRED]
+        missing = [k for k in required if k not in body]
+        if missing:
+            optional = [k for k in fields if k not in required]
+            raise cfg.fail(
+                source,
+                type_key,
+                kind,
+                f"a {prefix} type whose keys are given: {kind!r} needs {', '.join(required)}"
+                + (f" (and accepts {', '.join(optional)})" if optional else "")
+                + f"; missing: {', '.join(missing)}; add --set {prefix}.KEY=VALUE for each (see uneven keys)",
+            )
+    return {"type": kind, **_parse_fields(source, body, prefix, fields, n)}
 
 
 def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:
@@ -540,8 +642,45 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
     return origin
 
 
-def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
-    """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides."""
+SCENARIO_ACCEPTED = (
+    "a built-in scenario name (str, see uneven list), a path to a scenario TOML file (str or os.PathLike)"
+)
+OVERRIDES_ACCEPTED = "None, one 'KEY=VALUE' string, or a list or tuple of 'KEY=VALUE' strings (as --set)"
+
+
+def check_overrides(function: str, overrides: Any) -> list[str]:
+    """The ``overrides`` argument of an API function as a list of strings.
+
+    Raises:
+        ArgumentError: it is not None, a string or a list/tuple of strings.
+    """
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    if not isinstance(overrides, (list, tuple)):
+        raise ArgumentError(function, "overrides", overrides, OVERRIDES_ACCEPTED)
+    for i, text in enumerate(overrides):
+        if not isinstance(text, str):
+            raise ArgumentError(function, f"overrides[{i}]", text, "a 'KEY=VALUE' string, e.g. 'controller.kpx=1000'")
+    return list(overrides)
+
+
+def load_scenario(name_or_path: str | os.PathLike, overrides: list[str] | str | None = None) -> Scenario:
+    """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides.
+
+    Args:
+        name_or_path: a built-in scenario name, or a path to a scenario TOML file.
+        overrides: ``KEY=VALUE`` strings as ``--set`` (one string is one override).
+
+    Raises:
+        ArgumentError: an argument of the wrong type.
+        UnknownNameError: no such built-in scenario or file.
+        InputError: the file, a key or a value is invalid.
+    """
+    if isinstance(name_or_path, bool) or not isinstance(name_or_path, (str, os.PathLike)):
+        raise ArgumentError("uneven.load_scenario", "name_or_path", name_or_path, SCENARIO_ACCEPTED)
+    overrides = check_overrides("uneven.load_scenario", overrides)
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         label, data = str(path), cfg.read_toml(path)
@@ -551,7 +690,12 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
             label, data = str(p), cfg.read_toml(p)
     else:
         raise UnknownNameError("scenario", str(name_or_path), builtin_scenarios())
-    origin = apply_overrides(data, list(overrides or []))
+    return _from_data(label, data, overrides)
+
+
+def _from_data(label: str, data: dict[str, Any], overrides: list[str]) -> Scenario:
+    base = copy.deepcopy(data)
+    origin = apply_overrides(data, overrides)
 
     def source(key: str) -> str:
         for k, opt in origin.items():
@@ -560,7 +704,27 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
         return label
 
     scenario = parse_scenario(data, source if origin else label)
-    return replace(scenario, overrides=tuple(overrides or ()))
+    return replace(scenario, overrides=tuple(overrides), data=base)
+
+
+def with_overrides(scenario: Scenario, overrides: list[str] | str | None, function: str = "uneven.run") -> Scenario:
+    """A loaded scenario with more ``--set`` overrides applied (validated as if given on the command line).
+
+    Raises:
+        ArgumentError: ``overrides`` is of the wrong type, or ``scenario`` was not loaded from a file
+            (then its original table is unknown: pass the overrides to :func:`load_scenario`).
+    """
+    extra = check_overrides(function, overrides)
+    if not extra:
+        return scenario
+    if scenario.data is None:
+        raise ArgumentError(
+            function,
+            "overrides",
+            extra,
+            "None for a Scenario not loaded by uneven.load_scenario (pass the overrides to it instead)",
+        )
+    return _from_data(scenario.source, copy.deepcopy(scenario.data), [*scenario.overrides, *extra])
 
 
 # --- building the objects of a run ---------------------------------------------
