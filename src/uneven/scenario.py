@@ -165,6 +165,11 @@ CONTROLLERS: dict[str, dict[str, Field]] = {
             low=1,
         ),
         "torque_weight": Field("weight of the torque cost [1/(N^2 m^2 s)]", default=1e-3, **POSITIVE),
+        "terminal_weight": Field(
+            "multiplier of the CoM, foot, posture and velocity weights at the horizon's end [s]",
+            default=100.0,
+            **POSITIVE,
+        ),
     },
     "com-knee": {
         "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
@@ -749,8 +754,10 @@ def make_support(resolved: dict[str, Any]) -> Support:
     return JointedToe(phi_flat=math.radians(resolved["phi_flat_deg"]), heel_length=resolved["heel_length"])
 
 
-def make_controller(resolved: dict[str, Any], robot: Robot, control_period: float = 0.002) -> Controller:
-    """The controller object of a resolved ``[controller]`` table (``control_period`` [s] for ``mpc``)."""
+def make_controller(
+    resolved: dict[str, Any], robot: Robot, control_period: float = 0.002, falls: FallCriteria | None = None
+) -> Controller:
+    """The controller object of a resolved ``[controller]`` table (``control_period`` [s], ``falls``: for ``mpc``)."""
     c = resolved
     if c["type"] == "mpc":
         from uneven.controllers.mpc import MpcController, MpcSettings
@@ -765,15 +772,10 @@ def make_controller(resolved: dict[str, Any], robot: Robot, control_period: floa
             control_period,
             c["first_iterations"],
             c["torque_weight"],
+            c["terminal_weight"],
         )
-        joints = robot.joints
-        return MpcController(
-            settings,
-            PlanarModel(robot),
-            [j.torque_limit for j in joints],
-            [j.lower for j in joints],
-            [j.upper for j in joints],
-        )
+        model = PlanarModel(robot)
+        return MpcController(settings, model, JointLimits.from_model(model), falls)
     if c["type"] == "inertial-coupling":
         gains = InertialCouplingGains(
             kpx=c["kpx"],
@@ -822,17 +824,18 @@ def build(scenario: Scenario) -> Setup:
     v0[PHI] = math.radians(init["dphi_deg_s"])
     v0[NB:] = np.radians(init["dtheta_deg_s"])
     v0[XF] = 0.0
+    falls = FallCriteria.from_resolved(
+        scenario.resolved["failure"],
+        [j.torque_limit for j in scenario.robot.joints],
+        [j.name for j in scenario.robot.joints],
+    )
     return Setup(
         model=model,
         support=support,
-        controller=make_controller(scenario.resolved["controller"], scenario.robot, scenario.control_period),
+        controller=make_controller(scenario.resolved["controller"], scenario.robot, scenario.control_period, falls),
         q0=q0,
         v0=v0,
         mode0=support.initial_mode(model),
         limits=JointLimits.from_model(model),
-        falls=FallCriteria.from_resolved(
-            scenario.resolved["failure"],
-            [j.torque_limit for j in scenario.robot.joints],
-            [j.name for j in scenario.robot.joints],
-        ),
+        falls=falls,
     )

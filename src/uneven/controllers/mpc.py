@@ -6,18 +6,20 @@ initial state of the balance problem of :mod:`uneven.ocp.problem` over
 ranges as barriers and the passive foot channel bounded to 0 as
 ``uneven bound``; knots at the control period) and runs ``iterations``
 box-FDDP iterations, warm-started from the previous solution shifted by the
-time elapsed (the last knot's control held at the end), rolled out from the
-measured state so that the warm start has no gaps. At every control period
+time elapsed: its policy (feed-forward plus feedback, the last knot's past
+its end) rolled out from the measured state, a feasible trajectory close to
+the optimum. At every control period
 in between it applies that solution's policy, feed-forward plus the
-solver's Riccati feedback:
+Riccati feedback of the problem linearised about it
+(:func:`uneven.ocp.solve.riccati_gains`):
 
 .. math::
 
     u_k = \bar u_k - K_k (x - \bar x_k)
 
 (joint rows; the simulator holds it over the period and saturates it). The
-first sample in a contact mode is a cold start (hold of the measured state,
-``first_iterations``); a change of contact mode (e.g. a heel strike)
+first sample in a contact mode is a cold start (the measured state held with
+its gravity torques, gaps allowed, ``first_iterations``); a change of contact mode (e.g. a heel strike)
 rebuilds the problem for the new mode.
 """
 
@@ -45,6 +47,10 @@ class MpcSettings:
         control_period: the control period (the knot spacing) [s].
         first_iterations: box-FDDP iterations of the cold start (first sample in a mode) [-].
         torque_weight: weight of the torque cost [1/(N^2 m^2 s)] (the other weights are ``uneven bound``'s).
+        terminal_weight: multiplier of the CoM, foot, posture and velocity weights at the horizon's end [s]
+            (with ``terminal = "weights"``).
+        terminal: terminal cost: ``"lqr"``, the stationary LQR's value function at the goal (the cost-to-go
+            of the infinite horizon, so a short horizon is not myopic), or ``"weights"``.
     """
 
     x_gd: float
@@ -55,6 +61,8 @@ class MpcSettings:
     control_period: float
     first_iterations: int = 50
     torque_weight: float = 1e-3
+    terminal_weight: float = 100.0
+    terminal: str = "lqr"
 
 
 class _ModeProblem:
@@ -63,7 +71,8 @@ class _ModeProblem:
     def __init__(self, model: PlanarModel, mode, q, settings: MpcSettings, limits, weights) -> None:
         from uneven.ocp import require_crocoddyl
         from uneven.ocp.chain import ModeChain
-        from uneven.ocp.problem import Goal, balanced_posture, shooting_problem
+        from uneven.ocp.policy import stationary_lqr
+        from uneven.ocp.problem import Goal, action_models, balanced_posture, shooting_problem
 
         crocoddyl = require_crocoddyl()
         self.chain = ModeChain(model, mode, q)
@@ -71,12 +80,45 @@ class _ModeProblem:
         goal = Goal(settings.x_gd, settings.phi_d, tuple(theta))
         self.knots = max(1, int(round(settings.horizon / settings.control_period)))
         x0 = self.chain.to_x(q, np.zeros(model.nv))
-        self.problem = shooting_problem(self.chain, x0, goal, weights, limits, settings.control_period, self.knots)
+        value = None
+        if settings.terminal == "lqr":
+            from uneven.controllers.base import underactuated_torque
+
+            qg = np.array(q, dtype=float)
+            if settings.phi_d is not None and 1 not in mode.locked:
+                qg[1] = settings.phi_d
+            qg[NB:] = theta
+            rest = np.zeros(model.nv)
+            tau_g = underactuated_torque(model.terms(qg, rest), mode, np.zeros(model.n_joints))
+            running, _ = action_models(self.chain, goal, weights, limits, settings.control_period)
+            x_goal = self.chain.to_x(qg, rest)
+            value = (x_goal, stationary_lqr(self.chain, running, x_goal, tau_g)[1])
+        self.problem = shooting_problem(
+            self.chain, x0, goal, weights, limits, settings.control_period, self.knots, value
+        )
         self.solver = crocoddyl.SolverBoxFDDP(self.problem)
         self.t_solved: float | None = None
         self.xs: np.ndarray | None = None
         self.us: np.ndarray | None = None
         self.K: np.ndarray | None = None
+
+    def closed_loop_rollout(self, x: np.ndarray, shift: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The previous solution's policy, shifted by ``shift`` knots, rolled out from ``x``: a feasible warm start.
+
+        Knot ``k`` applies ``us[k + shift] - K[k + shift] (x_k - xs[k + shift])`` (clipped to the bounds);
+        past the previous horizon, its last knot's policy.
+        """
+        models, datas = self.problem.runningModels, self.problem.runningDatas
+        lb, ub = models[0].u_lb, models[0].u_ub
+        xs, us = [x.copy()], []
+        last = len(self.us) - 1
+        for k in range(self.knots):
+            j = min(k + shift, last)
+            u = np.clip(self.us[j] - self.K[j] @ (xs[-1] - self.xs[j]), lb, ub)
+            models[k].calc(datas[k], xs[-1], u)
+            us.append(u)
+            xs.append(np.array(datas[k].xnext))
+        return xs, us
 
     def warm_controls(self, shift: int, tau_hold: np.ndarray) -> list[np.ndarray]:
         """The previous controls shifted by ``shift`` knots (the last held), or ``tau_hold`` [N m] throughout."""
@@ -92,22 +134,21 @@ class MpcController:
     Args:
         settings: horizon, iterations and targets.
         model: the robot's model.
-        torque: per-joint torque limits [N m] (``None``: unlimited).
-        lower: per-joint lower angles [rad] (``None``: none).
-        upper: per-joint upper angles [rad] (``None``: none).
+        limits: the run's :class:`~uneven.simulate.JointLimits`.
+        falls: the run's fall criteria (the problem keeps within them), or ``None``.
     """
 
     name = "mpc"
 
-    def __init__(self, settings: MpcSettings, model: PlanarModel, torque, lower, upper) -> None:
+    def __init__(self, settings: MpcSettings, model: PlanarModel, limits, falls=None) -> None:
         from uneven.ocp import require_crocoddyl
         from uneven.ocp.problem import Limits, Weights
 
         require_crocoddyl()
         self.settings = settings
         self.model = model
-        self.limits = Limits(tuple(torque), tuple(lower), tuple(upper))
-        self.weights = replace(Weights(), torque=settings.torque_weight)
+        self.limits = Limits.of(limits, falls)
+        self.weights = replace(Weights(), torque=settings.torque_weight, terminal=settings.terminal_weight)
         self.every = max(1, int(round(settings.replan_period / settings.control_period)))
         self._problems: dict[tuple, _ModeProblem] = {}
         self._active: _ModeProblem | None = None
@@ -124,6 +165,8 @@ class MpcController:
         return p
 
     def _solve(self, p: _ModeProblem, inp: ControlInput, x: np.ndarray) -> None:
+        from uneven.ocp.solve import riccati_gains
+
         cold = p is not self._active or p.us is None
         if cold:
             p.us = None
@@ -134,10 +177,13 @@ class MpcController:
         tau_hold = np.clip(inp.terms.g[NB:], lb[p.chain.joints], ub[p.chain.joints])
         us = p.warm_controls(shift, tau_hold)
         p.problem.x0 = x
-        xs = p.problem.rollout(us)
-        iterations = self.settings.first_iterations if cold else self.settings.iterations
-        p.solver.solve(xs, us, iterations, True, 1e-9)
-        p.xs, p.us, p.K = np.array(p.solver.xs), np.array(p.solver.us), np.array(p.solver.K)
+        if cold:  # the measured state held (infeasible; FDDP closes the gaps): a rollout of a hold would fall
+            p.solver.solve([x.copy() for _ in range(p.knots + 1)], us, self.settings.first_iterations, False, 1e-9)
+        else:
+            xs, us = p.closed_loop_rollout(x, shift)
+            p.solver.solve(xs, us, self.settings.iterations, True, 1e-9)
+        p.xs, p.us = np.array(p.solver.xs), np.array(p.solver.us)
+        p.K = riccati_gains(p.solver)
         p.t_solved = inp.t
         self._active = p
         self.iterations_run.append(int(p.solver.iter))

@@ -67,7 +67,7 @@ BOUND_COLUMNS = [
 
 
 def _limits(setup: Setup) -> Limits:
-    return Limits(tuple(setup.limits.torque), tuple(setup.limits.lower), tuple(setup.limits.upper))
+    return Limits.of(setup.limits, setup.falls)
 
 
 def goal_of(scenario: Scenario, setup: Setup, q: np.ndarray) -> Goal:

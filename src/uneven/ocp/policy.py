@@ -38,6 +38,17 @@ class ModeMismatchError(SimulationError):
 
 def stationary_gain(chain: ModeChain, running_model: Any, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """Infinite-horizon LQR gain on the joint torques at ``(x, tau)`` ((n, nx)), from the model's derivatives."""
+    return stationary_lqr(chain, running_model, x, tau)[0]
+
+
+def stationary_lqr(
+    chain: ModeChain, running_model: Any, x: np.ndarray, tau: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Infinite-horizon LQR at ``(x, tau)``: the gain (n, nx) and the value matrix ``P`` (nx, nx).
+
+    The running cost's second-order model is ``0.5 [dx; du]^T [[Q, S], [S^T, R]] [dx; du]`` and its
+    cost-to-go ``0.5 dx^T P dx`` (joint torques only; the passive channel is not a control).
+    """
     data = running_model.createData()
     u = chain.control(tau)
     running_model.calc(data, x, u)
@@ -49,7 +60,7 @@ def stationary_gain(chain: ModeChain, running_model: Any, x: np.ndarray, tau: np
     S = np.array(data.Lxu)[:, chain.joints]
     Q = 0.5 * (Q + Q.T) + 1e-12 * np.eye(len(x))
     P = scipy.linalg.solve_discrete_are(A, B, Q, R, s=S)
-    return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A + S.T)
+    return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A + S.T), 0.5 * (P + P.T)
 
 
 class PolicyController:

@@ -16,7 +16,8 @@ Cost (running terms are integrated over time, Crocoddyl multiplies them by
          + w_\tau \lVert\tau\rVert^2 + w_{lim}\, b(\theta)
 
 ``b`` is Crocoddyl's quadratic barrier, zero inside each joint's range (shrunk
-by :attr:`Weights.range_margin`) and quadratic outside. Torque limits are the
+by :attr:`Weights.range_margin`) and inside the joint-speed bound, quadratic
+outside. Torque limits are the
 control bounds of box-FDDP (the passive channel bounded to 0). Balance is
 ``x_g = x_gd`` (the CoM over the contact), ``phi = phi_d`` (where the foot is
 passive and the scenario has a foot target) and ``v = 0`` (joints at rest);
@@ -85,19 +86,43 @@ class Weights:
         return {k: float(getattr(self, k)) for k in self.__dataclass_fields__}
 
 
+#: fraction of a fall criterion's bound (joint speed, torque on an unlimited joint) the problem stays within
+FALL_MARGIN = 0.8
+
+
 @dataclass(frozen=True)
 class Limits:
-    """Torque limits and joint ranges the problem respects.
+    """Torque limits, joint ranges and joint-speed bound the problem respects.
 
     Attributes:
-        torque: per-joint symmetric torque limit [N m]; ``None``: unlimited.
+        torque: per-joint symmetric torque bound [N m]; ``None``: unbounded.
         lower: per-joint lower angle [rad]; ``None``: none.
         upper: per-joint upper angle [rad]; ``None``: none.
+        joint_speed: bound on every ``|dtheta_i|`` [rad/s] (a barrier, like the ranges); ``None``: none.
     """
 
     torque: tuple[float | None, ...]
     lower: tuple[float | None, ...]
     upper: tuple[float | None, ...]
+    joint_speed: float | None = None
+
+    @staticmethod
+    def of(joint_limits: Any, falls: Any = None) -> Limits:
+        """The limits of a run: its :class:`~uneven.simulate.JointLimits` and its fall criteria.
+
+        A run that exceeds a fall criterion fails, so the problem keeps within
+        :data:`FALL_MARGIN` of them: the joint speed bound, and the torque bound of
+        joints without a torque limit.
+        """
+        torque = list(joint_limits.torque)
+        speed = None
+        if falls is not None:
+            for i, bound in enumerate(falls.max_torque):
+                if torque[i] is None and math.isfinite(bound):
+                    torque[i] = FALL_MARGIN * bound
+            if math.isfinite(falls.max_joint_speed):
+                speed = FALL_MARGIN * falls.max_joint_speed
+        return Limits(tuple(torque), tuple(joint_limits.lower), tuple(joint_limits.upper), speed)
 
 
 def balanced_posture(model: PlanarModel, q: np.ndarray, x_gd: float, phi_d: float | None) -> np.ndarray:
@@ -134,11 +159,38 @@ def _state_weights(chain: ModeChain, goal: Goal, w: Weights, scale: float) -> tu
     return xref, weights
 
 
-def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: bool) -> Any:
+def value_residual(chain: ModeChain, x_goal: np.ndarray, P: np.ndarray) -> Any:
+    """A residual ``r = L^T (x - x_goal)`` with ``L L^T = P``: its cost ``0.5 r^T r`` is a quadratic value function."""
+    crocoddyl = require_crocoddyl()
+    L = np.linalg.cholesky(P + 1e-9 * np.eye(len(P)))
+    Lt = np.ascontiguousarray(L.T)
+    goal = np.array(x_goal, dtype=float)
+
+    class ValueResidual(crocoddyl.ResidualModelAbstract):
+        def __init__(self) -> None:
+            crocoddyl.ResidualModelAbstract.__init__(self, chain.state, len(goal), chain.nu, True, True, False)
+
+        def calc(self, data: Any, x: np.ndarray, u: np.ndarray | None = None) -> None:
+            data.r[:] = Lt @ (x - goal)
+
+        def calcDiff(self, data: Any, x: np.ndarray, u: np.ndarray | None = None) -> None:  # noqa: N802
+            data.Rx[:, :] = Lt
+
+    return ValueResidual()
+
+
+def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: bool, value: tuple | None = None) -> Any:
     crocoddyl = require_crocoddyl()
     state, nu = chain.state, chain.nu
     scale = w.terminal if terminal else 1.0
     costs = crocoddyl.CostModelSum(state, nu)
+    if terminal and value is not None:
+        residual = value_residual(chain, *value)
+        costs.addCost(
+            "value", crocoddyl.CostModelResidual(state, crocoddyl.ActivationModelQuad(len(value[0])), residual), 1.0
+        )
+        costs.residual_keepalive = residual  # the Python object must outlive the C++ cost
+        return costs
     com = crocoddyl.ResidualModelCoMPosition(state, np.array([goal.x_gd, 0.0, 0.0]), nu)
     act = crocoddyl.ActivationModelWeightedQuad(np.array([1.0, 0.0, 0.0]))
     costs.addCost("com", crocoddyl.CostModelResidual(state, act, com), w.com * scale)
@@ -154,6 +206,10 @@ def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: b
                 lb[k] = lo + w.range_margin
             if hi is not None:
                 ub[k] = hi - w.range_margin
+    if limits.joint_speed is not None:
+        for k, i in enumerate(chain.free):
+            if i >= NB:
+                lb[chain.nq + k], ub[chain.nq + k] = -limits.joint_speed, limits.joint_speed
     if np.any(lb > -_FAR) or np.any(ub < _FAR):
         bounds = crocoddyl.ActivationBounds(lb, ub)
         barrier = crocoddyl.ActivationModelQuadraticBarrier(bounds)
@@ -164,14 +220,20 @@ def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: b
     return costs
 
 
-def action_models(chain: ModeChain, goal: Goal, weights: Weights, limits: Limits, dt: float) -> tuple[Any, Any]:
-    """Running and terminal integrated action models at time step ``dt`` [s], with the control bounds set."""
+def action_models(
+    chain: ModeChain, goal: Goal, weights: Weights, limits: Limits, dt: float, value: tuple | None = None
+) -> tuple[Any, Any]:
+    """Running and terminal integrated action models at time step ``dt`` [s], with the control bounds set.
+
+    ``value = (x_goal, P)`` replaces the terminal cost by the quadratic value function
+    ``0.5 (x - x_goal)^T P (x - x_goal)`` (e.g. the stationary LQR's, for a short receding horizon).
+    """
     crocoddyl = require_crocoddyl()
     lb, ub = chain.control_bounds(limits.torque)
     models = []
     for terminal in (False, True):
         diff = crocoddyl.DifferentialActionModelFreeFwdDynamics(
-            chain.state, chain.actuation, _costs(chain, goal, weights, limits, terminal)
+            chain.state, chain.actuation, _costs(chain, goal, weights, limits, terminal, value)
         )
         diff.u_lb, diff.u_ub = lb, ub
         control = crocoddyl.ControlParametrizationModelPolyZero(chain.nu)
@@ -182,9 +244,16 @@ def action_models(chain: ModeChain, goal: Goal, weights: Weights, limits: Limits
 
 
 def shooting_problem(
-    chain: ModeChain, x0: np.ndarray, goal: Goal, weights: Weights, limits: Limits, dt: float, knots: int
+    chain: ModeChain,
+    x0: np.ndarray,
+    goal: Goal,
+    weights: Weights,
+    limits: Limits,
+    dt: float,
+    knots: int,
+    value: tuple | None = None,
 ) -> Any:
-    """The problem from ``x0`` over ``knots`` control periods of ``dt`` [s]."""
+    """The problem from ``x0`` over ``knots`` control periods of ``dt`` [s] (``value``: see :func:`action_models`)."""
     crocoddyl = require_crocoddyl()
-    running, terminal = action_models(chain, goal, weights, limits, dt)
+    running, terminal = action_models(chain, goal, weights, limits, dt, value)
     return crocoddyl.ShootingProblem(np.asarray(x0, dtype=float), [running] * knots, terminal)

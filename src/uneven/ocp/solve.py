@@ -102,23 +102,8 @@ def solve(problem: Any, chain: ModeChain, guess: Guess, max_iter: int, dt: float
     xs[0] = np.asarray(problem.x0, dtype=float)
     us = [np.asarray(u, dtype=float) for u in guess.us]
     converged = bool(solver.solve(xs, us, max_iter, False, 1e-9))
-    # The gains of the last iteration carry its regularisation (it grows when the
-    # line search stalls, and shrinks the gains towards 0): recompute them at the
-    # solution with the smallest regularisation that keeps Quu positive definite
-    # (reg_min, then 1e-6, 1e-3; else the last iteration's), so the policy has the
-    # Riccati gains of the problem linearised about its solution.
-    K = np.array(solver.K)
     gap = float(solver.ffeas)
-    solver.setCandidate(solver.xs, solver.us, True)
-    solver.calcDiff()
-    for reg in (solver.reg_min, 1e-6, 1e-3):
-        solver.preg = solver.dreg = reg
-        try:
-            solver.backwardPass()
-        except crocoddyl.Exception:  # Quu not positive definite at this regularisation
-            continue
-        K = np.array(solver.K)
-        break
+    K = riccati_gains(solver)
     return Solution(
         chain=chain,
         guess=guess.name,
@@ -131,3 +116,27 @@ def solve(problem: Any, chain: ModeChain, guess: Guess, max_iter: int, dt: float
         gap=gap,
         dt=dt,
     )
+
+
+def riccati_gains(solver: Any) -> np.ndarray:
+    """Feedback gains of the solver's current trajectory, without the line search's regularisation.
+
+    The gains of the last iteration carry its regularisation (it grows when the
+    line search stalls, and shrinks the gains towards 0, which makes a policy
+    diverge): they are recomputed at the solution with the smallest regularisation
+    that keeps ``Quu`` positive definite (``reg_min``, then 1e-6, 1e-3; else the
+    last iteration's), so the policy has the Riccati gains of the problem
+    linearised about its solution. The solver's trajectory is declared feasible.
+    """
+    crocoddyl = require_crocoddyl()
+    K = np.array(solver.K)
+    solver.setCandidate(solver.xs, solver.us, True)
+    solver.calcDiff()
+    for reg in (solver.reg_min, 1e-6, 1e-3):
+        solver.preg = solver.dreg = reg
+        try:
+            solver.backwardPass()
+        except crocoddyl.Exception:  # Quu not positive definite at this regularisation
+            continue
+        return np.array(solver.K)
+    return K
