@@ -50,6 +50,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
     p.add_argument("--resume", action="store_true", help="complete the bound in DIR, skipping finished points")
+    p.add_argument(
+        "--against",
+        action="append",
+        metavar="LABEL=DIR",
+        help="a sweep of the same grid with some controller: its basin as a fraction of the recoverable set, "
+        "drawn on bound.png (repeatable)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_bound)
 
@@ -59,11 +66,13 @@ def cmd_bound(args: argparse.Namespace) -> int:
     from uneven.ocp import require_crocoddyl
 
     require_crocoddyl()
+    from uneven.ocp import reference
     from uneven.ocp.bound import BOUND_COLUMNS, bound_task
     from uneven.sweep.plot import largest_recovered
     from uneven.sweep.runner import SweepInterrupted, run_sweep
     from uneven.sweep.spec import SweepSpec
 
+    against = reference.parse_against(args.against)
     spec = SweepSpec.from_options(args.scenario, args.param, args.set)
     try:
         result = run_sweep(
@@ -96,5 +105,17 @@ def cmd_bound(args: argparse.Namespace) -> int:
         col = result.table.column(spec.columns[0]).to_pylist()
         ok = [v for v, s in zip(col, result.table.column("status").to_pylist(), strict=True) if s == "recovered"]
         print(f"largest recoverable {spec.columns[0]} (inner estimate): {max(ok) if ok else 'none'}")
+    if against and len(spec.params) <= 2:
+        others = reference.load(against)
+        rows = reference.compare(result.table, others, spec.columns)
+        print(
+            f"{'controller':20s} {'recovered':>9s} {'of recoverable':>15s} {'largest':>9s}  outside the recoverable set"
+        )
+        for r in rows:
+            frac = "-" if r["fraction_of_recoverable"] is None else f"{r['fraction_of_recoverable']:.0%}"
+            largest = "none" if r["largest"] is None else f"{r['largest']:g}"
+            outside = ", ".join(str(p) for p in r["outside_recoverable"]) or "none"
+            print(f"{r['controller']:20s} {r['recovered']:9d} {frac:>15s} {largest:>9s}  {outside}")
+        reference.draw(result.table, others, spec.columns, spec.scenario, result.out / "bound.png")
     print(f"wrote {result.out}/: results.parquet, sweep.json" + (", bound.png" if result.map_path else ""))
     return 0
