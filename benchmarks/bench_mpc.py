@@ -102,7 +102,8 @@ def main() -> None:
     print(f"mpc: re-solving periods {solve[1:].mean() * ms:.2f} ms, policy-only periods {policy.mean() * ms:.3f} ms")
     print(f"mpc: box-FDDP iterations per solve: mean {np.mean(mpc.iterations_run[1:]):.2f}")
     print(
-        f"ratio mpc / paper controller (mean per period): {t.mean() / base.mean():.0f}x; recovered {summary['recovered']}"
+        f"ratio mpc / paper controller (mean per period): {t.mean() / base.mean():.0f}x; "
+        f"recovered {summary['recovered']}"
     )
 
 
