@@ -2,7 +2,7 @@
 # Regenerate the figures in docs/figures from the code in this repository.
 # Usage (from the repository root, with uneven installed):
 #   bash scripts/make-doc-figures.sh            # every figure
-#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep eq18 viewer animations
+#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep bound eq18 viewer animations
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -28,6 +28,18 @@ sweep() {
   uneven sweep rotating-surface --param 'robot_options.torque_limits[0,1]=4:40:10' \
     --param 'initial.phi_deg=90.2:92.6:13' --out "$out/tilt-vs-limit" --quiet
   cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"
+}
+
+# README, "How far could any controller get?": the recoverable set at 10 N m (uneven bound, the ocp
+# extra) with the paper's controller and mpc on the same map
+bound() {
+  local limits='robot_options.torque_limits=[10.0,10.0,inf]'
+  uneven sweep rotating-surface --param 'initial.phi_deg=90.2:93.0:15' --set "$limits" --out "$out/tilt10-paper" --quiet
+  uneven sweep examples/rotating-surface-mpc.toml --param 'initial.phi_deg=90.4:91.6:4' --set "$limits" \
+    --out "$out/tilt10-mpc" --quiet
+  uneven bound rotating-surface --param 'initial.phi_deg=90.2:93.0:15' --set "$limits" --out "$out/tilt10-bound" \
+    --against paper="$out/tilt10-paper" --against mpc="$out/tilt10-mpc" --quiet
+  cp "$out/tilt10-bound/bound.png" "$fig/bound-tilt-10Nm.png"
 }
 
 # docs/method.md, "Eq. 18": the printed eq. 18 (controller.sign=paper) against the corrected one
@@ -99,10 +111,10 @@ animations() {
 }
 
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer animations)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep bound eq18 viewer animations)
 for g in "${groups[@]}"; do
   case "$g" in
-    paper | validate | sweep | eq18 | viewer | animations) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer animations)" >&2; exit 2 ;;
+    paper | validate | sweep | bound | eq18 | viewer | animations) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep bound eq18 viewer animations)" >&2; exit 2 ;;
   esac
 done
