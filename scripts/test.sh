@@ -58,8 +58,9 @@ EOF
 RAY_AUTH_TOKEN=$(python -c 'import secrets; print(secrets.token_hex(32))')
 export RAY_AUTH_TOKEN
 # setsid: the head leads its own process group, which stop_ray signals; no
-# drain wait on SIGTERM (nothing here needs one)
-RAY_GRACEFUL_SHUTDOWN_DRAIN_TIMEOUT_S=0 setsid ray start --head --block --node-ip-address=127.0.0.1 --port="$gcs" \
+# drain wait on SIGTERM (nothing here needs one). `python -m`: the head, and so
+# its workers, run on this python, which has uneven installed.
+RAY_GRACEFUL_SHUTDOWN_DRAIN_TIMEOUT_S=0 setsid python -m ray.scripts.scripts start --head --block --node-ip-address=127.0.0.1 --port="$gcs" \
   --node-manager-port="$node_manager" --object-manager-port="$object_manager" \
   --ray-client-server-port="$client" --dashboard-agent-listen-port="$agent_listen" \
   --dashboard-agent-grpc-port="$agent_grpc" --metrics-export-port="$metrics" \

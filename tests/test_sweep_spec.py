@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from uneven.errors import InputError
+from uneven.errors import InputError, OutputExistsError
 from uneven.run import run
 from uneven.scenario import load_scenario
 from uneven.sweep import SweepSpec, columns, flatten, plan, run_sweep
@@ -189,11 +189,11 @@ def test_bad_metric_and_busy_directory_are_rejected_before_any_run(tmp_path) -> 
     busy = tmp_path / "busy"
     busy.mkdir()
     (busy / "notes.txt").write_text("mine")
-    with pytest.raises(InputError) as exc:
+    with pytest.raises(OutputExistsError) as busy_exc:
         run_sweep(spec(["initial.phi_deg=90:91:2"]), busy, workers=1, progress=False)
-    assert (
-        str(exc.value)
-        == f"--out: key 'DIR': value '{busy}' is invalid: a new or empty directory; this one is not empty"
+    assert str(busy_exc.value) == (
+        f"--out {busy}: the directory is not empty (1 files: notes.txt); give a new or empty directory, "
+        "or add --overwrite to replace an earlier uneven output"
     )
     assert sorted(p.name for p in busy.iterdir()) == ["notes.txt"]
 

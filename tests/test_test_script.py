@@ -41,6 +41,6 @@ def test_logs_and_ray_temp_dir_are_private_and_removed() -> None:
 
 def test_stops_only_the_cluster_it_started() -> None:
     assert "ray stop" not in CODE, "`ray stop` stops every Ray cluster on the machine"
-    assert "setsid ray start --head --block" in CODE
+    assert "setsid python -m ray.scripts.scripts start --head --block" in CODE
     assert 'kill -TERM -- "-$ray_pid"' in CODE
     assert "pkill" not in CODE and "killall" not in CODE
