@@ -149,6 +149,7 @@ def test_cli_plant_option_gives_the_same_outputs(tmp_path) -> None:
             "run.json",
             "snapshots.png",
             "timeseries.csv",
+            "uneven-manifest.json",
         ]
     )
     rows = {}
