@@ -1,23 +1,108 @@
 #!/usr/bin/env bash
-# Regenerate every figure in docs/figures from the code in this repository.
-# Usage (from the repository root, with uneven installed): bash scripts/make-doc-figures.sh
+# Regenerate the figures in docs/figures from the code in this repository.
+# Usage (from the repository root, with uneven installed):
+#   bash scripts/make-doc-figures.sh            # every figure
+#   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep eq18 viewer animations
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 fig=docs/figures
 mkdir -p "$fig"
 
-uneven reproduce --out "$out/paper" --quiet
-for s in rotating-surface jointed-toe; do
-  cp "$out/paper/$s/figure.png" "$fig/$s-figure.png"
-  cp "$out/paper/$s/snapshots.png" "$fig/$s-snapshots.png"
-done
+paper() {
+  uneven reproduce --out "$out/paper" --quiet
+  for s in rotating-surface jointed-toe; do
+    cp "$out/paper/$s/figure.png" "$fig/$s-figure.png"
+    cp "$out/paper/$s/snapshots.png" "$fig/$s-snapshots.png"
+  done
+}
 
-for s in rotating-surface jointed-toe; do
-  uneven validate "$s" --out "$out/validate-$s" --quiet
-  cp "$out/validate-$s/validation.png" "$fig/validation-$s.png"
-done
+validate() {
+  for s in rotating-surface jointed-toe; do
+    uneven validate "$s" --out "$out/validate-$s" --quiet
+    cp "$out/validate-$s/validation.png" "$fig/validation-$s.png"
+  done
+}
 
-uneven sweep rotating-surface --param 'robot_options.torque_limits[0,1]=4:40:10' \
-  --param 'initial.phi_deg=90.2:92.6:13' --out "$out/tilt-vs-limit" --quiet
-cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"
+sweep() {
+  uneven sweep rotating-surface --param 'robot_options.torque_limits[0,1]=4:40:10' \
+    --param 'initial.phi_deg=90.2:92.6:13' --out "$out/tilt-vs-limit" --quiet
+  cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"
+}
+
+# docs/method.md, "Eq. 18": the printed eq. 18 (controller.sign=paper) against the corrected one
+# on the jointed toe. The command line equivalent of the printed run is
+#   uneven run jointed-toe --set controller.sign=paper --out DIR
+# (it stops as `fell`, exit code 1); the figure also runs it with the fall criteria off, to the NaN.
+eq18() {
+  MPLBACKEND=Agg python - "$fig/eq18-printed-vs-corrected.png" <<'PY'
+import sys
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+import uneven
+
+printed = ["controller.sign=paper"]
+runs = {
+    "corrected eq. 18 (default)": uneven.run("jointed-toe", raise_on_failure=False),
+    "printed eq. 18 (controller.sign=paper)": uneven.run("jointed-toe", overrides=printed, raise_on_failure=False),
+    "printed eq. 18, fall criteria off": uneven.run(
+        "jointed-toe", overrides=[*printed, "failure.enabled=false"], raise_on_failure=False
+    ),
+}
+fig, (ax_x, ax_phi) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True, constrained_layout=True)
+styles = [("tab:blue", "-", 2.5), ("tab:red", "-", 2.5), ("tab:red", ":", 1.2)]
+for (label, result), (colour, ls, lw) in zip(runs.items(), styles, strict=True):
+    traj = result.trajectory
+    end = "ran to 3 s" if traj.complete else f"stopped at t = {traj.t[-1]:.3f} s ({traj.failure['reason']})"
+    ax_x.plot(traj.t, 100 * traj.com_x, color=colour, ls=ls, lw=lw, label=f"{label}: {end}")
+    ax_phi.plot(traj.t, np.degrees(traj.phi), color=colour, ls=ls, lw=lw)
+    if not traj.complete:
+        ax_x.plot(traj.t[-1], 100 * traj.com_x[-1], "x", color=colour, ms=8, mew=2)
+    for event in traj.events:
+        for ax in (ax_x, ax_phi):
+            ax.axvline(event.time, color=colour, ls="--", lw=0.8)
+ax_x.axhline(0.0, color="0.5", lw=0.8)
+ax_x.set_ylabel("CoM x_g - x_gd [cm]")
+ax_phi.legend(*ax_x.get_legend_handles_labels(), loc="lower right", fontsize=8)
+ax_phi.set_ylabel("foot angle phi [deg]")
+ax_phi.set_xlabel("t [s] (dashed: heel strike; x: where the run stopped)")
+fig.suptitle("jointed-toe: printed vs corrected eq. 18 (pinocchio plant)")
+fig.savefig(sys.argv[1], dpi=110)
+for label, result in runs.items():
+    traj = result.trajectory
+    far = np.flatnonzero(np.abs(traj.com_x) > 0.1)
+    print(
+        f"{label}: heel strike at {[round(e.time, 4) for e in traj.events]} s, "
+        f"|x_g| > 0.1 m first at {traj.t[far[0]] if far.size else None} s, "
+        f"last sample {traj.t[-1]:.4f} s, stopped: {traj.failure}"
+    )
+PY
+}
+
+# README, "Viewer": a screenshot of animation.html in headless Chromium (Debian package `chromium`)
+viewer() {
+  uneven run jointed-toe --out "$out/viewer" --quiet >/dev/null
+  chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking \
+    --disable-component-update --disable-sync --hide-scrollbars --force-device-scale-factor=1 \
+    --user-data-dir="$out/chromium-profile" --window-size=1180,720 \
+    --screenshot="$fig/viewer-jointed-toe.png" "file://$(realpath "$out/viewer/animation.html")?t=0.9" 2>/dev/null
+}
+
+# README: GIF animations of both paper scenarios (uneven animate)
+animations() {
+  for s in rotating-surface jointed-toe; do
+    uneven run "$s" --out "$out/anim-$s" --quiet >/dev/null
+    uneven animate "$out/anim-$s" --format gif --fps 15 --out "$fig/$s-animation.gif" --overwrite
+  done
+}
+
+groups=("$@")
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer animations)
+for g in "${groups[@]}"; do
+  case "$g" in
+    paper | validate | sweep | eq18 | viewer | animations) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer animations)" >&2; exit 2 ;;
+  esac
+done

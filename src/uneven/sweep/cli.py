@@ -51,6 +51,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("--random", type=int, metavar="N", help="draw N random points instead of a grid")
     p.add_argument("--seed", type=int, metavar="S", help="seed of --random (required with it)")
     p.add_argument(
+        "--max-runs",
+        type=int,
+        metavar="N",
+        help="size guard: refuse a sweep of more than N runs (default 100000)",
+    )
+    p.add_argument(
         "--set", action="append", metavar="KEY=VALUE", help="fixed override for every run, as in `uneven run`"
     )
     p.add_argument(
@@ -80,7 +86,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.resume and args.overwrite:
         expected = "one of --resume (complete DIR) or --overwrite (start afresh), not both"
         raise InputError("--overwrite", "--resume", True, expected)
-    spec = SweepSpec.from_options(args.scenario, args.param, args.set, args.random, args.seed)
+    spec = SweepSpec.from_options(args.scenario, args.param, args.set, args.random, args.seed, args.max_runs)
     try:
         result = run_sweep(
             spec,
