@@ -350,3 +350,19 @@ def test_exit_codes_are_documented_in_help_and_readme(capsys) -> None:
         assert "143 SIGTERM" in text, argv
     for code in ("| 0 |", "| 1 |", "| 2 |", "| 3 |", "| 130, 143 |"):
         assert code in readme
+
+
+def test_animation_in_a_run_directory_joins_its_manifest(tmp_path, capsys) -> None:
+    out = tmp_path / "d"
+    assert run(out) == 0
+    assert main(["animate", str(out), "--fps", "5"]) == 0
+    listed = json.loads((out / outdir.MANIFEST).read_text())["files"]
+    assert "animation.gif" in listed and outdir.written_by_uneven(out / "animation.gif")
+    assert main(["animate", str(out), "--fps", "5", "--overwrite"]) == 0
+    assert run(out, "--overwrite") == 0  # the animation was uneven's: the run directory may be replaced
+    # a user's file in a run directory is not replaced, even with --overwrite
+    (out / "talk.gif").write_bytes(b"GIF89a mine")
+    capsys.readouterr()
+    assert main(["animate", str(out), "--out", str(out / "talk.gif"), "--overwrite"]) == 2
+    assert "is not listed in uneven-manifest.json as written by uneven" in one_error_line(capsys.readouterr().err)
+    assert (out / "talk.gif").read_bytes() == b"GIF89a mine"

@@ -30,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from uneven.errors import InputError
+from uneven import outdir
+from uneven.errors import InputError, OutputExistsError
 from uneven.metrics import targets
 
 FORMATS = ("gif", "mp4")
@@ -332,12 +333,20 @@ def cmd_animate(args: argparse.Namespace) -> int:
         raise InputError("--out", "FILE", str(out), "a file path (this is a directory)")
     if out.exists() and not args.overwrite:
         raise InputError("--out", "FILE", str(out), "a new file (it exists; pass --overwrite to replace it)")
+    if out.exists() and outdir.has_manifest(out.parent) and not outdir.written_by_uneven(out):
+        # in an uneven output directory, a file uneven did not write (or that changed) is the user's
+        raise OutputExistsError(
+            f"--out {out}",
+            f"the file exists and is not listed in {outdir.MANIFEST} as written by uneven",
+            "--overwrite replaces only files uneven wrote; choose another file",
+        )
     if not out.parent.is_dir():
         raise InputError("--out", "FILE", str(out), f"a path in an existing directory ({out.parent} is none)")
     try:
         frames = write_video(run, out, args.format, fps)
     except OSError as exc:
         raise InputError("--out", "FILE", str(out), f"a writable file ({exc.strerror or exc})") from exc
+    outdir.record_in_manifest(out)  # in a run directory: so --overwrite may replace it with the run
     print(f"wrote {out}: {frames} frames at {fps:g} fps ({out.stat().st_size / 1e6:.2f} MB)")
     return 0
 

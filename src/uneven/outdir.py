@@ -108,6 +108,44 @@ def _read_manifest(directory: Path) -> dict[str, Any] | None:
     return data
 
 
+def has_manifest(directory: Path) -> bool:
+    """True if ``directory`` is an ``uneven`` output directory (it has a readable manifest)."""
+    return _read_manifest(Path(directory)) is not None
+
+
+def written_by_uneven(path: Path) -> bool:
+    """True if ``path`` is listed in its directory's manifest and still has the content listed there."""
+    path = Path(path)
+    manifest = _read_manifest(path.parent)
+    entry = manifest["files"].get(path.name) if manifest else None
+    if not isinstance(entry, dict) or not path.is_file():
+        return False
+    return entry.get("sha256") is None or _sha256(path) == entry["sha256"]
+
+
+def record_in_manifest(path: Path) -> None:
+    """Add a file ``uneven`` just wrote to its directory's manifest (if the directory has one).
+
+    So a file added to an output directory later (``uneven animate`` into a run
+    directory) does not make ``--overwrite`` refuse that directory.
+    """
+    path = Path(path)
+    manifest = _read_manifest(path.parent)
+    if manifest is None:
+        return
+    manifest["files"][path.name] = {"bytes": path.stat().st_size, "sha256": _sha256(path)}
+    manifest["files"] = dict(sorted(manifest["files"].items()))
+    tmp = path.parent / f".{MANIFEST}.tmp-{os.getpid()}"
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump(manifest, f, indent=2)
+            f.write("\n")
+        os.replace(tmp, path.parent / MANIFEST)
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+
+
 _TEMP = re.compile(r"^(?P<dir>.*/)?\.(?P<name>[^/]+)\.tmp-[^/]*$")
 
 
