@@ -69,7 +69,7 @@ def test_mp4_is_h264_with_every_frame(run_dir):
 
 def test_refuses_to_replace_a_file_without_overwrite(run_dir, capsys):
     _, d = run_dir
-    out = d / "notes.gif"
+    out = d.parent / "notes.gif"  # outside the run directory: --overwrite replaces it when asked
     out.write_text("mine")
     assert main(["animate", str(d), "--fps", "5", "--out", str(out)]) == 2
     err = capsys.readouterr().err
