@@ -53,7 +53,7 @@ def test_second_run_refuses_a_directory_with_a_user_file(tmp_path, capsys) -> No
     capsys.readouterr()
     assert run(out) == 2
     line = one_error_line(capsys.readouterr().err)
-    assert line.startswith(f"uneven: error: --out {out}: the directory is not empty (6 files: ")
+    assert line.startswith(f"uneven: error: --out {out}: the directory is not empty (7 files: ")
     assert "notes.txt" in line and line.endswith("add --overwrite to replace an earlier uneven output")
     assert tree(out) == before
     # --overwrite still refuses: notes.txt was not written by uneven
@@ -72,7 +72,7 @@ def test_overwrite_replaces_an_earlier_uneven_output_but_not_an_edited_one(tmp_p
     assert run(out) == 0
     manifest = json.loads((out / outdir.MANIFEST).read_text())
     assert manifest["command"] == "run"
-    assert sorted(manifest["files"]) == ["figure.png", "run.json", "snapshots.png", "timeseries.csv"]
+    assert sorted(manifest["files"]) == ["animation.html", "figure.png", "run.json", "snapshots.png", "timeseries.csv"]
     first = (out / "run.json").read_text()
     assert run(out, "--overwrite") == 0
     assert (out / "run.json").read_text() != first  # replaced (wall time differs)
