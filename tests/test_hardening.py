@@ -437,3 +437,21 @@ def test_allowed_names_give_loadable_mjcf(tmp_path, real_contact):
     assert main(argv + (["--real-contact"] if real_contact else [])) == 0
     model = mujoco.MjModel.from_xml_path(str(out))
     assert model.nbody >= 4
+
+
+# --- found by the property test: huge values -----------------------------------------------------
+def test_robot_sizes_are_bounded(tmp_path):
+    from importlib import resources
+
+    text = (resources.files("uneven.robots") / "tamegaya-table1.toml").read_text()
+    path = tmp_path / "r.toml"
+    path.write_text(text.replace("mass = 1.498", "mass = 1e308", 1))
+    # before: numpy's SVD did not converge, a traceback
+    with pytest.raises(InputError, match=r"key 'links\[1\].mass': value 1e\+308 is invalid: a finite number > 0 and"):
+        uneven.load_robot(path)
+
+
+def test_overflowing_dynamics_is_a_divergence_at_once():
+    with pytest.raises(DivergenceError) as info:
+        run("rotating-surface", overrides=["initial.dtheta_deg_s=[1e300, 0, 0]", "duration=0.01"])
+    assert (info.value.time, info.value.quantity, info.value.where) == (0.0, "dynamics terms", "c")

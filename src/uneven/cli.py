@@ -11,7 +11,7 @@ import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from uneven.errors import SimulationError, UnevenError
 
@@ -117,7 +117,7 @@ def format_summary(result: Any, out: Path | None) -> str:
     lines.append(f"{'joint':10s} {header[0]:>17s} {header[1]:>17s} {header[2]:>18s} {header[3]:>14s}")
     for name, j in s.get("joints", {}).items():
         lines.append(
-            f"{name:10s} {j['peak_abs_tau']:17.4f} {j['steady_torque']:17.4f} {j['torque_change_last']:18.2e} "
+            f"{name:10s} {_num(j['peak_abs_tau'])} {_num(j['steady_torque'])} {j['torque_change_last']:18.2e} "
             f"{j['saturation_time']:14.3f}"
         )
     if s.get("failure"):
@@ -127,6 +127,11 @@ def format_summary(result: Any, out: Path | None) -> str:
     if out is not None:
         lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png")
     return "\n".join(lines)
+
+
+def _num(x: float) -> str:
+    """A torque in a 17-character column: fixed point, or exponent form when too large for it."""
+    return f"{x:17.4f}" if abs(x) < 1e9 else f"{x:17.4e}"
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -183,9 +188,19 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 # --- entry point ----------------------------------------------------------------
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one ``uneven: error:`` line (exit code 2), like every input error."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print the problem and where to read the usage on one line, and exit with code 2."""
+        sub = self.prog.removeprefix("uneven").strip()
+        where = f"{sub}: " if sub else ""
+        self.exit(2, f"uneven: error: {where}{message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="uneven",
         description="Humanoid balance on uneven ground: simulate, control (inertial coupling), compare, map.",
         epilog=UNITS_HELP,

@@ -24,6 +24,10 @@ single ``-`` or ``.`` (:data:`NAME_PATTERN`, e.g. ``left_knee``, ``arm-2``),
 and not one of :data:`RESERVED_NAMES` (the base coordinates and the bodies and
 geoms of the MuJoCo scenes), so that they are valid, unique MJCF names and
 column labels everywhere.
+
+Sizes are bounded far beyond any robot (:data:`BOUNDS`: mass and inertia at
+most 1e4 kg and kg m^2, length and ``|com|`` at most 100 m), so that the
+dynamics of a valid file cannot overflow.
 """
 
 from __future__ import annotations
@@ -38,6 +42,8 @@ from typing import Any
 from uneven import config as cfg
 from uneven.errors import InputError, UnknownNameError
 
+#: largest allowed link values: mass [kg], inertia [kg m^2], length [m], |com| [m]
+BOUNDS = {"mass": 1e4, "inertia": 1e4, "length": 100.0, "com": 100.0}
 #: allowed link and joint names
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(?:[-.][A-Za-z0-9_]+)*$")
 NAME_RULE = "letters, digits and _ (not starting with a digit), words joined by single - or ., e.g. left_knee"
@@ -161,16 +167,21 @@ def validate_robot(robot: Robot) -> None:
         if link.name in names:
             raise InputError(src, f"{key}.name", link.name, "a name not used by another link or joint")
         names.add(link.name)
-        cfg.number(src, f"{key}.length", link.length, low=0.0)
-        cfg.number(src, f"{key}.com", link.com)
+        cfg.number(src, f"{key}.length", link.length, low=0.0, high=BOUNDS["length"])
+        cfg.number(src, f"{key}.com", link.com, low=-BOUNDS["com"], high=BOUNDS["com"])
         if i > 0 and link.massless:
             raise InputError(src, f"{key}.massless", True, "false: only the foot (link 0) may be massless")
         hint = "" if i > 0 else " (or massless = true on the foot to neglect it)"
         for name, value, unit in (("mass", link.mass, "kg"), ("inertia", link.inertia, "kg m^2")):
             if link.massless:
-                cfg.number(src, f"{key}.{name}", value, low=0.0)
-            elif not (math.isfinite(value) and value > 0.0):
-                raise InputError(src, f"{key}.{name}", value, f"a finite number > 0 [{unit}] on a moving link{hint}")
+                cfg.number(src, f"{key}.{name}", value, low=0.0, high=BOUNDS[name])
+            elif not (math.isfinite(value) and 0.0 < value <= BOUNDS[name]):
+                raise InputError(
+                    src,
+                    f"{key}.{name}",
+                    value,
+                    f"a finite number > 0 and <= {BOUNDS[name]:g} [{unit}] on a moving link{hint}",
+                )
     for i, joint in enumerate(robot.joints):
         key = f"joints[{i}]"
         if joint.name in names:

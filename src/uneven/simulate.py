@@ -199,7 +199,13 @@ def simulate(
             rows_locked.append(PHI in state.mode.locked)
             limits.check_angles(t, q[NB:], names[NB:])
             terms = model.terms(q, v)
-            out = controller.compute(ControlInput(t, q, v, state.mode, terms, float(com[0]), float(vcom[0])))
+            for label, value in (("H", terms.H), ("c", terms.c), ("g", terms.g), ("CoM", com), ("CoM velocity", vcom)):
+                if not np.isfinite(value).all():
+                    raise DivergenceError(t, "dynamics terms", label, "became NaN or infinite")
+            try:
+                out = controller.compute(ControlInput(t, q, v, state.mode, terms, float(com[0]), float(vcom[0])))
+            except np.linalg.LinAlgError as exc:
+                raise DivergenceError(t, "controller", "linear algebra", str(exc)) from None
             bad = np.flatnonzero(~np.isfinite(out.tau))
             if bad.size:
                 raise DivergenceError(t, "torque", names[NB + bad[0]], f"controller returned {out.tau[bad[0]]}")
@@ -211,7 +217,10 @@ def simulate(
                 if fell is not None:
                     raise fell
             if k < n_periods:
-                state, new_events = plant.advance(state, tau, t, period)
+                try:
+                    state, new_events = plant.advance(state, tau, t, period)
+                except np.linalg.LinAlgError as exc:
+                    raise DivergenceError(t, "plant", "linear algebra", str(exc)) from None
                 events.extend(new_events)
             if progress is not None:
                 progress(k, n_periods)
