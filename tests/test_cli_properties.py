@@ -28,7 +28,7 @@ from importlib import resources
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, Phase, event, given, settings
 from hypothesis import strategies as st
 
 from uneven.cli import main
@@ -276,6 +276,7 @@ def listing(root: Path) -> dict[str, tuple[int, int]]:
 @settings(
     max_examples=int(os.environ.get("UNEVEN_PROPERTY_EXAMPLES", "60")),
     deadline=None,
+    phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink],  # no explain phase: its tracing is slow
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 @given(data=st.data())

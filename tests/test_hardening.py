@@ -455,3 +455,11 @@ def test_overflowing_dynamics_is_a_divergence_at_once():
     with pytest.raises(DivergenceError) as info:
         run("rotating-surface", overrides=["initial.dtheta_deg_s=[1e300, 0, 0]", "duration=0.01"])
     assert (info.value.time, info.value.quantity, info.value.where) == (0.0, "dynamics terms", "c")
+
+
+def test_a_duration_that_overflows_the_sample_count_is_refused():
+    # found by the property test: 1e308 / 1e-300 is inf, and round(inf) raised OverflowError
+    with pytest.raises(InputError, match=r"key 'duration'.*duration / control_period \+ 1 = inf\)"):
+        load_scenario("rotating-surface", ["duration=1e308", "control_period=1e-300"])
+    with pytest.raises(InputError, match=r"key 'contact.timestep'.*contact.timestep = inf per control period\)"):
+        load_scenario("rotating-surface", ["plant=mujoco", "contact.model=real", "contact.timestep=1e-320"])

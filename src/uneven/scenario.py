@@ -367,7 +367,17 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         expected = f"a built-in robot ({known}) or a readable robot file (looked for {path})"
         raise cfg.fail(source, "robot", top["robot"], expected) from None
     n = robot.n_joints
-    ratio = top["duration"] / top["control_period"]
+    ratio = top["duration"] / top["control_period"]  # may overflow to inf: checked against max_samples first
+    if not ratio + 1 <= top["max_samples"]:
+        key = _blame(source, "duration", "control_period")
+        count = f"{round(ratio) + 1}" if ratio < 1e15 else f"{ratio + 1:.3g}"
+        raise cfg.fail(
+            source,
+            key,
+            top[key],
+            f"at most max_samples = {top['max_samples']} control samples per run (this is "
+            f"duration / control_period + 1 = {count}); raise the bound with --set max_samples=N",
+        )
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
         if _blame(source, "duration", "control_period") == "control_period":
             expected = f"a whole fraction of duration ({top['duration']:g} s)"
@@ -376,15 +386,6 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
             source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
         )
     periods = round(ratio)
-    if periods + 1 > top["max_samples"]:
-        key = _blame(source, "duration", "control_period")
-        raise cfg.fail(
-            source,
-            key,
-            top[key],
-            f"at most max_samples = {top['max_samples']} control samples per run (this is "
-            f"duration / control_period + 1 = {periods + 1}); raise the bound with --set max_samples=N",
-        )
 
     opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
     robot, opts = _apply_robot_options(source, robot, opts)
@@ -429,7 +430,16 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
         raise cfg.fail(source, "contact.model", "real", expected)
     if contact["model"] != "real":
         return contact  # the timestep and solref keys are used by MuJoCo's real contact only
-    steps = top["control_period"] / contact["timestep"]
+    steps = top["control_period"] / contact["timestep"]  # may overflow to inf
+    if not steps <= top["max_steps"]:
+        key = _blame(source, "contact.timestep", "control_period")
+        raise cfg.fail(
+            source,
+            key,
+            top[key] if key in top else contact["timestep"],
+            f"at most max_steps = {top['max_steps']} integration steps per run (this is control_period / "
+            f"contact.timestep = {steps:.3g} per control period); raise the bound with --set max_steps=N",
+        )
     if abs(steps - round(steps)) > 1e-9 * steps:
         if _blame(source, "contact.timestep", "control_period") == "control_period":
             expected = f"a whole multiple of contact.timestep ({contact['timestep']:g} s, MuJoCo's real contact)"
