@@ -447,7 +447,9 @@ def test_robot_sizes_are_bounded(tmp_path):
     path = tmp_path / "r.toml"
     path.write_text(text.replace("mass = 1.498", "mass = 1e308", 1))
     # before: numpy's SVD did not converge, a traceback
-    with pytest.raises(InputError, match=r"key 'links\[1\].mass': value 1e\+308 is invalid: a finite number > 0 and"):
+    with pytest.raises(
+        InputError, match=r"key 'links\[1\].mass': value 1e\+308 is invalid: a number in \[1e-09, 10000\]"
+    ):
         uneven.load_robot(path)
 
 
@@ -463,3 +465,23 @@ def test_a_duration_that_overflows_the_sample_count_is_refused():
         load_scenario("rotating-surface", ["duration=1e308", "control_period=1e-300"])
     with pytest.raises(InputError, match=r"key 'contact.timestep'.*contact.timestep = inf per control period\)"):
         load_scenario("rotating-surface", ["plant=mujoco", "contact.model=real", "contact.timestep=1e-320"])
+
+
+def test_tiny_masses_mujoco_refuses_are_refused_at_load(tmp_path):
+    # found by the property test: MuJoCo's compiler raised ValueError (mass below mjMINVAL) in validate
+    from importlib import resources
+
+    text = (resources.files("uneven.robots") / "tamegaya-table1.toml").read_text()
+    path = tmp_path / "r.toml"
+    path.write_text(text.replace("mass = 0.616", "mass = 1e-300", 1))
+    with pytest.raises(
+        InputError, match=r"key 'links\[0\].mass': value 1e-300 is invalid: a number in \[1e-09, 10000\]"
+    ):
+        uneven.load_robot(path)
+
+
+def test_validate_of_runs_that_stop_at_the_first_sample_does_not_crash(tmp_path, capsys):
+    # found by the property test: the real-contact log was empty and its max() raised ValueError
+    argv = ["validate", "rotating-surface", "--set", "failure.phi_max_deg=90.4", "--set", "duration=0.01"]
+    code = main([*argv, "--out", str(tmp_path / "v")])
+    assert code in (0, 1) and "Traceback" not in capsys.readouterr().err

@@ -56,12 +56,12 @@ ROBOT_CASES = [
     (
         "mass = 1.498",
         "mass = -1.498",
-        "key 'links[1].mass': value -1.498 is invalid: a finite number > 0 and <= 10000 [kg] on a moving link",
+        "key 'links[1].mass': value -1.498 is invalid: a number in [1e-09, 10000] [kg] on a moving link",
     ),
     (
         "mass = 0.616",
         "mass = 0.0",
-        "key 'links[0].mass': value 0.0 is invalid: a finite number > 0 and <= 10000 [kg] on a moving link "
+        "key 'links[0].mass': value 0.0 is invalid: a number in [1e-09, 10000] [kg] on a moving link "
         "(or massless = true on the foot to neglect it)",
     ),
     ("inertia = 0.002580", "inertia = nan", "key 'links[1].inertia': value nan is invalid: a finite number"),

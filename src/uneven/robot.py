@@ -27,7 +27,9 @@ column labels everywhere.
 
 Sizes are bounded far beyond any robot (:data:`BOUNDS`: mass and inertia at
 most 1e4 kg and kg m^2, length and ``|com|`` at most 100 m), so that the
-dynamics of a valid file cannot overflow.
+dynamics of a valid file cannot overflow; a mass is at least 1e-9 kg and an
+inertia at least 1e-12 kg m^2 (:data:`MINIMA`; 0 allowed on a massless foot),
+as MuJoCo needs.
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ from uneven.errors import InputError, UnknownNameError
 
 #: largest allowed link values: mass [kg], inertia [kg m^2], length [m], |com| [m]
 BOUNDS = {"mass": 1e4, "inertia": 1e4, "length": 100.0, "com": 100.0}
+#: smallest allowed nonzero mass [kg] and inertia [kg m^2]
+MINIMA = {"mass": 1e-9, "inertia": 1e-12}
 #: allowed link and joint names
 NAME_PATTERN = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(?:[-.][A-Za-z0-9_]+)*$")
 NAME_RULE = "letters, digits and _ (not starting with a digit), words joined by single - or ., e.g. left_knee"
@@ -173,14 +177,13 @@ def validate_robot(robot: Robot) -> None:
             raise InputError(src, f"{key}.massless", True, "false: only the foot (link 0) may be massless")
         hint = "" if i > 0 else " (or massless = true on the foot to neglect it)"
         for name, value, unit in (("mass", link.mass, "kg"), ("inertia", link.inertia, "kg m^2")):
+            low, high = MINIMA[name], BOUNDS[name]
             if link.massless:
-                cfg.number(src, f"{key}.{name}", value, low=0.0, high=BOUNDS[name])
-            elif not (math.isfinite(value) and 0.0 < value <= BOUNDS[name]):
+                if not (value == 0.0 or low <= value <= high):
+                    raise InputError(src, f"{key}.{name}", value, f"0, or a number in [{low:g}, {high:g}] [{unit}]")
+            elif not (math.isfinite(value) and low <= value <= high):
                 raise InputError(
-                    src,
-                    f"{key}.{name}",
-                    value,
-                    f"a finite number > 0 and <= {BOUNDS[name]:g} [{unit}] on a moving link{hint}",
+                    src, f"{key}.{name}", value, f"a number in [{low:g}, {high:g}] [{unit}] on a moving link{hint}"
                 )
     for i, joint in enumerate(robot.joints):
         key = f"joints[{i}]"

@@ -107,7 +107,7 @@ def _metrics(
         "recovered": summary["recovered"],
     }
     log = None
-    if hasattr(plant, "log"):
+    if hasattr(plant, "log") and len(plant.log.arrays()["t"]):  # empty if the run stopped at its first sample
         log = plant.log.arrays()
         dt = plant.timestep
         t = log["t"]

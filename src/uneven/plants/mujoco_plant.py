@@ -43,7 +43,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from uneven.dynamics import NB, PHI, XF, PlanarModel, plane_rotation
-from uneven.errors import DivergenceError
+from uneven.errors import DivergenceError, InputError
 from uneven.integrate import EventRecord, integrate_period
 from uneven.mjcf import BOARD, GROUND, HEEL, SOLE, STEP, contact_mjcf, ideal_mjcf
 from uneven.plants.base import PlantState
@@ -53,6 +53,15 @@ from uneven.supports.jointed_toe import JointedToe
 
 #: deepest initial penetration searched for the foot's resting height [m]
 MAX_PENETRATION = 0.005
+
+
+def compile_mjcf(xml: str, robot_source: str) -> mujoco.MjModel:
+    """MuJoCo's model of an MJCF text; a robot MuJoCo refuses is an :class:`InputError` naming the robot file."""
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        problem = " ".join(str(exc).split())
+        raise InputError(robot_source, "<robot>", "<as MJCF>", f"a robot MuJoCo can compile ({problem})") from None
 
 
 def _make_support(support: Mapping[str, Any]) -> Any:
@@ -80,7 +89,7 @@ class MujocoPlant:
         self.support = _make_support(support)
         heel = self.support.heel_in_foot() if isinstance(self.support, JointedToe) else None
         self.xml = ideal_mjcf(model.robot, period / substeps, heel)
-        self.mj = mujoco.MjModel.from_xml_string(self.xml)
+        self.mj = compile_mjcf(self.xml, model.robot.source)
         self.data = mujoco.MjData(self.mj)
         names = model.coordinate_names
         self.qadr = np.array([self.mj.joint(n).qposadr[0] for n in names])
@@ -231,7 +240,7 @@ class MujocoContactPlant:
         self.contact = dict(contact)
         self.timestep = float(contact["timestep"])
         self.xml = contact_mjcf(model.robot, support, contact, self.timestep)
-        self.mj = mujoco.MjModel.from_xml_string(self.xml)
+        self.mj = compile_mjcf(self.xml, model.robot.source)
         self.data = mujoco.MjData(self.mj)
         m = self.mj
         self.qadr = np.array([m.joint(n).qposadr[0] for n in model.coordinate_names])
