@@ -234,7 +234,7 @@ def invocation(draw, tmp: Path) -> list[str]:
         real = draw(st.sampled_from([[], ["--real-contact"]]))
         return ["export-mjcf", scenario_arg, out + ".xml", *real, *sets]
     if command == "validate":
-        return ["validate", scenario_arg, "--out", out, *sets]
+        return ["validate", scenario_arg, "--out", out, *draw(st.sampled_from([["--quiet"], []])), *sets]
     if command == "sweep":
         key = draw(st.sampled_from(["initial.phi_deg", "controller.kpx", "substeps", "robot_options.torque_limits[0]"]))
         rng = draw(st.sampled_from(["90:91:2", "1:2:2", "0:1:1", "1:1:1", "5:10:2", "1:2", "a:b:c", "2:1:3"]))
@@ -295,9 +295,11 @@ def test_any_input_is_refused_in_one_line_or_runs(tmp_path_factory, data):
     event(f"{argv[0] if argv else '-'}: exit {code}")
     assert "Traceback" not in err, err
     assert code in (0, 1, 2), (code, err)
+    errors = [line for line in err.splitlines() if line.startswith("uneven: error:")]
     if code == 2:
-        lines = err.strip("\n").split("\n")
-        assert len(lines) == 1 and lines[0].startswith("uneven: error: "), err
+        # exactly one error line; anything else on stderr is progress ("label: k/N periods ...")
+        assert len(errors) == 1, err
+        assert all(line in errors or " periods " in line or " runs " in line for line in err.splitlines() if line), err
         assert listing(tmp / "out") == before, "a refused invocation wrote into the output directory"
-    if code == 1:
-        assert "uneven: simulation stopped" in err or "uneven: sweep" in err or "uneven: validate" in err, err
+    else:
+        assert not errors, err
