@@ -122,7 +122,7 @@ def test_export_mjcf_loads_in_mujoco(tmp_path, name: str, real: bool) -> None:
     assert main(["export-mjcf", name, str(path)] + (["--real-contact"] if real else [])) == 0
     m = mujoco.MjModel.from_xml_string(path.read_text())
     robot = load_scenario(name).robot
-    assert m.nu == 0 and m.nv == robot.n_joints + (2 if not real else 3 + (name == "rotating-surface"))
+    assert m.nu == robot.n_joints and m.nv == robot.n_joints + (2 if not real else 3 + (name == "rotating-surface"))
 
 
 @pytest.mark.slow

@@ -84,7 +84,7 @@ def test_jointed_toe_embeds_the_heel_and_the_modes(runs):
 def test_title_names_every_override():
     result = uneven.run("rotating-surface", overrides=["duration=0.1", "controller.kpx=1000"])
     assert viewer.title_of(result) == (
-        "rotating-surface: controller inertial-coupling, plant pinocchio, --set duration=0.1 --set controller.kpx=1000"
+        "rotating-surface: controller inertial-coupling, plant pinocchio, --set duration=0.1, --set controller.kpx=1000"
     )
 
 

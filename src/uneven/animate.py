@@ -32,6 +32,7 @@ import numpy as np
 
 from uneven.errors import InputError
 from uneven.metrics import targets
+from uneven.plots import run_title
 
 FORMATS = ("gif", "mp4")
 #: default frame rate [1/s]
@@ -73,15 +74,6 @@ class RecordedRun:
     events: tuple[tuple[float, str], ...]
 
 
-def title_of(resolved: dict[str, Any], overrides: list[str]) -> str:
-    """``scenario: controller C, plant P[, --set ...]``."""
-    plant = resolved["plant"]
-    if plant == "mujoco":
-        plant += f" ({resolved.get('contact', {}).get('model', 'ideal')} contact)"
-    text = f"{resolved['name']}: controller {resolved['controller']['type']}, plant {plant}"
-    return text + ("".join(f", --set {o}" for o in overrides) if overrides else "")
-
-
 def _record(model: Any, support: Any, resolved: dict, overrides: list[str], t, q, com_x, mode, foot_locked, events):
     joint_names = [j.name for j in model.robot.joints]
     tg = targets(resolved["controller"], joint_names)
@@ -99,7 +91,7 @@ def _record(model: Any, support: Any, resolved: dict, overrides: list[str], t, q
     if tg.get("x_gd_landed") is not None:
         x_target = np.where(foot_locked, tg["x_gd_landed"], x_target)
     return RecordedRun(
-        title=title_of(resolved, overrides),
+        title=run_title(resolved, overrides),
         link_names=tuple(link.name for link in model.robot.links),
         t=np.asarray(t, dtype=float),
         points=np.array(points),

@@ -91,18 +91,47 @@ def _capsule(length: float) -> str:
     return f'<geom type="capsule" fromto="0 0 0 {_f(length)} 0 0" size="{_f(VISUAL_RADIUS)}"/>'
 
 
-def _links(robot: Robot, indent: int, first_joints: list[str] | None = None) -> list[str]:
-    """Bodies of links 1..n, nested; ``first_joints`` are extra joint lines for link 1."""
+def _axisangle(angle: float) -> str:
+    """Body orientation attribute: ``angle`` [rad] counter-clockwise in the x-z plane (about ``-y``)."""
+    return "" if angle == 0.0 else f' axisangle="0 -1 0 {_f(angle)}"'
+
+
+def _ref(value: float) -> str:
+    return "" if value == 0.0 else f' ref="{_f(value)}"'
+
+
+def _local(angle: float, v: tuple[float, float]) -> tuple[float, float]:
+    """World x-z vector ``v`` in the frame of a body turned by ``angle`` [rad] (about ``-y``)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return c * v[0] + s * v[1], -s * v[0] + c * v[1]
+
+
+def _links(
+    robot: Robot,
+    indent: int,
+    first_joints: list[str] | None = None,
+    theta0: np.ndarray | None = None,
+    first_pose: str | None = None,
+) -> list[str]:
+    """Bodies of links 1..n, nested; ``first_joints`` are extra joint lines for link 1.
+
+    With ``theta0`` [rad], each link body's default pose is turned by its
+    initial joint angle and the hinge's ``ref`` is that angle, so ``qpos`` keeps
+    its meaning and MuJoCo's default configuration ``qpos0`` is the initial
+    posture. ``first_pose`` replaces link 1's ``pos`` attribute (and orientation).
+    """
     lines: list[str] = []
     pad = " " * indent
     links = robot.links
+    theta0 = np.zeros(robot.n_joints) if theta0 is None else np.asarray(theta0, dtype=float)
     for i, (link, joint) in enumerate(zip(links[1:], robot.joints, strict=True)):
         p = pad + "  " * i
         pos = links[i].length
-        lines.append(f'{p}<body name={quoteattr(link.name)} pos="{_f(pos)} 0 0">')
+        pose = first_pose if (i == 0 and first_pose is not None) else f'pos="{_f(pos)} 0 0"{_axisangle(theta0[i])}'
+        lines.append(f"{p}<body name={quoteattr(link.name)} {pose}>")
         if i == 0 and first_joints:
             lines += [p + "  " + j for j in first_joints]
-        lines.append(f'{p}  <joint name={quoteattr(joint.name)} type="hinge" axis="{HINGE_AXIS}"/>')
+        lines.append(f'{p}  <joint name={quoteattr(joint.name)} type="hinge" axis="{HINGE_AXIS}"{_ref(theta0[i])}/>')
         lines.append(f"{p}  {_inertial(link.effective_mass, link.com, link.effective_inertia)}")
         lines.append(f"{p}  {_capsule(link.length)}")
     for i in reversed(range(robot.n_joints)):
@@ -110,7 +139,9 @@ def _links(robot: Robot, indent: int, first_joints: list[str] | None = None) -> 
     return lines
 
 
-def ideal_mjcf(robot: Robot, timestep: float, heel_in_foot: np.ndarray | None = None) -> str:
+def ideal_mjcf(
+    robot: Robot, timestep: float, heel_in_foot: np.ndarray | None = None, initial: np.ndarray | None = None
+) -> str:
     """MJCF of the robot on an idealised support (``qpos = [x_f, phi, theta]``, no contacts).
 
     Args:
@@ -120,30 +151,72 @@ def ideal_mjcf(robot: Robot, timestep: float, heel_in_foot: np.ndarray | None = 
             documents the step rather than being used by ``mj_step``.
         heel_in_foot: heel point in the foot frame [m] (along, normal to the foot
             vector) for a jointed toe; written as a site ``heel`` when the foot has a body.
+        initial: a configuration ``q`` [m, rad] to make MuJoCo's default
+            configuration (for viewing): every body's default pose is the pose
+            at ``q`` and every joint's ``ref`` is its value in ``q``, so ``qpos``
+            still equals ``uneven``'s ``q`` and ``qpos0 = q``. Default: the
+            chain straight along ``+x`` at ``q = 0``.
     """
     foot = robot.links[0]
-    base_joints = [
-        '<joint name="x_f" type="slide" axis="1 0 0"/>',
-        f'<joint name="phi" type="hinge" axis="{HINGE_AXIS}"/>',
-    ]
+    q0 = np.zeros(2 + robot.n_joints) if initial is None else np.asarray(initial, dtype=float)
+    x0, phi0, theta0 = float(q0[0]), float(q0[1]), q0[2:]
     lines = _header(robot.name, timestep, "RK4", contact=False)
     lines.append("  <worldbody>")
     if foot.massless:
-        # no foot body: x_f and phi (anchored at the contact) go into the first link's body
-        base_joints[1] = f'<joint name="phi" type="hinge" axis="{HINGE_AXIS}" pos="{_f(-foot.length)} 0 0"/>'
+        # no foot body: x_f and phi (anchored at the contact) go into the first link's body,
+        # whose default pose is the first link's pose at q0
+        a1 = phi0 + float(theta0[0])
+        ex = _local(a1, (1.0, 0.0))
+        anchor = _local(a1, (-foot.length * math.cos(phi0), -foot.length * math.sin(phi0)))
+        base_joints = [
+            f'<joint name="x_f" type="slide" axis="{_vec(ex[0], 0.0, ex[1])}"{_ref(x0)}/>',
+            f'<joint name="phi" type="hinge" axis="{HINGE_AXIS}" pos="{_vec(anchor[0], 0.0, anchor[1])}"{_ref(phi0)}/>',
+        ]
+        ankle = (x0 + foot.length * math.cos(phi0), foot.length * math.sin(phi0))
+        first_pose = f'pos="{_vec(ankle[0], 0.0, ankle[1])}"{_axisangle(a1)}'
         lines += [f"    <!-- foot {foot.name!s} is massless: no body; x_f and phi act on the first link -->"]
-        lines += _links(robot, 4, first_joints=base_joints)
+        lines += _links(robot, 4, first_joints=base_joints, theta0=theta0, first_pose=first_pose)
     else:
-        lines.append(f"    <body name={quoteattr(foot.name)}>")
+        ex = _local(phi0, (1.0, 0.0))
+        base_joints = [
+            f'<joint name="x_f" type="slide" axis="{_vec(ex[0], 0.0, ex[1])}"{_ref(x0)}/>',
+            f'<joint name="phi" type="hinge" axis="{HINGE_AXIS}"{_ref(phi0)}/>',
+        ]
+        pose = f' pos="{_vec(x0, 0.0, 0.0)}"{_axisangle(phi0)}' if initial is not None else ""
+        lines.append(f"    <body name={quoteattr(foot.name)}{pose}>")
         lines += ["      " + j for j in base_joints]
         lines.append(f"      {_inertial(foot.mass, foot.com, foot.inertia)}")
         lines.append(f"      {_capsule(foot.length)}")
         if heel_in_foot is not None:
             lines.append(f'      <site name="heel" pos="{_vec(heel_in_foot[0], 0.0, heel_in_foot[1])}" size="0.005"/>')
-        lines += _links(robot, 6)
+        lines += _links(robot, 6, theta0=theta0)
         lines.append("    </body>")
     lines += ["  </worldbody>", "</mujoco>", ""]
     return "\n".join(lines)
+
+
+def viewing_extras(xml: str, robot: Robot, qpos: np.ndarray, qvel: np.ndarray | None = None) -> str:
+    """Add a keyframe ``initial`` at ``qpos`` [m, rad] and one motor per joint (``ctrlrange`` = torque limit).
+
+    The motors have gear 1, so ``ctrl`` is the joint torque [N m]; joints without
+    a torque limit get an unlimited motor. They exist for MuJoCo's viewer and
+    for users' own controllers; ``uneven``'s plants apply torques through
+    ``qfrc_applied`` on MJCF without them.
+    """
+    lines = [
+        "  <keyframe>",
+        f'    <key name="initial" qpos="{_vec(*qpos)}"' + (f' qvel="{_vec(*qvel)}"/>' if qvel is not None else "/>"),
+        "  </keyframe>",
+        "  <actuator>",
+    ]
+    for joint in robot.joints:
+        limit = joint.torque_limit
+        limited = limit is not None and math.isfinite(limit)
+        rng = f' ctrlrange="{_vec(-limit, limit)}"' if limited else ' ctrllimited="false"'
+        lines.append(f'    <motor name={quoteattr(joint.name)} joint={quoteattr(joint.name)} gear="1"{rng}/>')
+    lines.append("  </actuator>")
+    head, sep, tail = xml.rpartition("</mujoco>")
+    return head + "\n".join(lines) + "\n" + sep + tail
 
 
 def _sole_frame(angle: float, length: float, thickness: float, offset: float) -> tuple[str, str]:

@@ -49,8 +49,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     """Write a scenario's MJCF (idealised support, or the real-contact scene)."""
-    from uneven.mjcf import contact_mjcf, ideal_mjcf
-    from uneven.scenario import load_scenario, make_support
+    from uneven.mjcf import contact_mjcf, ideal_mjcf, viewing_extras
+    from uneven.scenario import build, load_scenario, make_support
     from uneven.supports import JointedToe
 
     overrides = list(args.set or [])
@@ -62,10 +62,14 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
         if r["support"]["type"] not in ("rotating-surface", "jointed-toe"):
             raise InputError(sc.source, "support.type", r["support"]["type"], "rotating-surface or jointed-toe")
         xml = contact_mjcf(sc.robot, r["support"], r["contact"], r["contact"]["timestep"])
+        qpos, qvel = contact_initial_state(sc)
     else:
         support = make_support(r["support"])
         heel = support.heel_in_foot() if isinstance(support, JointedToe) else None
-        xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel)
+        setup = build(sc)
+        xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel, initial=setup.q0)
+        qpos, qvel = setup.q0, setup.v0
+    xml = viewing_extras(xml, sc.robot, qpos, qvel)
     path = Path(args.file)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -74,6 +78,20 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
         raise InputError("export-mjcf", "FILE", str(path), f"a writable file path ({exc.strerror})") from None
     print(f"wrote {path} ({'real-contact scene' if args.real_contact else 'idealised support'}, robot {sc.robot.name})")
     return 0
+
+
+def contact_initial_state(sc: Any) -> tuple[Any, Any]:
+    """MuJoCo ``qpos``, ``qvel`` of the real-contact scene at the scenario's initial state, resting on its support."""
+    import numpy as np
+
+    from uneven.plants.base import PlantState
+    from uneven.plants.mujoco_plant import MujocoContactPlant
+    from uneven.scenario import build
+
+    setup = build(sc)
+    plant = MujocoContactPlant(setup.model, sc.resolved["support"], sc.resolved["contact"])
+    plant.reset(PlantState(setup.q0, setup.v0, setup.mode0), np.zeros(sc.robot.n_joints))
+    return plant.data.qpos.copy(), plant.data.qvel.copy()
 
 
 def register(sub: Any) -> None:
@@ -96,7 +114,14 @@ def register(sub: Any) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("export-mjcf", help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)")
+    p = sub.add_parser(
+        "export-mjcf",
+        help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)",
+        description="Write a scenario's robot and support as MJCF, with a keyframe `initial` at the scenario's "
+        "initial state and one motor per joint (ctrl = torque [N m], ctrlrange = the torque limit). In the "
+        "idealised scene the default configuration qpos0 is the initial state, so MuJoCo's viewer opens on the "
+        "standing robot; in the real-contact scene load the keyframe.",
+    )
     p.add_argument("scenario", help="built-in scenario name or scenario file")
     p.add_argument("file", help="MJCF file to write")
     p.add_argument(

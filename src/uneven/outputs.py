@@ -178,16 +178,9 @@ def write_run(result: Any, out: Path) -> None:
     """Write a run's timeseries.csv, run.json, figure.png, snapshots.png and animation.html into ``out`` atomically."""
     from uneven import plots, viewer
 
-    sc = result.scenario
-    joint_names = [j.name for j in sc.robot.joints]
     with atomic_directory(out) as tmp:
         write_timeseries(tmp / "timeseries.csv", result.trajectory)
         write_json(tmp / "run.json", run_record(result))
-        plots.time_histories(
-            result.trajectory, joint_names, f"{sc.name}: {sc.resolved['description']}", tmp / "figure.png"
-        )
+        plots.figure(result, tmp / "figure.png")
         viewer.write_animation(result, tmp / "animation.html")
-        heel = getattr(result.setup.support, "heel_in_foot", None)
-        plots.snapshots(
-            result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png", heel_in_foot=heel() if heel else None
-        )
+        plots.snapshots(result, tmp / "snapshots.png")

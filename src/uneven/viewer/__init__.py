@@ -175,13 +175,9 @@ def document(runs: list[dict[str, Any]], title: str) -> str:
 
 def title_of(result: Any) -> str:
     """What ran: scenario, controller, plant (and contact model) and every override."""
-    sc = result.scenario
-    r = sc.resolved
-    plant = r["plant"] + (f" ({r['contact']['model']} contact)" if r["plant"] == "mujoco" else "")
-    text = f"{sc.name}: controller {r['controller']['type']}, plant {plant}"
-    if sc.overrides:
-        text += ", --set " + " --set ".join(sc.overrides)
-    return text
+    from uneven.plots import run_title
+
+    return run_title(result.scenario.resolved, result.scenario.overrides)
 
 
 def write_animation(results: list[Any] | Any, path: Path, labels: list[str] | None = None) -> None:
