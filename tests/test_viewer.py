@@ -350,3 +350,25 @@ def test_browser_panel_cursor_follows_the_slider(runs, page):
         x_05, x_25 = (58 + t / 3.0 * (a.shape[1] - 58 - 10) for t in (0.5, 2.5))
         assert np.all(np.minimum(np.abs(changed - x_05), np.abs(changed - x_25)) <= 5)
     assert page.errors() == []
+
+
+@pytest.mark.parametrize(("name", "support"), [("rotating-surface", "board"), ("jointed-toe", "step")])
+def test_validate_overlays_ideal_and_real_contact_with_the_support(tmp_path, name, support):
+    from uneven.cli import main
+
+    out = tmp_path / "v"
+    assert main(["validate", name, "--out", str(out), "--quiet", "--set", "duration=0.3"]) == 0
+    path = out / "animation.html"
+    assert path.stat().st_size < MAX_BYTES
+    data = embedded(path)
+    ideal, real = data["runs"]
+    assert (ideal["label"], real["label"]) == ("ideal support", "MuJoCo real contact")
+    assert ideal["plant"] == "pinocchio" and real["plant"] == "mujoco" and real["contact_model"] == "real"
+    assert "ideal support (solid) vs MuJoCo real contact (faded), --set duration=0.3" in data["title"]
+    assert ideal["board"] is None and ideal["ground"] == [[-5.0, 0.0, 5.0, 0.0]]
+    if support == "board":
+        assert real["ground"] == [] and len(real["board"]) == len(real["t"])
+        assert len(real["board"][0]) == 8
+    else:
+        assert real["board"] is None
+        assert min(real["ground"][0][1::2]) < 0.0  # the lower ground behind the step

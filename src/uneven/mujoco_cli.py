@@ -17,6 +17,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from uneven import outputs
     from uneven.cli import progress_bar
     from uneven.validate import plot, report, validate
+    from uneven.viewer import write_animation
 
     bars = []
 
@@ -35,6 +36,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     with outputs.atomic_directory(out) as tmp:
         outputs.write_json(tmp / "validation.json", {**data, "versions_software": outputs.versions(("mujoco",))})
         plot(versions, tmp / "validation.png")
+        results = [v.result for v in versions.values()]
+        labels = ["ideal support" if v.label == "ideal" else "MuJoCo real contact" for v in versions.values()]
+        ideal = versions["ideal"].scenario
+        title = (
+            f"{ideal.name}: controller {ideal.resolved['controller']['type']}, ideal support (solid) vs MuJoCo "
+            "real contact (faded)" + "".join(f", --set {o}" for o in args.set or [])
+        )
+        write_animation(results, tmp / "animation.html", labels, title)
     for line in data["verdict"]:
         print(line)
     c = data["comparison"]
@@ -43,7 +52,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         f"max |phi| {c['max_abs_phi_difference']:.3e} rad, "
         f"max |tau| {c['max_abs_torque_difference']:.3e} N m"
     )
-    print(f"wrote {out}/: validation.json, validation.png")
+    print(f"wrote {out}/: validation.json, validation.png, animation.html")
     return 0
 
 
@@ -100,8 +109,9 @@ def register(sub: Any) -> None:
         "validate",
         help="ideal support vs MuJoCo real contact, side by side: validation.json, validation.png",
         description="Run a scenario with its ideal support and with MuJoCo real contact (rotating surface -> "
-        "rocking board, jointed toe -> step edge), the controller unchanged, and write DIR/validation.json "
-        "and DIR/validation.png. DIR is replaced only when everything was written.",
+        "rocking board, jointed toe -> step edge), the controller unchanged, and write DIR/validation.json, "
+        "DIR/validation.png and DIR/animation.html (both runs overlaid). DIR is replaced only when everything "
+        "was written.",
     )
     p.add_argument("scenario", help="rotating-surface, jointed-toe, or a scenario file with one of those supports")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")

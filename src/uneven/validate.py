@@ -62,13 +62,14 @@ SCENES = {"rotating-surface": "rocking board", "jointed-toe": "step edge"}
 
 @dataclass
 class Version:
-    """One side of the comparison: its scenario, trajectory, metrics and (real contact) contact log."""
+    """One side of the comparison: its scenario, trajectory, metrics, (real contact) contact log and run."""
 
     label: str
     scenario: Scenario
     trajectory: Trajectory
     metrics: dict[str, Any]
     log: dict[str, np.ndarray] | None
+    result: Any = None
 
 
 def _lost_time(t: np.ndarray, touching: np.ndarray, dt: float, start: float = -math.inf) -> float:
@@ -169,7 +170,7 @@ def validate(
     for label, sc in (("ideal", ideal), ("real_contact", real)):
         result = run(sc, progress=progress(label) if progress else None, raise_on_failure=False)
         metrics, log = _metrics(sc, result.trajectory, result.plant, result.summary)
-        out[label] = Version(label, sc, result.trajectory, metrics, log)
+        out[label] = Version(label, sc, result.trajectory, metrics, log, result)
     return out
 
 

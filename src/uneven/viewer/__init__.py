@@ -6,7 +6,8 @@ geometry is computed here, in Python, from Pinocchio's kinematics
 (:meth:`uneven.dynamics.PlanarModel.chain_points`): the page only draws it.
 
 It shows the robot to scale with one colour per link and a legend, the
-support (contact point, the sole and heel of a jointed toe, the ground), the
+support (contact point, the sole and heel of a jointed toe, the ground; the
+step or the rocking board of a real-contact run, :mod:`uneven.scene`), the
 CoM and its target, the contact mode and the events; play/pause, speed, a time
 slider and keyboard steps (space, arrows, Home/End); and the time-series panels
 of ``figure.png`` (CoM, foot angle, joint velocities, torques) with a cursor
@@ -32,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from uneven.metrics import com_target, targets
+from uneven.scene import scene_of
 
 #: at most this many frames are embedded per run (uniformly decimated beyond)
 MAX_FRAMES = 3000
@@ -85,8 +87,10 @@ def run_data(result: Any, label: str | None = None) -> dict[str, Any]:
     event_rows = [int(np.searchsorted(traj.t, e.time)) for e in traj.events]
     rows = frame_indices(len(traj.t), event_rows)
     q = traj.q[rows]
-    points = [_round_pos(model.chain_points(qk)) for qk in q]
-    com_z = [model.com(qk, np.zeros_like(qk))[0][1] for qk in q]
+    scene = scene_of(resolved, traj.t, traj.q[:, 0], getattr(result, "plant", None))
+    lift = scene.lift[rows]
+    points = [_round_pos(model.chain_points(qk) + np.array([0.0, dz])) for qk, dz in zip(q, lift, strict=True)]
+    com_z = [model.com(qk, np.zeros_like(qk))[0][1] + dz for qk, dz in zip(q, lift, strict=True)]
     heel = getattr(result.setup.support, "heel_in_foot", None)
     soles = None
     if heel is not None:
@@ -153,6 +157,8 @@ def run_data(result: Any, label: str | None = None) -> dict[str, Any]:
         ],
         "com_target": _round_pos(x_target),
         "soles": soles,
+        "ground": [_round_pos(line) for line in scene.ground],
+        "board": None if scene.board is None else [_round_pos(scene.board[r]) for r in rows],
         "modes": modes,
         "mode": [modes.index(traj.mode[r]) for r in rows],
         "events": [
@@ -180,12 +186,14 @@ def title_of(result: Any) -> str:
     return run_title(result.scenario.resolved, result.scenario.overrides)
 
 
-def write_animation(results: list[Any] | Any, path: Path, labels: list[str] | None = None) -> None:
-    """Write ``animation.html`` for one run or several overlaid runs (the first one titles the page)."""
+def write_animation(
+    results: list[Any] | Any, path: Path, labels: list[str] | None = None, title: str | None = None
+) -> None:
+    """Write ``animation.html`` for one run or several overlaid runs (default title: the first run's)."""
     results = results if isinstance(results, list) else [results]
     labels = labels or [None] * len(results)
     runs = [run_data(r, label) for r, label in zip(results, labels, strict=True)]
-    Path(path).write_text(document(runs, title_of(results[0])), encoding="utf-8")
+    Path(path).write_text(document(runs, title or title_of(results[0])), encoding="utf-8")
 
 
 def _html_escape(text: str) -> str:
