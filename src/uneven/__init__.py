@@ -14,6 +14,7 @@ import importlib
 from typing import Any
 
 from uneven.errors import (
+    ArgumentError,
     InputError,
     PostureError,
     SimulationError,
@@ -27,6 +28,7 @@ from uneven.scenario import Scenario, load_scenario
 __version__ = "0.1.0"
 
 __all__ = [
+    "ArgumentError",
     "InputError",
     "PostureError",
     "Robot",
