@@ -319,7 +319,8 @@ def test_validate_of_a_run_that_completes_exits_0(tmp_path, capsys) -> None:
     assert main(["validate", "rotating-surface", *QUICK, "--out", str(tmp_path / "v"), "--quiet"]) == 0
     data = json.loads((tmp_path / "v" / "validation.json").read_text())
     assert data["stopped"] == {}
-    assert sorted(p.name for p in (tmp_path / "v").iterdir()) == [outdir.MANIFEST, "validation.json", "validation.png"]
+    names = sorted(p.name for p in (tmp_path / "v").iterdir())
+    assert names == ["animation.html", outdir.MANIFEST, "validation.json", "validation.png"]
 
 
 def test_a_symbolic_link_as_out_is_refused(tmp_path, capsys) -> None:
