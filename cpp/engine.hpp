@@ -1,0 +1,479 @@
+// The closed loop of uneven.simulate.simulate, compiled: supports and their
+// events, controllers A and B (or a hook for any other controller), zero-order
+// hold, torque saturation, joint ranges, failure detection, and the logged
+// trajectory. Each piece mirrors its Python reference line for line:
+//   integrate_period / rk4_step / _first_crossing  <- uneven.integrate
+//   Support (modes, heel strike, impact)           <- uneven.supports
+//   control_a / control_b / underactuated_torque   <- uneven.controllers
+//   Engine::run                                    <- uneven.simulate.simulate
+#pragma once
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <vector>
+
+#include "brent.hpp"
+#include "planar_chain.hpp"
+
+namespace uneven {
+
+constexpr double EVENT_TIME_TOL = 1e-12;
+constexpr int MAX_EVENTS_PER_PERIOD = 100;
+constexpr double DBL_EPS = std::numeric_limits<double>::epsilon();
+
+// Why a run stopped; uneven/engine.py turns each into the same SimulationError as the Python engine.
+enum FailureCode : int {
+  OK = 0,
+  STATE_NOT_FINITE = 1,   // index: coordinate, a: value, b: 0 position / 1 velocity
+  TORQUE_NOT_FINITE = 2,  // index: joint, a: value
+  SINGULAR_A = 3,         // a: sigma_min, b: sigma_max
+  SINGULAR_B = 4,         // a: |h_gl|, b: |h_fl1|
+  JOINT_LIMIT = 5,        // index: joint, a: angle [rad]
+  CHATTERING = 6,         // index: event
+  CONTROLLER_STOPPED = 7, // the controller hook said stop (a Python controller raised)
+  EVENT_NOT_LOCATED = 8,  // Brent's method did not converge
+};
+
+struct Failure {
+  int code = OK;
+  double time = 0.0;
+  int index = 0;
+  double a = 0.0, b = 0.0;
+};
+
+// --- supports -----------------------------------------------------------------
+struct Mode {
+  bool locked[MAX_NV] = {};
+  int event = -1;  // index of this mode's event, -1: none
+};
+
+enum EventKind : int { HEEL_STRIKE = 0 };
+
+struct SupportSpec {
+  int kind = 0;  // 0 rotating surface, 1 jointed toe
+  double phi_flat = 0.0;
+  double heel_length = 0.0;
+};
+
+struct EventRecord {
+  double time;
+  int event;
+  int mode_before, mode_after;
+  Vec q_before, v_before, q_after, v_after;
+  double info[2];
+};
+
+// --- controllers ----------------------------------------------------------------
+struct ControllerA {
+  double kpx, kdx, kpphi, kdphi, x_gd, phi_d, rank_tol;
+  std::vector<double> kdtheta;
+  bool projected = false;
+};
+
+struct ControllerB {
+  double kpx, kdx, kpth2, kdth2, x_gd, th2_d, rank_tol;
+  std::vector<double> kdtheta13;
+  int knee = 1;
+  bool paper_sign = false;
+  bool has_landed = false;
+  double x_gd_landed = 0.0;
+};
+
+// What a controller sees at a sample (ControlInput).
+struct Sample {
+  int k;
+  double t;
+  const Vec* q;
+  const Vec* v;
+  int mode;
+  const Mat* H;
+  const Vec* nle;
+  const Vec* grav;
+  double com_x, com_xdot;
+};
+
+// A controller that is not native: fills tau (n) and returns true, or returns false to stop the run.
+using ControllerHook = std::function<bool(const Sample&, double* tau)>;
+
+struct RunSpec {
+  std::vector<Link> links;
+  SupportSpec support;
+  int controller = 0;  // 0: A, 1: B, 2: hook
+  ControllerA a;
+  ControllerB b;
+  std::vector<double> torque_limit, lower, upper;  // per joint; +-inf: none
+  int n_periods = 0;
+  double period = 0.0;
+  int substeps = 16;
+};
+
+// Output rows (row-major arrays owned by the caller, n_periods + 1 rows).
+struct RunOutput {
+  double* q;
+  double* v;
+  double* tau;
+  double* tau_cmd;
+  double* com_x;
+  double* com_xdot;
+  int* mode;
+  int rows = 0;
+  Failure failure;
+  std::vector<EventRecord> events;
+};
+
+class Engine {
+ public:
+  explicit Engine(const RunSpec& spec) : spec_(spec), chain_(spec.links) {
+    nv_ = chain_.nv();
+    n_ = nv_ - NB;
+    Mode first;
+    first.locked[XF] = true;
+    if (spec.support.kind == 1) {
+      first.event = HEEL_STRIKE;
+      Mode flat;
+      flat.locked[XF] = true;
+      flat.locked[PHI] = true;
+      modes_ = {first, flat};
+    } else {
+      modes_ = {first};
+    }
+  }
+
+  int nv() const { return nv_; }
+  const PlanarChain& chain() const { return chain_; }
+
+  // --- dynamics -----------------------------------------------------------------
+  void accel(const Vec& q, const Vec& v, int mode, const Vec& tau_full, Vec& a) {
+    chain_.kinematics(q.data(), v.data(), kin_);
+    chain_.mass_matrix(kin_, Hw_);
+    chain_.bias(kin_, nle_w_, nullptr);
+    a = tau_full - nle_w_;
+    if (!solve_free(Hw_, a, modes_[mode].locked, nv_)) a.setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+
+  void rk4_step(const Vec& q, const Vec& v, int mode, const Vec& tau, double h, Vec& qn, Vec& vn) {
+    accel(q, v, mode, tau, a1_);
+    q2_ = q + 0.5 * h * v;
+    v2_ = v + 0.5 * h * a1_;
+    accel(q2_, v2_, mode, tau, a2_);
+    q3_ = q + 0.5 * h * v2_;
+    v3_ = v + 0.5 * h * a2_;
+    accel(q3_, v3_, mode, tau, a3_);
+    q4_ = q + h * v3_;
+    v4_ = v + h * a3_;
+    accel(q4_, v4_, mode, tau, a4_);
+    qn = q + (h / 6.0) * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
+    vn = v + (h / 6.0) * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
+  }
+
+  // --- the support's event --------------------------------------------------------
+  double guard(int event, const Vec& q, const Vec&) const {
+    (void)event;  // HEEL_STRIKE
+    return q[PHI] - spec_.support.phi_flat;
+  }
+  static bool crossed(int direction, double before, double after) {
+    if (direction >= 0 && before < 0.0 && 0.0 <= after) return true;
+    return direction <= 0 && before > 0.0 && 0.0 >= after;
+  }
+  static int direction(int event) { return (void)event, +1; }
+
+  // Inelastic heel impact with the toe pin holding (rows x_f and heel z); the foot locks.
+  void reset(int event, const Vec& q, const Vec& v, Vec& q_after, Vec& v_after, int& mode_after, double* info) {
+    (void)event;
+    q_after = q;
+    q_after[PHI] = spec_.support.phi_flat;
+    const double ang = M_PI - spec_.support.phi_flat;
+    const double bx = spec_.support.heel_length * std::cos(ang), bz = spec_.support.heel_length * std::sin(ang);
+    const double phi = q_after[PHI];
+    chain_.kinematics(q_after.data(), v.data(), kin_);
+    chain_.mass_matrix(kin_, Hw_);
+    const int m = nv_ + 2;
+    using MatK = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, MAX_NV + 2, MAX_NV + 2>;
+    using VecK = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, MAX_NV + 2, 1>;
+    MatK K = MatK::Zero(m, m);
+    K.topLeftCorner(nv_, nv_) = Hw_;
+    Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, MAX_NV> J = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, MAX_NV>::Zero(2, nv_);
+    J(0, XF) = 1.0;
+    J(1, PHI) = bx * std::cos(phi) - bz * std::sin(phi);
+    K.block(0, nv_, nv_, 2) = -J.transpose();
+    K.block(nv_, 0, 2, nv_) = J;
+    VecK rhs = VecK::Zero(m);
+    rhs.head(nv_) = Hw_ * v;
+    VecK sol = K.partialPivLu().solve(rhs);
+    v_after = sol.head(nv_);
+    info[0] = sol[nv_];
+    info[1] = sol[nv_ + 1];
+    mode_after = 1;
+  }
+
+  // --- integrate_period ---------------------------------------------------------------
+  bool check_finite(double t, const Vec& q, const Vec& v, Failure& f) const {
+    for (int which = 0; which < 2; ++which) {
+      const Vec& x = which == 0 ? q : v;
+      for (int i = 0; i < nv_; ++i)
+        if (!std::isfinite(x[i])) {
+          f = {STATE_NOT_FINITE, t, i, x[i], double(which)};
+          return false;
+        }
+    }
+    return true;
+  }
+
+  // Earliest crossing of the mode's event within a step of length h; false if none.
+  bool first_crossing(const Vec& q, const Vec& v, int mode, const Vec& tau, double h, const Vec& q1, const Vec& v1,
+                      double& s_out, int& event_out, Failure& f, double t) {
+    const int ev = modes_[mode].event;
+    if (ev < 0) return false;
+    const double g0 = guard(ev, q, v), g1 = guard(ev, q1, v1);
+    const int dir = direction(ev);
+    if (!crossed(dir, g0, g1)) return false;
+    auto g = [&](double s) {
+      rk4_step(q, v, mode, tau, s, gq_, gv_);
+      return guard(ev, gq_, gv_);
+    };
+    double s = h;
+    if (g1 != 0.0) {
+      BrentResult r = brentq(g, 0.0, h, EVENT_TIME_TOL, 4 * DBL_EPS, 200);
+      if (!r.converged) {
+        f = {EVENT_NOT_LOCATED, t, ev, 0.0, 0.0};
+        return false;
+      }
+      s = r.root;
+      if (!crossed(dir, g0, g(s))) s = std::min(s + 2 * EVENT_TIME_TOL, h);
+    }
+    s_out = s;
+    event_out = ev;
+    return true;
+  }
+
+  // Returns false on failure (f set).
+  bool integrate_period(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration,
+                        std::vector<EventRecord>& events, Failure& f) {
+    const int substeps = spec_.substeps;
+    const double h = duration / substeps;
+    double t = t0;
+    int n_records = 0;
+    for (int k = 0; k < substeps; ++k) {
+      const double t_end = t0 + (k + 1) * h;
+      double remaining = t_end - t;
+      while (remaining > 0.0) {
+        rk4_step(q, v, mode, tau, remaining, q1_, v1_);
+        double s = 0.0;
+        int ev = -1;
+        f.code = OK;
+        const bool hit = first_crossing(q, v, mode, tau, remaining, q1_, v1_, s, ev, f, t);
+        if (f.code != OK) return false;
+        if (!hit) {
+          q = q1_;
+          v = v1_;
+          break;
+        }
+        if (n_records >= MAX_EVENTS_PER_PERIOD) {
+          f = {CHATTERING, t + s, ev, 0.0, 0.0};
+          return false;
+        }
+        rk4_step(q, v, mode, tau, s, qc_, vc_);
+        if (!check_finite(t + s, qc_, vc_, f)) return false;
+        EventRecord rec;
+        rec.time = t + s;
+        rec.event = ev;
+        rec.mode_before = mode;
+        rec.q_before = qc_;
+        rec.v_before = vc_;
+        int mode_after = mode;
+        reset(ev, qc_, vc_, rec.q_after, rec.v_after, mode_after, rec.info);
+        for (int i = 0; i < nv_; ++i)
+          if (modes_[mode_after].locked[i]) rec.v_after[i] = 0.0;
+        rec.mode_after = mode_after;
+        q = rec.q_after;
+        v = rec.v_after;
+        mode = mode_after;
+        events.push_back(rec);
+        ++n_records;
+        t += s;
+        remaining = t_end - t;
+      }
+      t = t_end;
+      if (!check_finite(t, q, v, f)) return false;
+    }
+    return true;
+  }
+
+  // --- controllers ---------------------------------------------------------------------
+  // Exact inverse dynamics for joint accelerations thdd, passive base rows solved (underactuated_torque).
+  void underactuated_torque(int mode, const Mat& H, const Vec& nle, const Vec& thdd, Vec& tau) const {
+    int passive[NB];
+    int np = 0;
+    for (int i = 0; i < NB; ++i)
+      if (!modes_[mode].locked[i]) passive[np++] = i;
+    double a_base[NB] = {0.0, 0.0};
+    if (np > 0) {
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, NB, NB> A(np, np);
+      Eigen::Matrix<double, Eigen::Dynamic, 1, 0, NB, 1> r(np);
+      for (int a = 0; a < np; ++a) {
+        double s = 0.0;
+        for (int j = 0; j < n_; ++j) s += H(passive[a], NB + j) * thdd[j];
+        r[a] = -(s + nle[passive[a]]);
+        for (int b = 0; b < np; ++b) A(a, b) = H(passive[a], passive[b]);
+      }
+      Eigen::Matrix<double, Eigen::Dynamic, 1, 0, NB, 1> x = A.partialPivLu().solve(r);
+      for (int a = 0; a < np; ++a) a_base[passive[a]] = x[a];
+    }
+    tau.resize(n_);
+    for (int j = 0; j < n_; ++j) {
+      double s = H(0, NB + j) * a_base[0] + H(1, NB + j) * a_base[1];
+      for (int m = 0; m < n_; ++m) s += H(NB + j, NB + m) * thdd[m];
+      tau[j] = s + nle[NB + j];
+    }
+  }
+
+  bool control_a(const Sample& in, Vec& tau, Failure& f) {
+    const ControllerA& g = spec_.a;
+    const Mat& H = *in.H;
+    const Vec& nle = *in.nle;
+    Mat2N Hfl = H.block(0, NB, 2, n_);
+    Eigen::JacobiSVD<Mat2N> svd(Hfl, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    const auto& sig = svd.singularValues();
+    const int ns = static_cast<int>(sig.size());
+    bool finite = true;
+    for (int i = 0; i < ns; ++i) finite = finite && std::isfinite(sig[i]);
+    if (!finite || sig[ns - 1] < g.rank_tol * sig[0]) {
+      f = {SINGULAR_A, in.t, 0, sig[ns - 1], sig[0]};
+      return false;
+    }
+    // numpy.linalg.pinv: singular values <= 1e-15 * sigma_max are dropped
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 2, 1> inv(ns);
+    for (int i = 0; i < ns; ++i) inv[i] = sig[i] > 1e-15 * sig[0] ? 1.0 / sig[i] : 0.0;
+    Eigen::Matrix<double, Eigen::Dynamic, 2, 0, MAX_NV, 2> pinv =
+        svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
+    const Vec& q = *in.q;
+    const Vec& v = *in.v;
+    const double nu0 = g.kpx * (g.x_gd - in.com_x) - g.kdx * in.com_xdot;
+    const double nu1 = g.kpphi * (g.phi_d - q[PHI]) - g.kdphi * v[PHI];
+    Vec damping(n_);
+    for (int j = 0; j < n_; ++j) damping[j] = g.kdtheta[j] * v[NB + j];
+    if (g.projected) {
+      Eigen::Vector2d hd = Hfl * damping;
+      damping = damping - pinv * hd;
+    }
+    Eigen::Vector2d r(-H(0, 0) * nu0 + nle[0], H(1, 1) * nu1 + nle[1]);
+    Vec thdd = -(pinv * r) - damping;
+    tau.resize(n_);
+    for (int j = 0; j < n_; ++j) {
+      double s = 0.0;
+      for (int m = 0; m < n_; ++m) s += H(NB + j, NB + m) * thdd[m];
+      tau[j] = H(1, NB + j) * nu1 + s + nle[NB + j];
+    }
+    return true;
+  }
+
+  bool control_b(const Sample& in, Vec& tau, Failure& f) {
+    const ControllerB& g = spec_.b;
+    const Mat& H = *in.H;
+    const Vec& nle = *in.nle;
+    const Vec& q = *in.q;
+    const Vec& v = *in.v;
+    const int k = g.knee;
+    const double thdd2 = g.kpth2 * (g.th2_d - q[NB + k]) - g.kdth2 * v[NB + k];
+    const bool landed = g.has_landed && modes_[in.mode].locked[PHI];
+    const double x_target = landed ? g.x_gd_landed : g.x_gd;
+    const double xdd = g.kpx * (x_target - in.com_x) - g.kdx * in.com_xdot;
+    double row2 = 0.0, hgl2 = 0.0;
+    for (int j = 0; j < n_; ++j) {
+      const double h = H(0, NB + j);
+      row2 += h * h;
+      if (j != k) hgl2 += h * h;
+    }
+    const double nrow = std::sqrt(row2), nhgl = std::sqrt(hgl2);
+    if (!(nhgl >= g.rank_tol * nrow)) {
+      f = {SINGULAR_B, in.t, 0, nhgl, nrow};
+      return false;
+    }
+    const double target = g.paper_sign ? -(xdd + H(0, NB + k) * thdd2 + nle[0])
+                                       : H(0, 0) * xdd - H(0, NB + k) * thdd2 - nle[0];
+    Vec thdd(n_);
+    thdd[k] = thdd2;
+    int o = 0;
+    for (int j = 0; j < n_; ++j) {
+      if (j == k) continue;
+      thdd[j] = H(0, NB + j) / hgl2 * target - g.kdtheta13[o] * v[NB + j];
+      ++o;
+    }
+    underactuated_torque(in.mode, H, nle, thdd, tau);
+    return true;
+  }
+
+  // --- the loop (uneven.simulate.simulate) -------------------------------------------------
+  void run(const Vec& q0, const Vec& v0, int mode0, RunOutput& out, const ControllerHook* hook) {
+    Vec q = q0, v = v0, tau(n_), tau_full = Vec::Zero(nv_), grav;
+    Mat H;
+    Vec nle;
+    int mode = mode0;
+    const int N = spec_.n_periods;
+    out.rows = 0;
+    out.failure = Failure();
+    for (int k = 0; k <= N; ++k) {
+      const double t = k * spec_.period;
+      chain_.kinematics(q.data(), v.data(), kin_);
+      double c[2], vc[2];
+      chain_.com(kin_, c, vc, nullptr);
+      for (int i = 0; i < nv_; ++i) {
+        out.q[k * nv_ + i] = q[i];
+        out.v[k * nv_ + i] = v[i];
+      }
+      out.com_x[k] = c[0];
+      out.com_xdot[k] = vc[0];
+      out.mode[k] = mode;
+      for (int j = 0; j < n_; ++j) {
+        const double th = q[NB + j];
+        if (th < spec_.lower[j] || th > spec_.upper[j]) {
+          out.failure = {JOINT_LIMIT, t, j, th, 0.0};
+          return;
+        }
+      }
+      chain_.mass_matrix(kin_, H);
+      chain_.bias(kin_, nle, hook ? &grav : nullptr);
+      Sample s{k, t, &q, &v, mode, &H, &nle, &grav, c[0], vc[0]};
+      bool ok;
+      if (spec_.controller == 0) {
+        ok = control_a(s, tau, out.failure);
+      } else if (spec_.controller == 1) {
+        ok = control_b(s, tau, out.failure);
+      } else {
+        tau.resize(n_);
+        ok = (*hook)(s, tau.data());
+        if (!ok) out.failure = {CONTROLLER_STOPPED, t, 0, 0.0, 0.0};
+      }
+      if (!ok) return;
+      for (int j = 0; j < n_; ++j)
+        if (!std::isfinite(tau[j])) {
+          out.failure = {TORQUE_NOT_FINITE, t, j, tau[j], 0.0};
+          return;
+        }
+      for (int j = 0; j < n_; ++j) {
+        const double lim = spec_.torque_limit[j];
+        const double applied = std::min(std::max(tau[j], -lim), lim);
+        out.tau_cmd[k * n_ + j] = tau[j];
+        out.tau[k * n_ + j] = applied;
+        tau_full[NB + j] = applied;
+      }
+      out.rows = k + 1;
+      if (k < N) {
+        if (!integrate_period(q, v, mode, tau_full, t, spec_.period, out.events, out.failure)) return;
+      }
+    }
+  }
+
+ private:
+  RunSpec spec_;
+  PlanarChain chain_;
+  int nv_, n_;
+  std::vector<Mode> modes_;
+  ChainKinematics kin_;
+  Mat Hw_;
+  Vec nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;
+};
+
+}  // namespace uneven
