@@ -83,7 +83,7 @@ def test_run_json_records_scenario_units_versions_summary(rotating):
     assert info["columns"]["tau1"]["unit"] == "N m"
     assert info["columns"]["phi"]["unit"] == "rad"
     assert info["versions"]["pin"] != "not installed"
-    assert info["wall_time_s"] > 0
+    assert info["wall_time_s", "simulate_wall_s"] > 0
     s = info["summary"]
     assert s["recovered"] is True
     assert set(s["joints"]) == {"ankle", "hip", "shoulder"}
@@ -153,4 +153,4 @@ def test_same_inputs_give_identical_outputs(tmp_path):
     assert main([*args, "--out", str(b)]) == 0
     assert (a / "timeseries.csv").read_bytes() == (b / "timeseries.csv").read_bytes()
     info_a, info_b = (json.loads((d / "run.json").read_text()) for d in (a, b))
-    assert [k for k in info_a if info_a[k] != info_b[k]] == ["wall_time_s"]
+    assert [k for k in info_a if info_a[k] != info_b[k]] == ["wall_time_s", "simulate_wall_s"]

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from uneven.cli_options import add_engine_option, engine_overrides
 from uneven.errors import SimulationError, UnevenError
 
 UNITS_HELP = """\
@@ -91,7 +92,7 @@ def format_summary(result: Any, out: Path | None) -> str:
         f"scenario {sc.name}: robot {sc.robot.name} ({sc.robot.n_joints} joints), support {r['support']['type']}, "
         f"controller {r['controller']['type']}, plant {r['plant']}",
         f"simulated {s['duration_simulated']:.3f} s: {len(traj.t)} samples every {sc.control_period:g} s, "
-        f"{r['substeps']} RK4 substeps, {result.wall_time:.2f} s wall",
+        f"{r['substeps']} RK4 substeps, {r['engine']} engine, {result.wall_time:.3f} s wall",
     ]
     fin = s["final"]
     parts = [f"x_g - x_gd = {fin['x_g_error']:+.3e} m"]
@@ -134,6 +135,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     overrides = list(args.set or [])
     if args.plant:
         overrides.append(f"plant={args.plant}")
+    overrides += engine_overrides(args)
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out)
     progress, close = progress_bar(scenario.name, args.quiet)
@@ -159,7 +161,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         for name in PAPER_SCENARIOS:
             progress, close = progress_bar(name, args.quiet)
             try:
-                results[name] = run(name, progress=progress)
+                results[name] = run(name, engine_overrides(args), progress=progress)
             finally:
                 close()
             outputs.write_run(results[name], tmp / name)
@@ -210,6 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--plant", choices=["pinocchio", "mujoco"], help="engine that integrates the robot (same as --set plant=...)"
     )
+    add_engine_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
@@ -222,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_engine_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)
 

@@ -73,7 +73,7 @@ def unsupported(plant: str, support_type: str, n_joints: int) -> str | None:
     return None
 
 
-def resolve(requested: str | None, plant: str, support_type: str, n_joints: int) -> tuple[str, str | None]:
+def resolve_engine(requested: str | None, plant: str, support_type: str, n_joints: int) -> tuple[str, str | None]:
     """The engine to use and, if the request cannot be met, why.
 
     Args:

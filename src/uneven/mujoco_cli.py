@@ -9,6 +9,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from uneven.cli_options import add_engine_option
 from uneven.errors import InputError
 
 
@@ -26,7 +27,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         return update
 
     try:
-        versions = validate(args.scenario, list(args.set or []), progress)
+        versions = validate(args.scenario, list(args.set or []), progress, engine=args.engine)
     finally:
         for close in bars:
             close()
@@ -93,6 +94,7 @@ def register(sub: Any) -> None:
         metavar="KEY=VALUE",
         help="override a scenario key for both versions, e.g. --set contact.friction=0.3",
     )
+    add_engine_option(p, " of the ideal run")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_validate)
 

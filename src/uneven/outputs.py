@@ -168,6 +168,8 @@ def run_record(result: Any) -> dict[str, Any]:
         "joints": joint_names,
         "versions": versions(extra),
         "wall_time_s": result.wall_time,
+        "engine": sc.resolved.get("engine", "python"),
+        "simulate_wall_s": result.wall_time,
         "summary": {**result.summary, "definitions": DEFINITIONS},
         "events": [event_dict(e) for e in result.trajectory.events],
     }

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from uneven.engine import CompiledPlant, simulate_compiled
 from uneven.errors import SimulationError
 from uneven.metrics import summarize
 from uneven.plants.base import Plant
@@ -34,9 +35,10 @@ class RunResult:
         setup: the objects the run was built from (model, support, controller).
         trajectory: the logged rows (partial if the run failed).
         summary: outcome metrics (:func:`uneven.metrics.summarize`).
-        wall_time: wall-clock time of the simulation [s].
+        wall_time: wall-clock time of the simulation itself [s] (``simulate_wall_s`` in ``run.json``).
         error: the error that stopped the run, if any.
-        plant: the plant the run was integrated on (e.g. its contact log).
+        plant: the plant the run was integrated on (e.g. its contact log); a
+            :class:`~uneven.engine.CompiledPlant` on the compiled engine.
     """
 
     scenario: Scenario
@@ -81,22 +83,28 @@ def run(
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario, overrides)
     setup = build(scenario)
-    plant = make_plant(scenario, setup)
+    compiled = scenario.resolved.get("engine") == "compiled"
+    plant = CompiledPlant(scenario.resolved["substeps"]) if compiled else make_plant(scenario, setup)
     start = time.perf_counter()
     error: SimulationError | None = None
     try:
-        traj = simulate(
-            setup.model,
-            setup.controller,
-            plant,
-            setup.q0,
-            setup.v0,
-            setup.mode0,
-            scenario.duration,
-            scenario.control_period,
-            setup.limits,
-            progress,
-        )
+        if compiled:
+            traj = simulate_compiled(
+                setup, scenario.duration, scenario.control_period, scenario.resolved["substeps"], progress
+            )
+        else:
+            traj = simulate(
+                setup.model,
+                setup.controller,
+                plant,
+                setup.q0,
+                setup.v0,
+                setup.mode0,
+                scenario.duration,
+                scenario.control_period,
+                setup.limits,
+                progress,
+            )
     except SimulationError as exc:
         if raise_on_failure:
             raise

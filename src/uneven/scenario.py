@@ -22,6 +22,7 @@ from uneven import config as cfg
 from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
+from uneven.engine import ENGINES, resolve_engine
 from uneven.errors import InputError, UnknownNameError
 from uneven.robot import Robot, builtin_robots, load_robot
 from uneven.simulate import JointLimits
@@ -82,6 +83,13 @@ TOP = {
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
     "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
     "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
+    "engine": Field(
+        "closed loop of the pinocchio plant: compiled (C++) or python (reference) "
+        "(default: compiled where it is built and can run the scenario)",
+        "choice",
+        default=None,
+        options=ENGINES,
+    ),
 }
 ROBOT_OPTIONS = {
     "foot_massless": Field("neglect the foot's mass and inertia (default: the robot file's)", "bool", default=None),
@@ -303,6 +311,9 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
+    top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
+    if why is not None:
+        raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")
     resolved = {
         **top,
         "robot_options": opts,

@@ -145,6 +145,7 @@ def validate(
     scenario: str | Path,
     overrides: list[str] | None = None,
     progress: Callable[[str], Callable[[int, int], None] | None] | None = None,
+    engine: str | None = None,
 ) -> dict[str, Version]:
     """Run the ideal and the real-contact version of a scenario.
 
@@ -152,18 +153,20 @@ def validate(
         scenario: built-in name or scenario file with a rotating-surface or jointed-toe support.
         overrides: ``KEY=VALUE`` strings applied to both versions (``--set``).
         progress: given a version's label, returns the ``progress(k, N)`` callback of its run.
+        engine: closed-loop engine of the ideal run (``compiled`` or ``python``; default: the scenario's).
 
     Raises:
         InputError: when the support has no real-contact scene.
     """
     overrides = list(overrides or [])
-    ideal = load_scenario(scenario, overrides)
+    own = [f"engine={engine}"] if engine else []
+    ideal = load_scenario(scenario, overrides + own)
     kind = ideal.resolved["support"]["type"]
     if kind not in SCENES:
         expected = f"a support with a real-contact scene: {', '.join(SCENES)}"
         raise InputError(ideal.source, "support.type", kind, expected)
     if ideal.resolved["contact"]["model"] == "real":
-        ideal = load_scenario(scenario, overrides + ["contact.model=ideal"])
+        ideal = load_scenario(scenario, overrides + own + ["contact.model=ideal"])
     real = load_scenario(scenario, overrides + ["plant=mujoco", "contact.model=real"])
     out: dict[str, Version] = {}
     for label, sc in (("ideal", ideal), ("real_contact", real)):

@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+from uneven.cli_options import add_engine_option, engine_overrides
+
 EPILOG = """\
 KEY is any scenario key, as for --set (see `uneven keys`); a per-joint list key
 selects entries by index and sets each of them to the swept value, the others
@@ -54,6 +56,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
     p.add_argument("--resume", action="store_true", help="complete the sweep in DIR, skipping finished runs")
+    add_engine_option(p, " of every run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
@@ -64,7 +67,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from uneven.sweep.runner import SweepInterrupted, run_sweep
     from uneven.sweep.spec import SweepSpec
 
-    spec = SweepSpec.from_options(args.scenario, args.param, args.set, args.random, args.seed)
+    overrides = list(args.set or []) + engine_overrides(args)
+    spec = SweepSpec.from_options(args.scenario, args.param, overrides, args.random, args.seed)
     try:
         result = run_sweep(
             spec,
