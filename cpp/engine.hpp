@@ -150,7 +150,7 @@ class Engine {
     chain_.mass_matrix(kin_, Hw_);
     chain_.bias(kin_, nle_w_, nullptr);
     a = tau_full - nle_w_;
-    if (!solve_free(Hw_, a, modes_[mode].locked, nv_)) a.setConstant(std::numeric_limits<double>::quiet_NaN());
+    solve_free(Hw_, a, modes_[mode].locked, nv_);
   }
 
   void rk4_step(const Vec& q, const Vec& v, int mode, const Vec& tau, double h, Vec& qn, Vec& vn) {

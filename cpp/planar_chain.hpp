@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace uneven {
@@ -184,8 +185,11 @@ inline bool solve_free(Mat& A, Vec& b, const bool* locked, int nv) {
       double sum = A(idx[a], idx[bb]);
       for (int c = 0; c < bb; ++c) sum -= Lm[a][c] * Lm[bb][c];
       if (a == bb) {
-        if (!(sum > 0.0)) return false;
-        Lm[a][a] = std::sqrt(sum);
+        if (sum <= 0.0) {  // not positive definite: no accelerations (NaN on the free coordinates)
+          for (int i = 0; i < nv; ++i) b[i] = locked[i] ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+          return false;
+        }
+        Lm[a][a] = std::sqrt(sum);  // a NaN pivot propagates to the free coordinates, as in ABA
       } else {
         Lm[a][bb] = sum / Lm[bb][bb];
       }

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import random_state, random_torque
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from conftest import random_state, random_torque
 from uneven import engine
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.robot import Joint, Link, Robot

@@ -1,0 +1,292 @@
+"""The compiled engine against the Python engine (the reference) at the same settings."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from uneven import engine
+from uneven.controllers import InertialCouplingController
+from uneven.errors import InputError, SimulationError
+from uneven.run import run
+from uneven.scenario import build, load_scenario
+from uneven.sweep.row import flatten
+
+pytestmark = pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
+
+STATE_TOL = 1e-9
+EVENT_TOL = 1e-9
+
+
+def both(name: str, overrides: list[str]):
+    py = run(name, overrides + ["engine=python"], raise_on_failure=False)
+    cc = run(name, overrides + ["engine=compiled"], raise_on_failure=False)
+    assert py.scenario.resolved["engine"] == "python" and cc.scenario.resolved["engine"] == "compiled"
+    return py, cc
+
+
+def deviation(a, b) -> float:
+    k = min(len(a.trajectory.t), len(b.trajectory.t))
+    if k == 0:
+        return 0.0
+    ta, tb = a.trajectory, b.trajectory
+    return max(np.abs(ta.q[:k] - tb.q[:k]).max(initial=0.0), np.abs(ta.v[:k] - tb.v[:k]).max(initial=0.0))
+
+
+def assert_same_outcome(py, cc) -> None:
+    tp, tc = py.trajectory, cc.trajectory
+    rp, rc = flatten(py.summary, tp.failure), flatten(cc.summary, tc.failure)
+    assert rp["status"] == rc["status"]
+    assert rp["failure_reason"] == rc["failure_reason"]
+    assert rp["failure_quantity"] == rc["failure_quantity"]
+    assert rp["failure_where"] == rc["failure_where"]
+    if tp.failure is not None:
+        assert abs(tp.failure["time"] - tc.failure["time"]) <= tp.period * (1 + 1e-9)
+    assert [(e.name, e.mode_before, e.mode_after) for e in tp.events] == [
+        (e.name, e.mode_before, e.mode_after) for e in tc.events
+    ]
+
+
+def assert_equal_runs(py, cc) -> None:
+    """Same rows, states within 1e-9, same events within 1e-9 s, same outcome and failure."""
+    tp, tc = py.trajectory, cc.trajectory
+    assert_same_outcome(py, cc)
+    assert len(tp.t) == len(tc.t)
+    assert tp.mode == tc.mode
+    assert np.array_equal(tp.foot_locked, tc.foot_locked)
+    assert deviation(py, cc) <= STATE_TOL
+    assert np.abs(tp.com_x - tc.com_x).max(initial=0.0) <= STATE_TOL
+    assert np.abs(tp.com_xdot - tc.com_xdot).max(initial=0.0) <= STATE_TOL
+    assert np.abs(tp.tau - tc.tau).max(initial=0.0) <= 1e-7  # N m: torques are states times gains of up to 1e3
+    assert np.abs(tp.tau_command - tc.tau_command).max(initial=0.0) <= 1e-7
+    for ep, ec in zip(tp.events, tc.events, strict=True):
+        assert abs(ep.time - ec.time) <= EVENT_TOL
+        assert np.abs(ep.q_after - ec.q_after).max() <= STATE_TOL
+        assert np.abs(ep.v_after - ec.v_after).max() <= STATE_TOL
+        for key, value in ep.info["impulse"].items():
+            assert ec.info["impulse"][key] == pytest.approx(value, abs=1e-9)
+    if tp.failure is not None:
+        assert tp.failure == {**tc.failure, "time": tp.failure["time"]}
+        assert tc.failure["time"] == pytest.approx(tp.failure["time"], abs=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_builtin_scenarios_equal(name):
+    py, cc = both(name, [])
+    assert len(py.trajectory.t) == 1501
+    assert_equal_runs(py, cc)
+    assert py.summary["recovered"] and cc.summary["recovered"]
+    if name == "jointed-toe":
+        assert len(cc.trajectory.events) == 1
+
+
+@pytest.mark.parametrize(
+    "name, overrides",
+    [
+        ("rotating-surface", ["controller.damper=projected"]),
+        ("rotating-surface", ["controller.phi_d_deg=90.2", "controller.damper=projected"]),
+        ("rotating-surface", ["robot_options.torque_limits=[0.3, 5.0, 4.0]"]),
+        ("rotating-surface", ["initial.dphi_deg_s=5"]),
+        ("jointed-toe", ["controller.x_gd_landed=-0.02"]),
+        ("jointed-toe", ["controller.sign=paper"]),
+        ("jointed-toe", ["robot_options.foot_massless=false", "support.heel_length=0.15"]),
+        ("jointed-toe", ["support.phi_flat_deg=115", "initial.phi_deg=108", "controller.kdtheta13=[8.0, 2.0]"]),
+        ("jointed-toe", ["controller.knee=hip", "initial.solve.free=['ankle', 'knee']"]),
+    ],
+)
+def test_options_equal(name, overrides):
+    py, cc = both(name, overrides + ["duration=1.2"])
+    assert_equal_runs(py, cc)
+
+
+@pytest.mark.parametrize(
+    "name, overrides, reason",
+    [
+        ("rotating-surface", ["controller.rank_tol=0.9"], "singular_coupling"),
+        ("jointed-toe", ["controller.rank_tol=0.999"], "singular_coupling"),
+        ("rotating-surface", ["robot_options.angle_upper_deg=[5, 20, 270]"], "joint_limit"),
+        ("jointed-toe", ["robot_options.angle_lower_deg=[-36, -90, -90]"], "joint_limit"),
+    ],
+)
+def test_failures_equal(name, overrides, reason):
+    py, cc = both(name, overrides + ["duration=1.0"])
+    assert py.trajectory.failure is not None and py.trajectory.failure["reason"] == reason
+    assert_equal_runs(py, cc)
+    assert str(py.error) == str(cc.error)
+    assert type(py.error) is type(cc.error)
+
+
+@pytest.mark.parametrize(
+    "name, overrides",
+    [
+        ("rotating-surface", ["controller.kpx=1e12"]),
+        ("rotating-surface", ["controller.kdtheta=[2.0, 0.5, 3.0]"]),
+        ("rotating-surface", ["robot_options.foot_massless=true"]),
+    ],
+)
+def test_divergence_is_reported_as_the_python_engine_does(name, overrides):
+    py, cc = both(name, overrides + ["duration=0.2"])
+    assert py.trajectory.failure is not None and py.trajectory.failure["reason"] == "diverged"
+    assert_same_outcome(py, cc)
+    assert len(py.trajectory.t) == len(cc.trajectory.t)
+    assert str(py.error) == str(cc.error)
+
+
+class WrappedA:
+    """Controller A as a controller the engine does not know: it runs through the Python callback."""
+
+    name = "wrapped"
+
+    def __init__(self, inner: InertialCouplingController) -> None:
+        self.inner = inner
+        self.calls = 0
+
+    def compute(self, inp):
+        self.calls += 1
+        return self.inner.compute(inp)
+
+
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_python_controller_on_the_compiled_plant(name):
+    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulate import simulate
+
+    sc = load_scenario(name, ["duration=1.0"])
+    setup = build(sc)
+    ref = simulate(
+        setup.model,
+        setup.controller,
+        PinocchioPlant(setup.model, sc.resolved["substeps"]),
+        setup.q0,
+        setup.v0,
+        setup.mode0,
+        sc.duration,
+        sc.control_period,
+        setup.limits,
+    )
+    wrapped = WrappedA(setup.controller)
+    traj = engine.simulate_compiled(setup, sc.duration, sc.control_period, sc.resolved["substeps"], controller=wrapped)
+    assert wrapped.calls == len(ref.t) == len(traj.t)
+    assert np.abs(ref.q - traj.q).max() <= STATE_TOL and np.abs(ref.v - traj.v).max() <= STATE_TOL
+    assert [e.name for e in ref.events] == [e.name for e in traj.events]
+    for a, b in zip(ref.events, traj.events, strict=True):
+        assert abs(a.time - b.time) <= EVENT_TOL
+
+
+def test_python_controller_failure_propagates():
+    sc = load_scenario("rotating-surface", ["duration=0.5", "controller.rank_tol=0.9"])
+    setup = build(sc)
+    with pytest.raises(SimulationError) as info:
+        engine.simulate_compiled(setup, 0.5, 0.002, 16, controller=WrappedA(setup.controller))
+    assert info.value.as_dict()["reason"] == "singular_coupling"
+    assert len(info.value.trajectory.t) == 0
+
+
+def random_points(n: int, seed: int) -> list[tuple[str, list[str]]]:
+    """Tilts, gains, torque limits and joint ranges drawn around both paper scenarios."""
+    rng = np.random.default_rng(seed)
+    q0 = {name: np.degrees(build(load_scenario(name)).q0[2:]) for name in ("rotating-surface", "jointed-toe")}
+    out = []
+    for i in range(n):
+        name = "rotating-surface" if i % 2 == 0 else "jointed-toe"
+        w = rng.uniform(40.0, 120.0, 3)
+        fmt = ", ".join
+        ov = [
+            "duration=1.0",
+            f"robot_options.angle_lower_deg=[{fmt(str(x) for x in q0[name] - w)}]",
+            f"robot_options.angle_upper_deg=[{fmt(str(x) for x in q0[name] + w)}]",
+            f"robot_options.torque_limits=[{fmt(str(x) for x in rng.uniform(0.3, 15.0, 3))}]",
+        ]
+        if name == "rotating-surface":
+            ov += [
+                f"initial.phi_deg={rng.uniform(80.0, 100.0)}",
+                f"controller.kpx={rng.uniform(200.0, 3000.0)}",
+                f"controller.kdx={rng.uniform(20.0, 400.0)}",
+                f"controller.kpphi={rng.uniform(100.0, 2000.0)}",
+                f"controller.damper={'projected' if rng.random() < 0.3 else 'unprojected'}",
+            ]
+        else:
+            ov += [
+                f"initial.phi_deg={rng.uniform(100.0, 119.0)}",
+                f"controller.kpx={rng.uniform(10.0, 300.0)}",
+                f"controller.kdx={rng.uniform(5.0, 60.0)}",
+                f"controller.kpth2={rng.uniform(20.0, 300.0)}",
+            ]
+        out.append((name, ov))
+    return out
+
+
+def perturbed(name: str, overrides: list[str]):
+    """The Python engine from an initial foot angle 1e-12 deg away: the run's own sensitivity."""
+    shifted = [
+        f"initial.phi_deg={float(o.split('=')[1]) + 1e-12}" if o.startswith("initial.phi_deg=") else o
+        for o in overrides
+    ]
+    return run(name, shifted + ["engine=python"], raise_on_failure=False)
+
+
+@pytest.mark.slow
+def test_200_random_sweep_points():
+    """Same status, failure reason, and failure time within one period on every point; states within
+    1e-9 wherever the run itself is not chaotic.
+
+    Many random points fall: torques saturate and flip sign every sample, and a 1e-12 deg change of the
+    initial tilt moves the Python engine's own trajectory by far more than 1e-9 (exponential growth).
+    No two floating-point evaluations of such a run agree to 1e-9, so there the compiled engine is held to
+    the run's own sensitivity: its deviation from the Python engine is at most 10x the deviation of the
+    Python engine from itself under that 1e-12 deg perturbation (and both reach the same outcome).
+    """
+    counts: dict[str, int] = {}
+    strict = 0
+    for name, overrides in random_points(200, 20261214):
+        py, cc = both(name, overrides)
+        status = flatten(py.summary, py.trajectory.failure)
+        key = status["failure_reason"] or status["status"]
+        counts[key] = counts.get(key, 0) + 1
+        assert_same_outcome(py, cc)
+        dev = deviation(py, cc)
+        if dev <= STATE_TOL:
+            strict += 1
+            assert_equal_runs(py, cc)
+            continue
+        own = deviation(py, perturbed(name, overrides))
+        assert dev <= 10.0 * own, (name, overrides, dev, own)
+    assert counts.get("joint_limit", 0) >= 20  # the points include failing runs
+    assert counts.get("recovered", 0) + counts.get("not recovered", 0) >= 20
+    assert strict >= 60, counts
+
+
+def test_engine_selection_and_run_json(tmp_path, capsys):
+    from uneven import outputs
+
+    sc = load_scenario("rotating-surface", ["duration=0.02"])
+    assert sc.resolved["engine"] == "compiled"
+    assert load_scenario("rotating-surface", ["engine=python"]).resolved["engine"] == "python"
+    assert load_scenario("rotating-surface", ["plant=mujoco"]).resolved["engine"] == "python"
+    with pytest.raises(InputError, match="engine"):
+        load_scenario("rotating-surface", ["plant=mujoco", "engine=compiled"])
+    with pytest.raises(InputError, match="engine"):
+        load_scenario("rotating-surface", ["engine=fast"])
+    result = run(sc)
+    outputs.write_run(result, tmp_path / "out")
+    info = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert info["engine"] == "compiled"
+    assert 0 < info["simulate_wall_s"] < 10
+
+
+def test_without_the_extension_the_python_engine_runs_and_says_why(monkeypatch, capsys):
+    monkeypatch.setattr(engine, "UNAVAILABLE", "the compiled engine is not built (test)")
+    engine._noticed.clear()
+    sc = load_scenario("rotating-surface", ["duration=0.02"])
+    assert sc.resolved["engine"] == "python"
+    load_scenario("jointed-toe", ["duration=0.02"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["uneven: running on the Python engine: the compiled engine is not built (test)"]
+    with pytest.raises(InputError, match="not built"):
+        load_scenario("rotating-surface", ["engine=compiled"])
+    assert run(sc).summary["completed"]
+    assert math.isfinite(run(sc).trajectory.q[-1, 1])
