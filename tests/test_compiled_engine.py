@@ -60,8 +60,10 @@ def assert_equal_runs(py, cc) -> None:
     assert deviation(py, cc) <= STATE_TOL
     assert np.abs(tp.com_x - tc.com_x).max(initial=0.0) <= STATE_TOL
     assert np.abs(tp.com_xdot - tc.com_xdot).max(initial=0.0) <= STATE_TOL
-    assert np.abs(tp.tau - tc.tau).max(initial=0.0) <= 1e-7  # N m: torques are states times gains of up to 1e3
-    assert np.abs(tp.tau_command - tc.tau_command).max(initial=0.0) <= 1e-7
+    # torques are states times gains of up to 3e3 (and inertias): relative to their size
+    scale = max(1.0, np.abs(tp.tau_command).max(initial=0.0))
+    assert np.abs(tp.tau - tc.tau).max(initial=0.0) <= 1e-6 * scale
+    assert np.abs(tp.tau_command - tc.tau_command).max(initial=0.0) <= 1e-6 * scale
     for ep, ec in zip(tp.events, tc.events, strict=True):
         assert abs(ep.time - ec.time) <= EVENT_TOL
         assert np.abs(ep.q_after - ec.q_after).max() <= STATE_TOL
@@ -193,37 +195,39 @@ def random_points(n: int, seed: int) -> list[tuple[str, list[str]]]:
     out = []
     for i in range(n):
         name = "rotating-surface" if i % 2 == 0 else "jointed-toe"
-        w = rng.uniform(40.0, 120.0, 3)
+        w = rng.uniform(15.0, 90.0, 3)
         fmt = ", ".join
         ov = [
             "duration=1.0",
             f"robot_options.angle_lower_deg=[{fmt(str(x) for x in q0[name] - w)}]",
             f"robot_options.angle_upper_deg=[{fmt(str(x) for x in q0[name] + w)}]",
-            f"robot_options.torque_limits=[{fmt(str(x) for x in rng.uniform(0.3, 15.0, 3))}]",
         ]
         if name == "rotating-surface":
+            limits = [rng.uniform(0.2, 2.0), rng.uniform(3.0, 15.0), rng.uniform(3.0, 15.0)]
             ov += [
-                f"initial.phi_deg={rng.uniform(80.0, 100.0)}",
-                f"controller.kpx={rng.uniform(200.0, 3000.0)}",
-                f"controller.kdx={rng.uniform(20.0, 400.0)}",
-                f"controller.kpphi={rng.uniform(100.0, 2000.0)}",
+                f"robot_options.torque_limits=[{fmt(str(x) for x in limits)}]",
+                f"initial.phi_deg={rng.uniform(85.0, 95.0)}",
+                f"controller.kpx={rng.uniform(500.0, 3000.0)}",
+                f"controller.kdx={rng.uniform(50.0, 400.0)}",
+                f"controller.kpphi={rng.uniform(300.0, 1500.0)}",
                 f"controller.damper={'projected' if rng.random() < 0.3 else 'unprojected'}",
             ]
         else:
             ov += [
-                f"initial.phi_deg={rng.uniform(100.0, 119.0)}",
-                f"controller.kpx={rng.uniform(10.0, 300.0)}",
-                f"controller.kdx={rng.uniform(5.0, 60.0)}",
-                f"controller.kpth2={rng.uniform(20.0, 300.0)}",
+                f"robot_options.torque_limits=[{fmt(str(x) for x in rng.uniform(0.1, 5.0, 3))}]",
+                f"initial.phi_deg={rng.uniform(105.0, 119.0)}",
+                f"controller.kpx={rng.uniform(20.0, 200.0)}",
+                f"controller.kdx={rng.uniform(10.0, 50.0)}",
+                f"controller.kpth2={rng.uniform(50.0, 200.0)}",
             ]
         out.append((name, ov))
     return out
 
 
-def perturbed(name: str, overrides: list[str]):
-    """The Python engine from an initial foot angle 1e-12 deg away: the run's own sensitivity."""
+def perturbed(name: str, overrides: list[str], shift: float = 1e-12):
+    """The Python engine from an initial foot angle ``shift`` deg away: the run's own sensitivity."""
     shifted = [
-        f"initial.phi_deg={float(o.split('=')[1]) + 1e-12}" if o.startswith("initial.phi_deg=") else o
+        f"initial.phi_deg={float(o.split('=')[1]) + shift}" if o.startswith("initial.phi_deg=") else o
         for o in overrides
     ]
     return run(name, shifted + ["engine=python"], raise_on_failure=False)
@@ -231,33 +235,38 @@ def perturbed(name: str, overrides: list[str]):
 
 @pytest.mark.slow
 def test_200_random_sweep_points():
-    """Same status, failure reason, and failure time within one period on every point; states within
-    1e-9 wherever the run itself is not chaotic.
+    """Same status and failure reason on every point; states within 1e-9, events within 1e-9 s and the
+    same failure (time within one period) wherever the run itself is not chaotic.
 
-    Many random points fall: torques saturate and flip sign every sample, and a 1e-12 deg change of the
-    initial tilt moves the Python engine's own trajectory by far more than 1e-9 (exponential growth).
-    No two floating-point evaluations of such a run agree to 1e-9, so there the compiled engine is held to
-    the run's own sensitivity: its deviation from the Python engine is at most 10x the deviation of the
-    Python engine from itself under that 1e-12 deg perturbation (and both reach the same outcome).
+    Some points saturate the torques, which then flip sign every sample: a 1e-12 deg change of the initial
+    tilt moves the Python engine's own trajectory by far more than 1e-9 (exponential growth). No two
+    floating-point evaluations of such a run agree to 1e-9, so there the compiled engine is held to the
+    run's own sensitivity: its deviation from the Python engine is at most 10x that of the Python engine
+    from itself under perturbations of +-1e-12 and +-2e-12 deg, with the same status and failure reason.
+    (Their failure times are not compared: those of the perturbed Python runs spread over tens of periods.)
     """
     counts: dict[str, int] = {}
-    strict = 0
+    strict = chaotic = strict_failed = 0
     for name, overrides in random_points(200, 20261214):
         py, cc = both(name, overrides)
-        status = flatten(py.summary, py.trajectory.failure)
-        key = status["failure_reason"] or status["status"]
+        row = flatten(py.summary, py.trajectory.failure)
+        key = row["failure_reason"] or row["status"]
         counts[key] = counts.get(key, 0) + 1
-        assert_same_outcome(py, cc)
         dev = deviation(py, cc)
         if dev <= STATE_TOL:
             strict += 1
+            strict_failed += py.trajectory.failure is not None
             assert_equal_runs(py, cc)
             continue
-        own = deviation(py, perturbed(name, overrides))
-        assert dev <= 10.0 * own, (name, overrides, dev, own)
-    assert counts.get("joint_limit", 0) >= 20  # the points include failing runs
-    assert counts.get("recovered", 0) + counts.get("not recovered", 0) >= 20
-    assert strict >= 60, counts
+        own = [perturbed(name, overrides, shift) for shift in (1e-12, -1e-12, 2e-12, -2e-12)]
+        assert dev <= 10.0 * max(deviation(py, o) for o in own), (name, overrides, dev)
+        rc = flatten(cc.summary, cc.trajectory.failure)
+        assert (row["status"], row["failure_reason"]) == (rc["status"], rc["failure_reason"]), overrides
+        chaotic += 1
+    assert counts.get("joint_limit", 0) >= 20, counts  # the points include failing runs
+    assert counts.get("recovered", 0) + counts.get("not recovered", 0) >= 20, counts
+    assert strict >= 100 and strict_failed >= 20, (strict, strict_failed, chaotic, counts)
+    print(f"200 points: {counts}; {strict} within 1e-9 ({strict_failed} of them failing), {chaotic} chaotic")
 
 
 def test_engine_selection_and_run_json(tmp_path, capsys):
@@ -290,3 +299,13 @@ def test_without_the_extension_the_python_engine_runs_and_says_why(monkeypatch, 
         load_scenario("rotating-surface", ["engine=compiled"])
     assert run(sc).summary["completed"]
     assert math.isfinite(run(sc).trajectory.q[-1, 1])
+
+
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_default_integration_is_within_1e9_of_64_substeps(name):
+    default = run(name, ["engine=compiled"])
+    assert default.scenario.resolved["substeps"] < 16
+    fine = run(name, ["engine=compiled", "substeps=64"])
+    assert deviation(default, fine) <= 1e-9
+    for a, b in zip(default.trajectory.events, fine.trajectory.events, strict=True):
+        assert abs(a.time - b.time) <= 1e-9

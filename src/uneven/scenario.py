@@ -81,7 +81,12 @@ TOP = {
     "robot": Field("built-in robot name or path to a robot TOML file", "text"),
     "duration": Field("simulated time [s]; a whole number of control periods", **POSITIVE),
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
-    "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
+    "substeps": Field(
+        "RK4 steps per control period [-] (10: states within 3e-10 of 64 steps on the built-in scenarios)",
+        "integer",
+        default=10,
+        low=1,
+    ),
     "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
     "engine": Field(
         "closed loop of the pinocchio plant: compiled (C++) or python (reference) "

@@ -1,0 +1,118 @@
+"""Benchmark (not a test): the compiled engine against the Python engine, side by side in one run.
+
+Per run (rotating surface, 3 s, 1500 control periods), the median over
+``--repeats`` interleaved repeats of the simulation wall time
+(``simulate_wall_s``):
+
+- the Python engine at today's default (16 RK4 substeps) -- the baseline;
+- the compiled engine at the same settings (16 substeps);
+- the compiled engine at its default (the scenario's ``substeps``, 10);
+- MuJoCo's ``mj_step`` (RK4 at the same substep, 16) with the controller in
+  Python (``plant = "mujoco"``), the outside reference;
+- the Python engine at the new default (10 substeps), for reference.
+
+Each as µs per control period, ms per run and the ratio to the baseline.
+Then full-run sweep throughput (runs/s, local process pool, every core):
+``--sweep-runs`` points on the compiled engine at its default against
+``--python-runs`` points on the Python engine at 16 substeps, over the same
+tilt range, through the whole sweep machinery (validation, storage, map), and
+the worker memory (RSS) over the first and the second half of the compiled
+sweep.
+
+Usage::
+
+    python benchmarks/bench_engine.py [--repeats 3] [--sweep-runs 1000] [--python-runs 40] [--workers K]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+from uneven.run import run
+from uneven.scenario import load_scenario
+from uneven.sweep import SweepSpec, run_sweep
+from uneven.sweep.backends import ProcessPoolBackend, default_workers
+
+MIB = 1024 * 1024
+
+CASES = {
+    "python engine, 16 substeps (baseline)": ["engine=python", "substeps=16"],
+    "compiled engine, 16 substeps": ["engine=compiled", "substeps=16"],
+    "compiled engine, default substeps": ["engine=compiled"],
+    "MuJoCo mj_step RK4, 16 substeps, controller in Python": ["plant=mujoco", "substeps=16"],
+    "python engine, default substeps": ["engine=python"],
+}
+
+
+def per_run(repeats: int) -> dict[str, list[float]]:
+    """Simulation wall time [s] of each case, repeats interleaved."""
+    scenarios = {label: load_scenario("rotating-surface", ov) for label, ov in CASES.items()}
+    for overrides in CASES.values():  # warm-up: imports, MuJoCo compilation
+        run("rotating-surface", [*overrides, "duration=0.1"])
+    times: dict[str, list[float]] = defaultdict(list)
+    for _ in range(repeats):
+        for label, sc in scenarios.items():
+            times[label].append(run(sc).wall_time)
+    return times
+
+
+def sweep_rate(engine_overrides: list[str], runs: int, workers: int, out: Path) -> tuple[float, list]:
+    spec = SweepSpec.from_options(
+        "rotating-surface", [f"initial.phi_deg=89.5:90.5:{runs}"], ["duration=3.0", *engine_overrides]
+    )
+    outcomes = []
+    start = time.perf_counter()
+    run_sweep(spec, out, backend=ProcessPoolBackend(workers), progress=False, on_outcome=outcomes.append)
+    return runs / (time.perf_counter() - start), outcomes
+
+
+def memory(outcomes: list) -> str:
+    half = len(outcomes) // 2
+    lines = []
+    for pid in sorted({o.pid for o in outcomes}):
+        first = [o.rss for o in outcomes[:half] if o.pid == pid and o.rss]
+        second = [o.rss for o in outcomes[half:] if o.pid == pid and o.rss]
+        if first and second:
+            lines.append(
+                f"  worker {pid}: max RSS {max(first) / MIB:.1f} MiB (first half), "
+                f"{max(second) / MIB:.1f} MiB (second half)"
+            )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats per case (median reported)")
+    parser.add_argument("--sweep-runs", type=int, default=1000, help="points of the compiled-engine sweep")
+    parser.add_argument("--python-runs", type=int, default=40, help="points of the Python-engine sweep")
+    parser.add_argument("--workers", type=int, default=None, help="sweep processes (default: every core)")
+    args = parser.parse_args()
+    periods = 1500
+
+    times = per_run(args.repeats)
+    base = statistics.median(times[next(iter(CASES))])
+    print(f"per run: rotating surface, 3 s = {periods} control periods; median of {args.repeats} interleaved repeats")
+    print(f"{'case':56s} {'us/period':>10s} {'ms/run':>9s} {'x baseline':>11s}")
+    for label in CASES:
+        t = statistics.median(times[label])
+        print(f"{label:56s} {t / periods * 1e6:10.1f} {t * 1e3:9.1f} {base / t:11.1f}")
+
+    workers = args.workers or default_workers()
+    with tempfile.TemporaryDirectory() as tmp:
+        py_rate, _ = sweep_rate(["engine=python", "substeps=16"], args.python_runs, workers, Path(tmp) / "py")
+        cc_rate, outcomes = sweep_rate(["engine=compiled"], args.sweep_runs, workers, Path(tmp) / "cc")
+    print(f"\nfull-run sweeps (rotating surface, 3 s runs, local pool of {workers} processes, machinery included):")
+    print(f"  python engine, 16 substeps: {args.python_runs} runs at {py_rate:.2f} runs/s")
+    print(f"  compiled engine, default:   {args.sweep_runs} runs at {cc_rate:.1f} runs/s")
+    print(f"  ratio: {cc_rate / py_rate:.1f}x")
+    print("compiled sweep, worker memory:")
+    print(memory(outcomes))
+
+
+if __name__ == "__main__":
+    main()
