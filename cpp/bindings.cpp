@@ -167,6 +167,15 @@ uneven::RunSpec to_spec(const nb::dict& d) {
   s.period = get<double>(d, "period");
   s.substeps = get<int>(d, "substeps");
   if (s.n_periods < 0 || !(s.period > 0.0) || s.substeps < 1) throw std::invalid_argument("bad timing");
+  s.falls = get<bool>(d, "falls");
+  if (s.falls) {
+    s.phi_min = get<double>(d, "phi_min");
+    s.phi_max = get<double>(d, "phi_max");
+    s.com_height_fraction = get<double>(d, "com_height_fraction");
+    s.max_joint_speed = get<double>(d, "max_joint_speed");
+    s.max_torque = get<std::vector<double>>(d, "max_torque");
+    if (s.max_torque.size() != n) throw std::invalid_argument("max_torque needs one value per joint");
+  }
   return s;
 }
 

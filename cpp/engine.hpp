@@ -34,6 +34,7 @@ enum FailureCode : int {
   CHATTERING = 6,         // index: event
   CONTROLLER_STOPPED = 7, // the controller hook said stop (a Python controller raised)
   EVENT_NOT_LOCATED = 8,  // Brent's method did not converge
+  FELL = 9,               // index: criterion (0 foot angle, 1 CoM height, 2 joint speed, 3 torque), a: CoM z, b: z(0)
 };
 
 struct Failure {
@@ -107,6 +108,10 @@ struct RunSpec {
   int n_periods = 0;
   double period = 0.0;
   int substeps = 16;
+  // physical failure criteria (uneven.falls.check), checked on every complete row
+  bool falls = false;
+  double phi_min = 0.0, phi_max = 0.0, com_height_fraction = 0.0, max_joint_speed = 0.0;
+  std::vector<double> max_torque;  // per joint; inf on a joint with a torque limit
 };
 
 // Output rows (row-major arrays owned by the caller, n_periods + 1 rows).
@@ -405,6 +410,22 @@ class Engine {
     return true;
   }
 
+  // The first failure criterion a complete row meets (uneven.falls.check), -1 if none; NaN meets none.
+  int fell(const Vec& q, const Vec& v, double com_z, double height0, const Vec& tau_full) const {
+    const double phi = q[PHI];
+    if (phi < spec_.phi_min || phi > spec_.phi_max) return 0;
+    if (com_z < spec_.com_height_fraction * std::max(height0, 0.0)) return 1;
+    double worst = -1.0;
+    for (int j = 0; j < n_; ++j) {
+      const double s = std::fabs(v[NB + j]);
+      if (s > spec_.max_joint_speed && s > worst) worst = s;
+    }
+    if (worst >= 0.0) return 2;
+    for (int j = 0; j < n_; ++j)
+      if (std::fabs(tau_full[NB + j]) > spec_.max_torque[j]) return 3;
+    return -1;
+  }
+
   // --- the loop (uneven.simulate.simulate) -------------------------------------------------
   void run(const Vec& q0, const Vec& v0, int mode0, RunOutput& out, const ControllerHook* hook) {
     Vec q = q0, v = v0, tau(n_), tau_full = Vec::Zero(nv_), grav;
@@ -412,6 +433,13 @@ class Engine {
     Vec nle;
     int mode = mode0;
     const int N = spec_.n_periods;
+    double height0;  // the first row's CoM height above the contact [m]
+    {
+      chain_.kinematics(q.data(), v.data(), kin_);
+      double c0[2], vc0[2];
+      chain_.com(kin_, c0, vc0, nullptr);
+      height0 = c0[1];
+    }
     out.rows = 0;
     out.failure = Failure();
     for (int k = 0; k <= N; ++k) {
@@ -460,6 +488,13 @@ class Engine {
         tau_full[NB + j] = applied;
       }
       out.rows = k + 1;
+      if (spec_.falls) {
+        const int criterion = fell(q, v, c[1], height0, tau_full);
+        if (criterion >= 0) {
+          out.failure = {FELL, t, criterion, c[1], height0};
+          return;
+        }
+      }
       if (k < N) {
         if (!integrate_period(q, v, mode, tau_full, t, spec_.period, out.events, out.failure)) return;
       }

@@ -71,8 +71,12 @@ def assert_equal_runs(py, cc) -> None:
         for key, value in ep.info["impulse"].items():
             assert ec.info["impulse"][key] == pytest.approx(value, abs=1e-9)
     if tp.failure is not None:
-        assert tp.failure == {**tc.failure, "time": tp.failure["time"]}
-        assert tc.failure["time"] == pytest.approx(tp.failure["time"], abs=1e-12)
+        assert tp.failure.keys() == tc.failure.keys()
+        for key, value in tp.failure.items():
+            if isinstance(value, float):  # time, and a fall's value and bound
+                assert tc.failure[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+            else:
+                assert tc.failure[key] == value, key
 
 
 @pytest.mark.slow
@@ -131,11 +135,31 @@ def test_failures_equal(name, overrides, reason):
     ],
 )
 def test_divergence_is_reported_as_the_python_engine_does(name, overrides):
-    py, cc = both(name, overrides + ["duration=0.2"])
+    py, cc = both(name, overrides + ["duration=0.2", "failure.enabled=false"])
     assert py.trajectory.failure is not None and py.trajectory.failure["reason"] == "diverged"
     assert_same_outcome(py, cc)
     assert len(py.trajectory.t) == len(cc.trajectory.t)
     assert str(py.error) == str(cc.error)
+
+
+@pytest.mark.parametrize(
+    "name, overrides, criterion",
+    [
+        ("rotating-surface", ["initial.phi_deg=95"], "torque"),
+        ("rotating-surface", ["initial.phi_deg=93"], "torque"),
+        ("rotating-surface", ["initial.phi_deg=91", "failure.phi_min_deg=90.17"], "foot_angle"),
+        ("rotating-surface", ["initial.phi_deg=93", "failure.max_joint_speed=2"], "joint_speed"),
+        ("jointed-toe", ["failure.com_height_fraction=0.999"], "com_height"),
+        ("jointed-toe", ["failure.phi_max_deg=115"], "foot_angle"),
+    ],
+)
+def test_falls_equal(name, overrides, criterion):
+    py, cc = both(name, overrides + ["duration=1.0"])
+    assert py.trajectory.failure["reason"] == "fell" and py.trajectory.failure["criterion"] == criterion
+    assert_equal_runs(py, cc)
+    assert str(py.error) == str(cc.error)
+    if overrides == ["initial.phi_deg=95"]:  # the reference numbers of the failure spec
+        assert cc.trajectory.failure["time"] == pytest.approx(0.036) and len(cc.trajectory.t) == 19
 
 
 class WrappedA:

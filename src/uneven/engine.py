@@ -32,6 +32,7 @@ from uneven.controllers.com_knee import ComKneeController
 from uneven.controllers.inertial_coupling import InertialCouplingController
 from uneven.dynamics import NB, PHI, DynamicsTerms
 from uneven.errors import DivergenceError, SimulationError, SingularCouplingError
+from uneven.falls import check as check_fall
 from uneven.integrate import MAX_EVENTS_PER_PERIOD, EventRecord
 from uneven.simulate import Trajectory
 from uneven.supports.jointed_toe import JointedToe
@@ -131,6 +132,16 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
         "period": float(period),
         "substeps": int(substeps),
     }
+    falls = getattr(setup, "falls", None)
+    spec["falls"] = falls is not None
+    if falls is not None:
+        spec.update(
+            phi_min=float(falls.phi_min),
+            phi_max=float(falls.phi_max),
+            com_height_fraction=float(falls.com_height_fraction),
+            max_joint_speed=float(falls.max_joint_speed),
+            max_torque=[float(x) for x in falls.max_torque],
+        )
     if isinstance(support, JointedToe):
         spec.update(support_kind=1, phi_flat=float(support.phi_flat), heel_length=float(support.heel_length))
     elif not isinstance(support, RotatingSurface):
@@ -179,7 +190,9 @@ def _modes(setup: Any) -> list[Any]:
     return modes
 
 
-def _failure(code: int, t: float, index: int, a: float, b: float, setup: Any, row_q: np.ndarray) -> SimulationError:
+def _failure(
+    code: int, t: float, index: int, a: float, b: float, setup: Any, row_q: np.ndarray, row_v: np.ndarray, row_tau
+) -> SimulationError:
     """The exception the Python engine raises for the same failure (same class and message)."""
     names = setup.model.coordinate_names
     if code == 1:
@@ -213,6 +226,11 @@ def _failure(code: int, t: float, index: int, a: float, b: float, setup: Any, ro
             EVENT_NAMES[index],
             f"more than {MAX_EVENTS_PER_PERIOD} events in one control period (chattering)",
         )
+    if code == 9:
+        fell = check_fall(setup.falls, t, row_q[PHI], a, b, row_v[NB:], row_tau)
+        if fell is None:
+            raise AssertionError("the compiled engine reported a fall the Python check does not see")
+        return fell
     raise RuntimeError(f"the compiled engine stopped at t = {t} s with code {code} (event not located)")
 
 
@@ -315,7 +333,8 @@ def simulate_compiled(
     if code == 7:
         exc = raised[0]
     else:
-        row = min(k, rows - 1)  # a joint-limit failure is seen on the row not kept (row k)
-        exc = _failure(code, t_fail, index, a, b, setup, q[row])
+        # a joint-limit failure is seen on the row not kept (row k); a fall on the last row kept (k - 1)
+        row = k - 1 if code == 9 else min(k, rows - 1)
+        exc = _failure(code, t_fail, index, a, b, setup, q[row], v[row], tau[row])
     exc.trajectory = trajectory(False, exc.as_dict())
     raise exc

@@ -9,9 +9,11 @@ key with the same validation as the file; the value is read as TOML
 
 from __future__ import annotations
 
+import copy
 import math
+import os
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -23,7 +25,9 @@ from uneven.controllers import ComKneeController, ComKneeGains, InertialCoupling
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.engine import ENGINES, resolve_engine
-from uneven.errors import InputError, UnknownNameError
+from uneven.errors import ArgumentError, FileSyntaxError, InputError, UnknownNameError
+from uneven.falls import FallCriteria, default_max_torque
+from uneven.metrics import RECOVERY_DEFAULTS
 from uneven.robot import Robot, builtin_robots, load_robot
 from uneven.simulate import JointLimits
 from uneven.supports import JointedToe, RotatingSurface
@@ -45,13 +49,14 @@ class Field:
     default: Any = REQUIRED
     low: float | None = None
     low_open: bool = False
+    high: float | None = None
     allow_inf: bool = False
     options: tuple[str, ...] = ()
     length: str = N_JOINTS
 
     def parse(self, source: cfg.Source, key: str, value: Any, n: int) -> Any:
         """Validate ``value``; return it in its resolved (JSON-able) form."""
-        bounds = {"low": self.low, "low_open": self.low_open, "allow_inf": self.allow_inf}
+        bounds = {"low": self.low, "low_open": self.low_open, "high": self.high, "allow_inf": self.allow_inf}
         if self.kind == "number":
             return cfg.number(source, key, value, **bounds)
         if self.kind == "integer":
@@ -204,6 +209,62 @@ CONTACT = {
     "heel_block_length": Field("step edge: length of the heel block along the sole [m]", default=0.02, **POSITIVE),
 }
 
+#: [failure]: physical failure criteria checked at every control sample (uneven.falls)
+FAILURE = {
+    "enabled": Field("check the failure criteria below at every control sample", "bool", default=True),
+    "phi_min_deg": Field(
+        "fell when the foot angle phi < this [deg] (0: the ankle at the contact's level); -inf: never",
+        default=0.0,
+        allow_inf=True,
+    ),
+    "phi_max_deg": Field("fell when the foot angle phi > this [deg]; inf: never", default=180.0, allow_inf=True),
+    "com_height_fraction": Field(
+        "fell when the CoM height above the contact < this x its initial height [-] (0: only below the contact)",
+        default=0.5,
+        low=0.0,
+        high=1.0,
+    ),
+    "max_joint_speed": Field(
+        "fell when some |joint velocity| > this [rad/s]; inf: never", default=50.0, allow_inf=True, **POSITIVE
+    ),
+    "max_torque": Field(
+        "fell when |torque| > this on a joint with no torque limit [N m]; inf: never "
+        "(default: 10 M g L, M the robot's mass, L its links' lengths summed, g = 9.81 m/s^2)",
+        default=None,
+        allow_inf=True,
+        **POSITIVE,
+    ),
+}
+#: [recovery]: what "recovered" requires of a completed run (uneven.metrics)
+RECOVERY = {
+    "x_g_tolerance": Field(
+        "final |x_g - x_gd| at most this [m]", default=RECOVERY_DEFAULTS["x_g_tolerance"], allow_inf=True, **NONNEG
+    ),
+    "phi_tolerance_deg": Field(
+        "final |phi - phi_d| at most this, if the controller has a foot-angle target [deg]",
+        default=RECOVERY_DEFAULTS["phi_tolerance_deg"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "joint_speed": Field(
+        "final max |joint velocity| at most this [rad/s]",
+        default=RECOVERY_DEFAULTS["joint_speed"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "torque_change": Field(
+        "max over joints of (max - min applied torque over the last window) at most this [N m]",
+        default=RECOVERY_DEFAULTS["torque_change"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "window": Field(
+        "the end of the run over which torque_change (and steady torques) are taken [s]",
+        default=RECOVERY_DEFAULTS["window"],
+        **POSITIVE,
+    ),
+}
+
 #: every section: (dotted prefix, fields); the per-type sections are listed by type
 SCHEMA: dict[str, dict[str, Field]] = {
     "": TOP,
@@ -212,6 +273,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
     **{f"controller (type = {k!r})": v for k, v in CONTROLLERS.items()},
     "initial": INITIAL,
     "contact": CONTACT,
+    "failure": FAILURE,
+    "recovery": RECOVERY,
 }
 
 
@@ -243,6 +306,8 @@ class Scenario:
     robot: Robot
     source: str
     overrides: tuple[str, ...] = ()
+    #: the file's table before any override (None if the scenario was not loaded from a file)
+    data: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     @property
     def label(self) -> str:
@@ -268,7 +333,7 @@ class Scenario:
 
 def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     """Validate a scenario table (already carrying any ``--set`` overrides)."""
-    sections = {"robot_options", "support", "controller", "initial", "contact"}
+    sections = {"robot_options", "support", "controller", "initial", "contact", "failure", "recovery"}
     cfg.check_keys(
         source,
         data,
@@ -283,6 +348,13 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     except UnknownNameError as exc:
         raise cfg.fail(
             source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file"
+        ) from None
+    except FileSyntaxError as exc:
+        raise FileSyntaxError(
+            exc.source,
+            exc.line,
+            exc.column,
+            f"{exc.problem} (the robot file of key 'robot' in {cfg.where(source, 'robot')})",
         ) from None
     except InputError as exc:
         if exc.key != "<file>":
@@ -319,6 +391,8 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
     if why is not None:
         raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")
+    failure = _parse_failure(source, data.get("failure", {}), robot)
+    recovery = _parse_fields(source, data.get("recovery", {}), "recovery", RECOVERY, n)
     resolved = {
         **top,
         "robot_options": opts,
@@ -326,6 +400,8 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         "controller": controller,
         "initial": initial,
         "contact": contact,
+        "failure": failure,
+        "recovery": recovery,
     }
     label = source if isinstance(source, str) else source("")
     return Scenario(resolved=resolved, robot=robot, source=label)
@@ -352,6 +428,20 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _parse_failure(source: cfg.Source, table: Any, robot: Robot) -> dict[str, Any]:
+    failure = _parse_fields(source, table, "failure", FAILURE, robot.n_joints)
+    if not failure["phi_min_deg"] < failure["phi_max_deg"]:
+        raise cfg.fail(
+            source,
+            "failure.phi_max_deg",
+            failure["phi_max_deg"],
+            f"greater than failure.phi_min_deg ({failure['phi_min_deg']:g})",
+        )
+    if failure["max_torque"] is None:
+        failure["max_torque"] = default_max_torque(robot.total_mass, sum(link.length for link in robot.links))
+    return failure
 
 
 def _robot_path(ref: str, source: cfg.Source) -> str:
@@ -459,8 +549,45 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
     return origin
 
 
-def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
-    """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides."""
+SCENARIO_ACCEPTED = (
+    "a built-in scenario name (str, see uneven list), a path to a scenario TOML file (str or os.PathLike)"
+)
+OVERRIDES_ACCEPTED = "None, one 'KEY=VALUE' string, or a list or tuple of 'KEY=VALUE' strings (as --set)"
+
+
+def check_overrides(function: str, overrides: Any) -> list[str]:
+    """The ``overrides`` argument of an API function as a list of strings.
+
+    Raises:
+        ArgumentError: it is not None, a string or a list/tuple of strings.
+    """
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    if not isinstance(overrides, (list, tuple)):
+        raise ArgumentError(function, "overrides", overrides, OVERRIDES_ACCEPTED)
+    for i, text in enumerate(overrides):
+        if not isinstance(text, str):
+            raise ArgumentError(function, f"overrides[{i}]", text, "a 'KEY=VALUE' string, e.g. 'controller.kpx=1000'")
+    return list(overrides)
+
+
+def load_scenario(name_or_path: str | os.PathLike, overrides: list[str] | str | None = None) -> Scenario:
+    """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides.
+
+    Args:
+        name_or_path: a built-in scenario name, or a path to a scenario TOML file.
+        overrides: ``KEY=VALUE`` strings as ``--set`` (one string is one override).
+
+    Raises:
+        ArgumentError: an argument of the wrong type.
+        UnknownNameError: no such built-in scenario or file.
+        InputError: the file, a key or a value is invalid.
+    """
+    if isinstance(name_or_path, bool) or not isinstance(name_or_path, (str, os.PathLike)):
+        raise ArgumentError("uneven.load_scenario", "name_or_path", name_or_path, SCENARIO_ACCEPTED)
+    overrides = check_overrides("uneven.load_scenario", overrides)
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         label, data = str(path), cfg.read_toml(path)
@@ -470,7 +597,12 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
             label, data = str(p), cfg.read_toml(p)
     else:
         raise UnknownNameError("scenario", str(name_or_path), builtin_scenarios())
-    origin = apply_overrides(data, list(overrides or []))
+    return _from_data(label, data, overrides)
+
+
+def _from_data(label: str, data: dict[str, Any], overrides: list[str]) -> Scenario:
+    base = copy.deepcopy(data)
+    origin = apply_overrides(data, overrides)
 
     def source(key: str) -> str:
         for k, opt in origin.items():
@@ -479,7 +611,27 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
         return label
 
     scenario = parse_scenario(data, source if origin else label)
-    return replace(scenario, overrides=tuple(overrides or ()))
+    return replace(scenario, overrides=tuple(overrides), data=base)
+
+
+def with_overrides(scenario: Scenario, overrides: list[str] | str | None, function: str = "uneven.run") -> Scenario:
+    """A loaded scenario with more ``--set`` overrides applied (validated as if given on the command line).
+
+    Raises:
+        ArgumentError: ``overrides`` is of the wrong type, or ``scenario`` was not loaded from a file
+            (then its original table is unknown: pass the overrides to :func:`load_scenario`).
+    """
+    extra = check_overrides(function, overrides)
+    if not extra:
+        return scenario
+    if scenario.data is None:
+        raise ArgumentError(
+            function,
+            "overrides",
+            extra,
+            "None for a Scenario not loaded by uneven.load_scenario (pass the overrides to it instead)",
+        )
+    return _from_data(scenario.source, copy.deepcopy(scenario.data), [*scenario.overrides, *extra])
 
 
 # --- building the objects of a run ---------------------------------------------
@@ -494,6 +646,7 @@ class Setup:
     v0: np.ndarray
     mode0: Mode
     limits: JointLimits
+    falls: FallCriteria | None = None
 
 
 def make_support(resolved: dict[str, Any]) -> Support:
@@ -562,4 +715,9 @@ def build(scenario: Scenario) -> Setup:
         v0=v0,
         mode0=support.initial_mode(model),
         limits=JointLimits.from_model(model),
+        falls=FallCriteria.from_resolved(
+            scenario.resolved["failure"],
+            [j.torque_limit for j in scenario.robot.joints],
+            [j.name for j in scenario.robot.joints],
+        ),
     )
