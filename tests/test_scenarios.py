@@ -83,7 +83,7 @@ def test_run_json_records_scenario_units_versions_summary(rotating):
     assert info["columns"]["tau1"]["unit"] == "N m"
     assert info["columns"]["phi"]["unit"] == "rad"
     assert info["versions"]["pin"] != "not installed"
-    assert info["wall_time_s", "simulate_wall_s"] > 0
+    assert info["wall_time_s"] > 0
     s = info["summary"]
     assert s["recovered"] is True
     assert set(s["joints"]) == {"ankle", "hip", "shoulder"}
