@@ -20,6 +20,7 @@ with a one-line notice on stderr saying why.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import sys
 from collections.abc import Callable
@@ -40,13 +41,16 @@ from uneven.supports.rotating_surface import RotatingSurface
 
 ENGINES = ("compiled", "python")
 
-try:
-    from uneven import _engine
-except ImportError as exc:  # no C++ compiler at install time, or a source checkout without a build
+UNAVAILABLE: str | None = None
+if importlib.util.find_spec("uneven._engine") is None:  # no C++ compiler at install time, or a bare checkout
     _engine = None
-    UNAVAILABLE: str | None = f"the compiled engine is not built ({exc})"
+    UNAVAILABLE = "the compiled engine is not built (no C++ compiler when uneven was installed)"
 else:
-    UNAVAILABLE = None
+    try:
+        from uneven import _engine
+    except ImportError as exc:  # built, but cannot be loaded here
+        _engine = None
+        UNAVAILABLE = f"the compiled engine cannot be loaded ({exc})"
 
 #: event names by the compiled engine's event index
 EVENT_NAMES = ("heel_strike",)
