@@ -12,6 +12,9 @@ Per run (rotating surface, 3 s, 1500 control periods), the median over
 - the Python engine at the new default (10 substeps), for reference.
 
 Each as µs per control period, ms per run and the ratio to the baseline.
+First, with ``--accuracy``, the integration error behind the default: the max
+state deviation (q and v) of both built-in scenarios at 4, 8, 10 and 16
+substeps from the 64-substep solution (compiled engine).
 Then full-run sweep throughput (runs/s, local process pool, every core):
 ``--sweep-runs`` points on the compiled engine at its default against
 ``--python-runs`` points on the Python engine at 16 substeps, over the same
@@ -21,7 +24,7 @@ sweep.
 
 Usage::
 
-    python benchmarks/bench_engine.py [--repeats 3] [--sweep-runs 1000] [--python-runs 40] [--workers K]
+    python benchmarks/bench_engine.py [--accuracy] [--repeats 3] [--sweep-runs 1000] [--python-runs 40] [--workers K]
 """
 
 from __future__ import annotations
@@ -61,6 +64,19 @@ def per_run(repeats: int) -> dict[str, list[float]]:
     return times
 
 
+def accuracy() -> None:
+    print("max state deviation from 64 RK4 substeps (q [m, rad] and v [m/s, rad/s], whole 3-s run):")
+    for name in ("rotating-surface", "jointed-toe"):
+        fine = run(name, ["engine=compiled", "substeps=64"]).trajectory
+        parts = []
+        for substeps in (4, 8, 10, 16):
+            tr = run(name, ["engine=compiled", f"substeps={substeps}"]).trajectory
+            dev = max(abs(tr.q - fine.q).max(), abs(tr.v - fine.v).max())
+            parts.append(f"{substeps}: {dev:.1e}")
+        print(f"  {name:17s} " + ", ".join(parts))
+    print()
+
+
 def sweep_rate(engine_overrides: list[str], runs: int, workers: int, out: Path) -> tuple[float, list]:
     spec = SweepSpec.from_options(
         "rotating-surface", [f"initial.phi_deg=89.5:90.5:{runs}"], ["duration=3.0", *engine_overrides]
@@ -91,8 +107,11 @@ def main() -> None:
     parser.add_argument("--sweep-runs", type=int, default=1000, help="points of the compiled-engine sweep")
     parser.add_argument("--python-runs", type=int, default=40, help="points of the Python-engine sweep")
     parser.add_argument("--workers", type=int, default=None, help="sweep processes (default: every core)")
+    parser.add_argument("--accuracy", action="store_true", help="first print the error of 4..16 substeps vs 64")
     args = parser.parse_args()
     periods = 1500
+    if args.accuracy:
+        accuracy()
 
     times = per_run(args.repeats)
     base = statistics.median(times[next(iter(CASES))])
