@@ -77,6 +77,26 @@ def accuracy() -> None:
     print()
 
 
+def thread_rate(threads: int, runs: int) -> float:
+    """Runs/s of compiled runs (already built) in ``threads`` threads: the engine releases the GIL."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from uneven.engine import simulate_compiled
+    from uneven.scenario import build
+
+    sc = load_scenario("rotating-surface", ["engine=compiled"])
+    setups = [build(sc) for _ in range(threads)]
+
+    def work(i: int) -> None:
+        for _ in range(runs // threads):
+            simulate_compiled(setups[i], sc.duration, sc.control_period, sc.resolved["substeps"])
+
+    start = time.perf_counter()
+    with ThreadPoolExecutor(threads) as pool:
+        list(pool.map(work, range(threads)))
+    return (runs // threads) * threads / (time.perf_counter() - start)
+
+
 def sweep_rate(engine_overrides: list[str], runs: int, workers: int, out: Path) -> tuple[float, list]:
     spec = SweepSpec.from_options(
         "rotating-surface", [f"initial.phi_deg=89.5:90.5:{runs}"], ["duration=3.0", *engine_overrides]
@@ -122,6 +142,8 @@ def main() -> None:
         print(f"{label:56s} {t / periods * 1e6:10.1f} {t * 1e3:9.1f} {base / t:11.1f}")
 
     workers = args.workers or default_workers()
+    one, many = thread_rate(1, 40), thread_rate(workers, 40)
+    print(f"\ncompiled runs in threads (GIL released): 1 thread {one:.1f} runs/s, {workers} threads {many:.1f} runs/s")
     with tempfile.TemporaryDirectory() as tmp:
         py_rate, _ = sweep_rate(["engine=python", "substeps=16"], args.python_runs, workers, Path(tmp) / "py")
         cc_rate, outcomes = sweep_rate(["engine=compiled"], args.sweep_runs, workers, Path(tmp) / "cc")

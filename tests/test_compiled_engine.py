@@ -259,18 +259,19 @@ def perturbed(name: str, overrides: list[str], shift: float = 1e-12):
 
 @pytest.mark.slow
 def test_200_random_sweep_points():
-    """Same status and failure reason on every point; states within 1e-9, events within 1e-9 s and the
-    same failure (time within one period) wherever the run itself is not chaotic.
+    """States within 1e-9, events within 1e-9 s, same status and the same failure (time within one
+    period) wherever the run itself is not chaotic.
 
     Some points saturate the torques, which then flip sign every sample: a 1e-12 deg change of the initial
     tilt moves the Python engine's own trajectory by far more than 1e-9 (exponential growth). No two
     floating-point evaluations of such a run agree to 1e-9, so there the compiled engine is held to the
     run's own sensitivity: its deviation from the Python engine is at most 10x that of the Python engine
-    from itself under perturbations of +-1e-12 and +-2e-12 deg, with the same status and failure reason.
-    (Their failure times are not compared: those of the perturbed Python runs spread over tens of periods.)
+    from itself under perturbations of +-1e-12 and +-2e-12 deg, and its status and failure reason are
+    one of those the perturbed Python runs reach. (Failure times are not compared there: those of the
+    perturbed Python runs spread over tens of periods.)
     """
     counts: dict[str, int] = {}
-    strict = chaotic = strict_failed = 0
+    strict = chaotic = strict_failed = same = 0
     for name, overrides in random_points(200, 20261214):
         py, cc = both(name, overrides)
         row = flatten(py.summary, py.trajectory.failure)
@@ -285,12 +286,20 @@ def test_200_random_sweep_points():
         own = [perturbed(name, overrides, shift) for shift in (1e-12, -1e-12, 2e-12, -2e-12)]
         assert dev <= 10.0 * max(deviation(py, o) for o in own), (name, overrides, dev)
         rc = flatten(cc.summary, cc.trajectory.failure)
-        assert (row["status"], row["failure_reason"]) == (rc["status"], rc["failure_reason"]), overrides
+        outcomes = {(row["status"], row["failure_reason"])}
+        outcomes |= {
+            (r["status"], r["failure_reason"]) for r in (flatten(o.summary, o.trajectory.failure) for o in own)
+        }
+        assert (rc["status"], rc["failure_reason"]) in outcomes, (overrides, outcomes, rc)
         chaotic += 1
+        same += (row["status"], row["failure_reason"]) == (rc["status"], rc["failure_reason"])
     assert counts.get("joint_limit", 0) >= 20, counts  # the points include failing runs
     assert counts.get("recovered", 0) + counts.get("not recovered", 0) >= 20, counts
     assert strict >= 100 and strict_failed >= 20, (strict, strict_failed, chaotic, counts)
-    print(f"200 points: {counts}; {strict} within 1e-9 ({strict_failed} of them failing), {chaotic} chaotic")
+    print(
+        f"200 points: {counts}; {strict} within 1e-9 ({strict_failed} of them failing), {chaotic} chaotic "
+        f"({same} of them with the Python engine's status and failure reason)"
+    )
 
 
 def test_engine_selection_and_run_json(tmp_path, capsys):
