@@ -342,3 +342,28 @@ def test_default_integration_is_within_1e9_of_64_substeps(name):
     assert deviation(default, fine) <= 1e-9
     for a, b in zip(default.trajectory.events, fine.trajectory.events, strict=True):
         assert abs(a.time - b.time) <= 1e-9
+
+
+def test_a_setup_part_the_engine_does_not_know_runs_on_the_python_engine(monkeypatch, capsys):
+    import dataclasses
+
+    import uneven.run as run_module
+    from uneven.scenario import Setup
+
+    @dataclasses.dataclass(frozen=True)
+    class Extended(Setup):
+        disturbance: object = None
+
+    real = run_module.build
+
+    def build_extended(sc):
+        base = real(sc)
+        return Extended(**{f.name: getattr(base, f.name) for f in dataclasses.fields(Setup)}, disturbance="a push")
+
+    monkeypatch.setattr(run_module, "build", build_extended)
+    engine._noticed.clear()
+    result = run_module.run("rotating-surface", ["duration=0.02"])
+    assert result.scenario.resolved["engine"] == "python"
+    assert "uneven: running on the Python engine: the compiled engine does not run Setup.disturbance" in (
+        capsys.readouterr().err
+    )

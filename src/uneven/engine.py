@@ -104,6 +104,22 @@ def resolve_engine(requested: str | None, plant: str, support_type: str, n_joint
     return "python", None
 
 
+#: the parts of a :class:`uneven.scenario.Setup` the compiled engine runs
+KNOWN_SETUP = ("model", "support", "controller", "q0", "v0", "mode0", "limits", "falls")
+
+
+def setup_unsupported(setup: Any) -> str | None:
+    """Why the compiled engine cannot run a built setup (a part it does not know), or ``None``."""
+    import dataclasses
+
+    for f in dataclasses.fields(setup):
+        if f.name not in KNOWN_SETUP and getattr(setup, f.name) is not None:
+            return f"the compiled engine does not run Setup.{f.name}"
+    if not isinstance(setup.support, JointedToe | RotatingSurface):
+        return f"support {type(setup.support).__name__} has no compiled version"
+    return None
+
+
 # --- running on the compiled engine ---------------------------------------------
 class CompiledPlant:
     """What :class:`uneven.run.RunResult` holds as the plant of a compiled run.

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from uneven.engine import CompiledPlant, simulate_compiled
+from uneven.engine import CompiledPlant, notice, setup_unsupported, simulate_compiled
 from uneven.errors import ArgumentError, SimulationError
 from uneven.metrics import summarize
 from uneven.plants.base import Plant
@@ -108,6 +108,10 @@ def run(
         raise ArgumentError("uneven.run", "raise_on_failure", raise_on_failure, "True or False")
     setup = build(scenario)
     compiled = scenario.resolved.get("engine") == "compiled"
+    if compiled and (why := setup_unsupported(setup)) is not None:  # e.g. a part added after this engine
+        notice(why)
+        compiled = False
+        scenario.resolved["engine"] = "python"
     plant = CompiledPlant(scenario.resolved["substeps"]) if compiled else make_plant(scenario, setup)
     start = time.perf_counter()
     error: SimulationError | None = None
