@@ -346,9 +346,11 @@ def test_default_integration_is_within_1e9_of_64_substeps(name):
 
 def test_a_setup_part_the_engine_does_not_know_runs_on_the_python_engine(monkeypatch, capsys):
     import dataclasses
+    import sys
 
-    import uneven.run as run_module
     from uneven.scenario import Setup
+
+    run_module = sys.modules["uneven.run"]  # the module (uneven.run is also the function)
 
     @dataclasses.dataclass(frozen=True)
     class Extended(Setup):
