@@ -34,6 +34,9 @@ from uneven.supports import JointedToe, RotatingSurface
 from uneven.supports.base import Mode, Support
 
 REQUIRED = object()
+#: defaults of the size guards max_samples and max_steps [-]
+MAX_SAMPLES = 250_000
+MAX_STEPS = 10_000_000
 #: list length placeholders, resolved against the robot's number of joints
 N_JOINTS, N_JOINTS_MINUS_1 = "n", "n-1"
 
@@ -100,6 +103,20 @@ TOP = {
         default=None,
         options=ENGINES,
     ),
+    "max_samples": Field(
+        "size guard: most control samples a run may have, duration / control_period + 1 [-] "
+        "(each takes about 1 kB of memory and 0.3 kB of timeseries.csv)",
+        "integer",
+        default=MAX_SAMPLES,
+        low=1,
+    ),
+    "max_steps": Field(
+        "size guard: most integration steps a run may take, periods x substeps "
+        "(x control_period / contact.timestep on MuJoCo's real contact) [-] (about 1e5 per second of wall time)",
+        "integer",
+        default=MAX_STEPS,
+        low=1,
+    ),
 }
 ROBOT_OPTIONS = {
     "foot_massless": Field("neglect the foot's mass and inertia (default: the robot file's)", "bool", default=None),
@@ -162,7 +179,7 @@ CONTROLLERS: dict[str, dict[str, Field]] = {
         ),
         "knee": Field("name of the knee joint", "text", default="knee"),
         "sign": Field(
-            "eq. 18 as corrected in NOTES.md, or as printed",
+            "eq. 18 as corrected (docs/method.md), or as printed",
             "choice",
             default="corrected",
             options=("corrected", "paper"),
@@ -365,8 +382,21 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     n = robot.n_joints
     ratio = top["duration"] / top["control_period"]
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
+        if _blame(source, "duration", "control_period") == "control_period":
+            expected = f"a whole fraction of duration ({top['duration']:g} s)"
+            raise cfg.fail(source, "control_period", top["control_period"], expected)
         raise cfg.fail(
             source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
+        )
+    periods = round(ratio)
+    if periods + 1 > top["max_samples"]:
+        key = _blame(source, "duration", "control_period")
+        raise cfg.fail(
+            source,
+            key,
+            top[key],
+            f"at most max_samples = {top['max_samples']} control samples per run (this is "
+            f"duration / control_period + 1 = {periods + 1}); raise the bound with --set max_samples=N",
         )
 
     opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
@@ -391,6 +421,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
     if why is not None:
         raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")
+    _check_steps(source, top, contact, periods)
     failure = _parse_failure(source, data.get("failure", {}), robot)
     recovery = _parse_fields(source, data.get("recovery", {}), "recovery", RECOVERY, n)
     resolved = {
@@ -412,8 +443,13 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
     if contact["model"] == "real" and top["plant"] != "mujoco":
         expected = f"'ideal' with plant {top['plant']!r} (real contact needs plant = 'mujoco')"
         raise cfg.fail(source, "contact.model", "real", expected)
+    if contact["model"] != "real":
+        return contact  # the timestep and solref keys are used by MuJoCo's real contact only
     steps = top["control_period"] / contact["timestep"]
     if abs(steps - round(steps)) > 1e-9 * steps:
+        if _blame(source, "contact.timestep", "control_period") == "control_period":
+            expected = f"a whole multiple of contact.timestep ({contact['timestep']:g} s, MuJoCo's real contact)"
+            raise cfg.fail(source, "control_period", top["control_period"], expected)
         raise cfg.fail(
             source,
             "contact.timestep",
@@ -421,6 +457,10 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f"a whole fraction of control_period ({top['control_period']:g} s)",
         )
     if contact["solref_timeconst"] < 2.0 * contact["timestep"]:
+        if _blame(source, "contact.solref_timeconst", "contact.timestep") == "contact.timestep":
+            half = contact["solref_timeconst"] / 2
+            expected = f"<= contact.solref_timeconst / 2 ({half:g} s), or MuJoCo's contact is unstable"
+            raise cfg.fail(source, "contact.timestep", contact["timestep"], expected)
         raise cfg.fail(
             source,
             "contact.solref_timeconst",
@@ -428,6 +468,34 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _check_steps(source: cfg.Source, top: dict[str, Any], contact: dict[str, Any], periods: int) -> None:
+    """Refuse a run of more than ``max_steps`` integration steps, naming the key that makes it long."""
+    if top["plant"] == "mujoco" and contact["model"] == "real":
+        per_period, step_key = round(top["control_period"] / contact["timestep"]), "contact.timestep"
+    else:
+        per_period, step_key = top["substeps"], "substeps"
+    if periods * per_period <= top["max_steps"]:
+        return
+    key = _blame(source, step_key, "duration")
+    value = top[key] if key in top else contact["timestep"]
+    raise cfg.fail(
+        source,
+        key,
+        value,
+        f"at most max_steps = {top['max_steps']} integration steps per run (this is {periods} periods x "
+        f"{per_period} steps = {periods * per_period}); raise the bound with --set max_steps=N",
+    )
+
+
+def _blame(source: cfg.Source, key: str, other: str) -> str:
+    """Which of two keys that conflict to name: ``other`` if only it was set by ``--set``, else ``key``."""
+
+    def overridden(k: str) -> bool:
+        return cfg.where(source, k).startswith("--set ")
+
+    return other if overridden(other) and not overridden(key) else key
 
 
 def _parse_failure(source: cfg.Source, table: Any, robot: Robot) -> dict[str, Any]:
@@ -457,9 +525,32 @@ def _parse_typed(
 ) -> dict[str, Any]:
     if not isinstance(table, dict):
         raise cfg.fail(source, prefix, table, "a table")
-    kind = cfg.choice(source, f"{prefix}.type", table.get("type", "<missing>"), list(kinds))
+    type_key = f"{prefix}.type"
+    kind = cfg.choice(source, type_key, table.get("type", "<missing>"), list(kinds))
+    fields = kinds[kind]
     body = {k: v for k, v in table.items() if k != "type"}
-    return {"type": kind, **_parse_fields(source, body, prefix, kinds[kind], n)}
+    type_origin = cfg.where(source, type_key)
+    if type_origin.startswith("--set "):
+        # the type was chosen on the command line: the file's keys that this type does not have belong
+        # to the file's own type and are left out (the resolved scenario shows what is used); keys given
+        # with --set are all checked
+        def kept(k: str) -> bool:
+            return k in fields or cfg.where(source, cfg.join(prefix, k)).startswith("--set ")
+
+        body = {k: v for k, v in body.items() if kept(k)}
+        required = [k for k, f in fields.items() if f.default is REQUIRED]
+        missing = [k for k in required if k not in body]
+        if missing:
+            optional = [k for k in fields if k not in required]
+            raise cfg.fail(
+                source,
+                type_key,
+                kind,
+                f"a {prefix} type whose keys are given: {kind!r} needs {', '.join(required)}"
+                + (f" (and accepts {', '.join(optional)})" if optional else "")
+                + f"; missing: {', '.join(missing)}; add --set {prefix}.KEY=VALUE for each (see uneven keys)",
+            )
+    return {"type": kind, **_parse_fields(source, body, prefix, fields, n)}
 
 
 def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:
