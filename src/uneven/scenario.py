@@ -24,6 +24,7 @@ from uneven import config as cfg
 from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
+from uneven.engine import ENGINES, resolve_engine
 from uneven.errors import ArgumentError, FileSyntaxError, InputError, UnknownNameError
 from uneven.falls import FallCriteria, default_max_torque
 from uneven.metrics import RECOVERY_DEFAULTS
@@ -88,8 +89,20 @@ TOP = {
     "robot": Field("built-in robot name or path to a robot TOML file", "text"),
     "duration": Field("simulated time [s]; a whole number of control periods", **POSITIVE),
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
-    "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
+    "substeps": Field(
+        "RK4 steps per control period [-] (10: states within 3e-10 of 64 steps on the built-in scenarios)",
+        "integer",
+        default=10,
+        low=1,
+    ),
     "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
+    "engine": Field(
+        "closed loop of the pinocchio plant: compiled (C++) or python (reference) "
+        "(default: compiled where it is built and can run the scenario)",
+        "choice",
+        default=None,
+        options=ENGINES,
+    ),
     "max_samples": Field(
         "size guard: most control samples a run may have, duration / control_period + 1 [-] "
         "(each takes about 1 kB of memory and 0.3 kB of timeseries.csv)",
@@ -406,6 +419,9 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
+    top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
+    if why is not None:
+        raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")
     _check_steps(source, top, contact, periods)
     failure = _parse_failure(source, data.get("failure", {}), robot)
     recovery = _parse_fields(source, data.get("recovery", {}), "recovery", RECOVERY, n)
