@@ -67,16 +67,34 @@ def test_mp4_is_h264_with_every_frame(run_dir):
     assert sum(1 for _ in reader) == 19  # t = 0, 0.05, ..., 0.9 s
 
 
-def test_refuses_to_replace_a_file_without_overwrite(run_dir, capsys):
+def test_refuses_to_replace_a_file_without_overwrite_or_not_written_by_uneven(run_dir, capsys):
     _, d = run_dir
-    out = d / "notes.gif"
-    out.write_text("mine")
+    mine = d.parent / "notes.gif"
+    mine.write_text("mine")
+    for extra in ([], ["--overwrite"]):
+        assert main(["animate", str(d), "--fps", "5", "--out", str(mine), *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and err.startswith("uneven: error:") and str(mine) in err
+        assert mine.read_text() == "mine"
+    out = d.parent / "ours.gif"
+    assert main(["animate", str(d), "--fps", "5", "--out", str(out)]) == 0
     assert main(["animate", str(d), "--fps", "5", "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "uneven: error:" in err and "--overwrite" in err and str(out) in err
-    assert out.read_text() == "mine"
-    assert main(["animate", str(d), "--fps", "5", "--out", str(out), "--overwrite"]) == 0
-    assert out.read_bytes()[:6] == b"GIF89a"
+    assert "--overwrite" in capsys.readouterr().err
+    assert main(["animate", str(d), "--fps", "4", "--out", str(out), "--overwrite"]) == 0
+    with Image.open(out) as im:
+        assert im.n_frames == 4 and animate.MARKER.encode() in im.info["comment"]
+
+
+def test_the_run_directory_stays_all_uneven(run_dir):
+    """The animation is listed in the run's manifest, so --overwrite of the run still works."""
+    from uneven.outdir import foreign_files
+
+    _, d = run_dir
+    assert main(["animate", str(d), "--fps", "5"]) == 0
+    assert (d / "animation.gif").is_file()
+    assert foreign_files(d) == []
+    assert main(["animate", str(d), "--fps", "5", "--format", "mp4"]) == 0
+    assert foreign_files(d) == [] and animate.written_by_uneven(d / "animation.mp4")
 
 
 @pytest.mark.parametrize(

@@ -30,10 +30,13 @@ from typing import Any
 
 import numpy as np
 
-from uneven.errors import InputError
+from uneven.errors import InputError, OutputExistsError
 from uneven.metrics import targets
+from uneven.plots import run_title
 
 FORMATS = ("gif", "mp4")
+#: written into every GIF (comment) and MP4 (metadata) this module writes; --overwrite replaces only such files
+MARKER = "written by uneven animate"
 #: default frame rate [1/s]
 DEFAULT_FPS = 25
 #: bounds of --fps [1/s]
@@ -73,15 +76,6 @@ class RecordedRun:
     events: tuple[tuple[float, str], ...]
 
 
-def title_of(resolved: dict[str, Any], overrides: list[str]) -> str:
-    """``scenario: controller C, plant P[, --set ...]``."""
-    plant = resolved["plant"]
-    if plant == "mujoco":
-        plant += f" ({resolved.get('contact', {}).get('model', 'ideal')} contact)"
-    text = f"{resolved['name']}: controller {resolved['controller']['type']}, plant {plant}"
-    return text + ("".join(f", --set {o}" for o in overrides) if overrides else "")
-
-
 def _record(model: Any, support: Any, resolved: dict, overrides: list[str], t, q, com_x, mode, foot_locked, events):
     joint_names = [j.name for j in model.robot.joints]
     tg = targets(resolved["controller"], joint_names)
@@ -99,7 +93,7 @@ def _record(model: Any, support: Any, resolved: dict, overrides: list[str], t, q
     if tg.get("x_gd_landed") is not None:
         x_target = np.where(foot_locked, tg["x_gd_landed"], x_target)
     return RecordedRun(
-        title=title_of(resolved, overrides),
+        title=run_title(resolved, overrides),
         link_names=tuple(link.name for link in model.robot.links),
         t=np.asarray(t, dtype=float),
         points=np.array(points),
@@ -298,13 +292,27 @@ def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEF
 
             images = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]
             duration = round(1000.0 / fps)  # [ms] per frame
-            images[0].save(tmp_name, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0)
+            images[0].save(
+                tmp_name,
+                format="GIF",
+                save_all=True,
+                append_images=images[1:],
+                duration=duration,
+                loop=0,
+                comment=MARKER.encode(),
+            )
         else:
             import imageio_ffmpeg
 
             height, width = frames[0].shape[:2]
             writer = imageio_ffmpeg.write_frames(
-                tmp_name, (width, height), fps=fps, codec="libx264", pix_fmt_out="yuv420p", macro_block_size=16
+                tmp_name,
+                (width, height),
+                fps=fps,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                macro_block_size=16,
+                output_params=["-metadata", f"comment={MARKER}"],
             )
             writer.send(None)
             for f in frames:
@@ -321,23 +329,43 @@ def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEF
 
 
 # --- the command ----------------------------------------------------------------
+def written_by_uneven(path: Path) -> bool:
+    """Whether ``path`` is a GIF or MP4 this module wrote (it carries :data:`MARKER`)."""
+    try:
+        return MARKER.encode() in Path(path).read_bytes()
+    except OSError:
+        return False
+
+
 def cmd_animate(args: argparse.Namespace) -> int:
     """Write DIR/animation.gif or .mp4 (or --out FILE)."""
+    from uneven.errors import FileSystemError
+    from uneven.outdir import record_in_manifest
+
     fps = args.fps
     if not (FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
         raise InputError("--fps", "fps", fps, f"a frame rate in [{FPS_RANGE[0]}, {FPS_RANGE[1]}] frames per second")
     run = load_run_dir(Path(args.dir))
     out = Path(args.out) if args.out else Path(args.dir) / f"animation.{args.format}"
     if out.is_dir():
-        raise InputError("--out", "FILE", str(out), "a file path (this is a directory)")
+        raise OutputExistsError(f"--out {out}", "this is a directory", "give a file path (nothing was written)")
     if out.exists() and not args.overwrite:
-        raise InputError("--out", "FILE", str(out), "a new file (it exists; pass --overwrite to replace it)")
+        raise OutputExistsError(
+            f"--out {out}", "the file exists", "choose another file, or add --overwrite to replace a file uneven wrote"
+        )
+    if out.exists() and not written_by_uneven(out):
+        raise OutputExistsError(
+            f"--out {out}",
+            "the file exists and was not written by uneven animate",
+            "--overwrite replaces only files uneven wrote; choose another file",
+        )
     if not out.parent.is_dir():
-        raise InputError("--out", "FILE", str(out), f"a path in an existing directory ({out.parent} is none)")
+        raise FileSystemError(str(out.parent), "write into", "no such directory")
     try:
         frames = write_video(run, out, args.format, fps)
+        record_in_manifest(out)  # in a run directory: so --overwrite may replace it with the run
     except OSError as exc:
-        raise InputError("--out", "FILE", str(out), f"a writable file ({exc.strerror or exc})") from exc
+        raise FileSystemError.from_os(exc, "write", str(out)) from None
     print(f"wrote {out}: {frames} frames at {fps:g} fps ({out.stat().st_size / 1e6:.2f} MB)")
     return 0
 
@@ -349,8 +377,8 @@ def register(sub: Any) -> None:
         help="make a GIF or MP4 animation of a run directory",
         description="Animate a run directory written by `uneven run`: the robot to scale with its support, CoM and "
         "CoM target, and the CoM and foot-angle histories with a moving cursor. Real time at --fps frames per "
-        "second. Writes DIR/animation.gif or DIR/animation.mp4 unless --out says otherwise; never replaces an "
-        "existing file without --overwrite.",
+        "second. Writes DIR/animation.gif or DIR/animation.mp4 (listed in DIR's manifest) unless --out says "
+        "otherwise; replaces an existing file only with --overwrite, and only one uneven animate wrote.",
     )
     p.add_argument("dir", metavar="DIR", help="run directory (has run.json and timeseries.csv)")
     p.add_argument("--format", choices=FORMATS, default="gif", help="gif (Pillow) or mp4 (H.264, imageio-ffmpeg)")
@@ -361,5 +389,7 @@ def register(sub: Any) -> None:
         help=f"frames per second of the video [1/s], {FPS_RANGE[0]}..{FPS_RANGE[1]} (default {DEFAULT_FPS})",
     )
     p.add_argument("--out", metavar="FILE", help="output file (default DIR/animation.FORMAT)")
-    p.add_argument("--overwrite", action="store_true", help="replace the output file if it exists")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace the output file if it exists and uneven animate wrote it"
+    )
     p.set_defaults(func=cmd_animate)

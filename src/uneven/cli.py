@@ -11,8 +11,9 @@ import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
+from uneven.cli_options import add_engine_option, engine_overrides
 from uneven.errors import FileSystemError, SimulationError, UnevenError
 from uneven.interrupts import signal_number, sigterm_as_interrupt
 
@@ -121,7 +122,7 @@ def format_summary(result: Any, out: Path | None) -> str:
         f"scenario {sc.name}: robot {sc.robot.name} ({sc.robot.n_joints} joints), support {r['support']['type']}, "
         f"controller {r['controller']['type']}, plant {r['plant']}",
         f"simulated {s['duration_simulated']:.3f} s: {len(traj.t)} samples every {sc.control_period:g} s, "
-        f"{r['substeps']} RK4 substeps, {result.wall_time:.2f} s wall",
+        f"{r['substeps']} RK4 substeps, {r['engine']} engine, {result.wall_time:.3f} s wall",
     ]
     fin = s["final"]
     parts = [f"x_g - x_gd = {fin['x_g_error']:+.3e} m"] if "x_g_error" in fin else []
@@ -147,7 +148,7 @@ def format_summary(result: Any, out: Path | None) -> str:
     lines.append(f"{'joint':10s} {header[0]:>17s} {header[1]:>17s} {header[2]:>18s} {header[3]:>14s}")
     for name, j in s.get("joints", {}).items():
         lines.append(
-            f"{name:10s} {j['peak_abs_tau']:17.4f} {j['steady_torque']:17.4f} {j['torque_change_last']:18.2e} "
+            f"{name:10s} {_num(j['peak_abs_tau'])} {_num(j['steady_torque'])} {j['torque_change_last']:18.2e} "
             f"{j['saturation_time']:14.3f}"
         )
     if s.get("failure"):
@@ -159,6 +160,11 @@ def format_summary(result: Any, out: Path | None) -> str:
     return "\n".join(lines)
 
 
+def _num(x: float) -> str:
+    """A torque in a 17-character column: fixed point, or exponent form when too large for it."""
+    return f"{x:17.4f}" if abs(x) < 1e9 else f"{x:17.4e}"
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Run a scenario and write its outputs."""
     from uneven import outdir, outputs
@@ -168,6 +174,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     overrides = list(args.set or [])
     if args.plant:
         overrides.append(f"plant={args.plant}")
+    overrides += engine_overrides(args)
     scenario = load_scenario(args.scenario, overrides)
     out = Path(args.out)
     outdir.check_target(out, args.overwrite)  # refuse before simulating, not after
@@ -200,7 +207,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         for name in PAPER_SCENARIOS:
             progress, close = progress_bar(name, args.quiet)
             try:
-                results[name] = run(name, progress=progress)
+                results[name] = run(name, engine_overrides(args), progress=progress)
             finally:
                 close()
             outputs.write_run(results[name], tmp / name)
@@ -215,6 +222,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 # --- entry point ----------------------------------------------------------------
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one ``uneven: error:`` line (exit code 2), like every input error."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print the problem and where to read the usage on one line, and exit with code 2."""
+        sub = self.prog.removeprefix("uneven").strip()
+        where = f"{sub}: " if sub else ""
+        self.exit(2, f"uneven: error: {where}{message} (see `{self.prog} --help`)\n")
+
+
 def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneven output in DIR") -> None:
     """``--overwrite`` and ``--quiet``, shared by the subcommands that write outputs."""
     p.add_argument(
@@ -229,7 +246,7 @@ def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneve
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="uneven",
         description="Humanoid balance on uneven ground: simulate, control (inertial coupling), compare, map.",
         epilog=UNITS_HELP + EXIT_CODES,
@@ -266,6 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--plant", choices=["pinocchio", "mujoco"], help="engine that integrates the robot (same as --set plant=...)"
     )
+    add_engine_option(p)
     add_output_options(p)
     p.set_defaults(func=cmd_run)
 
@@ -278,6 +296,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    add_engine_option(p)
     add_output_options(p)
     p.set_defaults(func=cmd_reproduce)
 

@@ -127,6 +127,8 @@ def run_record(result: Any) -> dict[str, Any]:
         "joints": joint_names,
         "versions": versions(extra),
         "wall_time_s": result.wall_time,
+        "engine": sc.resolved.get("engine", "python"),
+        "simulate_wall_s": result.wall_time,
         "summary": {**result.summary, "definitions": definitions(sc.resolved["recovery"])},
         "events": [event_dict(e) for e in result.trajectory.events],
     }
@@ -142,16 +144,9 @@ def write_run(result: Any, out: Path, overwrite: bool = False) -> None:
     """
     from uneven import plots, viewer
 
-    sc = result.scenario
-    joint_names = [j.name for j in sc.robot.joints]
     with atomic_directory(out, overwrite=overwrite, command="run") as tmp:
         write_timeseries(tmp / "timeseries.csv", result.trajectory)
         write_json(tmp / "run.json", run_record(result))
-        plots.time_histories(
-            result.trajectory, joint_names, f"{sc.name}: {sc.resolved['description']}", tmp / "figure.png"
-        )
+        plots.figure(result, tmp / "figure.png")
         viewer.write_animation(result, tmp / "animation.html")
-        heel = getattr(result.setup.support, "heel_in_foot", None)
-        plots.snapshots(
-            result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png", heel_in_foot=heel() if heel else None
-        )
+        plots.snapshots(result, tmp / "snapshots.png")

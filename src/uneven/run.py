@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from uneven.engine import CompiledPlant, notice, setup_unsupported, simulate_compiled
 from uneven.errors import ArgumentError, SimulationError
 from uneven.metrics import summarize
 from uneven.plants.base import Plant
@@ -43,9 +44,10 @@ class RunResult:
         setup: the objects the run was built from (model, support, controller).
         trajectory: the logged rows (partial if the run failed).
         summary: outcome metrics (:func:`uneven.metrics.summarize`).
-        wall_time: wall-clock time of the simulation [s].
+        wall_time: wall-clock time of the simulation itself [s] (``simulate_wall_s`` in ``run.json``).
         error: the error that stopped the run, if any.
-        plant: the plant the run was integrated on (e.g. its contact log).
+        plant: the plant the run was integrated on (e.g. its contact log); a
+            :class:`~uneven.engine.CompiledPlant` on the compiled engine.
     """
 
     scenario: Scenario
@@ -105,23 +107,33 @@ def run(
     if not isinstance(raise_on_failure, bool):
         raise ArgumentError("uneven.run", "raise_on_failure", raise_on_failure, "True or False")
     setup = build(scenario)
-    plant = make_plant(scenario, setup)
+    compiled = scenario.resolved.get("engine") == "compiled"
+    if compiled and (why := setup_unsupported(setup)) is not None:  # e.g. a part added after this engine
+        notice(why)
+        compiled = False
+        scenario.resolved["engine"] = "python"
+    plant = CompiledPlant(scenario.resolved["substeps"]) if compiled else make_plant(scenario, setup)
     start = time.perf_counter()
     error: SimulationError | None = None
     try:
-        traj = simulate(
-            setup.model,
-            setup.controller,
-            plant,
-            setup.q0,
-            setup.v0,
-            setup.mode0,
-            scenario.duration,
-            scenario.control_period,
-            setup.limits,
-            progress,
-            setup.falls,
-        )
+        if compiled:
+            traj = simulate_compiled(
+                setup, scenario.duration, scenario.control_period, scenario.resolved["substeps"], progress
+            )
+        else:
+            traj = simulate(
+                setup.model,
+                setup.controller,
+                plant,
+                setup.q0,
+                setup.v0,
+                setup.mode0,
+                scenario.duration,
+                scenario.control_period,
+                setup.limits,
+                progress,
+                setup.falls,
+            )
     except SimulationError as exc:
         if raise_on_failure:
             raise
