@@ -5,10 +5,11 @@ initial tilt 90.6 deg, ``--duration`` seconds) and, as the baseline measured
 in the same invocation, the built-in rotating-surface scenario with the
 paper's controller on the same point. It times every ``compute`` call of each
 controller (time.perf_counter around the call, inside uneven's simulator) and
-reports, per control period: the mean, median and maximum compute time [ms],
-the mean over the periods that re-solve (every ``replan_period``) and the
-others (policy only), the box-FDDP iterations per solve, and the ratio of the
-mean to the paper controller's. Whether each run recovered is printed too.
+reports, per control period, the wall-clock and the CPU time (process time:
+robust to other load on a shared machine) of ``compute`` [ms]: the mean, the
+mean over the periods that re-solve (every ``replan_period``) and the others
+(policy only), the cold start; the box-FDDP iterations per solve; and the
+ratio of the mean to the paper controller's.
 
 Usage::
 
@@ -32,20 +33,22 @@ from uneven.simulate import simulate
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rotating-surface-mpc.toml"
 
 
-def timed_run(scenario: str | Path, overrides: list[str]) -> tuple[np.ndarray, object, dict]:
-    """Run once in uneven's simulator with every compute call timed; the times [s], the controller, the summary."""
+def timed_run(scenario: str | Path, overrides: list[str]) -> tuple[np.ndarray, np.ndarray, object, dict]:
+    """Run once in uneven's simulator with every compute call timed: wall and CPU times [s], controller, summary."""
     sc = load_scenario(scenario, overrides)
     setup = build(sc)
     controller = setup.controller
     times: list[float] = []
+    cpu: list[float] = []
 
     class Timed:
         name = controller.name
 
         def compute(self, inp):  # noqa: ANN001, ANN202
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             out = controller.compute(inp)
             times.append(time.perf_counter() - start)
+            cpu.append(time.process_time() - start_cpu)
             return out
 
     try:
@@ -71,7 +74,7 @@ def timed_run(scenario: str | Path, overrides: list[str]) -> tuple[np.ndarray, o
         sc.resolved["robot_options"]["torque_limits"],
         sc.resolved["recovery"],
     )
-    return np.array(times), controller, summary
+    return np.array(times), np.array(cpu), controller, summary
 
 
 def main() -> None:
@@ -82,28 +85,30 @@ def main() -> None:
     args = ap.parse_args()
     over = [f"initial.phi_deg={args.phi}", f"robot_options.torque_limits=[{args.limit},{args.limit},inf]"]
     over.append(f"duration={args.duration}")
-    base, _, base_summary = timed_run("rotating-surface", over)
-    t, mpc, summary = timed_run(EXAMPLE, over)
+    base, base_cpu, _, base_summary = timed_run("rotating-surface", over)
+    t, t_cpu, mpc, summary = timed_run(EXAMPLE, over)
     every = mpc.every
-    solve = t[::every]
-    policy = np.delete(t, np.arange(0, len(t), every))
     ms = 1e3
     print(
         f"{len(t)} control periods of {mpc.settings.control_period * ms:g} ms; horizon {mpc.settings.horizon} s, "
         f"re-solve every {every} periods, {mpc.settings.iterations} iterations per solve"
     )
-    print(
-        f"paper controller (baseline): mean {base.mean() * ms:.4f} ms per period; recovered {base_summary['recovered']}"
-    )
-    print(
-        f"mpc: mean {t.mean() * ms:.2f} ms, median {np.median(t) * ms:.2f} ms, max {t.max() * ms:.1f} ms per period "
-        f"(the first is the cold start, {mpc.settings.first_iterations} iterations at most)"
-    )
-    print(f"mpc: re-solving periods {solve[1:].mean() * ms:.2f} ms, policy-only periods {policy.mean() * ms:.3f} ms")
+    for label, w in (("wall", t), ("CPU", t_cpu)):
+        solve, policy = w[every::every], np.delete(w, np.arange(0, len(w), every))
+        print(
+            f"mpc {label} time per period: mean {w.mean() * ms:.2f} ms (re-solving periods {solve.mean() * ms:.2f} ms, "
+            f"policy-only {policy.mean() * ms:.3f} ms, cold start {w[0] * ms:.0f} ms)"
+        )
+    print(f"paper controller (baseline) per period: wall {base.mean() * ms:.4f} ms, CPU {base_cpu.mean() * ms:.4f} ms")
     print(f"mpc: box-FDDP iterations per solve: mean {np.mean(mpc.iterations_run[1:]):.2f}")
     print(
-        f"ratio mpc / paper controller (mean per period): {t.mean() / base.mean():.0f}x; "
-        f"recovered {summary['recovered']}"
+        f"ratio mpc / paper controller, mean per period: wall {t.mean() / base.mean():.0f}x, "
+        f"CPU {t_cpu.mean() / base_cpu.mean():.0f}x"
+    )
+    state = {True: "recovered", False: "not (yet) recovered"}
+    print(
+        f"at {args.duration:g} s: paper controller {state[base_summary['recovered']]}, "
+        f"mpc {state[summary['recovered']]}"
     )
 
 
