@@ -161,7 +161,8 @@ SET_CASES = [
     (
         "controller.kpz=3",
         "key 'controller.kpz': value 3 is invalid: no such key here; "
-        "known keys are: damper, kdphi, kdtheta, kdx, kpphi, kpx, phi_d_deg, rank_tol, x_gd",
+        "known keys are: damper, damping_ratio, kdphi, kdtheta, kdx, kpphi, kpx, natural_frequency, "
+        "phi_d_deg, rank_tol, x_gd",
     ),
     (
         "initial.theta_deg=[0,0]",

@@ -19,60 +19,17 @@ from typing import Any
 import numpy as np
 
 from uneven import config as cfg
-from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
-from uneven.controllers.base import Controller
+from uneven.controllers.base import Controller, ControllerContext
+from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.errors import InputError, UnknownNameError
+from uneven.fields import N_JOINTS, N_JOINTS_MINUS_1, NONNEG, POSITIVE, REQUIRED, Field, FieldProblem  # noqa: F401
 from uneven.robot import Robot, builtin_robots, load_robot
 from uneven.simulate import JointLimits
 from uneven.supports import JointedToe, RotatingSurface
 from uneven.supports.base import Mode, Support
 
-REQUIRED = object()
-#: list length placeholders, resolved against the robot's number of joints
-N_JOINTS, N_JOINTS_MINUS_1 = "n", "n-1"
-
 PLANTS = ["pinocchio", "mujoco"]
-
-
-@dataclass(frozen=True)
-class Field:
-    """One scenario key: its kind, bounds, default and documentation (with unit)."""
-
-    doc: str
-    kind: str = "number"  # number | integer | bool | text | string | choice | joints
-    default: Any = REQUIRED
-    low: float | None = None
-    low_open: bool = False
-    allow_inf: bool = False
-    options: tuple[str, ...] = ()
-    length: str = N_JOINTS
-
-    def parse(self, source: cfg.Source, key: str, value: Any, n: int) -> Any:
-        """Validate ``value``; return it in its resolved (JSON-able) form."""
-        bounds = {"low": self.low, "low_open": self.low_open, "allow_inf": self.allow_inf}
-        if self.kind == "number":
-            return cfg.number(source, key, value, **bounds)
-        if self.kind == "integer":
-            return cfg.integer(source, key, value, low=int(self.low or 0))
-        if self.kind == "bool":
-            return cfg.boolean(source, key, value)
-        if self.kind == "text":
-            return cfg.text(source, key, value)
-        if self.kind == "string":
-            if not isinstance(value, str):
-                raise cfg.fail(source, key, value, "a string")
-            return value
-        if self.kind == "choice":
-            return cfg.choice(source, key, value, list(self.options))
-        if self.kind == "joints":
-            length = n if self.length == N_JOINTS else n - 1
-            return list(cfg.number_list(source, key, value, length, **bounds))
-        raise AssertionError(self.kind)
-
-
-NONNEG = {"low": 0.0}
-POSITIVE = {"low": 0.0, "low_open": True}
 
 TOP = {
     "name": Field("scenario name", "text"),
@@ -112,46 +69,7 @@ SUPPORTS: dict[str, dict[str, Field]] = {
         "heel_length": Field("toe-to-heel distance along the sole [m]", default=0.1, **POSITIVE),
     },
 }
-CONTROLLERS: dict[str, dict[str, Field]] = {
-    "inertial-coupling": {
-        "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
-        "kdx": Field("CoM damping [s^-1]", **NONNEG),
-        "kpphi": Field("foot-angle stiffness [s^-2]", **NONNEG),
-        "kdphi": Field("foot-angle damping [s^-1]", **NONNEG),
-        "kdtheta": Field("self-motion damper K_dth, one per joint [s^-1]", "joints", **NONNEG),
-        "x_gd": Field("CoM target x_gd [m]", default=0.0),
-        "phi_d_deg": Field("foot-angle target phi_d [deg]", default=90.0),
-        "damper": Field(
-            "self-motion damper form", "choice", default="unprojected", options=("unprojected", "projected")
-        ),
-        "rank_tol": Field("H_fl is singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
-    },
-    "com-knee": {
-        "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
-        "kdx": Field("CoM damping [s^-1]", **NONNEG),
-        "kpth2": Field("knee stiffness [s^-2]", **NONNEG),
-        "kdth2": Field("knee damping [s^-1]", **NONNEG),
-        "kdtheta13": Field(
-            "self-motion damper on the CoM joints (all but the knee) [s^-1]",
-            "joints",
-            length=N_JOINTS_MINUS_1,
-            **NONNEG,
-        ),
-        "x_gd": Field("CoM target x_gd [m]", default=0.0),
-        "th2_d_deg": Field("knee target [deg]", default=0.0),
-        "x_gd_landed": Field(
-            "CoM target once the heel is down and the foot locked [m] (not in the paper; default: x_gd)", default=None
-        ),
-        "knee": Field("name of the knee joint", "text", default="knee"),
-        "sign": Field(
-            "eq. 18 as corrected in NOTES.md, or as printed",
-            "choice",
-            default="corrected",
-            options=("corrected", "paper"),
-        ),
-        "rank_tol": Field("h_gl is singular when |h_gl| < rank_tol * |h_fl1| [-]", default=1e-6, **POSITIVE),
-    },
-}
+CONTROLLERS: dict[str, dict[str, Field]] = {name: t.keys for name, t in CONTROLLER_TYPES.items()}
 INITIAL = {
     "phi_deg": Field("initial foot angle phi [deg]"),
     "theta_deg": Field("initial joint angles (guesses for the solved ones) [deg]", "joints"),
@@ -261,7 +179,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         data,
         "",
         set(TOP) | sections,
-        {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "controller", "initial"},
+        {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "initial"},
     )
     top = _parse_fields(source, {k: v for k, v in data.items() if k in TOP}, "", TOP, 0)
     path = _robot_path(top["robot"], source)
@@ -288,19 +206,13 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     robot, opts = _apply_robot_options(source, robot, opts)
 
     support = _parse_typed(source, data["support"], "support", SUPPORTS, n)
-    controller = _parse_typed(source, data["controller"], "controller", CONTROLLERS, n)
-    if controller["type"] == "com-knee":
-        names = [j.name for j in robot.joints]
-        if controller["knee"] not in names:
-            raise cfg.fail(
-                source, "controller.knee", controller["knee"], f"a joint of robot {robot.name!r}: {', '.join(names)}"
-            )
-
     initial = _parse_fields(source, data["initial"], "initial", INITIAL, n, extra={"solve"})
     if initial["dtheta_deg_s"] is None:
         initial["dtheta_deg_s"] = [0.0] * n
     if "solve" in data["initial"]:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
+
+    controller = _parse_controller(source, data.get("controller", {}), robot, support, initial, top)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
     resolved = {
@@ -354,6 +266,28 @@ def _parse_typed(
     kind = cfg.choice(source, f"{prefix}.type", table.get("type", "<missing>"), list(kinds))
     body = {k: v for k, v in table.items() if k != "type"}
     return {"type": kind, **_parse_fields(source, body, prefix, kinds[kind], n)}
+
+
+def _parse_controller(
+    source: cfg.Source, table: Any, robot: Robot, support: dict[str, Any], initial: dict[str, Any], top: dict[str, Any]
+) -> dict[str, Any]:
+    """``[controller]``: its type (default :data:`DEFAULT_TYPE` when absent), its keys, then the computed defaults.
+
+    Computed defaults (automatic gains, targets from the support) are evaluated
+    at the initial angles as written (before ``[initial.solve]``).
+    """
+    if isinstance(table, dict) and "type" not in table:
+        table = {"type": DEFAULT_TYPE, **table}
+    controller = _parse_typed(source, table, "controller", CONTROLLERS, robot.n_joints)
+    model = PlanarModel(robot)
+    q0 = np.zeros(model.nv)
+    q0[PHI] = math.radians(initial["phi_deg"])
+    q0[NB:] = np.radians(initial["theta_deg"])
+    context = ControllerContext(robot, model, q0, support, top["control_period"])
+    try:
+        return CONTROLLER_TYPES[controller["type"]].resolve(controller, context)
+    except FieldProblem as exc:
+        raise cfg.fail(source, f"controller.{exc.key}", exc.value, exc.expected) from None
 
 
 def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:
@@ -443,6 +377,19 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
     return origin
 
 
+def _new_controller_type(data: dict[str, Any], overrides: list[str]) -> None:
+    """``--set controller.type=T`` naming another type than the file's starts a fresh ``[controller]`` table.
+
+    The file's gains belong to its own type; the new type gets its defaults
+    (automatic gains), and any ``--set controller.KEY`` applies on top.
+    """
+    for text in overrides:
+        key, value = parse_override(text)
+        table = data.get("controller")
+        if key == "controller.type" and isinstance(table, dict) and table.get("type", DEFAULT_TYPE) != value:
+            data["controller"] = {}
+
+
 def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) -> Scenario:
     """Load a built-in scenario by name or a scenario file by path, then apply ``--set`` overrides."""
     path = Path(name_or_path)
@@ -454,6 +401,7 @@ def load_scenario(name_or_path: str | Path, overrides: list[str] | None = None) 
             label, data = str(p), cfg.read_toml(p)
     else:
         raise UnknownNameError("scenario", str(name_or_path), builtin_scenarios())
+    _new_controller_type(data, list(overrides or []))
     origin = apply_overrides(data, list(overrides or []))
 
     def source(key: str) -> str:
@@ -487,37 +435,9 @@ def make_support(resolved: dict[str, Any]) -> Support:
     return JointedToe(phi_flat=math.radians(resolved["phi_flat_deg"]), heel_length=resolved["heel_length"])
 
 
-def make_controller(resolved: dict[str, Any], robot: Robot) -> Controller:
-    """The controller object of a resolved ``[controller]`` table."""
-    c = resolved
-    if c["type"] == "inertial-coupling":
-        gains = InertialCouplingGains(
-            kpx=c["kpx"],
-            kdx=c["kdx"],
-            kpphi=c["kpphi"],
-            kdphi=c["kdphi"],
-            kdtheta=tuple(c["kdtheta"]),
-            x_gd=c["x_gd"],
-            phi_d=math.radians(c["phi_d_deg"]),
-            damper=c["damper"],
-            rank_tol=c["rank_tol"],
-        )
-        return InertialCouplingController(gains)
-    knee = [j.name for j in robot.joints].index(c["knee"])
-    gains_b = ComKneeGains(
-        kpx=c["kpx"],
-        kdx=c["kdx"],
-        kpth2=c["kpth2"],
-        kdth2=c["kdth2"],
-        kdtheta13=tuple(c["kdtheta13"]),
-        x_gd=c["x_gd"],
-        th2_d=math.radians(c["th2_d_deg"]),
-        knee=knee,
-        sign=c["sign"],
-        rank_tol=c["rank_tol"],
-        x_gd_landed=c["x_gd_landed"],
-    )
-    return ComKneeController(gains_b, robot.n_joints)
+def make_controller(resolved: dict[str, Any], context: ControllerContext) -> Controller:
+    """The controller object of a resolved ``[controller]`` table (through the registry)."""
+    return CONTROLLER_TYPES[resolved["type"]].make(resolved, context)
 
 
 def build(scenario: Scenario) -> Setup:
@@ -541,7 +461,10 @@ def build(scenario: Scenario) -> Setup:
     return Setup(
         model=model,
         support=support,
-        controller=make_controller(scenario.resolved["controller"], scenario.robot),
+        controller=make_controller(
+            scenario.resolved["controller"],
+            ControllerContext(scenario.robot, model, q0, scenario.resolved["support"], scenario.control_period),
+        ),
         q0=q0,
         v0=v0,
         mode0=support.initial_mode(model),

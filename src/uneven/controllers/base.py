@@ -1,13 +1,17 @@
-"""What a controller sees and returns, and the math the controllers share."""
+"""What a controller sees and returns, what it is built from, and the math the controllers share."""
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from uneven.dynamics import NB, DynamicsTerms
+from uneven.dynamics import NB, DynamicsTerms, PlanarModel
 from uneven.errors import SingularCouplingError
+from uneven.fields import Field
+from uneven.robot import Robot
 from uneven.supports.base import Mode
 
 
@@ -90,3 +94,62 @@ def underactuated_torque(terms: DynamicsTerms, mode: Mode, thdd: np.ndarray) -> 
         rhs = -(H[np.ix_(passive, range(NB, H.shape[0]))] @ thdd + bias[passive])
         a_base[passive] = np.linalg.solve(H[np.ix_(passive, passive)], rhs)
     return terms.H_fl.T @ a_base + terms.H_l @ thdd + terms.c_l + terms.g_l
+
+
+class ControllerContext(NamedTuple):
+    """What a controller is built from, besides its own ``[controller]`` keys.
+
+    Attributes:
+        robot: the robot with the scenario's robot options (torque limits, ranges) applied.
+        model: its dynamics model.
+        q0: the initial configuration ``[x_f, phi, theta]`` [m, rad] (at parse time:
+            the angles as written, before ``[initial.solve]``).
+        support: the resolved ``[support]`` table (``type`` and its keys).
+        control_period: the control period [s].
+    """
+
+    robot: Robot
+    model: PlanarModel
+    q0: np.ndarray
+    support: dict[str, Any]
+    control_period: float
+
+
+@dataclass(frozen=True)
+class ControllerType:
+    """One member of the controller family, as the registry knows it.
+
+    Attributes:
+        name: the ``controller.type`` string.
+        summary: one line for ``uneven keys``.
+        keys: its scenario keys (units and defaults in each field's doc).
+        make: builds the controller from the resolved keys.
+        resolve: fills the keys whose default is computed (automatic gains,
+            targets from the support); the result is what ``run.json`` records.
+            It may raise :class:`~uneven.fields.FieldProblem`.
+    """
+
+    name: str
+    summary: str
+    keys: Mapping[str, Field]
+    make: Callable[[dict[str, Any], ControllerContext], Controller]
+    resolve: Callable[[dict[str, Any], ControllerContext], dict[str, Any]] = field(default=lambda c, ctx: c)
+
+
+def torque_map(terms: DynamicsTerms, mode: Mode) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(S, s)`` with ``tau = S thdd + s``: :func:`underactuated_torque` as an affine map.
+
+    With ``P`` the passive base coordinates and ``J`` the joints,
+    :math:`S = H_{JJ} - H_{JP} H_{PP}^{-1} H_{PJ}` (the Schur complement: symmetric
+    positive definite) [kg m^2] and :math:`s = b_J - H_{JP} H_{PP}^{-1} b_P` [N m],
+    ``b = c + g``.
+    """
+    passive = [i for i in range(NB) if i not in mode.locked]
+    H, bias = terms.H, terms.c + terms.g
+    S, s = terms.H_l.copy(), bias[NB:].copy()
+    if passive:
+        H_JP = H[NB:, passive]
+        X = np.linalg.solve(H[np.ix_(passive, passive)], np.column_stack([H_JP.T, bias[passive]]))
+        S -= H_JP @ X[:, :-1]
+        s -= H_JP @ X[:, -1]
+    return 0.5 * (S + S.T), s

@@ -16,13 +16,23 @@ row solved for ``phidd`` before the heel lands; fixed base after).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from uneven.controllers.base import ControlInput, ControlOutput, underactuated_torque
+from uneven.controllers import gains as auto
+from uneven.controllers.base import (
+    ControlInput,
+    ControllerContext,
+    ControllerType,
+    ControlOutput,
+    underactuated_torque,
+)
 from uneven.dynamics import NB, PHI
 from uneven.errors import SingularCouplingError
+from uneven.fields import N_JOINTS_MINUS_1, NONNEG, POSITIVE, Field, FieldProblem
 
 
 @dataclass(frozen=True)
@@ -98,3 +108,67 @@ class ComKneeController:
         thdd[self.others] = h_gl_pinv * target - self.K_dth13 @ thdot[self.others]
         tau = underactuated_torque(T, inp.mode, thdd)
         return ControlOutput(tau=tau, thdd_ref=thdd, base_ref=np.array([xdd_gref, np.nan]))
+
+
+AUTO = "(default: automatic gains, see natural_frequency)"
+KEYS = {
+    "kpx": Field(f"CoM stiffness [s^-2] {AUTO}", default=None, **NONNEG),
+    "kdx": Field(f"CoM damping [s^-1] {AUTO}", default=None, **NONNEG),
+    "kpth2": Field(f"knee stiffness [s^-2] {AUTO}", default=None, **NONNEG),
+    "kdth2": Field(f"knee damping [s^-1] {AUTO}", default=None, **NONNEG),
+    "kdtheta13": Field(
+        f"self-motion damper on the CoM joints (all but the knee) [s^-1] {AUTO}",
+        "joints",
+        default=None,
+        length=N_JOINTS_MINUS_1,
+        **NONNEG,
+    ),
+    "x_gd": Field("CoM target x_gd [m]", default=0.0),
+    "th2_d_deg": Field("knee target [deg]", default=0.0),
+    "x_gd_landed": Field(
+        "CoM target once the heel is down and the foot locked [m] (not in the paper; default: x_gd)", default=None
+    ),
+    "knee": Field("name of the knee joint", "text", default="knee"),
+    "sign": Field(
+        "eq. 18 as corrected in NOTES.md, or as printed",
+        "choice",
+        default="corrected",
+        options=("corrected", "paper"),
+    ),
+    "rank_tol": Field("h_gl is singular when |h_gl| < rank_tol * |h_fl1| [-]", default=1e-6, **POSITIVE),
+    **auto.rule_keys(),
+}
+RULES = {"kpx": "kp", "kdx": "kd", "kpth2": "kp", "kdth2": "kd"}
+
+
+def resolve(c: dict[str, Any], ctx: ControllerContext) -> dict[str, Any]:
+    """Check the knee names a joint; fill the automatic gains."""
+    names = [j.name for j in ctx.robot.joints]
+    if c["knee"] not in names:
+        raise FieldProblem("knee", c["knee"], f"a joint of robot {ctx.robot.name!r}: {', '.join(names)}")
+    out = auto.fill(c, ctx.model, ctx.q0, ctx.control_period, {**RULES, "kdtheta13": "kd_post"})
+    if c["kdtheta13"] is None:
+        out["kdtheta13"] = [out["kdtheta13"]] * (ctx.robot.n_joints - 1)
+    return out
+
+
+def make(c: dict[str, Any], ctx: ControllerContext) -> ComKneeController:
+    """Controller B from its resolved keys."""
+    knee = [j.name for j in ctx.robot.joints].index(c["knee"])
+    gains = ComKneeGains(
+        kpx=c["kpx"],
+        kdx=c["kdx"],
+        kpth2=c["kpth2"],
+        kdth2=c["kdth2"],
+        kdtheta13=tuple(c["kdtheta13"]),
+        x_gd=c["x_gd"],
+        th2_d=math.radians(c["th2_d_deg"]),
+        knee=knee,
+        sign=c["sign"],
+        rank_tol=c["rank_tol"],
+        x_gd_landed=c["x_gd_landed"],
+    )
+    return ComKneeController(gains, ctx.robot.n_joints)
+
+
+TYPE = ControllerType("com-knee", "the paper's controller B (eq. 17-19)", KEYS, make, resolve)

@@ -16,12 +16,16 @@ accelerations untouched.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from uneven.controllers.base import ControlInput, ControlOutput, checked_pinv
+from uneven.controllers import gains as auto
+from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput, checked_pinv
 from uneven.dynamics import NB, PHI
+from uneven.fields import NONNEG, POSITIVE, Field
 
 
 @dataclass(frozen=True)
@@ -83,3 +87,43 @@ class InertialCouplingController:
         thdd_ref = -H_fl_pinv @ (Ht_g @ nu_ref + T.c_f + T.g_f) - damping
         tau = T.H_fl[1] * nu_ref[1] + T.H_l @ thdd_ref + T.c_l + T.g_l
         return ControlOutput(tau=tau, thdd_ref=thdd_ref, base_ref=nu_ref)
+
+
+AUTO = "(default: automatic gains, see natural_frequency)"
+KEYS = {
+    "kpx": Field(f"CoM stiffness [s^-2] {AUTO}", default=None, **NONNEG),
+    "kdx": Field(f"CoM damping [s^-1] {AUTO}", default=None, **NONNEG),
+    "kpphi": Field(f"foot-angle stiffness [s^-2] {AUTO}", default=None, **NONNEG),
+    "kdphi": Field(f"foot-angle damping [s^-1] {AUTO}", default=None, **NONNEG),
+    "kdtheta": Field(f"self-motion damper K_dth, one per joint [s^-1] {AUTO}", "joints", default=None, **NONNEG),
+    "x_gd": Field("CoM target x_gd [m]", default=0.0),
+    "phi_d_deg": Field("foot-angle target phi_d [deg]", default=90.0),
+    "damper": Field("self-motion damper form", "choice", default="unprojected", options=("unprojected", "projected")),
+    "rank_tol": Field("H_fl is singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
+    **auto.rule_keys(),
+}
+RULES = {"kpx": "kp", "kdx": "kd", "kpphi": "kp", "kdphi": "kd", "kdtheta": "kd_post*n"}
+
+
+def resolve(c: dict[str, Any], ctx: ControllerContext) -> dict[str, Any]:
+    """Fill the automatic gains."""
+    return auto.fill(c, ctx.model, ctx.q0, ctx.control_period, RULES)
+
+
+def make(c: dict[str, Any], ctx: ControllerContext) -> InertialCouplingController:
+    """Controller A from its resolved keys."""
+    gains = InertialCouplingGains(
+        kpx=c["kpx"],
+        kdx=c["kdx"],
+        kpphi=c["kpphi"],
+        kdphi=c["kdphi"],
+        kdtheta=tuple(c["kdtheta"]),
+        x_gd=c["x_gd"],
+        phi_d=math.radians(c["phi_d_deg"]),
+        damper=c["damper"],
+        rank_tol=c["rank_tol"],
+    )
+    return InertialCouplingController(gains)
+
+
+TYPE = ControllerType("inertial-coupling", "the paper's controller A (eq. 12-16)", KEYS, make, resolve)

@@ -1,0 +1,31 @@
+"""The controller family: ``controller.type`` -> its module's :class:`~uneven.controllers.base.ControllerType`.
+
+A new controller is one module in this package that defines ``TYPE`` (its
+keys with units and defaults, a factory, optionally a ``resolve`` for computed
+defaults) and one line in :data:`MODULES`. ``uneven keys`` lists every type's
+keys; :func:`uneven.scenario.make_controller` builds from here.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+
+from uneven.controllers.base import ControllerType
+
+#: every controller's module in this package, in the order ``uneven keys`` lists them
+MODULES = (
+    "inertial_coupling",
+    "com_knee",
+)
+
+#: the type a scenario gets when its ``[controller]`` table is empty or absent
+DEFAULT_TYPE = "inertial-coupling"
+
+
+def _load() -> dict[str, ControllerType]:
+    types = [import_module(f"uneven.controllers.{name}").TYPE for name in MODULES]
+    return {t.name: t for t in types}
+
+
+#: controller.type -> its type
+CONTROLLER_TYPES: dict[str, ControllerType] = _load()
