@@ -95,3 +95,9 @@ class LimitViolationError(SimulationError):
     """A joint left its angle range."""
 
     reason = "joint_limit"
+
+
+class QPError(SimulationError):
+    """A controller's quadratic program has no solution (infeasible) or the solver failed."""
+
+    reason = "qp_failed"

@@ -20,7 +20,12 @@ ratio :math:`\zeta` (``damping_ratio``, default 1: critically damped). Then
     k_{px} = k_{p\phi} = \omega_n^2,\quad k_{dx} = k_{d\phi} = 2\zeta\omega_n,\quad
     k_{p,post} = \omega_p^2,\quad k_{d\theta} = 2\zeta\omega_p,\quad \omega_p = \omega_n / 2
 
-(:math:`\omega_p`: the slower posture / self-motion loop). For the built-in
+(:math:`\omega_p`: the slower posture / self-motion loop). A CoM loop that also
+feeds back the angular momentum about the contact, :math:`p_\phi` (the QP
+controllers), is third order, since :math:`\dot p_\phi = -M g x_g` on a passive
+contact: its poles are placed at :math:`(s + \omega_n)(s^2 + 2\zeta\omega_n s +
+\omega_n^2)`, i.e. :math:`k_{dx} = (1 + 2\zeta)\omega_n`, :math:`k_{px} = (1 +
+2\zeta)\omega_n^2`, :math:`k_{Lx} = \omega_n^3`. For the built-in
 robots (upright, massless foot where the scenario says so): ``tamegaya-table1``
 :math:`\lambda` = 6.2 rad/s, ``human-4link`` 3.3 rad/s (``uneven keys`` shows
 the rule; ``run.json`` records the gains it gave).
@@ -83,7 +88,9 @@ def fill(c: dict[str, Any], model: PlanarModel, q: np.ndarray, period: float, ru
         q: the configuration the rule is evaluated at [m, rad].
         period: control period [s].
         rules: key -> ``kp`` (``omega_n^2``), ``kd`` (``2 zeta omega_n``), ``kp_post`` (``omega_p^2``),
-            ``kd_post`` (``2 zeta omega_p``), each optionally suffixed ``*n`` for one value per joint.
+            ``kd_post`` (``2 zeta omega_p``); for a CoM loop with angular-momentum feedback (third order)
+            ``kp3`` (``(1 + 2 zeta) omega_n^2``), ``kd3`` (``(1 + 2 zeta) omega_n``), ``kL3``
+            (``omega_n^3``); each optionally suffixed ``*n`` for one value per joint.
     """
     out = dict(c)
     if all(out.get(key) is not None for key in rules):
@@ -92,7 +99,15 @@ def fill(c: dict[str, Any], model: PlanarModel, q: np.ndarray, period: float, ru
         out["natural_frequency"] = natural_frequency(model, q, period)
     wn, zeta = out["natural_frequency"], out["damping_ratio"]
     wp = POSTURE_FACTOR * wn
-    values = {"kp": wn**2, "kd": 2.0 * zeta * wn, "kp_post": wp**2, "kd_post": 2.0 * zeta * wp}
+    values = {
+        "kp": wn**2,
+        "kd": 2.0 * zeta * wn,
+        "kp3": (1.0 + 2.0 * zeta) * wn**2,
+        "kd3": (1.0 + 2.0 * zeta) * wn,
+        "kL3": wn**3,
+        "kp_post": wp**2,
+        "kd_post": 2.0 * zeta * wp,
+    }
     for key, rule in rules.items():
         if out.get(key) is None:
             base, _, per_joint = rule.partition("*")

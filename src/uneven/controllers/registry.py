@@ -16,10 +16,11 @@ from uneven.controllers.base import ControllerType
 MODULES = (
     "inertial_coupling",
     "com_knee",
+    "inertial_coupling_qp",
 )
 
 #: the type a scenario gets when its ``[controller]`` table is empty or absent
-DEFAULT_TYPE = "inertial-coupling"
+DEFAULT_TYPE = "inertial-coupling-qp"
 
 
 def _load() -> dict[str, ControllerType]:
