@@ -153,3 +153,41 @@ def torque_map(terms: DynamicsTerms, mode: Mode) -> tuple[np.ndarray, np.ndarray
         S -= H_JP @ X[:, :-1]
         s -= H_JP @ X[:, -1]
     return 0.5 * (S + S.T), s
+
+
+class MidPeriodPredictor:
+    r"""The state half a control period ahead: where a zero-order-held torque acts on average.
+
+    A torque held over ``[t, t + dt)`` gives the mean acceleration of the
+    period, not the one at its start; on a robot with a light foot on a
+    passive contact the two differ enough to destabilise a slow balance loop
+    (the foot is a fast mode). So the QP controllers compute at
+
+    .. math::
+
+        q_m = q + \tfrac{dt}{2} v + \tfrac{dt^2}{8} a_0,\qquad v_m = v + \tfrac{dt}{2} a_0,
+
+    with :math:`a_0` the forward dynamics (Pinocchio's ABA) at the sample under
+    the previous period's torque, locked coordinates held.
+
+    Args:
+        robot: the robot (the predictor keeps its own model).
+        period: the control period ``dt`` [s].
+    """
+
+    def __init__(self, robot: Robot, period: float) -> None:
+        self.model = PlanarModel(robot)
+        self.half = 0.5 * period
+
+    def predict(self, inp: ControlInput, tau_prev: np.ndarray | None) -> ControlInput:
+        """``inp`` moved to ``t + dt/2`` (terms and CoM recomputed there)."""
+        m, h = self.model, self.half
+        tau = np.zeros(m.n_joints) if tau_prev is None else tau_prev
+        a = m.forward_dynamics(inp.q, inp.v, np.concatenate([np.zeros(NB), tau]), inp.mode.locked)
+        locked = list(inp.mode.locked)
+        a[locked] = 0.0
+        q = inp.q + h * inp.v + 0.5 * h * h * a
+        v = inp.v + h * a
+        q[locked], v[locked] = inp.q[locked], inp.v[locked]
+        com, vcom = m.com(q, v)
+        return ControlInput(inp.t + h, q, v, inp.mode, m.terms(q, v), float(com[0]), float(vcom[0]))

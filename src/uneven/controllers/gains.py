@@ -27,7 +27,7 @@ contact: its poles are placed at :math:`(s + \omega_n)(s^2 + 2\zeta\omega_n s +
 \omega_n^2)`, i.e. :math:`k_{dx} = (1 + 2\zeta)\omega_n`, :math:`k_{px} = (1 +
 2\zeta)\omega_n^2`, :math:`k_{Lx} = \omega_n^3`. For the built-in
 robots (upright, massless foot where the scenario says so): ``tamegaya-table1``
-:math:`\lambda` = 6.2 rad/s, ``human-4link`` 3.3 rad/s (``uneven keys`` shows
+:math:`\lambda` = 5.8 rad/s, ``human-4link`` 2.9 rad/s (``uneven keys`` shows
 the rule; ``run.json`` records the gains it gave).
 """
 

@@ -40,7 +40,11 @@ limits it is the answer, in closed form:
 the projected damper (and, with :math:`k_{p,post} = 0`, exactly it). The
 damper acts only in the null space of the balance tasks, at a rate
 :math:`k_{d\theta}` the automatic gains keep at or below :math:`0.1/\Delta t`,
-so it is stable at the control period whatever the robot.
+so it is stable at the control period whatever the robot. The controller
+computes at the state predicted half a period ahead
+(:class:`~uneven.controllers.base.MidPeriodPredictor`, ``prediction``), where
+the held torque acts on average: without it the 70-kg ``human-4link`` on a
+rotating surface oscillates with growing amplitude at the 2-ms period.
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ from uneven.controllers.base import (
     ControllerContext,
     ControllerType,
     ControlOutput,
+    MidPeriodPredictor,
     checked_pinv,
     torque_map,
 )
@@ -83,6 +88,7 @@ class InertialCouplingQPGains:
         theta_d: posture target [rad] (n).
         torque_limit: symmetric torque limits [N m] (n; ``inf``: none).
         rank_tol: the task rows count as singular when ``sigma_min < rank_tol * sigma_max`` [-].
+        prediction: ``mid-period`` (compute at the predicted mid-period state) or ``none``.
         always_qp: solve the QPs even when the closed form is within the limits (for tests).
     """
 
@@ -98,6 +104,7 @@ class InertialCouplingQPGains:
     theta_d: tuple[float, ...]
     torque_limit: tuple[float, ...]
     rank_tol: float = 1e-6
+    prediction: str = "mid-period"
     always_qp: bool = False
 
 
@@ -106,9 +113,10 @@ class InertialCouplingQPController:
 
     name = "inertial-coupling-qp"
 
-    def __init__(self, gains: InertialCouplingQPGains) -> None:
+    def __init__(self, gains: InertialCouplingQPGains, predictor: MidPeriodPredictor | None = None) -> None:
         self.gains = gains
         self.lim = np.array(gains.torque_limit, dtype=float)
+        self.predictor = predictor
         self._warm: np.ndarray | None = None
 
     def tasks(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -136,6 +144,12 @@ class InertialCouplingQPController:
         return T.H_fl[rows], r[rows], p, nu_ref
 
     def compute(self, inp: ControlInput) -> ControlOutput:
+        """Torques for the sample (at the predicted mid-period state, if set)."""
+        if self.predictor is not None:
+            inp = self.predictor.predict(inp, self._warm)
+        return self.solve(inp)
+
+    def solve(self, inp: ControlInput) -> ControlOutput:
         """Closed form if within the limits, else the ranked QPs."""
         A, r, p, nu_ref = self.tasks(inp)
         A_pinv = checked_pinv(A, self.gains.rank_tol, inp.t, "H_fl (balance task rows)")
@@ -206,6 +220,13 @@ KEYS = {
         default=None,
     ),
     "rank_tol": Field("task rows are singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
+    "prediction": Field(
+        "compute at the state predicted half a control period ahead (where the held torque acts on average), "
+        "or at the sample",
+        "choice",
+        default="mid-period",
+        options=("mid-period", "none"),
+    ),
     **auto.rule_keys(),
 }
 RULES = {
@@ -242,8 +263,10 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> InertialCouplingQPControl
         theta_d=tuple(float(x) for x in ctx.q0[NB:]),
         torque_limit=tuple(qp.limits_array(tuple(j.torque_limit for j in ctx.robot.joints))),
         rank_tol=c["rank_tol"],
+        prediction=c["prediction"],
     )
-    return InertialCouplingQPController(gains)
+    predictor = MidPeriodPredictor(ctx.robot, ctx.control_period) if c["prediction"] == "mid-period" else None
+    return InertialCouplingQPController(gains, predictor)
 
 
 TYPE = ControllerType(

@@ -17,6 +17,8 @@ MODULES = (
     "inertial_coupling",
     "com_knee",
     "inertial_coupling_qp",
+    "joint_pd",
+    "wbc_qp",
 )
 
 #: the type a scenario gets when its ``[controller]`` table is empty or absent
