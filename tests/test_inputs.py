@@ -107,7 +107,9 @@ def test_robot_file_that_is_not_toml(tmp_path):
     path.write_text("[[links]\nname = 'x'\n")
     with pytest.raises(Exception) as info:
         load_robot(path)
-    assert str(info.value).startswith(f"{path}: key '<file>': value '<unparsable>' is invalid: valid TOML (")
+    assert (
+        str(info.value) == f"{path}: line 1, column 8: not valid TOML: Expected ']]' at the end of an array declaration"
+    )
 
 
 # --- scenario files ----------------------------------------------------------------
@@ -133,13 +135,13 @@ SCENARIO_CASES = [
         'robot = "tamegaya-table1"',
         'robot = "no-such-robot"',
         "key 'robot': value 'no-such-robot' is invalid: "
-        "a built-in robot (tamegaya-table1, tamegaya-table2) or a robot file",
+        "a built-in robot (human-4link, tamegaya-table1, tamegaya-table2) or a robot file",
     ),
     (
         'robot = "tamegaya-table1"',
         'robot = "missing.toml"',
         "key 'robot': value 'missing.toml' is invalid: "
-        "a built-in robot (tamegaya-table1, tamegaya-table2) or a readable robot file (looked for {dir}/missing.toml)",
+        "a built-in robot (human-4link, tamegaya-table1, tamegaya-table2) or a readable robot file (looked for {dir}/missing.toml)",
     ),
 ]
 
@@ -192,7 +194,7 @@ def test_unknown_scenario_name(earlier_output, capsys):
     assert code == 2
     assert err == (
         "uneven: error: unknown scenario 'no-such-scenario': not a built-in scenario and no such file; "
-        "built-in scenarios are: jointed-toe, rotating-surface"
+        "built-in scenarios are: human-rotating-surface, jointed-toe, rotating-surface"
     )
 
 

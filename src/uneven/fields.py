@@ -25,13 +25,14 @@ class Field:
     default: Any = REQUIRED
     low: float | None = None
     low_open: bool = False
+    high: float | None = None
     allow_inf: bool = False
     options: tuple[str, ...] = ()
     length: str = N_JOINTS
 
     def parse(self, source: cfg.Source, key: str, value: Any, n: int) -> Any:
         """Validate ``value``; return it in its resolved (JSON-able) form."""
-        bounds = {"low": self.low, "low_open": self.low_open, "allow_inf": self.allow_inf}
+        bounds = {"low": self.low, "low_open": self.low_open, "high": self.high, "allow_inf": self.allow_inf}
         if self.kind == "number":
             return cfg.number(source, key, value, **bounds)
         if self.kind == "integer":
