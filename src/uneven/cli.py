@@ -240,6 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     mujoco_cli.register(sub)
     sweep_cli.register(sub)
+    sweep_cli.register_compare(sub)
     return parser
 
 

@@ -93,3 +93,77 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     )
     print(f"wrote {result.out}/: {files}")
     return 0
+
+
+COMPARE_EPILOG = """\
+Runs `uneven sweep SCENARIO --param ... --set ... --set controller.type=T` for
+every T of --controllers into DIR/runs/T/ (same backends, resume, Parquet), then
+writes DIR/results.parquet (every run, column `controller` first), DIR/basin.csv
+(per controller and value of the first --param: the largest and smallest value
+of the last one that recovered, and the recovered fraction), DIR/compare.json
+and DIR/compare.png (each controller's recovered boundary on one map). A type
+other than the scenario's starts from a fresh [controller] table (automatic
+gains); the scenario's own type keeps its table. Exit codes as `uneven sweep`.
+"""
+
+
+def register_compare(subparsers: Any) -> None:
+    """Add the ``compare`` subcommand."""
+    p = subparsers.add_parser(
+        "compare",
+        help="the same sweep for several controllers: one table, basin sizes, compare.png",
+        description="Run the same sweep of SCENARIO for each controller type and compare their recovered regions.",
+        epilog=COMPARE_EPILOG + "\n" + EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("scenario", help="built-in scenario name (see `uneven list`) or path to a scenario TOML file")
+    p.add_argument(
+        "--controllers", required=True, metavar="A,B,...", help="controller types to compare (see `uneven keys`)"
+    )
+    p.add_argument(
+        "--param", action="append", required=True, metavar="KEY=START:STOP:COUNT", help="swept key (one or two)"
+    )
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="fixed override for every run")
+    p.add_argument("--out", required=True, metavar="DIR", help="comparison directory (new or empty, or with --resume)")
+    p.add_argument("--metric", metavar="NAME", help="results column drawn in each runs/T/map.png")
+    p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
+    p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead")
+    p.add_argument("--resume", action="store_true", help="complete the comparison in DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_compare)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Run a comparison and print its basin table."""
+    from uneven.sweep.compare import parse_controllers, run_compare
+    from uneven.sweep.runner import SweepInterrupted
+
+    controllers = parse_controllers(args.controllers)
+    try:
+        result = run_compare(
+            args.scenario,
+            controllers,
+            args.param,
+            args.set,
+            args.out,
+            workers=args.workers,
+            ray=args.ray,
+            resume=args.resume,
+            metric=args.metric,
+            progress=not args.quiet,
+        )
+    except SweepInterrupted as exc:
+        print(f"uneven: compare {exc}; complete it with the same command and --resume", file=sys.stderr)
+        return 130
+    keys = list(result.basin[0])
+    print("  ".join(keys))
+    for row in result.basin:
+        print(
+            "  ".join(
+                "none" if row[k] is None else (f"{row[k]:.4g}" if isinstance(row[k], float) else str(row[k]))
+                for k in keys
+            )
+        )
+    print("recovered fraction of the grid: " + ", ".join(f"{c} {f:.3f}" for c, f in result.fractions.items()))
+    print(f"wrote {result.out}/: results.parquet, basin.csv, compare.json, compare.png, runs/<controller>/")
+    return 0

@@ -1,0 +1,176 @@
+"""``uneven compare``: the same sweep for several controllers, one table, basin sizes, ``compare.png``.
+
+Layout of ``DIR``::
+
+    runs/<controller>/   one sweep per controller (sweep.json, results.parquet, map.png), resumable
+    results.parquet      every run of every controller; column ``controller`` first (units in the metadata)
+    basin.csv            per controller and value of the first parameter: the largest and smallest value
+                         of the second that recovered, and the recovered fraction (one parameter: one
+                         row per controller)
+    compare.json         the command, the controllers, the basin table and each controller's recovered
+                         fraction of the whole grid
+    compare.png          every controller's recovered boundary on one map
+
+Each controller's sweep is ``uneven sweep SCENARIO ... --set controller.type=T``:
+a type other than the scenario's starts from a fresh ``[controller]`` table
+(automatic gains); the scenario's own type keeps its table (e.g. the paper's gains).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import shlex
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from uneven.errors import InputError
+from uneven.outputs import write_json
+from uneven.sweep.runner import SweepResult, run_sweep
+from uneven.sweep.spec import SweepSpec
+
+
+class CompareResult(NamedTuple):
+    """A finished comparison.
+
+    Attributes:
+        out: the comparison directory.
+        table: every row, column ``controller`` first.
+        basin: the rows of ``basin.csv``.
+        fractions: controller -> recovered fraction of its grid [-].
+        sweeps: controller -> its sweep's result.
+    """
+
+    out: Path
+    table: pa.Table
+    basin: list[dict[str, Any]]
+    fractions: dict[str, float]
+    sweeps: dict[str, SweepResult]
+
+
+def parse_controllers(text: str) -> list[str]:
+    """``A,B,...`` -> distinct registered controller types, in the order given."""
+    from uneven.controllers.registry import CONTROLLER_TYPES
+
+    names = [p.strip() for p in text.split(",") if p.strip()]
+    known = list(CONTROLLER_TYPES)
+    if not names or any(n not in known for n in names) or len(set(names)) != len(names):
+        raise InputError("--controllers", "A,B,...", text, f"distinct controller types out of: {', '.join(known)}")
+    return names
+
+
+def basin(table: pa.Table, controller: str, columns: list[str]) -> list[dict[str, Any]]:
+    """The basin rows of one controller's sweep table (see the module docstring)."""
+    status = np.array(table.column("status").to_pylist())
+    rec = status == "recovered"
+    if len(columns) == 1:
+        x = np.array(table.column(columns[0]).to_pylist(), dtype=float)
+        return [_extent({"controller": controller}, columns[0], x, rec)]
+    x = np.array(table.column(columns[0]).to_pylist(), dtype=float)
+    y = np.array(table.column(columns[1]).to_pylist(), dtype=float)
+    return [
+        _extent({"controller": controller, columns[0]: float(xv)}, columns[1], y[x == xv], rec[x == xv])
+        for xv in np.unique(x)
+    ]
+
+
+def _extent(row: dict[str, Any], name: str, values: np.ndarray, rec: np.ndarray) -> dict[str, Any]:
+    return {
+        **row,
+        f"largest_recovered {name}": float(values[rec].max()) if rec.any() else None,
+        f"smallest_recovered {name}": float(values[rec].min()) if rec.any() else None,
+        "recovered_fraction": float(rec.mean()) if rec.size else 0.0,
+        "runs": int(rec.size),
+    }
+
+
+def run_compare(
+    scenario: str,
+    controllers: list[str],
+    params: list[str],
+    overrides: list[str] | None,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    ray: str | None = None,
+    resume: bool = False,
+    metric: str | None = None,
+    progress: bool = True,
+) -> CompareResult:
+    """Run the sweep for every controller into ``out/runs/<controller>`` and combine them.
+
+    Raises:
+        InputError: bad controllers, parameters or directory, before any run.
+    """
+    out = Path(out)
+    specs = {
+        c: SweepSpec.from_options(scenario, params, [*(overrides or []), f"controller.type={c}"]) for c in controllers
+    }
+    first = next(iter(specs.values()))
+    if first.kind != "grid" or len(first.params) > 2:
+        raise InputError("--param", "KEY=START:STOP:COUNT", params, "one or two grid parameters")
+    if not resume and out.exists() and (not out.is_dir() or any(out.iterdir())):
+        hint = " (it holds a comparison: add --resume to complete it)" if (out / "compare.json").exists() else ""
+        raise InputError("--out", "DIR", str(out), f"a new or empty directory{hint}")
+    sweeps = {}
+    for c, spec in specs.items():
+        sub = out / "runs" / c
+        again = resume and (sub / "sweep.json").exists()
+        sweeps[c] = run_sweep(spec, sub, workers=workers, ray=ray, resume=again, metric=metric, progress=progress)
+    tables = []
+    for c, result in sweeps.items():
+        t = result.table
+        tables.append(t.add_column(0, pa.field("controller", pa.string()), pa.array([c] * t.num_rows, pa.string())))
+    table = pa.concat_tables(tables, promote_options="default")
+    _write_parquet(out / "results.parquet", table)
+    rows = [r for c, result in sweeps.items() for r in basin(result.table, c, first.columns)]
+    fractions = {
+        c: float(np.mean(np.array(r.table.column("status").to_pylist()) == "recovered")) for c, r in sweeps.items()
+    }
+    _write_csv(out / "basin.csv", rows)
+    argv = ["uneven", "compare", scenario, "--controllers", ",".join(controllers)]
+    for p in params:
+        argv += ["--param", p]
+    for o in overrides or []:
+        argv += ["--set", o]
+    write_json(
+        out / "compare.json",
+        {
+            "command": shlex.join([*argv, "--out", str(out)]),
+            "scenario": scenario,
+            "controllers": controllers,
+            "params": first.columns,
+            "set": list(overrides or []),
+            "recovered_fraction": fractions,
+            "basin": rows,
+            "files": {
+                "runs/<controller>/": "that controller's sweep (uneven sweep ... --set controller.type=<controller>)",
+                "results.parquet": "every run, column controller first; units in the schema metadata",
+                "basin.csv": "largest / smallest recovered value of the last parameter per value of the first",
+                "compare.png": "every controller's recovered boundary on one map",
+            },
+        },
+    )
+    from uneven.sweep.compare_plot import draw_compare
+
+    draw_compare(rows, first.columns, fractions, f"{first.scenario.rsplit('/', 1)[-1]}", out / "compare.png")
+    return CompareResult(out, table, rows, fractions, sweeps)
+
+
+def _write_parquet(path: Path, table: pa.Table) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows([{k: ("" if v is None else v) for k, v in r.items()} for r in rows])
+    os.replace(tmp, path)

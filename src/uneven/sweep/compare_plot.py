@@ -1,0 +1,58 @@
+"""``compare.png``: every controller's recovered boundary over the swept parameters, on one map.
+
+Two parameters: per controller, the largest (solid) and smallest (dashed)
+value of the second parameter that recovered, against the first; the band
+between them is the controller's recovered region (shaded). One parameter:
+per controller a bar from the smallest to the largest recovered value.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def draw_compare(
+    rows: list[dict[str, Any]], columns: list[str], fractions: dict[str, float], title: str, path: Path
+) -> None:
+    """Draw the basin rows of :func:`uneven.sweep.compare.basin` into ``path`` (temporary name, then renamed)."""
+    fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    colors = plt.get_cmap("tab10")
+    last = columns[-1]
+    for i, c in enumerate(controllers):
+        mine = [r for r in rows if r["controller"] == c]
+        label = f"{c} ({100 * fractions[c]:.0f}% of the grid recovered)"
+        top = np.array(
+            [np.nan if r[f"largest_recovered {last}"] is None else r[f"largest_recovered {last}"] for r in mine]
+        )
+        low = np.array(
+            [np.nan if r[f"smallest_recovered {last}"] is None else r[f"smallest_recovered {last}"] for r in mine]
+        )
+        if len(columns) == 2:
+            x = np.array([r[columns[0]] for r in mine])
+            ax.plot(x, top, "o-", color=colors(i), lw=2, label=label)
+            ax.plot(x, low, "o--", color=colors(i), lw=1, alpha=0.7)
+            ax.fill_between(x, low, top, color=colors(i), alpha=0.12)
+        else:
+            ax.plot([i, i], [low[0], top[0]], "-", color=colors(i), lw=8, solid_capstyle="butt", label=label)
+    if len(columns) == 2:
+        ax.set_xlabel(columns[0])
+        ax.set_ylabel(f"{last}: recovered between the dashed and the solid line")
+    else:
+        ax.set_xticks(range(len(controllers)), controllers, rotation=15)
+        ax.set_ylabel(f"{last}: recovered range")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title(f"{title}: recovered region of each controller", fontsize=10)
+    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    os.replace(tmp, path)
