@@ -141,7 +141,8 @@ SCENARIO_CASES = [
         'robot = "tamegaya-table1"',
         'robot = "missing.toml"',
         "key 'robot': value 'missing.toml' is invalid: "
-        "a built-in robot (human-4link, tamegaya-table1, tamegaya-table2) or a readable robot file (looked for {dir}/missing.toml)",
+        "a built-in robot (human-4link, tamegaya-table1, tamegaya-table2) or a readable robot file "
+        "(looked for {dir}/missing.toml)",
     ),
 ]
 

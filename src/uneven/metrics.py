@@ -104,7 +104,7 @@ def targets(controller: dict[str, Any], joint_names: list[str]) -> dict[str, Any
         ``x_gd`` [m], ``x_gd_landed`` [m] or None, ``phi_d`` [rad] or None,
         ``knee`` as (joint index, target [rad]) or None.
     """
-    phi_d = math.radians(controller["phi_d_deg"]) if "phi_d_deg" in controller else None
+    phi_d = math.radians(controller["phi_d_deg"]) if controller.get("phi_d_deg") is not None else None
     knee = None
     if "knee" in controller:
         knee = (joint_names.index(controller["knee"]), math.radians(controller["th2_d_deg"]))

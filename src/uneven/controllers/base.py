@@ -180,7 +180,7 @@ class MidPeriodPredictor:
         self.half = 0.5 * period
 
     def predict(self, inp: ControlInput, tau_prev: np.ndarray | None) -> ControlInput:
-        """``inp`` moved to ``t + dt/2`` (terms and CoM recomputed there)."""
+        """``inp`` with the state at ``t + dt/2`` (terms and CoM recomputed there); ``t`` stays the sample time."""
         m, h = self.model, self.half
         tau = np.zeros(m.n_joints) if tau_prev is None else tau_prev
         a = m.forward_dynamics(inp.q, inp.v, np.concatenate([np.zeros(NB), tau]), inp.mode.locked)
@@ -190,4 +190,4 @@ class MidPeriodPredictor:
         v = inp.v + h * a
         q[locked], v[locked] = inp.q[locked], inp.v[locked]
         com, vcom = m.com(q, v)
-        return ControlInput(inp.t + h, q, v, inp.mode, m.terms(q, v), float(com[0]), float(vcom[0]))
+        return ControlInput(inp.t, q, v, inp.mode, m.terms(q, v), float(com[0]), float(vcom[0]))

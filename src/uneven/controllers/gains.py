@@ -115,13 +115,15 @@ def fill(c: dict[str, Any], model: PlanarModel, q: np.ndarray, period: float, ru
     return out
 
 
-def foot_target_deg(support: dict[str, Any]) -> float:
-    """The foot angle a balance controller brings the foot to by default [deg].
+def foot_target_deg(support: dict[str, Any]) -> float | None:
+    """The foot angle a balance controller brings the foot to by default [deg], or ``None``: no foot task.
 
-    Upright (90) on a rotating surface; on a jointed toe the heel-down angle
-    ``phi_flat_deg``, so the foot task lands the heel instead of holding the toe.
+    Upright (90) on a rotating surface; none on a jointed toe, where the foot
+    is left to drop onto its heel (as the paper's controller B does): a target
+    at the heel-down angle is approached but never reached, so the heel would
+    never land.
     """
-    return float(support.get("phi_flat_deg", 90.0))
+    return None if support.get("type") == "jointed-toe" else 90.0
 
 
 def rule_keys() -> dict[str, Field]:

@@ -84,7 +84,7 @@ class InertialCouplingQPGains:
         kdtheta: self-motion damper, one per joint [s^-1].
         kp_posture: self-motion pull to ``theta_d``, one per joint [s^-2].
         x_gd: CoM target [m].
-        phi_d: foot-angle target [rad].
+        phi_d: foot-angle target [rad], or ``None``: no foot task.
         theta_d: posture target [rad] (n).
         torque_limit: symmetric torque limits [N m] (n; ``inf``: none).
         rank_tol: the task rows count as singular when ``sigma_min < rank_tol * sigma_max`` [-].
@@ -100,7 +100,7 @@ class InertialCouplingQPGains:
     kdtheta: tuple[float, ...]
     kp_posture: tuple[float, ...]
     x_gd: float
-    phi_d: float
+    phi_d: float | None
     theta_d: tuple[float, ...]
     torque_limit: tuple[float, ...]
     rank_tol: float = 1e-6
@@ -122,10 +122,11 @@ class InertialCouplingQPController:
     def tasks(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Rows ``A`` and targets ``r`` of levels 1-2, level 3's ``p`` [rad/s^2], and ``nu_gref``."""
         g, T = self.gains, inp.terms
+        foot_task = PHI not in inp.mode.locked and g.phi_d is not None
         nu_ref = np.array(
             [
                 g.kpx * (g.x_gd - inp.com_x) - g.kdx * inp.com_xdot,
-                g.kpphi * (g.phi_d - inp.q[PHI]) - g.kdphi * inp.v[PHI],
+                g.kpphi * (g.phi_d - inp.q[PHI]) - g.kdphi * inp.v[PHI] if foot_task else np.nan,
             ]
         )
         if PHI not in inp.mode.locked and g.kLx:
@@ -136,11 +137,9 @@ class InertialCouplingQPController:
                 -T.H_f[1, 1] * nu_ref[1] - T.c_f[1] - T.g_f[1],
             ]
         )
-        rows = [0, 1] if PHI not in inp.mode.locked else [0]
+        rows = [0, 1] if foot_task else [0]
         theta, thdot = inp.q[NB:], inp.v[NB:]
         p = np.asarray(g.kp_posture) * (np.asarray(g.theta_d) - theta) - np.asarray(g.kdtheta) * thdot
-        if PHI in inp.mode.locked:
-            nu_ref[1] = np.nan
         return T.H_fl[rows], r[rows], p, nu_ref
 
     def compute(self, inp: ControlInput) -> ControlOutput:
@@ -216,7 +215,7 @@ KEYS = {
     ),
     "x_gd": Field("CoM target x_gd [m]", default=0.0),
     "phi_d_deg": Field(
-        "foot-angle target phi_d [deg] (default: 90 on a rotating surface, phi_flat_deg on a jointed toe)",
+        "foot-angle target phi_d [deg] (default: 90 on a rotating surface, none (no foot task) on a jointed toe)",
         default=None,
     ),
     "rank_tol": Field("task rows are singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
@@ -259,7 +258,7 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> InertialCouplingQPControl
         kdtheta=tuple(c["kdtheta"]),
         kp_posture=tuple(c["kp_posture"]),
         x_gd=c["x_gd"],
-        phi_d=math.radians(c["phi_d_deg"]),
+        phi_d=None if c["phi_d_deg"] is None else math.radians(c["phi_d_deg"]),
         theta_d=tuple(float(x) for x in ctx.q0[NB:]),
         torque_limit=tuple(qp.limits_array(tuple(j.torque_limit for j in ctx.robot.joints))),
         rank_tol=c["rank_tol"],

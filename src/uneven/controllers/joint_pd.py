@@ -73,7 +73,7 @@ KEYS = {
     "x_gd": Field("CoM target the run is judged by [m] (the law does not use it)", default=0.0),
     "phi_d_deg": Field(
         "foot-angle target the run is judged by [deg] (the law does not use it; "
-        "default: 90 on a rotating surface, phi_flat_deg on a jointed toe)",
+        "default: 90 on a rotating surface, none (no foot task) on a jointed toe)",
         default=None,
     ),
     **auto.rule_keys(),

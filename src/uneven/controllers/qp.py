@@ -14,7 +14,7 @@ from qpsolvers import Problem, solve_problem
 from uneven.errors import QPError
 
 #: ProxQP's absolute stopping tolerance [units of the problem's residuals]
-EPS_ABS = 1e-10
+EPS_ABS = 1e-12
 #: ProxQP's outer-iteration limit [-]
 MAX_ITER = 10_000
 

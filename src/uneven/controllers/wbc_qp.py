@@ -55,7 +55,7 @@ class WbcQPGains:
         kp_posture: posture stiffness, one per joint [s^-2].
         w_com, w_foot, w_posture, w_torque: task weights [-].
         x_gd: CoM target [m].
-        phi_d: foot-angle target [rad].
+        phi_d: foot-angle target [rad], or ``None``: no foot task.
         theta_d: posture target [rad] (n).
         torque_limit: symmetric torque limits [N m] (n; ``inf``: none).
         lower, upper: joint ranges [rad] (n; ``-inf`` / ``inf``: none).
@@ -76,7 +76,7 @@ class WbcQPGains:
     w_posture: float
     w_torque: float
     x_gd: float
-    phi_d: float
+    phi_d: float | None
     theta_d: tuple[float, ...]
     torque_limit: tuple[float, ...]
     lower: tuple[float, ...]
@@ -107,7 +107,8 @@ class WbcQPController:
         xdd_ref = g.kpx * (g.x_gd - inp.com_x) - g.kdx * inp.com_xdot
         if foot_free and g.kLx:
             xdd_ref += g.kLx * (T.H[PHI] @ inp.v) / (M * GRAVITY)
-        phidd_ref = g.kpphi * (g.phi_d - inp.q[PHI]) - g.kdphi * inp.v[PHI]
+        foot_task = foot_free and g.phi_d is not None
+        phidd_ref = g.kpphi * (g.phi_d - inp.q[PHI]) - g.kdphi * inp.v[PHI] if foot_task else np.nan
         theta, thdot = inp.q[NB:], inp.v[NB:]
         p = np.asarray(g.kp_posture) * (np.asarray(g.theta_d) - theta) - np.asarray(g.kdtheta) * thdot
         # least-squares rows: sqrt(w) (R x - t)
@@ -115,7 +116,7 @@ class WbcQPController:
         com = np.concatenate([T.H[0] / M, np.zeros(n)])
         rows.append(math.sqrt(g.w_com) / g.com_distance * com)
         targets.append(math.sqrt(g.w_com) / g.com_distance * (xdd_ref - T.c[0] / M))
-        if foot_free:
+        if foot_task:
             rows.append(math.sqrt(g.w_foot) * np.eye(nv + n)[PHI])
             targets.append(math.sqrt(g.w_foot) * phidd_ref)
         R = np.vstack([np.array(rows), math.sqrt(g.w_posture) * np.eye(nv + n)[NB:nv]])
@@ -140,7 +141,7 @@ class WbcQPController:
         lim = np.array(g.torque_limit)
         lb = np.concatenate([np.full(NB, -np.inf), lo, -lim])
         ub = np.concatenate([np.full(NB, np.inf), hi, lim])
-        base_ref = np.array([xdd_ref, phidd_ref if foot_free else np.nan])
+        base_ref = np.array([xdd_ref, phidd_ref])
         return {"P": R.T @ R, "q": -R.T @ t, "A": A, "b": b, "lb": lb, "ub": ub, "base_ref": base_ref}
 
     def closed_form(self, inp: ControlInput) -> np.ndarray:
@@ -206,7 +207,7 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> WbcQPController:
         w_posture=c["w_posture"],
         w_torque=c["w_torque"],
         x_gd=c["x_gd"],
-        phi_d=math.radians(c["phi_d_deg"]),
+        phi_d=None if c["phi_d_deg"] is None else math.radians(c["phi_d_deg"]),
         theta_d=tuple(float(x) for x in ctx.q0[NB:]),
         torque_limit=tuple(qp.limits_array(tuple(j.torque_limit for j in joints))),
         lower=tuple(-math.inf if j.lower is None else j.lower for j in joints),
