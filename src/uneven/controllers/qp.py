@@ -2,7 +2,7 @@
 
 Problems are ``min 1/2 x^T P x + q^T x`` subject to ``A x = b``, ``G x <= h``
 and ``lb <= x <= ub`` (qpsolvers' convention). Tolerances are tight
-(:data:`EPS_ABS`) because the problems are tiny (a few variables) and the
+(:data:`EPS_ABS`, relaxed once if ProxQP cannot reach them) because the problems are tiny (a few variables) and the
 answers are torques held for a whole control period.
 """
 
@@ -13,8 +13,9 @@ from qpsolvers import Problem, solve_problem
 
 from uneven.errors import QPError
 
-#: ProxQP's absolute stopping tolerance [units of the problem's residuals]
-EPS_ABS = 1e-12
+#: ProxQP's absolute stopping tolerances, tried in turn while it reports MAX_ITER_REACHED
+#: [units of the problem's residuals]: tight for the small robots, looser for heavy ones
+EPS_ABS = (1e-12, 1e-9)
 #: ProxQP's outer-iteration limit [-]
 MAX_ITER = 10_000
 
@@ -43,9 +44,13 @@ def solve(
     problem = Problem(P, q, G, h, A, b, lb, ub)
     if initvals is not None and not np.all(np.isfinite(initvals)):
         initvals = None
-    solution = solve_problem(
-        problem, solver="proxqp", initvals=initvals, eps_abs=EPS_ABS, eps_rel=0.0, max_iter=MAX_ITER
-    )
+    for eps in EPS_ABS:
+        solution = solve_problem(
+            problem, solver="proxqp", initvals=initvals, eps_abs=eps, eps_rel=0.0, max_iter=MAX_ITER
+        )
+        info = solution.extras.get("info")
+        if solution.found or info is None or "MAX_ITER" not in str(info.status):
+            break
     if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
         status = solution.extras.get("info").status if solution.extras.get("info") is not None else "unknown"
         raise QPError(t, "QP", what, f"ProxQP found no solution (status {str(status).split('.')[-1]})")

@@ -172,7 +172,7 @@ KEYS = {
     **{k: v for k, v in IC_KEYS.items() if k != "rank_tol"},  # same gains, targets, prediction
     "w_com": Field("weight of the CoM task (as an angular acceleration, over h) [-]", default=1.0, **POSITIVE),
     "w_foot": Field("weight of the foot-angle task [-]", default=1.0, **POSITIVE),
-    "w_posture": Field("weight of the posture task [-]", default=1e-4, **POSITIVE),
+    "w_posture": Field("weight of the posture task [-]", default=1e-6, **POSITIVE),
     "w_torque": Field("weight of the torque regularisation (torques over M g h) [-]", default=1e-6, **POSITIVE),
     "range_horizon": Field(
         "horizon of the joint-range acceleration bounds [s] (default: 10 control periods)", default=None, **POSITIVE
