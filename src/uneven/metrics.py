@@ -17,7 +17,7 @@ Definitions (all documented in ``run.json`` under ``summary.definitions``):
   the defaults of :data:`RECOVERY_DEFAULTS`.
 - *status*: ``recovered``, ``not recovered`` (completed, not recovered) or
   ``failed`` (stopped early; ``failure.reason`` says why: ``fell``,
-  ``diverged``, ``singular_coupling``, ``joint_limit``).
+  ``diverged``, ``singular_coupling``, ``joint_limit``, ``qp_failed``).
 - *saturation time* per joint [s]: total time the commanded torque exceeded the limit.
 """
 
@@ -72,7 +72,8 @@ def definitions(recovery: dict[str, Any] | None = None) -> dict[str, str]:
         "status": "recovered | not recovered (completed) | failed (stopped early; failure.reason says why)",
         "failure": (
             "why and when the run stopped: reason fell (a physical failure criterion of [failure]: criterion, "
-            "value, bound, SI units), diverged (a number became NaN or infinite), singular_coupling, joint_limit"
+            "value, bound, SI units), diverged (a number became NaN or infinite), singular_coupling, joint_limit, "
+            "qp_failed (a controller's QP has no solution)"
         ),
         "saturation_time": "time the commanded torque exceeded the joint's torque limit [s]",
         "steady_torque": f"mean applied torque over the last {r['window']:g} s [N m]",

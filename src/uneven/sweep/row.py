@@ -7,7 +7,7 @@ Columns (units in brackets; also in the parquet schema metadata and ``sweep.json
   :data:`uneven.metrics.DEFINITIONS`); ``recovered`` [bool];
 - ``failure_reason`` (``fell``: a physical failure criterion of ``[failure]``;
   ``diverged``: a number became NaN or infinite; ``singular_coupling``,
-  ``joint_limit``, ``posture``, ``error``), ``failure_time`` [s],
+  ``joint_limit``, ``qp_failed``, ``posture``, ``error``), ``failure_time`` [s],
   ``failure_quantity``, ``failure_where``, ``failure_detail``; for ``fell`` also
   ``failure_criterion`` (``foot_angle``, ``com_height``, ``joint_speed``,
   ``torque``), ``failure_value`` and ``failure_bound`` [rad, m, rad/s or N m];
@@ -92,7 +92,7 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
             "failure_reason",
             "str",
             "-",
-            "fell | diverged | singular_coupling | joint_limit | posture | error; null: completed",
+            "fell | diverged | singular_coupling | joint_limit | qp_failed | posture | error; null: completed",
         ),
         Column("failure_time", "float", "s", "simulated time at which the run stopped"),
         Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
