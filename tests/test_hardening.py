@@ -266,3 +266,175 @@ def resources_text(name: str) -> str:
     from importlib import resources
 
     return (resources.files("uneven.scenarios") / f"{name}.toml").read_text()
+
+
+# --- defect 7: a constraint is checked where it applies, and blames the key the user set ------------
+def test_control_period_is_free_on_the_pinocchio_plant():
+    sc = load_scenario("rotating-surface", ["control_period=0.0015"])
+    assert sc.control_period == 0.0015
+    load_scenario("rotating-surface", ["control_period=0.0015", "plant=mujoco"])  # ideal MuJoCo: substeps
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (
+            ["plant=mujoco", "contact.model=real", "control_period=0.0015"],
+            "--set control_period=0.0015: key 'control_period': value 0.0015 is invalid: "
+            "a whole multiple of contact.timestep (0.0002 s, MuJoCo's real contact)",
+        ),
+        (
+            ["plant=mujoco", "contact.model=real", "contact.timestep=0.0015"],
+            "--set contact.timestep=0.0015: key 'contact.timestep': value 0.0015 is invalid: "
+            "a whole fraction of control_period (0.002 s)",
+        ),
+        (
+            ["control_period=0.0007"],
+            "--set control_period=0.0007: key 'control_period': value 0.0007 is invalid: "
+            "a whole fraction of duration (3 s)",
+        ),
+        (
+            ["duration=0.0031"],
+            "--set duration=0.0031: key 'duration': value 0.0031 is invalid: "
+            "a whole multiple of control_period (0.002 s)",
+        ),
+    ],
+)
+def test_conflicting_keys_blame_the_one_set(overrides, message):
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", overrides)
+    assert str(info.value) == message
+
+
+# --- defect 8: a type chosen with --set says which keys it needs --------------------------------
+def test_controller_type_set_on_the_command_line_names_the_keys_it_needs():
+    # a type other than the file's starts from a fresh [controller] table with automatic gains
+    # (the file's gains belong to its own type), so the only key left to give is a joint name
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", ["controller.type=com-knee"])
+    assert str(info.value) == (
+        "--set controller.type=com-knee: key 'controller.knee': value 'knee' is invalid: "
+        "a joint of robot 'tamegaya-table1': ankle, hip, shoulder"
+    )
+
+
+def test_a_type_set_on_the_command_line_with_its_keys_runs():
+    overrides = [
+        "controller.type=com-knee",
+        "controller.kpth2=100",
+        "controller.kdth2=60",
+        "controller.kdtheta13=[5, 5]",
+        "controller.knee=hip",
+    ]
+    sc = load_scenario("rotating-surface", overrides)
+    ctrl = sc.resolved["controller"]
+    assert ctrl["type"] == "com-knee" and "kpphi" not in ctrl
+    assert ctrl["kpx"] == pytest.approx(ctrl["natural_frequency"] ** 2)  # automatic, not the file's 1500
+    with pytest.raises(InputError, match=r"^--set controller.kpphi=3: key 'controller.kpphi'.*no such key here"):
+        load_scenario("rotating-surface", [*overrides, "controller.kpphi=3"])
+
+
+# --- defect 9: size guards -------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            "duration=1e9",
+            "--set duration=1e9: key 'duration': value 1000000000.0 is invalid: at most max_samples = 250000 control "
+            "samples per run (this is duration / control_period + 1 = 500000000001); raise the bound with "
+            "--set max_samples=N",
+        ),
+        (
+            "substeps=1000000",
+            "--set substeps=1000000: key 'substeps': value 1000000 is invalid: at most max_steps = 10000000 "
+            "integration steps per run (this is 1500 periods x 1000000 steps = 1500000000); raise the bound with "
+            "--set max_steps=N",
+        ),
+        (
+            "control_period=1e-6",
+            "--set control_period=1e-6: key 'control_period': value 1e-06 is invalid: at most max_samples = 250000",
+        ),
+    ],
+)
+def test_runs_beyond_the_size_guards_are_refused(override, message):
+    with pytest.raises(InputError) as info:
+        load_scenario("rotating-surface", [override])
+    assert str(info.value).startswith(message)
+
+
+def test_size_guards_can_be_raised():
+    sc = load_scenario("rotating-surface", ["duration=600", "max_samples=300001", "max_steps=4800000"])
+    assert sc.duration == 600
+    with pytest.raises(InputError, match=r"key 'contact.timestep'.*at most max_steps = 10000000"):
+        load_scenario(
+            "rotating-surface",
+            ["plant=mujoco", "contact.model=real", "contact.timestep=2e-8", "contact.solref_timeconst=0.001"],
+        )
+
+
+def test_a_huge_sweep_is_refused_before_it_is_expanded(tmp_path, capsys):
+    argv = ["sweep", "rotating-surface", "--param", "initial.phi_deg=90:91:1000000", "--out", str(tmp_path / "s")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "uneven: error: uneven sweep: key '--max-runs': value 1000000 is invalid: at most 100000 runs per sweep "
+        "(this sweep has 1000000 = 1000000 runs); raise the bound with --max-runs N\n"
+    )
+    assert not (tmp_path / "s").exists()
+    with pytest.raises(InputError, match=r"--random 200000\)"):
+        from uneven.sweep import SweepSpec
+
+        SweepSpec.from_options("rotating-surface", ["initial.phi_deg=90:91"], random=200000, seed=1)
+
+
+def test_a_large_sweep_is_validated_representatively(monkeypatch):
+    from uneven.sweep import SweepSpec
+    from uneven.sweep import spec as spec_module
+
+    calls = []
+    real = spec_module.load_scenario
+    monkeypatch.setattr(spec_module, "load_scenario", lambda *a: calls.append(a) or real(*a))
+    big = SweepSpec.from_options(
+        "rotating-surface", ["initial.phi_deg=90:91:300", "controller.kpx=1000:2000:300"], ["duration=0.01"]
+    )
+    plan = spec_module.plan(big)
+    assert len(plan.tasks) == 90_000
+    assert len(calls) <= 1 + 2 * spec_module.VALUES_PER_PARAM + 4 + 2  # not 90 000 scenario builds
+    # a bad value at one end of a range is still found before any run
+    bad = SweepSpec.from_options(
+        "rotating-surface", ["initial.phi_deg=90:91:300", "failure.com_height_fraction=0.5:1.5:300"], ["duration=0.01"]
+    )
+    with pytest.raises(InputError, match=r"^--param failure.com_height_fraction=0.5:1.5:300: key 'failure.com_h"):
+        spec_module.plan(bad)
+
+
+# --- defect 10: names are valid MJCF names ----------------------------------------------------
+def _robot_file(tmp_path, foot_name: str):
+    from importlib import resources
+
+    text = (resources.files("uneven.robots") / "tamegaya-table2.toml").read_text()
+    path = tmp_path / "r.toml"
+    path.write_text(text.replace('name = "foot"', f"name = {json.dumps(foot_name)}"))
+    return path
+
+
+@pytest.mark.parametrize("name", ["foot-->x<y&z", 'a"b', "foot--x", "9foot", "foot-", "x_f", "phi", "board", "fuß"])
+def test_names_outside_the_documented_set_are_refused_at_load(tmp_path, capsys, name):
+    robot = _robot_file(tmp_path, name)
+    out = tmp_path / "x.xml"
+    assert main(["export-mjcf", "jointed-toe", str(out), "--set", f"robot={robot}"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"uneven: error: {robot}: key 'links[0].name': value {name!r} is invalid: a name ")
+    assert err.count("\n") == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("real_contact", [False, True])
+def test_allowed_names_give_loadable_mjcf(tmp_path, real_contact):
+    import mujoco
+
+    robot = _robot_file(tmp_path, "foot-1.left_a")
+    out = tmp_path / "x.xml"
+    argv = ["export-mjcf", "jointed-toe", str(out), "--set", f"robot={robot}"]
+    assert main(argv + (["--real-contact"] if real_contact else [])) == 0
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.nbody >= 4
