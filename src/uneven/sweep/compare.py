@@ -157,7 +157,13 @@ def run_compare(
     )
     from uneven.sweep.compare_plot import draw_compare
 
-    draw_compare(rows, first.columns, fractions, f"{first.scenario.rsplit('/', 1)[-1]}", out / "compare.png")
+    points = {}
+    for c, result in sweeps.items():
+        rec = np.array(result.table.column("status").to_pylist()) == "recovered"
+        cols = [np.array(result.table.column(name).to_pylist(), dtype=float)[rec] for name in first.columns]
+        points[c] = tuple(cols)
+    title = first.scenario.rsplit("/", 1)[-1]
+    draw_compare(rows, first.columns, fractions, title, out / "compare.png", points)
     return CompareResult(out, table, rows, fractions, sweeps)
 
 

@@ -1,9 +1,11 @@
 """``compare.png``: every controller's recovered boundary over the swept parameters, on one map.
 
 Two parameters: per controller, the largest (solid) and smallest (dashed)
-value of the second parameter that recovered, against the first; the band
-between them is the controller's recovered region (shaded). One parameter:
-per controller a bar from the smallest to the largest recovered value.
+value of the second parameter that recovered, against the first, with the
+band between them shaded, and every recovered grid point as a dot (offset
+sideways per controller, so a gap inside a band shows). One parameter: per
+controller a bar from the smallest to the largest recovered value, and its
+recovered points.
 """
 
 from __future__ import annotations
@@ -20,9 +22,23 @@ import numpy as np  # noqa: E402
 
 
 def draw_compare(
-    rows: list[dict[str, Any]], columns: list[str], fractions: dict[str, float], title: str, path: Path
+    rows: list[dict[str, Any]],
+    columns: list[str],
+    fractions: dict[str, float],
+    title: str,
+    path: Path,
+    points: dict[str, tuple[np.ndarray, ...]] | None = None,
 ) -> None:
-    """Draw the basin rows of :func:`uneven.sweep.compare.basin` into ``path`` (temporary name, then renamed)."""
+    """Draw the basin rows of :func:`uneven.sweep.compare.basin` into ``path`` (temporary name, then renamed).
+
+    Args:
+        rows: the basin rows.
+        columns: the swept parameter columns (one or two).
+        fractions: controller -> recovered fraction of its grid [-].
+        title: the figure's title (the scenario).
+        path: the PNG to write.
+        points: controller -> its recovered points, ``(x, y)`` for two parameters, ``(y,)`` for one.
+    """
     fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
     colors = plt.get_cmap("tab10")
@@ -41,8 +57,14 @@ def draw_compare(
             ax.plot(x, top, "o-", color=colors(i), lw=2, label=label)
             ax.plot(x, low, "o--", color=colors(i), lw=1, alpha=0.7)
             ax.fill_between(x, low, top, color=colors(i), alpha=0.12)
+            if points and c in points and len(x) > 1:
+                px, py = points[c]
+                shift = (i - 0.5 * (len(controllers) - 1)) * 0.08 * float(np.min(np.diff(np.unique(x))))
+                ax.scatter(px + shift, py, s=10, color=colors(i), zorder=3)
         else:
-            ax.plot([i, i], [low[0], top[0]], "-", color=colors(i), lw=8, solid_capstyle="butt", label=label)
+            ax.plot([i, i], [low[0], top[0]], "-", color=colors(i), lw=8, solid_capstyle="butt", alpha=0.4, label=label)
+            if points and c in points:
+                ax.scatter(np.full(len(points[c][0]), i), points[c][0], s=12, color=colors(i), zorder=3)
     if len(columns) == 2:
         ax.set_xlabel(columns[0])
         ax.set_ylabel(f"{last}: recovered between the dashed and the solid line")
