@@ -373,3 +373,21 @@ def test_compare_rejects_unknown_controllers(capsys):
         == 2
     )
     assert "distinct controller types out of" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("controller", NEW)
+def test_sweep_with_a_controller_type_set_keeps_working(tmp_path, capsys, controller):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "sw"
+    argv = [
+        "sweep",
+        "rotating-surface",
+        "--param",
+        "initial.phi_deg=90.5:91:2",
+        "--set",
+        f"controller.type={controller}",
+    ]
+    assert main([*argv, "--set", "duration=0.02", "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    assert pq.read_table(out / "results.parquet").num_rows == 2
+    capsys.readouterr()
