@@ -308,13 +308,13 @@ def test_conflicting_keys_blame_the_one_set(overrides, message):
 
 # --- defect 8: a type chosen with --set says which keys it needs --------------------------------
 def test_controller_type_set_on_the_command_line_names_the_keys_it_needs():
+    # a type other than the file's starts from a fresh [controller] table with automatic gains
+    # (the file's gains belong to its own type), so the only key left to give is a joint name
     with pytest.raises(InputError) as info:
         load_scenario("rotating-surface", ["controller.type=com-knee"])
     assert str(info.value) == (
-        "--set controller.type=com-knee: key 'controller.type': value 'com-knee' is invalid: a controller type whose "
-        "keys are given: 'com-knee' needs kpx, kdx, kpth2, kdth2, kdtheta13 (and accepts x_gd, th2_d_deg, "
-        "x_gd_landed, knee, sign, rank_tol); missing: kpth2, kdth2, kdtheta13; add --set controller.KEY=VALUE for "
-        "each (see uneven keys)"
+        "--set controller.type=com-knee: key 'controller.knee': value 'knee' is invalid: "
+        "a joint of robot 'tamegaya-table1': ankle, hip, shoulder"
     )
 
 
@@ -328,7 +328,8 @@ def test_a_type_set_on_the_command_line_with_its_keys_runs():
     ]
     sc = load_scenario("rotating-surface", overrides)
     ctrl = sc.resolved["controller"]
-    assert ctrl["type"] == "com-knee" and "kpphi" not in ctrl and ctrl["kpx"] == 1500.0  # kpx kept from the file
+    assert ctrl["type"] == "com-knee" and "kpphi" not in ctrl
+    assert ctrl["kpx"] == pytest.approx(ctrl["natural_frequency"] ** 2)  # automatic, not the file's 1500
     with pytest.raises(InputError, match=r"^--set controller.kpphi=3: key 'controller.kpphi'.*no such key here"):
         load_scenario("rotating-surface", [*overrides, "controller.kpphi=3"])
 

@@ -306,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     mujoco_cli.register(sub)
     sweep_cli.register(sub)
+    sweep_cli.register_compare(sub)
     animate.register(sub)
     return parser
 
