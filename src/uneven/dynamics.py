@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from uneven.robot import Robot
+from uneven.robot import Link, Robot
 
 #: index of the contact's horizontal translation in ``q`` and ``v``
 XF = 0
@@ -206,13 +206,20 @@ def plane_rotation(angle: float) -> np.ndarray:
     return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
 
 
+def com_in_link(link: Link) -> np.ndarray:
+    """CoM of a link in its frame [m]: ``(along, 0, normal)``; local ``+z`` is the counter-clockwise normal."""
+    return np.array([link.com, 0.0, link.com_normal])
+
+
 def build_pinocchio_model(robot: Robot, fixed: Mapping[int, float] | None = None) -> pin.Model:
     """Pinocchio model: prismatic ``x_f``, revolute foot ``phi``, then the joints.
 
-    Every link frame has its ``x`` axis along the link; the CoM sits at
-    ``(com, 0, 0)``. Only the out-of-plane inertia matters for planar motion;
-    the two in-plane components are set to the same value so that the inertia
-    is a valid (triangle-inequality) rigid-body inertia in both engines.
+    Every link frame has its ``x`` axis along the link and its ``z`` axis
+    along the link's counter-clockwise in-plane normal (rotation about ``-y``
+    takes ``+x`` towards ``+z``); the CoM sits at ``(com, 0, com_normal)``.
+    Only the out-of-plane inertia matters for planar motion; the two in-plane
+    components are set to the same value so that the inertia is a valid
+    (triangle-inequality) rigid-body inertia in both engines.
 
     Args:
         robot: the link table.
@@ -236,9 +243,7 @@ def build_pinocchio_model(robot: Robot, fixed: Mapping[int, float] | None = None
             placement = placement * pin.SE3(plane_rotation(fixed[PHI]), np.zeros(3))
         else:
             parent = model.addJoint(parent, pin.JointModelRevoluteUnaligned(PLANE_AXIS), placement, joint_name)
-            inertia = pin.Inertia(
-                link.effective_mass, np.array([link.com, 0.0, 0.0]), np.eye(3) * link.effective_inertia
-            )
+            inertia = pin.Inertia(link.effective_mass, com_in_link(link), np.eye(3) * link.effective_inertia)
             model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
             placement = pin.SE3.Identity()
         placement = placement * pin.SE3(np.eye(3), np.array([link.length, 0.0, 0.0]))

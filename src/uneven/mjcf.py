@@ -4,7 +4,8 @@ Conventions, the same as :mod:`uneven.dynamics`: world ``x`` forward, ``z``
 up, gravity 9.81 m/s^2 along ``-z``; every hinge turns about ``(0, -1, 0)``,
 so a positive angle is counter-clockwise in the x-z plane; angles in radians
 (``<compiler angle="radian"/>``). Every link body has its ``x`` axis along the
-link and an explicit ``<inertial>``: mass, ``pos = (com, 0, 0)``,
+link (its ``z`` axis along the link's counter-clockwise normal) and an
+explicit ``<inertial>``: mass, ``pos = (com, 0, com_normal)``,
 ``diaginertia = (I, I, I)`` — what :func:`uneven.dynamics.build_pinocchio_model`
 builds. Geometry never sets inertia (``inertiafromgeom="false"``). Joint
 damping, armature, friction loss and limits are all off, so the dynamics are
@@ -83,8 +84,10 @@ def _header(name: str, timestep: float, integrator: str, contact: bool) -> list[
     ]
 
 
-def _inertial(mass: float, com: float, inertia: float) -> str:
-    return f'<inertial pos="{_f(com)} 0 0" mass="{_f(mass)}" diaginertia="{_vec(inertia, inertia, inertia)}"/>'
+def _inertial(mass: float, com: float, inertia: float, com_normal: float = 0.0) -> str:
+    """``com`` along the link, ``com_normal`` along its counter-clockwise normal, which is body ``+z`` [m]."""
+    pos = _vec(com, 0.0, com_normal)
+    return f'<inertial pos="{pos}" mass="{_f(mass)}" diaginertia="{_vec(inertia, inertia, inertia)}"/>'
 
 
 def _capsule(length: float) -> str:
@@ -103,7 +106,7 @@ def _links(robot: Robot, indent: int, first_joints: list[str] | None = None) -> 
         if i == 0 and first_joints:
             lines += [p + "  " + j for j in first_joints]
         lines.append(f'{p}  <joint name={quoteattr(joint.name)} type="hinge" axis="{HINGE_AXIS}"/>')
-        lines.append(f"{p}  {_inertial(link.effective_mass, link.com, link.effective_inertia)}")
+        lines.append(f"{p}  {_inertial(link.effective_mass, link.com, link.effective_inertia, link.com_normal)}")
         lines.append(f"{p}  {_capsule(link.length)}")
     for i in reversed(range(robot.n_joints)):
         lines.append(pad + "  " * i + "</body>")
@@ -136,7 +139,7 @@ def ideal_mjcf(robot: Robot, timestep: float, heel_in_foot: np.ndarray | None = 
     else:
         lines.append(f"    <body name={quoteattr(foot.name)}>")
         lines += ["      " + j for j in base_joints]
-        lines.append(f"      {_inertial(foot.mass, foot.com, foot.inertia)}")
+        lines.append(f"      {_inertial(foot.mass, foot.com, foot.inertia, foot.com_normal)}")
         lines.append(f"      {_capsule(foot.length)}")
         if heel_in_foot is not None:
             lines.append(f'      <site name="heel" pos="{_vec(heel_in_foot[0], 0.0, heel_in_foot[1])}" size="0.005"/>')
@@ -185,13 +188,13 @@ def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str,
         f'solref="{_vec(c["solref_timeconst"], c["solref_dampratio"])}"'
     )
     if foot.massless and foot.mass > 0.0 and foot.inertia > 0.0:
-        mass, inertia, com = foot.mass, foot.inertia, foot.com
+        mass, inertia, com, com_n = foot.mass, foot.inertia, foot.com, foot.com_normal
         note = f"    <!-- foot {foot.name}: massless in the controller's model; physically it has the file's mass -->"
     elif foot.massless:
-        mass, inertia, com = FOOT_MIN_MASS, FOOT_MIN_INERTIA, 0.0
+        mass, inertia, com, com_n = FOOT_MIN_MASS, FOOT_MIN_INERTIA, 0.0, 0.0
         note = f"    <!-- foot {foot.name}: no mass in the file; a free body needs mass: {FOOT_MIN_MASS} kg -->"
     else:
-        mass, inertia, com, note = foot.mass, foot.inertia, foot.com, ""
+        mass, inertia, com, com_n, note = foot.mass, foot.inertia, foot.com, foot.com_normal, ""
     t = c["sole_thickness"]
     world: list[str] = []
     foot_geoms: list[str] = []
@@ -248,7 +251,7 @@ def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str,
         '      <joint name="x_f" type="slide" axis="1 0 0"/>',
         '      <joint name="z_f" type="slide" axis="0 0 1"/>',
         f'      <joint name="phi" type="hinge" axis="{HINGE_AXIS}"/>',
-        f"      {_inertial(mass, com, inertia)}",
+        f"      {_inertial(mass, com, inertia, com_n)}",
         f"      {_capsule(foot.length)}",
         *("      " + g for g in foot_geoms),
     ]

@@ -8,7 +8,7 @@ keys carry ``_deg``. Example (Table 1 of the paper)::
     name = "foot"
     mass = 0.616             # [kg]
     length = 0.0092          # [m] contact -> ankle
-    com = 0.0281             # [m] CoM distance from the proximal end, along the link
+    com = 0.0281             # [m] CoM from the proximal end, along the link
     inertia = 0.000518       # [kg m^2] about the CoM, out of plane
     [[joints]]               # joint i joins link i-1 to link i
     name = "ankle"
@@ -18,6 +18,22 @@ keys carry ``_deg``. Example (Table 1 of the paper)::
 
 The foot (link 0 only) may say ``massless = true``: its mass and inertia are
 kept for reference but neglected in the model (the paper does so in §3).
+
+Keys for robots taken from a source model (a URDF, see :mod:`uneven.urdf`),
+all optional:
+
+- per link ``com = [along, normal]`` [m]: the CoM along the link axis and
+  along its counter-clockwise normal in the sagittal plane (a scalar ``com``
+  means ``[com, 0]``);
+- per joint ``sign`` (+1 or -1, default 1) and ``offset_deg`` [deg] (default
+  0): the chain's relative angle is ``theta = sign * q_source + offset``,
+  ``q_source`` being the source model's joint coordinate; ``urdf_joint``, the
+  source joint's name;
+- at the top level ``foot_flat_phi_deg`` [deg]: the foot angle ``phi`` at
+  which the source model's contact frame has its zero orientation (sole flat);
+  ``source``: where the chain came from, one line of text.
+
+Joint ranges (``lower_deg``, ``upper_deg``) are always in the chain's ``theta``.
 """
 
 from __future__ import annotations
@@ -32,8 +48,8 @@ from uneven import config as cfg
 from uneven.errors import InputError, UnknownNameError
 
 LINK_KEYS = {"name", "mass", "length", "com", "inertia", "massless"}
-JOINT_KEYS = {"name", "lower_deg", "upper_deg", "torque_limit"}
-ROBOT_KEYS = {"name", "description", "links", "joints"}
+JOINT_KEYS = {"name", "lower_deg", "upper_deg", "torque_limit", "sign", "offset_deg", "urdf_joint"}
+ROBOT_KEYS = {"name", "description", "links", "joints", "foot_flat_phi_deg", "source"}
 
 
 @dataclass(frozen=True)
@@ -45,9 +61,11 @@ class Link:
         mass: mass [kg].
         length: distance from the proximal joint (or the ground contact, for
             the foot) to the distal joint [m].
-        com: distance of the CoM from the proximal joint along the link axis [m].
+        com: CoM position from the proximal joint along the link axis [m].
         inertia: moment of inertia about the CoM, out of plane [kg m^2].
         massless: only for the foot: mass and inertia are neglected.
+        com_normal: CoM position from the proximal joint along the link axis's
+            counter-clockwise normal in the x-z plane [m].
     """
 
     name: str
@@ -56,6 +74,7 @@ class Link:
     com: float
     inertia: float
     massless: bool = False
+    com_normal: float = 0.0
 
     @property
     def effective_mass(self) -> float:
@@ -77,23 +96,50 @@ class Joint:
         lower: lower angle limit [rad] or ``None``.
         upper: upper angle limit [rad] or ``None``.
         torque_limit: symmetric torque limit [N m] or ``None`` (unlimited).
+        sign: +1 or -1: ``theta = sign * q_source + offset`` [-].
+        offset: ``theta`` at the source model's zero joint position [rad].
+        urdf_joint: the source model's joint name, or ``None``.
     """
 
     name: str
     lower: float | None = None
     upper: float | None = None
     torque_limit: float | None = None
+    sign: int = 1
+    offset: float = 0.0
+    urdf_joint: str | None = None
+
+    def theta_from_source(self, q_source: float) -> float:
+        """Chain angle ``theta`` [rad] of a source-model joint coordinate [rad]."""
+        return self.sign * q_source + self.offset
+
+    def source_from_theta(self, theta: float) -> float:
+        """Source-model joint coordinate [rad] of a chain angle ``theta`` [rad]."""
+        return self.sign * (theta - self.offset)
 
 
 @dataclass(frozen=True)
 class Robot:
-    """A validated planar chain: link 0 is the foot, joint i drives link i."""
+    """A validated planar chain: link 0 is the foot, joint i drives link i.
+
+    Attributes:
+        name: robot name.
+        links: the links, foot first.
+        joints: the joints; joint i joins link i-1 to link i.
+        description: one line on the robot.
+        source: the file it was read from (for messages).
+        foot_flat_phi: foot angle ``phi`` [rad] at which the source model's
+            contact frame has its zero orientation, or ``None``.
+        origin: where the chain came from (e.g. the URDF), one line, or "".
+    """
 
     name: str
     links: tuple[Link, ...]
     joints: tuple[Joint, ...]
     description: str = ""
     source: str = "<memory>"
+    foot_flat_phi: float | None = None
+    origin: str = ""
 
     def __post_init__(self) -> None:
         validate_robot(self)
@@ -144,6 +190,7 @@ def validate_robot(robot: Robot) -> None:
         names.add(link.name)
         cfg.number(src, f"{key}.length", link.length, low=0.0)
         cfg.number(src, f"{key}.com", link.com)
+        cfg.number(src, f"{key}.com[1]", link.com_normal)
         if i > 0 and link.massless:
             raise InputError(src, f"{key}.massless", True, "false: only the foot (link 0) may be massless")
         hint = "" if i > 0 else " (or massless = true on the foot to neglect it)"
@@ -166,16 +213,29 @@ def validate_robot(robot: Robot) -> None:
             )
         if joint.torque_limit is not None:
             cfg.number(src, f"{key}.torque_limit", joint.torque_limit, low=0.0, low_open=True)
+        if joint.sign not in (1, -1) or isinstance(joint.sign, bool):
+            raise InputError(src, f"{key}.sign", joint.sign, "1 or -1")
+        cfg.number(src, f"{key}.offset_deg", math.degrees(joint.offset))
+    if robot.foot_flat_phi is not None:
+        cfg.number(src, "foot_flat_phi_deg", math.degrees(robot.foot_flat_phi))
 
 
 def _parse_link(src: str, i: int, table: Any) -> Link:
     key = f"links[{i}]"
     cfg.check_keys(src, table, key, LINK_KEYS, {"name", "mass", "length", "com", "inertia"})
+    com = table["com"]
+    if isinstance(com, list):
+        if len(com) != 2:
+            raise InputError(src, f"{key}.com", com, "a number [m] or a list of 2 numbers [along, normal] [m]")
+        along, normal = (cfg.number(src, f"{key}.com[{k}]", x) for k, x in enumerate(com))
+    else:
+        along, normal = cfg.number(src, f"{key}.com", com), 0.0
     return Link(
         name=cfg.text(src, f"{key}.name", table["name"]),
         mass=cfg.number(src, f"{key}.mass", table["mass"]),
         length=cfg.number(src, f"{key}.length", table["length"], low=0.0),
-        com=cfg.number(src, f"{key}.com", table["com"]),
+        com=along,
+        com_normal=normal,
         inertia=cfg.number(src, f"{key}.inertia", table["inertia"]),
         massless=cfg.boolean(src, f"{key}.massless", table.get("massless", False)),
     )
@@ -189,11 +249,18 @@ def _parse_joint(src: str, i: int, table: Any) -> Joint:
         return math.radians(cfg.number(src, f"{key}.{k}", table[k])) if k in table else None
 
     limit = table.get("torque_limit")
+    sign = table.get("sign", 1)
+    if isinstance(sign, bool) or sign not in (1, -1):
+        raise InputError(src, f"{key}.sign", sign, "1 or -1 (theta = sign * q_source + offset)")
+    urdf_joint = table.get("urdf_joint")
     return Joint(
         name=cfg.text(src, f"{key}.name", table["name"]),
         lower=angle("lower_deg"),
         upper=angle("upper_deg"),
         torque_limit=None if limit is None else cfg.number(src, f"{key}.torque_limit", limit, low=0.0, low_open=True),
+        sign=int(sign),
+        offset=math.radians(cfg.number(src, f"{key}.offset_deg", table.get("offset_deg", 0.0))),
+        urdf_joint=None if urdf_joint is None else cfg.text(src, f"{key}.urdf_joint", urdf_joint),
     )
 
 
@@ -203,12 +270,15 @@ def robot_from_dict(data: Any, source: str) -> Robot:
     for key in ("links", "joints"):
         if not isinstance(data[key], list):
             raise InputError(source, key, data[key], f"an array of tables ([[{key}]])")
+    flat = data.get("foot_flat_phi_deg")
     return Robot(
         name=cfg.text(source, "name", data["name"]),
         description=str(data.get("description", "")),
         links=tuple(_parse_link(source, i, t) for i, t in enumerate(data["links"])),
         joints=tuple(_parse_joint(source, i, t) for i, t in enumerate(data["joints"])),
         source=source,
+        foot_flat_phi=None if flat is None else math.radians(cfg.number(source, "foot_flat_phi_deg", flat)),
+        origin=str(data.get("source", "")),
     )
 
 
