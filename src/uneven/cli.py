@@ -226,11 +226,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     # subcommands defined next to their code: MuJoCo export/validation, sweeps
-    from uneven import mujoco_cli
+    from uneven import mujoco_cli, urdf_cli
     from uneven.sweep import cli as sweep_cli
 
     mujoco_cli.register(sub)
     sweep_cli.register(sub)
+    urdf_cli.register(sub)
     return parser
 
 

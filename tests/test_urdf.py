@@ -1,0 +1,266 @@
+"""URDF import: the planar chain is exact against the full 3D Pinocchio model of the URDF.
+
+For random kept-joint angles and rates, a random fixed foot tilt and foot rotation rate
+about the contact point (the contact frame's origin held still), the chain's total mass,
+CoM (x, z) relative to the contact, potential and kinetic energy equal the 3D model's
+(free-flyer root placed so that the contact frame has that pose and velocity) to 1e-10
+relative. Dropping the CoM offsets normal to the links breaks the identity.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from uneven.dynamics import PlanarModel, plane_rotation
+from uneven.robot import Robot, load_robot
+from uneven.urdf import Reduction, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
+
+REL = 1e-10
+
+TALOS = ("example-robot-data:talos", "left_sole_link", ["leg_left_5_joint", "leg_left_4_joint", "leg_left_3_joint"])
+ROMEO = ("example-robot-data:romeo", "l_sole", ["LAnklePitch", "LKneePitch", "LHipPitch"])
+ROBOTS = {"talos": TALOS, "romeo": ROMEO}
+
+
+@pytest.fixture(scope="module", params=list(ROBOTS))
+def reduction(request) -> Reduction:
+    ref, contact, joints = ROBOTS[request.param]
+    return reduce_urdf(resolve_urdf(ref), contact, joints, request.param)
+
+
+def full_model_quantities(red: Reduction, q_kept, v_kept, x_f, phi, dx_f, dphi):
+    """Mass, CoM (x, z), potential and kinetic energy of the 3D free-flyer model of the URDF."""
+    model = pin.buildModelFromUrdf(red.urdf, pin.JointModelFreeFlyer())
+    data = model.createData()
+    q = pin.neutral(model)
+    for name, value in red.locked.items():
+        q[model.joints[model.getJointId(name)].idx_q] = value
+    kept = [model.getJointId(j) for j in red.joints]
+    for jid, value in zip(kept, q_kept, strict=True):
+        q[model.joints[jid].idx_q] = value
+    fid = model.getFrameId(red.contact)
+    pin.framesForwardKinematics(model, data, q)
+    # place the root so that the contact frame is at (x_f, 0, 0), turned by phi - phi_flat about -y
+    wanted = pin.SE3(plane_rotation(phi - red.robot.foot_flat_phi), np.array([x_f, 0.0, 0.0]))
+    base = wanted * data.oMf[fid].inverse() * data.oMi[1]
+    q[:7] = pin.SE3ToXYZQUAT(base)
+    pin.framesForwardKinematics(model, data, q)
+    assert data.oMf[fid].isApprox(wanted, 1e-12)
+    # root velocity such that the contact frame moves as the chain's foot does
+    v = np.zeros(model.nv)
+    for jid, value in zip(kept, v_kept, strict=True):
+        v[model.joints[jid].idx_v] = value
+    J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    target = np.array([dx_f, 0.0, 0.0, 0.0, -dphi, 0.0])
+    v[:6] = np.linalg.solve(J[:, :6], target - J[:, 6:] @ v[6:])
+    pin.forwardKinematics(model, data, q, v)
+    assert np.allclose(pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector, target, atol=1e-12)
+    pin.computeAllTerms(model, data, q, v)
+    com = pin.centerOfMass(model, data, q)
+    return {
+        "mass": pin.computeTotalMass(model),
+        "com": com[[0, 2]] - np.array([x_f, 0.0]),
+        "potential": pin.computePotentialEnergy(model, data, q),
+        "kinetic": pin.computeKineticEnergy(model, data, q, v),
+    }
+
+
+def chain_quantities(robot: Robot, q_kept, v_kept, x_f, phi, dx_f, dphi):
+    model = PlanarModel(robot)
+    theta = [j.theta_from_source(x) for j, x in zip(robot.joints, q_kept, strict=True)]
+    dtheta = [j.sign * x for j, x in zip(robot.joints, v_kept, strict=True)]
+    q = np.array([x_f, phi, *theta])
+    v = np.array([dx_f, dphi, *dtheta])
+    com, _ = model.com(q, v)
+    return {
+        "mass": model.total_mass,
+        "com": com - np.array([x_f, 0.0]),
+        "potential": model.potential_energy(q),
+        "kinetic": model.kinetic_energy(q, v),
+    }
+
+
+def worst_relative_error(robot: Robot, red: Reduction, seed: int, count: int = 20) -> float:
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(count):
+        q_kept = rng.uniform(-1.2, 1.2, len(red.joints))
+        v_kept = rng.normal(scale=2.0, size=len(red.joints))
+        phi = red.robot.foot_flat_phi + rng.uniform(-0.5, 0.5)
+        x_f, dx_f, dphi = rng.uniform(-0.2, 0.2), rng.normal(), rng.normal()
+        full = full_model_quantities(red, q_kept, v_kept, x_f, phi, dx_f, dphi)
+        chain = chain_quantities(robot, q_kept, v_kept, x_f, phi, dx_f, dphi)
+        for key in full:
+            scale = max(float(np.abs(full[key]).max()), 1e-300)
+            worst = max(worst, float(np.abs(np.asarray(chain[key]) - full[key]).max()) / scale)
+    return worst
+
+
+def test_chain_equals_the_3d_model(reduction):
+    assert worst_relative_error(reduction.robot, reduction, seed=11) < REL
+
+
+def test_written_file_equals_the_3d_model(reduction, tmp_path):
+    path = tmp_path / "robot.toml"
+    write_robot_file(robot_toml(reduction), path)
+    robot = load_robot(path)
+    assert robot.n_joints == len(reduction.joints)
+    assert worst_relative_error(robot, reduction, seed=12) < REL
+
+
+def test_dropping_the_normal_com_offset_breaks_it(reduction):
+    robot = reduction.robot
+    assert max(abs(link.com_normal) for link in robot.links) > 1e-3
+    flat = replace(robot, links=tuple(replace(link, com_normal=0.0) for link in robot.links))
+    assert worst_relative_error(flat, reduction, seed=13, count=5) > 1e-4
+
+
+def test_dropping_the_joint_offset_breaks_it(reduction):
+    robot = reduction.robot
+    assert max(abs(j.offset) for j in robot.joints) > 1e-3
+    zero = replace(robot, joints=tuple(replace(j, offset=0.0) for j in robot.joints))
+    assert worst_relative_error(zero, reduction, seed=14, count=5) > 1e-4
+
+
+def test_talos_reduction_as_expected():
+    """Talos on its left sole: the sole is under the ankle (phi_flat = 90 deg), the whole URDF is lumped."""
+    red = reduce_urdf(resolve_urdf(TALOS[0]), TALOS[1], TALOS[2], "talos")
+    full = pin.buildModelFromUrdf(red.urdf, pin.JointModelFreeFlyer())
+    assert red.robot.total_mass == pytest.approx(pin.computeTotalMass(full), rel=1e-14)
+    assert math.degrees(red.robot.foot_flat_phi) == pytest.approx(90.0, abs=1e-9)
+    assert red.reversed == (True, True, True)  # the leg runs against the pelvis-rooted URDF
+    assert [j.torque_limit for j in red.robot.joints] == [160.0, 300.0, 160.0]
+    bodies = [b for part in red.lumped for b in part]
+    assert len(bodies) == len(set(bodies))
+    assert "left_sole_link" in red.lumped[0] and "base_link" in red.lumped[-1]
+
+
+def test_limits_map_through_sign_and_offset():
+    red = reduce_urdf(resolve_urdf(TALOS[0]), TALOS[1], TALOS[2], "talos")
+    model = pin.buildModelFromUrdf(red.urdf)
+    for joint in red.robot.joints:
+        iq = model.joints[model.getJointId(joint.urdf_joint)].idx_q
+        ends = sorted(joint.theta_from_source(x) for x in (model.lowerPositionLimit[iq], model.upperPositionLimit[iq]))
+        assert (joint.lower, joint.upper) == pytest.approx(ends, abs=1e-15)
+
+
+# --- the command ---------------------------------------------------------------------
+TALOS_ARGS = ["--contact", TALOS[1], "--joints", ",".join(TALOS[2]), "--name", "talos"]
+
+
+def import_urdf(args, out, capsys):
+    from uneven.cli import main
+
+    code = main(["import-urdf", *args, "--out", str(out)])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err.strip()
+
+
+def test_import_urdf_writes_a_loadable_commented_file(tmp_path, capsys):
+    out = tmp_path / "talos.toml"
+    code, stdout, err = import_urdf([TALOS[0], *TALOS_ARGS], out, capsys)
+    assert (code, err) == (0, "")
+    assert "the chain is exact for planar motion" in stdout
+    text = out.read_text()
+    for needle in (
+        "# source URDF:",
+        "talos_reduced.urdf",
+        "# contact frame: left_sole_link",
+        "# kept joints",
+        "# lumped URDF bodies:",
+        "# total mass: 90.272192 kg",
+    ):
+        assert needle in text
+    robot = load_robot(out)
+    assert [j.urdf_joint for j in robot.joints] == TALOS[2]
+    assert not [p for p in tmp_path.iterdir() if p.name != "talos.toml"]  # no temporary file left
+
+
+def test_import_urdf_refuses_existing_files(tmp_path, capsys):
+    out = tmp_path / "talos.toml"
+    out.write_text("my own notes\n")
+    code, _, err = import_urdf([TALOS[0], *TALOS_ARGS], out, capsys)
+    assert code == 2 and "does not exist yet (or --overwrite)" in err
+    code, _, err = import_urdf([TALOS[0], *TALOS_ARGS, "--overwrite"], out, capsys)
+    assert code == 2 and "written by `uneven import-urdf` (it is not: not replaced)" in err
+    assert out.read_text() == "my own notes\n"
+    out.unlink()
+    assert import_urdf([TALOS[0], *TALOS_ARGS], out, capsys)[0] == 0
+    assert import_urdf([TALOS[0], *TALOS_ARGS, "--overwrite"], out, capsys)[0] == 0
+
+
+def test_lock_changes_the_reduction(tmp_path, capsys):
+    plain = reduce_urdf(resolve_urdf(TALOS[0]), TALOS[1], TALOS[2], "t")
+    locked = reduce_urdf(resolve_urdf(TALOS[0]), TALOS[1], TALOS[2], "t", {"arm_left_4_joint": -1.0})
+    assert locked.locked["arm_left_4_joint"] == -1.0
+    assert locked.robot.links[-1].inertia != plain.robot.links[-1].inertia
+    assert worst_relative_error(locked.robot, locked, seed=15, count=5) < REL
+
+
+BAD = [
+    (
+        ["--contact", "left_sole", "--joints", "leg_left_5_joint"],
+        "talos_reduced.urdf: key 'contact': value 'left_sole' is invalid: a link or frame of the URDF: base_link,",
+    ),
+    (
+        ["--contact", "left_sole_link", "--joints", "leg_left_5_joint,knee"],
+        "talos_reduced.urdf: key 'joints[1]': value 'knee' is invalid: a joint of the URDF: leg_left_1_joint,",
+    ),
+    (
+        ["--contact", "left_sole_link", "--joints", "leg_left_5_joint,leg_left_3_joint,leg_left_4_joint"],
+        "talos_reduced.urdf: key 'joints[1]': value 'leg_left_3_joint' is invalid: a joint on the body that "
+        "carries joint leg_left_5_joint: the kept joints must form a path from the contact, listed foot upward",
+    ),
+    (
+        ["--contact", "left_sole_link", "--joints", "leg_left_4_joint,leg_left_5_joint"],
+        "talos_reduced.urdf: key 'joints[0]': value 'leg_left_4_joint' is invalid: a joint on the body that "
+        "carries contact frame left_sole_link",
+    ),
+    (
+        ["--contact", "left_sole_link", "--joints", "leg_left_5_joint,leg_left_4_joint,leg_left_2_joint"],
+        "talos_reduced.urdf: key 'joints[2]': value 'leg_left_2_joint' is invalid: a joint turning about +-y of "
+        "left_sole_link, normal to the sagittal x-z plane; its axis is [1, 0, 0] in that frame, so the planar "
+        "reduction would not be exact",
+    ),
+    (
+        ["--contact", "left_sole_link", "--joints", "leg_left_5_joint", "--lock", "leg_left_5_joint=0.1"],
+        "talos_reduced.urdf: key 'lock.leg_left_5_joint': value 0.1 is invalid: a joint that is not kept",
+    ),
+    (
+        ["--contact", "left_sole_link", "--joints", "leg_left_5_joint", "--lock", "leg_left_4_joint=bent"],
+        "--lock leg_left_4_joint=bent: key '--lock': value 'leg_left_4_joint=bent' is invalid: JOINT=VALUE",
+    ),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), BAD)
+def test_bad_input_is_one_line_naming_file_and_item(tmp_path, capsys, args, message):
+    out = tmp_path / "robot.toml"
+    code, stdout, err = import_urdf([TALOS[0], *args, "--name", "t"], out, capsys)
+    assert code == 2 and stdout == ""
+    assert len(err.splitlines()) == 1
+    assert message in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_unparsable_and_missing_urdf(tmp_path, capsys):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'></robot>")
+    out = tmp_path / "robot.toml"
+    code, _, err = import_urdf([str(bad), "--contact", "a", "--joints", "j", "--name", "t"], out, capsys)
+    assert code == 2 and len(err.splitlines()) == 1
+    assert f"{bad}: key '<file>': value '<unparsable>' is invalid: a URDF that Pinocchio can parse (" in err
+    code, _, err = import_urdf(
+        [str(tmp_path / "no.urdf"), "--contact", "a", "--joints", "j", "--name", "t"], out, capsys
+    )
+    assert code == 2 and err.endswith("no.urdf' is invalid: a readable URDF file")
+    code, _, err = import_urdf(
+        ["example-robot-data:nosuch", "--contact", "a", "--joints", "j", "--name", "t"], out, capsys
+    )
+    assert code == 2 and "example-robot-data:NAME with NAME one of: " in err and "talos" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.urdf"]
