@@ -65,6 +65,8 @@ class Field:
             return value
         if self.kind == "choice":
             return cfg.choice(source, key, value, list(self.options))
+        if self.kind == "robot":
+            return value if isinstance(value, dict) else cfg.text(source, key, value)
         if self.kind == "joints":
             length = n if self.length == N_JOINTS else n - 1
             return list(cfg.number_list(source, key, value, length, **bounds))
@@ -77,7 +79,12 @@ POSITIVE = {"low": 0.0, "low_open": True}
 TOP = {
     "name": Field("scenario name", "text"),
     "description": Field("one line on what the scenario shows", "string", default=""),
-    "robot": Field("built-in robot name or path to a robot TOML file", "text"),
+    "robot": Field(
+        "built-in robot name, path to a robot TOML file, or a URDF table "
+        "{ urdf = PATH or 'example-robot-data:NAME', contact = FRAME, joints = [J1, ...], lock = { J = rad }, "
+        "name = NAME } (paths relative to the scenario file)",
+        "robot",
+    ),
     "duration": Field("simulated time [s]; a whole number of control periods", **POSITIVE),
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
     "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
@@ -264,19 +271,12 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "controller", "initial"},
     )
     top = _parse_fields(source, {k: v for k, v in data.items() if k in TOP}, "", TOP, 0)
-    path = _robot_path(top["robot"], source)
-    try:
-        robot = load_robot(path)
-    except UnknownNameError as exc:
-        raise cfg.fail(
-            source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file"
-        ) from None
-    except InputError as exc:
-        if exc.key != "<file>":
-            raise  # the robot file itself is invalid: the error names that file
-        known = ", ".join(builtin_robots())
-        expected = f"a built-in robot ({known}) or a readable robot file (looked for {path})"
-        raise cfg.fail(source, "robot", top["robot"], expected) from None
+    if isinstance(top["robot"], dict):
+        from uneven.urdf import robot_from_table
+
+        robot = robot_from_table(top["robot"], cfg.where(source, "robot"), _scenario_dir(source))
+    else:
+        robot = _load_named_robot(source, top["robot"])
     n = robot.n_joints
     ratio = top["duration"] / top["control_period"]
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
@@ -336,6 +336,32 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _scenario_dir(source: cfg.Source) -> Path | None:
+    label = cfg.where(source, "robot")
+    return Path(label).parent if Path(label).is_file() else None
+
+
+def _load_named_robot(source: cfg.Source, ref: str) -> Robot:
+    """A built-in robot or a robot TOML file (relative to the scenario file)."""
+    path = _robot_path(ref, source)
+    if ref.endswith(".urdf") or ref.startswith("example-robot-data:"):
+        expected = (
+            "a robot TOML file or built-in robot; a URDF needs its chain: "
+            "robot = { urdf = ..., contact = FRAME, joints = [J1, ...] }"
+        )
+        raise cfg.fail(source, "robot", ref, expected)
+    try:
+        return load_robot(path)
+    except UnknownNameError as exc:
+        raise cfg.fail(source, "robot", ref, f"a built-in robot ({', '.join(exc.known)}) or a robot file") from None
+    except InputError as exc:
+        if exc.key != "<file>":
+            raise  # the robot file itself is invalid: the error names that file
+        known = ", ".join(builtin_robots())
+        expected = f"a built-in robot ({known}) or a readable robot file (looked for {path})"
+        raise cfg.fail(source, "robot", ref, expected) from None
 
 
 def _robot_path(ref: str, source: cfg.Source) -> str:

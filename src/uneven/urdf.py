@@ -42,15 +42,18 @@ torque limits.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from uneven import config as cfg
 from uneven.errors import InputError
 from uneven.robot import Joint, Link, Robot
 
@@ -392,6 +395,44 @@ def _plane_rotation(angle: float) -> np.ndarray:
 
 def _wrap(angle: float) -> float:
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# --- a URDF where a robot is accepted ----------------------------------------------
+#: keys of a scenario's ``robot = { urdf = ..., ... }`` table
+TABLE_KEYS = {"urdf", "contact", "joints", "lock", "name"}
+
+
+def robot_from_table(table: Mapping[str, Any], source: str, base: Path | None) -> Robot:
+    """The chain of a scenario's ``robot = { urdf, contact, joints, lock, name }`` table.
+
+    Args:
+        table: ``urdf`` (path relative to ``base``, or ``example-robot-data:NAME``),
+            ``contact`` (frame), ``joints`` (kept joints, foot upward), optional
+            ``lock`` (joint -> value [rad]) and ``name`` (default: the URDF's stem).
+        source: the scenario file, for messages.
+        base: folder that relative URDF paths start from.
+    """
+    cfg.check_keys(source, table, "robot", TABLE_KEYS, {"urdf", "contact", "joints"})
+    ref = cfg.text(source, "robot.urdf", table["urdf"])
+    contact = cfg.text(source, "robot.contact", table["contact"])
+    joints = table["joints"]
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, str) and j for j in joints):
+        raise cfg.fail(source, "robot.joints", joints, "a list of joint names of the URDF, from the foot upward")
+    lock = cfg.check_keys(source, table.get("lock", {}), "robot.lock", set(table.get("lock", {}) or {}))
+    locks = {k: cfg.number(source, f"robot.lock.{k}", v) for k, v in lock.items()}
+    path = resolve_urdf(ref, base)
+    name = cfg.text(source, "robot.name", table.get("name", path.stem))
+    stamp = path.stat().st_mtime_ns if path.is_file() else 0
+    keys = {"contact": "robot.contact", "joints": "robot.joints", "lock": "robot.lock"}
+    locks_items = tuple(sorted(locks.items()))
+    return _cached_reduction(str(path), stamp, contact, tuple(joints), locks_items, name, tuple(keys.items()))
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_reduction(
+    path: str, stamp: int, contact: str, joints: tuple[str, ...], locks: tuple, name: str, keys_items: Any
+) -> Robot:
+    return reduce_urdf(path, contact, joints, name, dict(locks), dict(keys_items)).robot
 
 
 # --- the robot file ------------------------------------------------------------
