@@ -3,7 +3,7 @@
 # for the Ray backend test, run the whole test suite, stop Ray. Exit code: pytest's.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-python -m pip install --quiet ".[test,ray]" || exit 1
+python -m pip install --quiet ".[test,ray,robots]" || exit 1
 port=6390
 # Ray 2.5x+ refuses to start a head without an authentication token; this one
 # lives only in this script's environment.

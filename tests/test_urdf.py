@@ -10,7 +10,9 @@ relative. Dropping the CoM offsets normal to the links breaks the identity.
 from __future__ import annotations
 
 import math
+import shutil
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -264,3 +266,124 @@ def test_unparsable_and_missing_urdf(tmp_path, capsys):
     )
     assert code == 2 and "example-robot-data:NAME with NAME one of: " in err and "talos" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.urdf"]
+
+
+# --- a URDF where a robot is accepted, and the real-robot scenarios ---------------------
+def scenario_text(robot_line: str) -> str:
+    from uneven.scenario import builtin_scenarios  # noqa: F401  (the built-in scenario is the template)
+
+    path = Path(__file__).resolve().parents[1] / "src/uneven/scenarios/talos-rotating-surface.toml"
+    lines = [robot_line if line.startswith("robot = ") else line for line in path.read_text().splitlines()]
+    return "\n".join(lines) + "\n"
+
+
+def test_scenario_robot_table_with_a_relative_urdf_path(tmp_path):
+    from uneven.scenario import load_scenario
+
+    (tmp_path / "models").mkdir()
+    shutil.copy(resolve_urdf(TALOS[0]), tmp_path / "models" / "talos.urdf")
+    joints = ", ".join(f'"{j}"' for j in TALOS[2])
+    path = tmp_path / "scenario.toml"
+    path.write_text(
+        scenario_text(f'robot = {{ urdf = "models/talos.urdf", contact = "{TALOS[1]}", joints = [{joints}] }}')
+    )
+    robot = load_scenario(path).robot
+    reference = reduce_urdf(resolve_urdf(TALOS[0]), TALOS[1], TALOS[2], "talos").robot
+    assert robot.name == "talos"  # the URDF's stem
+    assert [link.mass for link in robot.links] == [link.mass for link in reference.links]
+    assert [link.com_normal for link in robot.links] == [link.com_normal for link in reference.links]
+
+
+SCENARIO_BAD = [
+    (
+        'robot = { urdf = "example-robot-data:talos", contact = "sole", joints = ["leg_left_5_joint"] }',
+        "talos_reduced.urdf: key 'robot.contact': value 'sole' is invalid: a link or frame of the URDF",
+    ),
+    (
+        'robot = { urdf = "example-robot-data:talos", contact = "left_sole_link", joints = ["leg_left_5_joint", "x"] }',
+        "talos_reduced.urdf: key 'robot.joints[1]': value 'x' is invalid: a joint of the URDF",
+    ),
+    (
+        'robot = { urdf = "example-robot-data:talos", contact = "left_sole_link", joints = ["leg_left_6_joint"] }',
+        "talos_reduced.urdf: key 'robot.joints[0]': value 'leg_left_6_joint' is invalid: a joint turning about +-y",
+    ),
+    (
+        'robot = { urdf = "missing.urdf", contact = "left_sole_link", joints = ["leg_left_5_joint"] }',
+        "missing.urdf: key '<file>': value",
+    ),
+    (
+        'robot = { urdf = "example-robot-data:talos", contact = "left_sole_link" }',
+        "key 'robot.joints': value '<missing>' is invalid: a required key",
+    ),
+    (
+        'robot = { urdf = "example-robot-data:talos", contact = "left_sole_link", joints = ["leg_left_5_joint"], '
+        "frame = 1 }",
+        "key 'robot.frame': value 1 is invalid: no such key here; known keys are: contact, joints, lock, name, urdf",
+    ),
+    (
+        'robot = "example-robot-data:talos"',
+        "key 'robot': value 'example-robot-data:talos' is invalid: a robot TOML file or built-in robot; a URDF "
+        "needs its chain: robot = { urdf = ..., contact = FRAME, joints = [J1, ...] }",
+    ),
+]
+
+
+@pytest.mark.parametrize(("line", "message"), SCENARIO_BAD)
+def test_bad_urdf_robot_in_a_scenario(tmp_path, capsys, line, message):
+    from uneven.cli import main
+
+    path = tmp_path / "scenario.toml"
+    path.write_text(scenario_text(line))
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err, err
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_imported_talos_file_exports_to_mjcf_and_balances(tmp_path, capsys):
+    """Done-when of the issue: import, load, MJCF (MuJoCo's mass matrix = Pinocchio's at 1e-12), balance."""
+    import mujoco
+
+    from uneven.cli import main
+    from uneven.dynamics import PlanarModel
+    from uneven.run import run
+    from uneven.scenario import load_scenario
+
+    robot_file = tmp_path / "talos.toml"
+    assert import_urdf([TALOS[0], *TALOS_ARGS], robot_file, capsys)[0] == 0
+    scenario = tmp_path / "scenario.toml"
+    scenario.write_text(scenario_text('robot = "talos.toml"'))
+    xml = tmp_path / "talos.xml"
+    assert main(["export-mjcf", str(scenario), str(xml)]) == 0
+    sc = load_scenario(scenario)
+    model = PlanarModel(sc.robot)
+    m = mujoco.MjModel.from_xml_path(str(xml))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        q, v = rng.uniform(-np.pi, np.pi, model.nv), rng.normal(size=model.nv)
+        d.qpos[:], d.qvel[:] = q, v
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        H = model.mass_matrix(q)
+        assert np.abs(M - H).max() < 1e-12 * np.abs(H).max()
+        bias = model.inverse_dynamics(q, v, np.zeros(model.nv))
+        assert np.abs(d.qfrc_bias - bias).max() < 1e-12 * np.abs(bias).max()
+    result = run(sc)
+    assert result.summary["recovered"] is True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_talos_scenario_recovers(plant):
+    from uneven.run import run
+    from uneven.scenario import load_scenario
+
+    result = run(load_scenario("talos-rotating-surface", [f"plant={plant}"]))
+    s = result.summary
+    assert s["recovered"] is True
+    assert abs(s["final"]["x_g_error"]) < 1e-5
+    assert max(j["peak_abs_tau"] for j in s["joints"].values()) <= 300.0

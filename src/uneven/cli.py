@@ -53,7 +53,11 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {name:22s} {robot.description}")
     print("scenarios:")
     for name in builtin_scenarios():
-        print(f"  {name:22s} {load_scenario(name).resolved['description']}")
+        try:
+            description = load_scenario(name).resolved["description"]
+        except UnevenError as exc:  # e.g. a URDF robot without example-robot-data installed
+            description = f"(unavailable here: {exc})"
+        print(f"  {name:22s} {description}")
     return 0
 
 

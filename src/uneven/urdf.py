@@ -440,12 +440,18 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
-def robot_toml(reduction: Reduction) -> str:
-    """The chain as a commented robot TOML (every number at full precision)."""
+def robot_toml(reduction: Reduction, label: str | None = None) -> str:
+    """The chain as a commented robot TOML (every number at full precision).
+
+    Args:
+        reduction: the reduced URDF.
+        label: how the URDF was named (e.g. ``example-robot-data:talos``), if not by its path.
+    """
     r = reduction.robot
+    named = f"{label} = {reduction.urdf}" if label and label != reduction.urdf else reduction.urdf
     lines = [
         HEADER,
-        f"# source URDF: {reduction.urdf}",
+        f"# source URDF: {named}",
         f"# contact frame: {reduction.contact} (its origin is the contact point; x forward, z up)",
         f"# kept joints, foot upward: {', '.join(reduction.joints)}",
         "# locked joints [rad or m]: "

@@ -36,7 +36,7 @@ def cmd_import_urdf(args: argparse.Namespace) -> int:
     path = resolve_urdf(args.urdf)
     red = reduce_urdf(path, args.contact, joints, args.name, parse_locks(args.lock))
     out = Path(args.out)
-    write_robot_file(robot_toml(red), out, overwrite=args.overwrite)
+    write_robot_file(robot_toml(red, args.urdf), out, overwrite=args.overwrite)
     r = red.robot
     print(
         f"wrote {out}: robot {r.name}, {r.n_joints} joints ({', '.join(joints)}) on {args.contact}, "
