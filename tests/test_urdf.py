@@ -377,13 +377,30 @@ def test_imported_talos_file_exports_to_mjcf_and_balances(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
-def test_talos_scenario_recovers(plant):
+def test_talos_scenario_recovers_on_mujoco():
     from uneven.run import run
     from uneven.scenario import load_scenario
 
-    result = run(load_scenario("talos-rotating-surface", [f"plant={plant}"]))
-    s = result.summary
+    s = run(load_scenario("talos-rotating-surface", ["plant=mujoco"])).summary
     assert s["recovered"] is True
     assert abs(s["final"]["x_g_error"]) < 1e-5
-    assert max(j["peak_abs_tau"] for j in s["joints"].values()) <= 300.0
+
+
+@pytest.mark.slow
+def test_real_robots_command(tmp_path, capsys):
+    import json
+
+    from uneven.cli import main
+
+    out = tmp_path / "real"
+    assert main(["real-robots", "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "2 of 2 real-robot scenarios recovered" in printed
+    rows = json.loads((out / "summary.json").read_text())["scenarios"]
+    assert [r["scenario"] for r in rows] == ["talos-rotating-surface", "romeo-rotating-surface"]
+    for r in rows:
+        assert r["recovered"] is True
+        assert abs(r["final_x_g_error_m"]) < 1e-5 and abs(r["final_phi_error_deg"]) < 1e-4
+        assert r["max_peak_torque_over_limit"] <= 1.0
+        assert (out / r["scenario"] / "figure.png").is_file()
+    assert rows[0]["mass_kg"] == pytest.approx(90.272192, abs=1e-6)

@@ -1,6 +1,8 @@
-"""``uneven import-urdf``: a URDF humanoid to a planar robot file (see :mod:`uneven.urdf`).
+"""``uneven import-urdf`` and ``uneven real-robots``: URDF humanoids (see :mod:`uneven.urdf`).
 
-:func:`register` adds the subcommand to ``uneven``'s parser.
+``import-urdf`` writes a URDF's planar chain as a robot file; ``real-robots``
+runs the built-in real-robot scenarios (:data:`REAL_ROBOT_SCENARIOS`) and
+prints one summary line each. :func:`register` adds both to ``uneven``'s parser.
 """
 
 from __future__ import annotations
@@ -51,8 +53,69 @@ def cmd_import_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+#: built-in scenarios whose robot is a URDF from example-robot-data
+REAL_ROBOT_SCENARIOS = ("talos-rotating-surface", "romeo-rotating-surface")
+
+
+def real_robot_row(result: Any) -> dict[str, Any]:
+    """One scenario's outcome: robot, mass [kg], recovered, final errors [m, deg], peak torque / limit [-]."""
+    sc, s = result.scenario, result.summary
+    robot = sc.robot
+    ratios = [
+        j["peak_abs_tau"] / joint.torque_limit
+        for j, joint in zip(s["joints"].values(), robot.joints, strict=True)
+        if joint.torque_limit is not None
+    ]
+    return {
+        "scenario": sc.name,
+        "robot": robot.name,
+        "mass_kg": robot.total_mass,
+        "recovered": bool(s["recovered"]),
+        "final_x_g_error_m": s["final"]["x_g_error"],
+        "final_phi_error_deg": math.degrees(s["final"]["phi_error"]),
+        "final_max_joint_speed_rad_s": s["final"]["max_abs_joint_velocity"],
+        "max_peak_torque_over_limit": max(ratios) if ratios else None,
+        "settling_time_s": s["settling_time"],
+    }
+
+
+def cmd_real_robots(args: argparse.Namespace) -> int:
+    """Run the real-robot scenarios into DIR/<scenario>/; print a summary; write DIR/summary.json."""
+    from uneven import outputs
+    from uneven.cli import format_summary, progress_bar
+    from uneven.run import run
+
+    out = Path(args.out)
+    rows = []
+    with outputs.atomic_directory(out) as tmp:
+        for name in REAL_ROBOT_SCENARIOS:
+            progress, close = progress_bar(name, args.quiet)
+            try:
+                result = run(name, progress=progress)
+            finally:
+                close()
+            outputs.write_run(result, tmp / name)
+            print(format_summary(result, out / name))
+            print()
+            rows.append(real_robot_row(result))
+        outputs.write_json(tmp / "summary.json", {"scenarios": rows})
+    print(
+        f"{'scenario':24s} {'robot':16s} {'mass [kg]':>9s} {'x_g err [m]':>12s} {'phi err [deg]':>13s} "
+        f"{'peak/limit':>10s}  recovered"
+    )
+    for r in rows:
+        ratio = "-" if r["max_peak_torque_over_limit"] is None else f"{r['max_peak_torque_over_limit']:.3f}"
+        print(
+            f"{r['scenario']:24s} {r['robot']:16s} {r['mass_kg']:9.3f} {r['final_x_g_error_m']:+12.2e} "
+            f"{r['final_phi_error_deg']:+13.2e} {ratio:>10s}  {'yes' if r['recovered'] else 'no'}"
+        )
+    held = sum(r["recovered"] for r in rows)
+    print(f"\n{held} of {len(rows)} real-robot scenarios recovered; details in {out}/summary.json")
+    return 0 if held == len(rows) else 1
+
+
 def register(sub: Any) -> None:
-    """Add ``import-urdf`` to the subcommand parser ``sub``."""
+    """Add ``import-urdf`` and ``real-robots`` to the subcommand parser ``sub``."""
     p = sub.add_parser(
         "import-urdf",
         help="reduce a URDF humanoid to an exact planar chain on one contact point; write a robot TOML",
@@ -76,3 +139,14 @@ def register(sub: Any) -> None:
     )
     p.add_argument("--overwrite", action="store_true", help="replace ROBOT.toml if uneven import-urdf wrote it earlier")
     p.set_defaults(func=cmd_import_urdf)
+
+    p = sub.add_parser(
+        "real-robots",
+        help="run the URDF robots' scenarios (Talos, Romeo on the rotating surface) and summarise them",
+        description="Run " + ", ".join(REAL_ROBOT_SCENARIOS) + " into DIR/<scenario>/ (timeseries.csv, run.json, "
+        "figure.png, snapshots.png) and print one line each; DIR/summary.json holds the same. Needs the robots "
+        "extra (pip install 'uneven[robots]'). Exit 1 if one did not recover.",
+    )
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_real_robots)
