@@ -21,3 +21,9 @@ done
 uneven sweep rotating-surface --param 'robot_options.torque_limits[0,1]=4:40:10' \
   --param 'initial.phi_deg=90.2:92.6:13' --out "$out/tilt-vs-limit" --quiet
 cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"
+
+uneven real-robots --out "$out/real" --quiet
+for s in talos-rotating-surface romeo-rotating-surface; do
+  cp "$out/real/$s/figure.png" "$fig/$s-figure.png"
+  cp "$out/real/$s/snapshots.png" "$fig/$s-snapshots.png"
+done
