@@ -404,3 +404,61 @@ def test_real_robots_command(tmp_path, capsys):
         assert r["max_peak_torque_over_limit"] <= 1.0
         assert (out / r["scenario"] / "figure.png").is_file()
     assert rows[0]["mass_kg"] == pytest.approx(90.272192, abs=1e-6)
+
+
+TOY_URDF = """<?xml version="1.0"?>
+<robot name="toy">
+  <link name="foot">
+    <inertial><origin xyz="0.03 0.01 0.02" rpy="0.1 0.2 0.3"/><mass value="1.0"/>
+      <inertia ixx="0.01" ixy="0.001" ixz="0.002" iyy="0.02" iyz="0.001" izz="0.015"/></inertial>
+  </link>
+  <link name="sole"/>
+  <joint name="sole_fixed" type="fixed"><parent link="foot"/><child link="sole"/>
+    <origin xyz="-0.01 0.0 -0.05" rpy="0 0.1 0"/></joint>
+  <link name="shin">
+    <inertial><origin xyz="0.02 -0.01 0.2" rpy="0.2 0 0.1"/><mass value="3.0"/>
+      <inertia ixx="0.05" ixy="0.002" ixz="0.003" iyy="0.06" iyz="0.001" izz="0.01"/></inertial>
+  </link>
+  <joint name="ankle" type="revolute"><parent link="foot"/><child link="shin"/>
+    <origin xyz="0 0.02 0.05"/><axis xyz="0 -1 0"/><limit lower="-1" upper="0.5" effort="50" velocity="1"/></joint>
+  <link name="thigh">
+    <inertial><origin xyz="-0.03 0.02 0.15"/><mass value="5.0"/>
+      <inertia ixx="0.08" ixy="0" ixz="0.004" iyy="0.09" iyz="0" izz="0.02"/></inertial>
+  </link>
+  <joint name="knee" type="revolute"><parent link="shin"/><child link="thigh"/>
+    <origin xyz="0.01 0 0.4" rpy="0 0.3 0"/><axis xyz="0 1 0"/>
+    <limit lower="0" upper="2" effort="80" velocity="1"/></joint>
+  <link name="torso">
+    <inertial><origin xyz="0.02 0.0 0.3"/><mass value="20.0"/>
+      <inertia ixx="0.8" ixy="0.01" ixz="0.02" iyy="0.7" iyz="0.01" izz="0.3"/></inertial>
+  </link>
+  <joint name="hip" type="revolute"><parent link="thigh"/><child link="torso"/>
+    <origin xyz="0 0 0.4"/><axis xyz="0 1 0"/><limit lower="-2" upper="1" effort="120" velocity="1"/></joint>
+  <link name="arm">
+    <inertial><origin xyz="0 0.05 -0.2"/><mass value="2.0"/>
+      <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.002"/></inertial>
+  </link>
+  <joint name="shoulder_roll" type="revolute"><parent link="torso"/><child link="arm"/>
+    <origin xyz="0 0.2 0.3"/><axis xyz="1 0 0"/><limit lower="-2" upper="2" effort="10" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_chain_running_parent_to_child_with_mixed_axes_and_a_lock(tmp_path):
+    """A foot-rooted URDF: the chain runs parent -> child, one axis is -y, a pitched joint frame, a tilted sole."""
+    path = tmp_path / "toy.urdf"
+    path.write_text(TOY_URDF)
+    red = reduce_urdf(path, "sole", ["ankle", "knee", "hip"], "toy", {"shoulder_roll": 0.4})
+    robot = red.robot
+    assert red.reversed == (False, False, False)
+    assert [j.sign for j in robot.joints] == [1, -1, -1]
+    # ankle seen from the sole (pitched 0.1 rad about +y): the foot-frame vector (0.01, 0.10) turned by -0.1
+    c, s = math.cos(0.1), math.sin(0.1)
+    assert robot.foot_flat_phi == pytest.approx(math.atan2(s * 0.01 + c * 0.10, c * 0.01 - s * 0.10), abs=1e-14)
+    assert robot.joints[0].lower == pytest.approx(-1.0 + robot.joints[0].offset, abs=1e-15)
+    assert [j.torque_limit for j in robot.joints] == [50.0, 80.0, 120.0]
+    assert robot.total_mass == pytest.approx(31.0, rel=1e-15)
+    assert red.lumped[-1] == ("torso", "arm")
+    assert worst_relative_error(robot, red, seed=21) < REL
+    unlocked = reduce_urdf(path, "sole", ["ankle", "knee", "hip"], "toy")
+    assert worst_relative_error(unlocked.robot, red, seed=22, count=5) > 1e-6  # the lock matters

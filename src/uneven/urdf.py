@@ -47,13 +47,14 @@ import math
 import os
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from uneven import config as cfg
+from uneven.dynamics import plane_rotation
 from uneven.errors import InputError
 from uneven.robot import Joint, Link, Robot
 
@@ -279,7 +280,7 @@ def reduce_urdf(
     lumped = []
     bodies = [f for f in model.frames if f.type == pin.FrameType.BODY]
     for k, part in enumerate(order):
-        frame = pin.SE3(_plane_rotation(headings[k]), np.array([points[k][0], 0.0, points[k][1]]))
+        frame = pin.SE3(plane_rotation(headings[k]), np.array([points[k][0], 0.0, points[k][1]]))
         local = frame.actInv(inertias[k])
         members = tuple(f.name for f in bodies if parts[f.parentJoint] == part)
         lumped.append(members)
@@ -374,8 +375,6 @@ def _link_name(
 
 
 def _unique_names(links: list[Link], joints: Sequence[str]) -> list[Link]:
-    from dataclasses import replace
-
     used = set(joints)
     out = []
     for k, link in enumerate(links):
@@ -385,12 +384,6 @@ def _unique_names(links: list[Link], joints: Sequence[str]) -> list[Link]:
         used.add(name)
         out.append(replace(link, name=name))
     return out
-
-
-def _plane_rotation(angle: float) -> np.ndarray:
-    from uneven.dynamics import plane_rotation
-
-    return plane_rotation(angle)
 
 
 def _wrap(angle: float) -> float:
