@@ -193,7 +193,7 @@ def test_unknown_scenario_name(earlier_output, capsys):
     assert code == 2
     assert err == (
         "uneven: error: unknown scenario 'no-such-scenario': not a built-in scenario and no such file; "
-        "built-in scenarios are: jointed-toe, rotating-surface"
+        "built-in scenarios are: jointed-toe, romeo-rotating-surface, rotating-surface, talos-rotating-surface"
     )
 
 
