@@ -45,6 +45,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import re
 import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -56,7 +57,7 @@ import numpy as np
 from uneven import config as cfg
 from uneven.dynamics import plane_rotation
 from uneven.errors import InputError
-from uneven.robot import Joint, Link, Robot
+from uneven.robot import RESERVED_NAMES, Joint, Link, Robot
 
 #: largest angle [rad] between a kept joint's axis and the sagittal normal (contact frame ``y``)
 AXIS_TOL = 1e-9
@@ -296,7 +297,7 @@ def reduce_urdf(
                 inertia=float(local.inertia[1, 1]),
             )
         )
-    links = _unique_names(links, joints)
+    links = _unique_names(links, [chain_name(j) for j in joints])
 
     chain_joints = []
     for i, (jname, jid) in enumerate(zip(joints, ids, strict=True)):
@@ -311,7 +312,7 @@ def reduce_urdf(
         effort = float(model.effortLimit[iv])
         chain_joints.append(
             Joint(
-                name=jname,
+                name=chain_name(jname),
                 lower=lower,
                 upper=upper,
                 torque_limit=effort if 0.0 < effort < NO_LIMIT else None,
@@ -374,11 +375,19 @@ def _link_name(
     return members[0] if members else f"link{k}"
 
 
+def chain_name(name: str) -> str:
+    """A URDF name made a valid chain name (:data:`uneven.robot.NAME_PATTERN`, not reserved)."""
+    clean = re.sub(r"[^A-Za-z0-9_]+", "_", name).strip("_") or "link"
+    if clean[0].isdigit():
+        clean = "_" + clean
+    return clean + "_link" if clean in RESERVED_NAMES else clean
+
+
 def _unique_names(links: list[Link], joints: Sequence[str]) -> list[Link]:
     used = set(joints)
     out = []
     for k, link in enumerate(links):
-        name = link.name
+        name = chain_name(link.name)
         if name in used:
             name = f"{name}_{k}"
         used.add(name)
