@@ -462,3 +462,21 @@ def test_chain_running_parent_to_child_with_mixed_axes_and_a_lock(tmp_path):
     assert worst_relative_error(robot, red, seed=21) < REL
     unlocked = reduce_urdf(path, "sole", ["ankle", "knee", "hip"], "toy")
     assert worst_relative_error(unlocked.robot, red, seed=22, count=5) > 1e-6  # the lock matters
+
+
+def test_urdf_names_become_valid_chain_names(tmp_path):
+    from uneven.robot import NAME_PATTERN
+    from uneven.urdf import chain_name
+
+    for raw, clean in [("leg_left_5_joint", "leg_left_5_joint"), ("l/knee joint", "l_knee_joint"), ("2dof", "_2dof")]:
+        assert chain_name(raw) == clean and NAME_PATTERN.match(clean)
+    assert chain_name("sole") == "sole_link"
+    text = TOY_URDF.replace('"foot"', '"sole"').replace(
+        '"sole"/>\n  <joint name="sole_fixed"', '"contact"/>\n  <joint name="sole_fixed"'
+    )
+    text = text.replace('<child link="sole"/>', '<child link="contact"/>').replace('name="knee"', 'name="knee/pitch"')
+    path = tmp_path / "named.urdf"
+    path.write_text(text)
+    robot = reduce_urdf(path, "contact", ["ankle", "knee/pitch", "hip"], "named").robot
+    assert robot.links[0].name == "sole_link"
+    assert robot.joints[1].name == "knee_pitch" and robot.joints[1].urdf_joint == "knee/pitch"
