@@ -24,6 +24,7 @@ from uneven import config as cfg
 from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
 from uneven.controllers.base import Controller
 from uneven.dynamics import NB, PHI, XF, PlanarModel
+from uneven.engine import ENGINES, resolve_engine
 from uneven.errors import ArgumentError, FileSyntaxError, InputError, UnknownNameError
 from uneven.falls import FallCriteria, default_max_torque
 from uneven.metrics import RECOVERY_DEFAULTS
@@ -95,8 +96,20 @@ TOP = {
     ),
     "duration": Field("simulated time [s]; a whole number of control periods", **POSITIVE),
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
-    "substeps": Field("RK4 steps per control period [-]", "integer", default=16, low=1),
+    "substeps": Field(
+        "RK4 steps per control period [-] (10: states within 3e-10 of 64 steps on the built-in scenarios)",
+        "integer",
+        default=10,
+        low=1,
+    ),
     "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
+    "engine": Field(
+        "closed loop of the pinocchio plant: compiled (C++) or python (reference) "
+        "(default: compiled where it is built and can run the scenario)",
+        "choice",
+        default=None,
+        options=ENGINES,
+    ),
     "max_samples": Field(
         "size guard: most control samples a run may have, duration / control_period + 1 [-] "
         "(each takes about 1 kB of memory and 0.3 kB of timeseries.csv)",
@@ -360,7 +373,17 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     else:
         robot = _load_named_robot(source, top["robot"])
     n = robot.n_joints
-    ratio = top["duration"] / top["control_period"]
+    ratio = top["duration"] / top["control_period"]  # may overflow to inf: checked against max_samples first
+    if not ratio + 1 <= top["max_samples"]:
+        key = _blame(source, "duration", "control_period")
+        count = f"{round(ratio) + 1}" if ratio < 1e15 else f"{ratio + 1:.3g}"
+        raise cfg.fail(
+            source,
+            key,
+            top[key],
+            f"at most max_samples = {top['max_samples']} control samples per run (this is "
+            f"duration / control_period + 1 = {count}); raise the bound with --set max_samples=N",
+        )
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
         if _blame(source, "duration", "control_period") == "control_period":
             expected = f"a whole fraction of duration ({top['duration']:g} s)"
@@ -369,15 +392,6 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
             source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
         )
     periods = round(ratio)
-    if periods + 1 > top["max_samples"]:
-        key = _blame(source, "duration", "control_period")
-        raise cfg.fail(
-            source,
-            key,
-            top[key],
-            f"at most max_samples = {top['max_samples']} control samples per run (this is "
-            f"duration / control_period + 1 = {periods + 1}); raise the bound with --set max_samples=N",
-        )
 
     opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
     robot, opts = _apply_robot_options(source, robot, opts)
@@ -398,6 +412,9 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
+    top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
+    if why is not None:
+        raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")
     _check_steps(source, top, contact, periods)
     failure = _parse_failure(source, data.get("failure", {}), robot)
     recovery = _parse_fields(source, data.get("recovery", {}), "recovery", RECOVERY, n)
@@ -422,7 +439,16 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
         raise cfg.fail(source, "contact.model", "real", expected)
     if contact["model"] != "real":
         return contact  # the timestep and solref keys are used by MuJoCo's real contact only
-    steps = top["control_period"] / contact["timestep"]
+    steps = top["control_period"] / contact["timestep"]  # may overflow to inf
+    if not steps <= top["max_steps"]:
+        key = _blame(source, "contact.timestep", "control_period")
+        raise cfg.fail(
+            source,
+            key,
+            top[key] if key in top else contact["timestep"],
+            f"at most max_steps = {top['max_steps']} integration steps per run (this is control_period / "
+            f"contact.timestep = {steps:.3g} per control period); raise the bound with --set max_steps=N",
+        )
     if abs(steps - round(steps)) > 1e-9 * steps:
         if _blame(source, "contact.timestep", "control_period") == "control_period":
             expected = f"a whole multiple of contact.timestep ({contact['timestep']:g} s, MuJoCo's real contact)"
