@@ -114,11 +114,20 @@ animations() {
   done
 }
 
+# README, "Real robots from URDF": Talos and Romeo on the rotating surface (needs the robots extra)
+real() {
+  uneven real-robots --out "$out/real" --quiet
+  for s in talos-rotating-surface romeo-rotating-surface; do
+    cp "$out/real/$s/figure.png" "$fig/$s-figure.png"
+    cp "$out/real/$s/snapshots.png" "$fig/$s-snapshots.png"
+  done
+}
+
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer animations compare)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer animations compare real)
 for g in "${groups[@]}"; do
   case "$g" in
     paper | validate | sweep | eq18 | viewer | animations | compare) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer animations compare)" >&2; exit 2 ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer animations compare real)" >&2; exit 2 ;;
   esac
 done

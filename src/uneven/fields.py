@@ -21,7 +21,7 @@ class Field:
     """One scenario key: its kind, bounds, default and documentation (with unit)."""
 
     doc: str
-    kind: str = "number"  # number | integer | bool | text | string | choice | joints
+    kind: str = "number"  # number | integer | bool | text | string | choice | robot | joints
     default: Any = REQUIRED
     low: float | None = None
     low_open: bool = False
@@ -47,6 +47,8 @@ class Field:
             return value
         if self.kind == "choice":
             return cfg.choice(source, key, value, list(self.options))
+        if self.kind == "robot":
+            return value if isinstance(value, dict) else cfg.text(source, key, value)
         if self.kind == "joints":
             length = n if self.length == N_JOINTS else n - 1
             return list(cfg.number_list(source, key, value, length, **bounds))
