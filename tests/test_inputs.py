@@ -137,13 +137,14 @@ SCENARIO_CASES = [
         'robot = "tamegaya-table1"',
         'robot = "no-such-robot"',
         "key 'robot': value 'no-such-robot' is invalid: "
-        "a built-in robot (tamegaya-table1, tamegaya-table2) or a robot file",
+        "a built-in robot (human-4link, tamegaya-table1, tamegaya-table2) or a robot file",
     ),
     (
         'robot = "tamegaya-table1"',
         'robot = "missing.toml"',
         "key 'robot': value 'missing.toml' is invalid: "
-        "a built-in robot (tamegaya-table1, tamegaya-table2) or a readable robot file (looked for {dir}/missing.toml)",
+        "a built-in robot (human-4link, tamegaya-table1, tamegaya-table2) or a readable robot file "
+        "(looked for {dir}/missing.toml)",
     ),
 ]
 
@@ -165,7 +166,8 @@ SET_CASES = [
     (
         "controller.kpz=3",
         "key 'controller.kpz': value 3 is invalid: no such key here; "
-        "known keys are: damper, kdphi, kdtheta, kdx, kpphi, kpx, phi_d_deg, rank_tol, x_gd",
+        "known keys are: damper, damping_ratio, kdphi, kdtheta, kdx, kpphi, kpx, natural_frequency, "
+        "phi_d_deg, rank_tol, x_gd",
     ),
     (
         "initial.theta_deg=[0,0]",
@@ -195,7 +197,8 @@ def test_unknown_scenario_name(earlier_output, capsys):
     assert code == 2
     assert err == (
         "uneven: error: unknown scenario 'no-such-scenario': not a built-in scenario and no such file; "
-        "built-in scenarios are: jointed-toe, rotating-surface"
+        "built-in scenarios are: human-rotating-surface, jointed-toe, romeo-rotating-surface, rotating-surface, "
+        "talos-rotating-surface"
     )
 
 

@@ -84,7 +84,11 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {name:22s} {robot.description}")
     print("scenarios:")
     for name in builtin_scenarios():
-        print(f"  {name:22s} {load_scenario(name).resolved['description']}")
+        try:
+            description = load_scenario(name).resolved["description"]
+        except UnevenError as exc:  # e.g. a URDF robot without example-robot-data installed
+            description = f"(unavailable here: {exc})"
+        print(f"  {name:22s} {description}")
     return 0
 
 
@@ -301,13 +305,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     # subcommands defined next to their code: MuJoCo export/validation, sweeps
-    from uneven import animate, mujoco_cli
+    from uneven import animate, mujoco_cli, urdf_cli
     from uneven.ocp import cli as ocp_cli
     from uneven.sweep import cli as sweep_cli
 
     mujoco_cli.register(sub)
     sweep_cli.register(sub)
+    sweep_cli.register_compare(sub)
     animate.register(sub)
+    urdf_cli.register(sub)
     ocp_cli.register(sub)
     return parser
 

@@ -25,13 +25,16 @@ rebuilds the problem for the new mode.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
-from uneven.controllers.base import ControlInput, ControlOutput
+from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput
 from uneven.dynamics import NB, PlanarModel
 from uneven.errors import DivergenceError
+from uneven.fields import POSITIVE, Field
 
 
 @dataclass(frozen=True)
@@ -202,3 +205,72 @@ class MpcController:
             raise DivergenceError(inp.t, "torque", "mpc", f"box-FDDP returned {tau}")
         n = len(tau)
         return ControlOutput(tau=tau, thdd_ref=np.full(n, np.nan), base_ref=np.full(2, np.nan))
+
+
+#: the scenario keys of ``controller.type = "mpc"``
+KEYS = {
+    "x_gd": Field("CoM target x_gd [m]", default=0.0),
+    "phi_d_deg": Field(
+        "foot-angle target phi_d [deg] (default: 90 on a rotating surface, none - the foot free - on a jointed toe)",
+        default=None,
+    ),
+    "horizon": Field("receding horizon; knots at the control period [s]", default=0.3, **POSITIVE),
+    "replan_period": Field(
+        "time between solves (Riccati feedback in between); a whole number of control periods [s]",
+        default=0.01,
+        **POSITIVE,
+    ),
+    "iterations": Field("box-FDDP iterations per solve [-]", "integer", default=3, low=1),
+    "first_iterations": Field(
+        "box-FDDP iterations of the cold start, the first sample in a contact mode [-]",
+        "integer",
+        default=50,
+        low=1,
+    ),
+    "torque_weight": Field("weight of the torque cost [1/(N^2 m^2 s)]", default=1e-3, **POSITIVE),
+    "terminal_weight": Field(
+        "multiplier of the CoM, foot, posture and velocity weights at the horizon's end [s] "
+        "(only with terminal = weights)",
+        default=100.0,
+        **POSITIVE,
+    ),
+    "terminal": Field(
+        "terminal cost: the stationary LQR's value function at the goal, or the weighted state terms",
+        "choice",
+        default="lqr",
+        options=("lqr", "weights"),
+    ),
+}
+
+
+def make(c: dict[str, Any], ctx: ControllerContext) -> MpcController:
+    """The controller from its resolved keys (needs the ``ocp`` extra)."""
+    from uneven.simulate import JointLimits
+
+    phi_d = None if c["phi_d_deg"] is None else math.radians(c["phi_d_deg"])
+    settings = MpcSettings(
+        c["x_gd"],
+        phi_d,
+        c["horizon"],
+        c["replan_period"],
+        c["iterations"],
+        ctx.control_period,
+        c["first_iterations"],
+        c["torque_weight"],
+        c["terminal_weight"],
+        c["terminal"],
+    )
+    return MpcController(settings, ctx.model, JointLimits.from_model(ctx.model), ctx.falls)
+
+
+def resolve(c: dict[str, Any], ctx: ControllerContext) -> dict[str, Any]:
+    """Fill the foot-angle target from the support, as the other balance controllers do."""
+    from uneven.controllers.gains import foot_target_deg
+
+    out = dict(c)
+    if out["phi_d_deg"] is None:
+        out["phi_d_deg"] = foot_target_deg(ctx.support)
+    return out
+
+
+TYPE = ControllerType("mpc", "receding-horizon box-FDDP on Crocoddyl (the ocp extra)", KEYS, make, resolve)
