@@ -8,7 +8,10 @@ For a scenario (one point of the grid) :func:`bound_point`:
 2. for each horizon of :data:`HORIZONS` and each initial guess (the initial
    state held with its gravity torques; the run of the scenario's own
    controller, as simulated), solves it with box-FDDP (at most
-   :data:`MAX_ITER` iterations);
+   :data:`MAX_ITER` iterations); then, if none verified, from the run of every
+   other registered controller type (``mpc`` excepted) that recovers the
+   point, over each horizon of :data:`CERTIFICATE_HORIZONS` (a controller's
+   recovery is a certificate the search must not miss);
 3. runs uneven's own simulator (same plant, period, saturation, joint
    ranges, fall criteria) with the solution's policy
    (:class:`~uneven.ocp.policy.PolicyController`), and stops at the first
@@ -27,6 +30,7 @@ from __future__ import annotations
 import os
 import resource
 import time
+from collections.abc import Iterator
 from dataclasses import replace
 from typing import Any
 
@@ -47,6 +51,8 @@ from uneven.sweep.spec import Task
 
 #: horizons tried, in order [s]
 HORIZONS = (0.8, 1.6)
+#: horizons tried from another controller's recovering run [s]
+CERTIFICATE_HORIZONS = (1.6, 2.4)
 #: box-FDDP iterations per attempt
 MAX_ITER = 100
 #: the weights of every attempt
@@ -156,6 +162,37 @@ def verify(scenario: Scenario, setup: Setup, policy: PolicyController) -> tuple[
     return summary, failure
 
 
+def _controller_runs(scenario: Scenario) -> Iterator[tuple[str, Any]]:
+    """The recovering runs of every other registered controller type on this point (slowest last, mpc never)."""
+    from uneven.controllers.registry import CONTROLLER_TYPES
+    from uneven.run import run
+    from uneven.scenario import load_scenario
+
+    own = scenario.resolved["controller"]["type"]
+    for name in CONTROLLER_TYPES:
+        if name in (own, "mpc"):
+            continue
+        try:
+            other = load_scenario(scenario.source, [*scenario.overrides, f"controller.type={name}"])
+            result = run(other, raise_on_failure=False)
+        except UnevenError:
+            continue
+        if result.summary.get("recovered"):
+            yield f"controller:{name}", result.trajectory
+
+
+def _attempts(scenario: Scenario, own: Any) -> Iterator[tuple[float, str, Any]]:
+    """(horizon [s], guess name, trajectory or None), in the order tried."""
+    own_name = f"controller:{scenario.resolved['controller']['type']}"
+    for horizon in HORIZONS:
+        yield horizon, "hold", None
+        yield horizon, own_name, own
+    # every point another controller recovers is a certificate: start from its run
+    for name, traj in _controller_runs(scenario):
+        for horizon in CERTIFICATE_HORIZONS:
+            yield horizon, name, traj
+
+
 def bound_point(scenario: Scenario) -> dict[str, Any]:
     """Search and verify one point; the row's metric columns (those of the recorded verification run)."""
     from uneven.run import run
@@ -163,39 +200,37 @@ def bound_point(scenario: Scenario) -> dict[str, Any]:
     setup = build(scenario)
     planner = Planner(scenario, setup)
     own = run(scenario, raise_on_failure=False).trajectory
-    guesses = [("hold", None), (f"controller:{scenario.resolved['controller']['type']}", own)]
     record: dict[str, Any] = {}
     attempts = 0
-    for horizon in HORIZONS:
-        for name, traj in guesses:
-            attempts += 1
-            try:
-                solution, policy = planner.attempt(setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj)
-            except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception) as exc:
-                record = {
-                    **flatten({}, None),
-                    "solver_status": "error",
-                    "solver_guess": name,
-                    "solver_horizon": horizon,
-                    "verification": f"not run: {type(exc).__name__}: {exc}"[:200],
-                }
-                continue
-            summary, failure = verify(scenario, setup, policy)
-            metrics = flatten(summary, failure)
+    for horizon, name, traj in _attempts(scenario, own):
+        attempts += 1
+        try:
+            solution, policy = planner.attempt(setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj)
+        except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception) as exc:
             record = {
-                **metrics,
-                "solver_status": solution.status,
-                "solver_iterations": solution.iterations,
-                "solver_cost": solution.cost,
-                "solver_gap": solution.gap,
+                **flatten({}, None),
+                "solver_status": "error",
                 "solver_guess": name,
                 "solver_horizon": horizon,
-                "verification": metrics["status"],
+                "verification": f"not run: {type(exc).__name__}: {exc}"[:200],
             }
-            if metrics["status"] == "recovered":
-                record["recoverable"] = True
-                record["attempts"] = attempts
-                return record
+            continue
+        summary, failure = verify(scenario, setup, policy)
+        metrics = flatten(summary, failure)
+        record = {
+            **metrics,
+            "solver_status": solution.status,
+            "solver_iterations": solution.iterations,
+            "solver_cost": solution.cost,
+            "solver_gap": solution.gap,
+            "solver_guess": name,
+            "solver_horizon": horizon,
+            "verification": metrics["status"],
+        }
+        if metrics["status"] == "recovered":
+            record["recoverable"] = True
+            record["attempts"] = attempts
+            return record
     record["recoverable"] = False
     record["attempts"] = attempts
     return record

@@ -108,14 +108,7 @@ def cmd_bound(args: argparse.Namespace) -> int:
     if against and len(spec.params) <= 2:
         others = reference.load(against)
         rows = reference.compare(result.table, others, spec.columns)
-        print(
-            f"{'controller':20s} {'recovered':>9s} {'of recoverable':>15s} {'largest':>9s}  outside the recoverable set"
-        )
-        for r in rows:
-            frac = "-" if r["fraction_of_recoverable"] is None else f"{r['fraction_of_recoverable']:.0%}"
-            largest = "none" if r["largest"] is None else f"{r['largest']:g}"
-            outside = ", ".join(str(p) for p in r["outside_recoverable"]) or "none"
-            print(f"{r['controller']:20s} {r['recovered']:9d} {frac:>15s} {largest:>9s}  {outside}")
+        reference.print_table(rows)
         reference.draw(result.table, others, spec.columns, spec.scenario, result.out / "bound.png")
     print(f"wrote {result.out}/: results.parquet, sweep.json" + (", bound.png" if result.map_path else ""))
     return 0

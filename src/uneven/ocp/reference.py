@@ -74,6 +74,16 @@ def compare(bound: pa.Table, others: dict[str, pa.Table], columns: list[str]) ->
     return rows
 
 
+def print_table(rows: list[dict[str, Any]]) -> None:
+    """The rows of :func:`compare`, one line per controller."""
+    print(f"{'controller':22s} {'recovered':>9s} {'of recoverable':>15s} {'largest':>9s}  outside the recoverable set")
+    for r in rows:
+        frac = "-" if r["fraction_of_recoverable"] is None else f"{r['fraction_of_recoverable']:.0%}"
+        largest = "none" if r["largest"] is None else f"{r['largest']:g}"
+        outside = ", ".join(str(p) for p in r["outside_recoverable"]) or "none"
+        print(f"{r['controller']:22s} {r['recovered']:9d} {frac:>15s} {largest:>9s}  {outside}")
+
+
 def draw(bound: pa.Table, others: dict[str, pa.Table], columns: list[str], title: str, path: Path) -> None:
     """``bound.png``: the recoverable points and every controller's recovered points (written atomically)."""
     fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)

@@ -155,6 +155,12 @@ def register_compare(subparsers: Any) -> None:
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead")
     p.add_argument("--resume", action="store_true", help="complete the comparison in DIR")
+    p.add_argument(
+        "--bound",
+        metavar="DIR",
+        help="an `uneven bound` of the same grid: each controller's basin as a fraction of the recoverable set, "
+        "and bound.png with every controller over it (the ocp extra's reference)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_compare)
 
@@ -165,6 +171,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from uneven.sweep.runner import SweepInterrupted
 
     controllers = parse_controllers(args.controllers)
+    bound = None
+    if args.bound is not None:
+        from uneven.ocp import reference
+
+        bound = reference.parse_against([f"bound={args.bound}"])["bound"]  # checked before any run
     try:
         result = run_compare(
             args.scenario,
@@ -191,5 +202,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
             )
         )
     print("recovered fraction of the grid: " + ", ".join(f"{c} {f:.3f}" for c, f in result.fractions.items()))
-    print(f"wrote {result.out}/: results.parquet, basin.csv, compare.json, compare.png, runs/<controller>/")
+    extra = ""
+    if bound is not None:
+        from uneven.ocp import reference
+        from uneven.sweep.params import parse_param
+        from uneven.sweep.store import read_results
+
+        columns = [parse_param(text, False).column for text in args.param]
+        others = {c: sweep.table for c, sweep in result.sweeps.items()}
+        reference.print_table(reference.compare(read_results(bound), others, columns))
+        reference.draw(read_results(bound), others, columns, args.scenario, result.out / "bound.png")
+        extra = ", bound.png"
+    print(f"wrote {result.out}/: results.parquet, basin.csv, compare.json, compare.png{extra}, runs/<controller>/")
     return 0
