@@ -10,8 +10,11 @@ For a scenario (one point of the grid) :func:`bound_point`:
    controller, as simulated), solves it with box-FDDP (at most
    :data:`MAX_ITER` iterations); then, if none verified, from the run of every
    other registered controller type (``mpc`` excepted) that recovers the
-   point, over each horizon of :data:`CERTIFICATE_HORIZONS` (a controller's
-   recovery is a certificate the search must not miss);
+   point (a controller's recovery is a certificate the search must not
+   miss): first its run as it is, over the whole duration, with the
+   problem's Riccati gains about it (0 iterations: box-FDDP's backward pass
+   only), then optimised from it over each horizon of
+   :data:`CERTIFICATE_HORIZONS`;
 3. runs uneven's own simulator (same plant, period, saturation, joint
    ranges, fall criteria) with the solution's policy
    (:class:`~uneven.ocp.policy.PolicyController`), and stops at the first
@@ -103,7 +106,15 @@ class Planner:
         self.dt = scenario.control_period
 
     def attempt(
-        self, q: np.ndarray, v: np.ndarray, mode: Any, horizon: float, guess: str, t0: float = 0.0, traj: Any = None
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        mode: Any,
+        horizon: float,
+        guess: str,
+        t0: float = 0.0,
+        traj: Any = None,
+        max_iter: int = MAX_ITER,
     ) -> tuple[Solution, PolicyController]:
         """Solve from ``(q, v)`` in ``mode`` over ``horizon`` [s] from guess ``hold`` or a recorded run."""
         chain = ModeChain(self.setup.model, mode, q)
@@ -116,7 +127,7 @@ class Planner:
             initial: Guess = hold_guess(chain, x0, g, knots, self.limits.torque)
         else:
             initial = trajectory_guess(guess, chain, traj, knots)
-        solution = solve(problem, chain, initial, MAX_ITER, self.dt)
+        solution = solve(problem, chain, initial, max_iter, self.dt)
         policy = PolicyController(
             solution, problem.runningModels[0], goal_state(chain, q, goal), replan=self.replan, t0=t0
         )
@@ -181,16 +192,22 @@ def _controller_runs(scenario: Scenario) -> Iterator[tuple[str, Any]]:
             yield f"controller:{name}", result.trajectory
 
 
-def _attempts(scenario: Scenario, own: Any) -> Iterator[tuple[float, str, Any]]:
-    """(horizon [s], guess name, trajectory or None), in the order tried."""
+def _attempts(scenario: Scenario, own: Any) -> Iterator[tuple[float, str, Any, int]]:
+    """(horizon [s], guess name, trajectory or None, iterations), in the order tried."""
     own_name = f"controller:{scenario.resolved['controller']['type']}"
-    for horizon in HORIZONS:
-        yield horizon, "hold", None
-        yield horizon, own_name, own
-    # every point another controller recovers is a certificate: start from its run
-    for name, traj in _controller_runs(scenario):
+    yield HORIZONS[0], "hold", None, MAX_ITER
+    yield HORIZONS[0], own_name, own, MAX_ITER
+    # every point another controller recovers is a certificate: its run itself with the problem's
+    # Riccati gains about it (0 iterations, the whole run), then (below) optimised from it
+    certificates = list(_controller_runs(scenario))
+    for name, traj in certificates:
+        yield scenario.duration, name, traj, 0
+    for horizon in HORIZONS[1:]:
+        yield horizon, "hold", None, MAX_ITER
+        yield horizon, own_name, own, MAX_ITER
+    for name, traj in certificates:
         for horizon in CERTIFICATE_HORIZONS:
-            yield horizon, name, traj
+            yield horizon, name, traj, MAX_ITER
 
 
 def bound_point(scenario: Scenario) -> dict[str, Any]:
@@ -202,10 +219,12 @@ def bound_point(scenario: Scenario) -> dict[str, Any]:
     own = run(scenario, raise_on_failure=False).trajectory
     record: dict[str, Any] = {}
     attempts = 0
-    for horizon, name, traj in _attempts(scenario, own):
+    for horizon, name, traj, max_iter in _attempts(scenario, own):
         attempts += 1
         try:
-            solution, policy = planner.attempt(setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj)
+            solution, policy = planner.attempt(
+                setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj, max_iter=max_iter
+            )
         except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception) as exc:
             record = {
                 **flatten({}, None),
