@@ -13,8 +13,10 @@ For a scenario (one point of the grid) :func:`bound_point`:
    point (a controller's recovery is a certificate the search must not
    miss): first its run as it is, over the whole duration, with the
    problem's Riccati gains about it (0 iterations: box-FDDP's backward pass
-   only), then optimised from it over each horizon of
-   :data:`CERTIFICATE_HORIZONS`;
+   only), then replayed as it is (its torques as a feed-forward policy, no
+   feedback: status ``replay``; it recovers whenever the controller's run
+   does, since both run on the same plant), and later optimised from it over
+   each horizon of :data:`CERTIFICATE_HORIZONS`;
 3. runs uneven's own simulator (same plant, period, saturation, joint
    ranges, fall criteria) with the solution's policy
    (:class:`~uneven.ocp.policy.PolicyController`), and stops at the first
@@ -133,6 +135,30 @@ class Planner:
         )
         return solution, policy
 
+    def replay(self, traj: Any, guess: str) -> tuple[Solution, PolicyController]:
+        """A recorded run as a feed-forward policy (its torques, no feedback; 0 iterations, status ``replay``)."""
+        setup = self.setup
+        chain = ModeChain(setup.model, setup.mode0, setup.q0)
+        knots = max(1, int(round(self.scenario.duration / self.dt)))
+        initial = trajectory_guess(guess, chain, traj, knots)
+        goal = goal_of(self.scenario, setup, setup.q0)
+        problem = shooting_problem(chain, initial.xs[0], goal, self.weights, self.limits, self.dt, knots)
+        solution = Solution(
+            chain=chain,
+            guess=guess,
+            xs=initial.xs,
+            us=initial.us,
+            K=np.zeros((knots, chain.nu, 2 * chain.nq)),
+            converged=False,
+            iterations=0,
+            cost=float(problem.calc(list(initial.xs), list(initial.us))),
+            gap=0.0,
+            dt=self.dt,
+            status_text="replay",
+        )
+        policy = PolicyController(solution, problem.runningModels[0], goal_state(chain, setup.q0, goal), t0=0.0)
+        return solution, policy
+
     def replan(self, inp: ControlInput) -> PolicyController:
         """A new policy from the sample after a mode change, in the new mode."""
         left = self.scenario.duration - inp.t
@@ -184,7 +210,9 @@ def _controller_runs(scenario: Scenario) -> Iterator[tuple[str, Any]]:
         if name in (own, "mpc"):
             continue
         try:
-            other = load_scenario(scenario.source, [*scenario.overrides, f"controller.type={name}"])
+            # on the Python engine, the one the verification runs on, so that a replay is exact
+            overrides = [*scenario.overrides, f"controller.type={name}", "engine=python"]
+            other = load_scenario(scenario.source, overrides)
             result = run(other, raise_on_failure=False)
         except UnevenError:
             continue
@@ -202,6 +230,7 @@ def _attempts(scenario: Scenario, own: Any) -> Iterator[tuple[float, str, Any, i
     certificates = list(_controller_runs(scenario))
     for name, traj in certificates:
         yield scenario.duration, name, traj, 0
+        yield scenario.duration, name.replace("controller:", "replay:"), traj, -1
     for horizon in HORIZONS[1:]:
         yield horizon, "hold", None, MAX_ITER
         yield horizon, own_name, own, MAX_ITER
@@ -222,9 +251,12 @@ def bound_point(scenario: Scenario) -> dict[str, Any]:
     for horizon, name, traj, max_iter in _attempts(scenario, own):
         attempts += 1
         try:
-            solution, policy = planner.attempt(
-                setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj, max_iter=max_iter
-            )
+            if max_iter < 0:
+                solution, policy = planner.replay(traj, name)
+            else:
+                solution, policy = planner.attempt(
+                    setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj, max_iter=max_iter
+                )
         except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception) as exc:
             record = {
                 **flatten({}, None),

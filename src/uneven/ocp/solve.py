@@ -61,10 +61,13 @@ class Solution:
     cost: float
     gap: float
     dt: float
+    status_text: str | None = None
 
     @property
     def status(self) -> str:
-        """``converged`` or ``max iterations`` (also when stopped by regularisation)."""
+        """``converged`` or ``not converged`` (also when stopped by regularisation), or ``replay``."""
+        if self.status_text is not None:
+            return self.status_text
         return "converged" if self.converged else "not converged"
 
 
