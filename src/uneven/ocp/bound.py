@@ -143,12 +143,15 @@ class Planner:
         initial = trajectory_guess(guess, chain, traj, knots)
         goal = goal_of(self.scenario, setup, setup.q0)
         problem = shooting_problem(chain, initial.xs[0], goal, self.weights, self.limits, self.dt, knots)
+        # one knot more: the run's own torque at its last sample (the one it would apply next), so that the
+        # replay's last row is the run's too
+        last = chain.control(traj.tau[min(knots, len(traj.tau) - 1)])
         solution = Solution(
             chain=chain,
             guess=guess,
-            xs=initial.xs,
-            us=initial.us,
-            K=np.zeros((knots, chain.nu, 2 * chain.nq)),
+            xs=np.vstack([initial.xs, initial.xs[-1:]]),
+            us=np.vstack([initial.us, last]),
+            K=np.zeros((knots + 1, chain.nu, 2 * chain.nq)),
             converged=False,
             iterations=0,
             cost=float(problem.calc(list(initial.xs), list(initial.us))),
@@ -229,7 +232,7 @@ def _attempts(scenario: Scenario, own: Any) -> Iterator[tuple[float, str, Any, i
     # Riccati gains about it (0 iterations, the whole run), then (below) optimised from it
     certificates = list(_controller_runs(scenario))
     for name, traj in certificates:
-        yield scenario.duration, name, traj, 0
+        yield scenario.duration + scenario.control_period, name, traj, 0  # one knot past the last sample
         yield scenario.duration, name.replace("controller:", "replay:"), traj, -1
     for horizon in HORIZONS[1:]:
         yield horizon, "hold", None, MAX_ITER
