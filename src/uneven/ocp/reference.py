@@ -103,7 +103,7 @@ def draw(bound: pa.Table, others: dict[str, pa.Table], columns: list[str], title
         ax.set_xlabel(columns[0])
         ax.set_ylim(-0.6, len(sources) - 0.4)
         ax.invert_yaxis()
-        ax.set_title(f"{title}: recovered (o) and not (x); bars to the largest recovered value", fontsize=10)
+        ax.set_title(f"{Path(title).stem}: recovered (o), not (x); bar to the largest recovered", fontsize=10)
     else:
         for row, (label, table) in enumerate(sources.items()):
             pts = _points(table, columns)
@@ -116,7 +116,7 @@ def draw(bound: pa.Table, others: dict[str, pa.Table], columns: list[str], title
         ax.set_xlabel(columns[0])
         ax.set_ylabel(columns[1])
         ax.legend(loc="best", fontsize=8)
-        ax.set_title(f"{title}: largest recovered {columns[1]} per {columns[0]}", fontsize=10)
+        ax.set_title(f"{Path(title).stem}: largest recovered {columns[1]} per {columns[0]}", fontsize=10)
     ax.grid(True, alpha=0.3)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     fig.savefig(tmp, dpi=120)
