@@ -155,7 +155,7 @@ def _heat(ax: plt.Axes, x: np.ndarray, y: np.ndarray, z: np.ndarray, status: np.
     ax.set_ylim(ye[0], ye[-1])
     handles = [
         Line2D([], [], marker="o", ls="", color="white", markeredgecolor="black", markersize=4, label="recovered"),
-        Patch(**FAILED, label="failed (diverged, limit, singular)"),
+        Patch(**FAILED, label="failed (fell, diverged, limit, singular)"),
     ]
     if segments:
         handles.append(Line2D([], [], **BOUNDARY, label="recovered boundary"))
