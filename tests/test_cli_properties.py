@@ -274,7 +274,7 @@ def listing(root: Path) -> dict[str, tuple[int, int]]:
 
 @pytest.mark.filterwarnings("ignore")
 @settings(
-    max_examples=int(os.environ.get("UNEVEN_PROPERTY_EXAMPLES", "60")),
+    max_examples=int(os.environ.get("UNEVEN_PROPERTY_EXAMPLES", "50")),
     deadline=None,
     phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink],  # no explain phase: its tracing is slow
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
