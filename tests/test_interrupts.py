@@ -119,7 +119,7 @@ def test_validate_interrupted_while_writing_leaves_no_output(tmp_path, sig) -> N
         assert hidden(tmp_path) == []
     assert main(argv) == 0  # and the next validate cleans what kill -9 left
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v"]
-    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "validation.json", "validation.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["animation.html", MANIFEST, "validation.json", "validation.png"]
 
 
 # --- sweeps -------------------------------------------------------------------------------------

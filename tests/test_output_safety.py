@@ -53,7 +53,9 @@ def test_second_run_refuses_a_directory_with_a_user_file(tmp_path, capsys) -> No
     capsys.readouterr()
     assert run(out) == 2
     line = one_error_line(capsys.readouterr().err)
-    assert line.startswith(f"uneven: error: --out {out}: the directory is not empty (7 files: ")
+    count = len(before)
+    assert count == 7  # the run's 5 files, its manifest and notes.txt
+    assert line.startswith(f"uneven: error: --out {out}: the directory is not empty ({count} files: ")
     assert "notes.txt" in line and line.endswith("add --overwrite to replace an earlier uneven output")
     assert tree(out) == before
     # --overwrite still refuses: notes.txt was not written by uneven
@@ -72,6 +74,7 @@ def test_overwrite_replaces_an_earlier_uneven_output_but_not_an_edited_one(tmp_p
     assert run(out) == 0
     manifest = json.loads((out / outdir.MANIFEST).read_text())
     assert manifest["command"] == "run"
+    assert sorted(manifest["files"]) == sorted(p.name for p in out.iterdir() if p.name != outdir.MANIFEST)
     assert sorted(manifest["files"]) == ["animation.html", "figure.png", "run.json", "snapshots.png", "timeseries.csv"]
     first = (out / "run.json").read_text()
     assert run(out, "--overwrite") == 0
@@ -316,7 +319,8 @@ def test_validate_of_a_run_that_completes_exits_0(tmp_path, capsys) -> None:
     assert main(["validate", "rotating-surface", *QUICK, "--out", str(tmp_path / "v"), "--quiet"]) == 0
     data = json.loads((tmp_path / "v" / "validation.json").read_text())
     assert data["stopped"] == {}
-    assert sorted(p.name for p in (tmp_path / "v").iterdir()) == [outdir.MANIFEST, "validation.json", "validation.png"]
+    names = sorted(p.name for p in (tmp_path / "v").iterdir())
+    assert names == ["animation.html", outdir.MANIFEST, "validation.json", "validation.png"]
 
 
 def test_a_symbolic_link_as_out_is_refused(tmp_path, capsys) -> None:
@@ -350,3 +354,19 @@ def test_exit_codes_are_documented_in_help_and_readme(capsys) -> None:
         assert "143 SIGTERM" in text, argv
     for code in ("| 0 |", "| 1 |", "| 2 |", "| 3 |", "| 130, 143 |"):
         assert code in readme
+
+
+def test_animation_in_a_run_directory_joins_its_manifest(tmp_path, capsys) -> None:
+    out = tmp_path / "d"
+    assert run(out) == 0
+    assert main(["animate", str(out), "--fps", "5"]) == 0
+    listed = json.loads((out / outdir.MANIFEST).read_text())["files"]
+    assert "animation.gif" in listed and outdir.written_by_uneven(out / "animation.gif")
+    assert main(["animate", str(out), "--fps", "5", "--overwrite"]) == 0
+    assert run(out, "--overwrite") == 0  # the animation was uneven's: the run directory may be replaced
+    # a user's file in a run directory is not replaced, even with --overwrite
+    (out / "talk.gif").write_bytes(b"GIF89a mine")
+    capsys.readouterr()
+    assert main(["animate", str(out), "--out", str(out / "talk.gif"), "--overwrite"]) == 2
+    assert "is not listed in uneven-manifest.json as written by uneven" in one_error_line(capsys.readouterr().err)
+    assert (out / "talk.gif").read_bytes() == b"GIF89a mine"
