@@ -25,7 +25,7 @@ SHORT = ["duration=0.2"]
 GRID = ["initial.phi_deg=90:92.7:4", "robot_options.torque_limits[0,1]=6:30:3"]
 #: 40 quick runs for the kill test (about 0.05 s each)
 KILL_GRID = ["initial.phi_deg=90:90.78:40"]
-KILL_SET = ["duration=0.1", "engine=python"]  # runs slow enough to interrupt halfway
+KILL_SET = ["duration=0.1", "engine=python", "substeps=32"]  # runs slow enough to interrupt halfway
 
 
 def grid_spec() -> SweepSpec:
