@@ -90,6 +90,22 @@ viewer() {
     --screenshot="$fig/viewer-jointed-toe.png" "file://$(realpath "$out/viewer/animation.html")?t=0.9" 2>/dev/null
 }
 
+# README: controller comparisons (uneven compare)
+compare() {
+  uneven compare rotating-surface --controllers inertial-coupling,inertial-coupling-qp,wbc-qp,joint-pd \
+    --param 'robot_options.torque_limits[0,1]=4:40:7' --param 'initial.phi_deg=90.5:97:14' \
+    --out "$out/compare-map" --quiet
+  cp "$out/compare-map/compare.png" "$fig/compare-tilt-vs-torque-limit.png"
+  uneven compare rotating-surface --controllers inertial-coupling,inertial-coupling-qp,wbc-qp,joint-pd \
+    --param 'initial.phi_deg=90.25:97:28' --set 'robot_options.torque_limits=[10.0,10.0,inf]' \
+    --out "$out/compare-basin10" --quiet
+  cp "$out/compare-basin10/compare.png" "$fig/compare-basin-10Nm.png"
+  uneven compare jointed-toe --controllers com-knee,inertial-coupling-qp,wbc-qp \
+    --param 'robot_options.torque_limits[0,1,2]=1:5:5' --param 'initial.phi_deg=100:118:10' \
+    --out "$out/compare-toe" --quiet
+  cp "$out/compare-toe/compare.png" "$fig/compare-jointed-toe.png"
+}
+
 # README: GIF animations of both paper scenarios (uneven animate)
 animations() {
   for s in rotating-surface jointed-toe; do
@@ -98,11 +114,20 @@ animations() {
   done
 }
 
+# README, "Real robots from URDF": Talos and Romeo on the rotating surface (needs the robots extra)
+real() {
+  uneven real-robots --out "$out/real" --quiet
+  for s in talos-rotating-surface romeo-rotating-surface; do
+    cp "$out/real/$s/figure.png" "$fig/$s-figure.png"
+    cp "$out/real/$s/snapshots.png" "$fig/$s-snapshots.png"
+  done
+}
+
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer animations)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep eq18 viewer animations compare real)
 for g in "${groups[@]}"; do
   case "$g" in
-    paper | validate | sweep | eq18 | viewer | animations) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer animations)" >&2; exit 2 ;;
+    paper | validate | sweep | eq18 | viewer | animations | compare) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep eq18 viewer animations compare real)" >&2; exit 2 ;;
   esac
 done

@@ -11,7 +11,7 @@ import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from uneven.cli_options import add_engine_option, engine_overrides
 from uneven.errors import FileSystemError, SimulationError, UnevenError
@@ -84,7 +84,11 @@ def cmd_list(args: argparse.Namespace) -> int:
         print(f"  {name:22s} {robot.description}")
     print("scenarios:")
     for name in builtin_scenarios():
-        print(f"  {name:22s} {load_scenario(name).resolved['description']}")
+        try:
+            description = load_scenario(name).resolved["description"]
+        except UnevenError as exc:  # e.g. a URDF robot without example-robot-data installed
+            description = f"(unavailable here: {exc})"
+        print(f"  {name:22s} {description}")
     return 0
 
 
@@ -148,7 +152,7 @@ def format_summary(result: Any, out: Path | None) -> str:
     lines.append(f"{'joint':10s} {header[0]:>17s} {header[1]:>17s} {header[2]:>18s} {header[3]:>14s}")
     for name, j in s.get("joints", {}).items():
         lines.append(
-            f"{name:10s} {j['peak_abs_tau']:17.4f} {j['steady_torque']:17.4f} {j['torque_change_last']:18.2e} "
+            f"{name:10s} {_num(j['peak_abs_tau'])} {_num(j['steady_torque'])} {j['torque_change_last']:18.2e} "
             f"{j['saturation_time']:14.3f}"
         )
     if s.get("failure"):
@@ -158,6 +162,11 @@ def format_summary(result: Any, out: Path | None) -> str:
     if out is not None:
         lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, snapshots.png, animation.html")
     return "\n".join(lines)
+
+
+def _num(x: float) -> str:
+    """A torque in a 17-character column: fixed point, or exponent form when too large for it."""
+    return f"{x:17.4f}" if abs(x) < 1e9 else f"{x:17.4e}"
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -217,6 +226,16 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 # --- entry point ----------------------------------------------------------------
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one ``uneven: error:`` line (exit code 2), like every input error."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print the problem and where to read the usage on one line, and exit with code 2."""
+        sub = self.prog.removeprefix("uneven").strip()
+        where = f"{sub}: " if sub else ""
+        self.exit(2, f"uneven: error: {where}{message} (see `{self.prog} --help`)\n")
+
+
 def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneven output in DIR") -> None:
     """``--overwrite`` and ``--quiet``, shared by the subcommands that write outputs."""
     p.add_argument(
@@ -231,7 +250,7 @@ def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneve
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="uneven",
         description="Humanoid balance on uneven ground: simulate, control (inertial coupling), compare, map.",
         epilog=UNITS_HELP + EXIT_CODES,
@@ -286,12 +305,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reproduce)
 
     # subcommands defined next to their code: MuJoCo export/validation, sweeps
-    from uneven import animate, mujoco_cli
+    from uneven import animate, mujoco_cli, urdf_cli
     from uneven.sweep import cli as sweep_cli
 
     mujoco_cli.register(sub)
     sweep_cli.register(sub)
+    sweep_cli.register_compare(sub)
     animate.register(sub)
+    urdf_cli.register(sub)
     return parser
 
 

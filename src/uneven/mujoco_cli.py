@@ -21,6 +21,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from uneven import outdir, outputs
     from uneven.cli import progress_bar
     from uneven.validate import plot, report, validate
+    from uneven.viewer import write_animation
 
     out = Path(args.out)
     outdir.check_target(out, args.overwrite)  # refuse before simulating, not after
@@ -41,6 +42,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     with outdir.atomic_directory(out, overwrite=args.overwrite, command="validate") as tmp:
         outputs.write_json(tmp / "validation.json", {**data, "versions_software": outputs.versions(("mujoco",))})
         plot(versions, tmp / "validation.png")
+        results = [v.result for v in versions.values()]
+        labels = ["ideal support" if v.label == "ideal" else "MuJoCo real contact" for v in versions.values()]
+        ideal = versions["ideal"].scenario
+        title = (
+            f"{ideal.name}: controller {ideal.resolved['controller']['type']}, ideal support (solid) vs MuJoCo "
+            "real contact (faded)" + "".join(f", --set {o}" for o in args.set or [])
+        )
+        write_animation(results, tmp / "animation.html", labels, title)
     for line in data["verdict"]:
         print(line)
     c = data["comparison"]
@@ -49,15 +58,15 @@ def cmd_validate(args: argparse.Namespace) -> int:
         f"max |phi| {c['max_abs_phi_difference']:.3e} rad, "
         f"max |tau| {c['max_abs_torque_difference']:.3e} N m"
     )
-    print(f"wrote {out}/: validation.json, validation.png")
+    print(f"wrote {out}/: validation.json, validation.png, animation.html")
     return 1 if data["stopped"] else 0
 
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     """Write a scenario's MJCF (idealised support, or the real-contact scene)."""
     from uneven import outdir
-    from uneven.mjcf import contact_mjcf, ideal_mjcf
-    from uneven.scenario import load_scenario, make_support
+    from uneven.mjcf import contact_mjcf, ideal_mjcf, viewing_extras
+    from uneven.scenario import build, load_scenario, make_support
     from uneven.supports import JointedToe
 
     overrides = list(args.set or [])
@@ -71,15 +80,33 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
         if r["support"]["type"] not in ("rotating-surface", "jointed-toe"):
             raise InputError(sc.source, "support.type", r["support"]["type"], "rotating-surface or jointed-toe")
         xml = contact_mjcf(sc.robot, r["support"], r["contact"], r["contact"]["timestep"])
+        qpos, qvel = contact_initial_state(sc)
     else:
         support = make_support(r["support"])
         heel = support.heel_in_foot() if isinstance(support, JointedToe) else None
-        xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel)
+        setup = build(sc)
+        xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel, initial=setup.q0)
+        qpos, qvel = setup.q0, setup.v0
+    xml = viewing_extras(xml, sc.robot, qpos, qvel)
     outdir.check_file_target(path, args.overwrite, MARKER)  # again: it may have appeared meanwhile
     header = f"<!-- {MARKER} uneven replaces this file only when asked (its overwrite option) -->"
     outdir.write_file_atomic(path, f"{header}\n{xml}\n")
     print(f"wrote {path} ({'real-contact scene' if args.real_contact else 'idealised support'}, robot {sc.robot.name})")
     return 0
+
+
+def contact_initial_state(sc: Any) -> tuple[Any, Any]:
+    """MuJoCo ``qpos``, ``qvel`` of the real-contact scene at the scenario's initial state, resting on its support."""
+    import numpy as np
+
+    from uneven.plants.base import PlantState
+    from uneven.plants.mujoco_plant import MujocoContactPlant
+    from uneven.scenario import build
+
+    setup = build(sc)
+    plant = MujocoContactPlant(setup.model, sc.resolved["support"], sc.resolved["contact"])
+    plant.reset(PlantState(setup.q0, setup.v0, setup.mode0), np.zeros(sc.robot.n_joints))
+    return plant.data.qpos.copy(), plant.data.qvel.copy()
 
 
 def register(sub: Any) -> None:
@@ -90,8 +117,9 @@ def register(sub: Any) -> None:
         "validate",
         help="ideal support vs MuJoCo real contact, side by side: validation.json, validation.png",
         description="Run a scenario with its ideal support and with MuJoCo real contact (rotating surface -> "
-        "rocking board, jointed toe -> step edge), the controller unchanged, and write DIR/validation.json "
-        "and DIR/validation.png. DIR is replaced only when everything was written. " + OUTPUT_RULE + ".",
+        "rocking board, jointed toe -> step edge), the controller unchanged, and write DIR/validation.json, "
+        "DIR/validation.png and DIR/animation.html (both runs overlaid). DIR is replaced only when everything "
+        "was written. " + OUTPUT_RULE + ".",
         epilog=EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -111,7 +139,10 @@ def register(sub: Any) -> None:
         "export-mjcf",
         help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)",
         description="Write the MJCF of a scenario's robot and support to FILE (a temporary file renamed into "
-        "place, so a failure leaves no partial file). An existing FILE is replaced only with --overwrite, and "
+        "place, so a failure leaves no partial file), with a keyframe `initial` at the scenario's initial state "
+        "and one motor per joint (ctrl = torque [N m], ctrlrange = the torque limit). In the idealised scene the "
+        "default configuration qpos0 is the initial state, so MuJoCo's viewer opens on the standing robot; in "
+        "the real-contact scene load the keyframe. An existing FILE is replaced only with --overwrite, and "
         "only if uneven wrote it (its first line says so).",
         epilog=EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -27,7 +27,10 @@ ROBOT_UNITS = {
     "mass": "kg",
     "length": "m",
     "com": "m",
+    "com_normal": "m",
     "inertia": "kg m^2",
+    "offset": "rad",
+    "sign": "-",
     "lower": "rad",
     "upper": "rad",
     "torque_limit": "N m",
@@ -144,16 +147,9 @@ def write_run(result: Any, out: Path, overwrite: bool = False) -> None:
     """
     from uneven import plots, viewer
 
-    sc = result.scenario
-    joint_names = [j.name for j in sc.robot.joints]
     with atomic_directory(out, overwrite=overwrite, command="run") as tmp:
         write_timeseries(tmp / "timeseries.csv", result.trajectory)
         write_json(tmp / "run.json", run_record(result))
-        plots.time_histories(
-            result.trajectory, joint_names, f"{sc.name}: {sc.resolved['description']}", tmp / "figure.png"
-        )
+        plots.figure(result, tmp / "figure.png")
         viewer.write_animation(result, tmp / "animation.html")
-        heel = getattr(result.setup.support, "heel_in_foot", None)
-        plots.snapshots(
-            result.setup.model, result.trajectory, sc.name, tmp / "snapshots.png", heel_in_foot=heel() if heel else None
-        )
+        plots.snapshots(result, tmp / "snapshots.png")

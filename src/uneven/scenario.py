@@ -21,72 +21,34 @@ from typing import Any
 import numpy as np
 
 from uneven import config as cfg
-from uneven.controllers import ComKneeController, ComKneeGains, InertialCouplingController, InertialCouplingGains
-from uneven.controllers.base import Controller
+from uneven.controllers.base import Controller, ControllerContext
+from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.engine import ENGINES, resolve_engine
 from uneven.errors import ArgumentError, FileSyntaxError, InputError, UnknownNameError
 from uneven.falls import FallCriteria, default_max_torque
+from uneven.fields import N_JOINTS, N_JOINTS_MINUS_1, NONNEG, POSITIVE, REQUIRED, Field, FieldProblem  # noqa: F401
 from uneven.metrics import RECOVERY_DEFAULTS
 from uneven.robot import Robot, builtin_robots, load_robot
 from uneven.simulate import JointLimits
 from uneven.supports import JointedToe, RotatingSurface
 from uneven.supports.base import Mode, Support
 
-REQUIRED = object()
 #: defaults of the size guards max_samples and max_steps [-]
 MAX_SAMPLES = 250_000
 MAX_STEPS = 10_000_000
-#: list length placeholders, resolved against the robot's number of joints
-N_JOINTS, N_JOINTS_MINUS_1 = "n", "n-1"
 
 PLANTS = ["pinocchio", "mujoco"]
-
-
-@dataclass(frozen=True)
-class Field:
-    """One scenario key: its kind, bounds, default and documentation (with unit)."""
-
-    doc: str
-    kind: str = "number"  # number | integer | bool | text | string | choice | joints
-    default: Any = REQUIRED
-    low: float | None = None
-    low_open: bool = False
-    high: float | None = None
-    allow_inf: bool = False
-    options: tuple[str, ...] = ()
-    length: str = N_JOINTS
-
-    def parse(self, source: cfg.Source, key: str, value: Any, n: int) -> Any:
-        """Validate ``value``; return it in its resolved (JSON-able) form."""
-        bounds = {"low": self.low, "low_open": self.low_open, "high": self.high, "allow_inf": self.allow_inf}
-        if self.kind == "number":
-            return cfg.number(source, key, value, **bounds)
-        if self.kind == "integer":
-            return cfg.integer(source, key, value, low=int(self.low or 0))
-        if self.kind == "bool":
-            return cfg.boolean(source, key, value)
-        if self.kind == "text":
-            return cfg.text(source, key, value)
-        if self.kind == "string":
-            if not isinstance(value, str):
-                raise cfg.fail(source, key, value, "a string")
-            return value
-        if self.kind == "choice":
-            return cfg.choice(source, key, value, list(self.options))
-        if self.kind == "joints":
-            length = n if self.length == N_JOINTS else n - 1
-            return list(cfg.number_list(source, key, value, length, **bounds))
-        raise AssertionError(self.kind)
-
-
-NONNEG = {"low": 0.0}
-POSITIVE = {"low": 0.0, "low_open": True}
 
 TOP = {
     "name": Field("scenario name", "text"),
     "description": Field("one line on what the scenario shows", "string", default=""),
-    "robot": Field("built-in robot name or path to a robot TOML file", "text"),
+    "robot": Field(
+        "built-in robot name, path to a robot TOML file, or a URDF table "
+        "{ urdf = PATH or 'example-robot-data:NAME', contact = FRAME, joints = [J1, ...], lock = { J = rad }, "
+        "name = NAME } (paths relative to the scenario file)",
+        "robot",
+    ),
     "duration": Field("simulated time [s]; a whole number of control periods", **POSITIVE),
     "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
     "substeps": Field(
@@ -147,46 +109,7 @@ SUPPORTS: dict[str, dict[str, Field]] = {
         "heel_length": Field("toe-to-heel distance along the sole [m]", default=0.1, **POSITIVE),
     },
 }
-CONTROLLERS: dict[str, dict[str, Field]] = {
-    "inertial-coupling": {
-        "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
-        "kdx": Field("CoM damping [s^-1]", **NONNEG),
-        "kpphi": Field("foot-angle stiffness [s^-2]", **NONNEG),
-        "kdphi": Field("foot-angle damping [s^-1]", **NONNEG),
-        "kdtheta": Field("self-motion damper K_dth, one per joint [s^-1]", "joints", **NONNEG),
-        "x_gd": Field("CoM target x_gd [m]", default=0.0),
-        "phi_d_deg": Field("foot-angle target phi_d [deg]", default=90.0),
-        "damper": Field(
-            "self-motion damper form", "choice", default="unprojected", options=("unprojected", "projected")
-        ),
-        "rank_tol": Field("H_fl is singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
-    },
-    "com-knee": {
-        "kpx": Field("CoM stiffness [s^-2]", **NONNEG),
-        "kdx": Field("CoM damping [s^-1]", **NONNEG),
-        "kpth2": Field("knee stiffness [s^-2]", **NONNEG),
-        "kdth2": Field("knee damping [s^-1]", **NONNEG),
-        "kdtheta13": Field(
-            "self-motion damper on the CoM joints (all but the knee) [s^-1]",
-            "joints",
-            length=N_JOINTS_MINUS_1,
-            **NONNEG,
-        ),
-        "x_gd": Field("CoM target x_gd [m]", default=0.0),
-        "th2_d_deg": Field("knee target [deg]", default=0.0),
-        "x_gd_landed": Field(
-            "CoM target once the heel is down and the foot locked [m] (not in the paper; default: x_gd)", default=None
-        ),
-        "knee": Field("name of the knee joint", "text", default="knee"),
-        "sign": Field(
-            "eq. 18 as corrected (docs/method.md), or as printed",
-            "choice",
-            default="corrected",
-            options=("corrected", "paper"),
-        ),
-        "rank_tol": Field("h_gl is singular when |h_gl| < rank_tol * |h_fl1| [-]", default=1e-6, **POSITIVE),
-    },
-}
+CONTROLLERS: dict[str, dict[str, Field]] = {name: t.keys for name, t in CONTROLLER_TYPES.items()}
 INITIAL = {
     "phi_deg": Field("initial foot angle phi [deg]"),
     "theta_deg": Field("initial joint angles (guesses for the solved ones) [deg]", "joints"),
@@ -356,31 +279,27 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         data,
         "",
         set(TOP) | sections,
-        {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "controller", "initial"},
+        {k for k, f in TOP.items() if f.default is REQUIRED} | {"support", "initial"},
     )
     top = _parse_fields(source, {k: v for k, v in data.items() if k in TOP}, "", TOP, 0)
-    path = _robot_path(top["robot"], source)
-    try:
-        robot = load_robot(path)
-    except UnknownNameError as exc:
-        raise cfg.fail(
-            source, "robot", top["robot"], f"a built-in robot ({', '.join(exc.known)}) or a robot file"
-        ) from None
-    except FileSyntaxError as exc:
-        raise FileSyntaxError(
-            exc.source,
-            exc.line,
-            exc.column,
-            f"{exc.problem} (the robot file of key 'robot' in {cfg.where(source, 'robot')})",
-        ) from None
-    except InputError as exc:
-        if exc.key != "<file>":
-            raise  # the robot file itself is invalid: the error names that file
-        known = ", ".join(builtin_robots())
-        expected = f"a built-in robot ({known}) or a readable robot file (looked for {path})"
-        raise cfg.fail(source, "robot", top["robot"], expected) from None
+    if isinstance(top["robot"], dict):
+        from uneven.urdf import robot_from_table
+
+        robot = robot_from_table(top["robot"], cfg.where(source, "robot"), _scenario_dir(source))
+    else:
+        robot = _load_named_robot(source, top["robot"])
     n = robot.n_joints
-    ratio = top["duration"] / top["control_period"]
+    ratio = top["duration"] / top["control_period"]  # may overflow to inf: checked against max_samples first
+    if not ratio + 1 <= top["max_samples"]:
+        key = _blame(source, "duration", "control_period")
+        count = f"{round(ratio) + 1}" if ratio < 1e15 else f"{ratio + 1:.3g}"
+        raise cfg.fail(
+            source,
+            key,
+            top[key],
+            f"at most max_samples = {top['max_samples']} control samples per run (this is "
+            f"duration / control_period + 1 = {count}); raise the bound with --set max_samples=N",
+        )
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
         if _blame(source, "duration", "control_period") == "control_period":
             expected = f"a whole fraction of duration ({top['duration']:g} s)"
@@ -389,33 +308,18 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
             source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
         )
     periods = round(ratio)
-    if periods + 1 > top["max_samples"]:
-        key = _blame(source, "duration", "control_period")
-        raise cfg.fail(
-            source,
-            key,
-            top[key],
-            f"at most max_samples = {top['max_samples']} control samples per run (this is "
-            f"duration / control_period + 1 = {periods + 1}); raise the bound with --set max_samples=N",
-        )
 
     opts = _parse_fields(source, data.get("robot_options", {}), "robot_options", ROBOT_OPTIONS, n)
     robot, opts = _apply_robot_options(source, robot, opts)
 
     support = _parse_typed(source, data["support"], "support", SUPPORTS, n)
-    controller = _parse_typed(source, data["controller"], "controller", CONTROLLERS, n)
-    if controller["type"] == "com-knee":
-        names = [j.name for j in robot.joints]
-        if controller["knee"] not in names:
-            raise cfg.fail(
-                source, "controller.knee", controller["knee"], f"a joint of robot {robot.name!r}: {', '.join(names)}"
-            )
-
     initial = _parse_fields(source, data["initial"], "initial", INITIAL, n, extra={"solve"})
     if initial["dtheta_deg_s"] is None:
         initial["dtheta_deg_s"] = [0.0] * n
     if "solve" in data["initial"]:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
+
+    controller = _parse_controller(source, data.get("controller", {}), robot, support, initial, top)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
     top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
@@ -445,7 +349,16 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
         raise cfg.fail(source, "contact.model", "real", expected)
     if contact["model"] != "real":
         return contact  # the timestep and solref keys are used by MuJoCo's real contact only
-    steps = top["control_period"] / contact["timestep"]
+    steps = top["control_period"] / contact["timestep"]  # may overflow to inf
+    if not steps <= top["max_steps"]:
+        key = _blame(source, "contact.timestep", "control_period")
+        raise cfg.fail(
+            source,
+            key,
+            top[key] if key in top else contact["timestep"],
+            f"at most max_steps = {top['max_steps']} integration steps per run (this is control_period / "
+            f"contact.timestep = {steps:.3g} per control period); raise the bound with --set max_steps=N",
+        )
     if abs(steps - round(steps)) > 1e-9 * steps:
         if _blame(source, "contact.timestep", "control_period") == "control_period":
             expected = f"a whole multiple of contact.timestep ({contact['timestep']:g} s, MuJoCo's real contact)"
@@ -468,6 +381,39 @@ def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) 
             f">= 2 x contact.timestep ({2.0 * contact['timestep']:g} s), or MuJoCo's contact is unstable",
         )
     return contact
+
+
+def _scenario_dir(source: cfg.Source) -> Path | None:
+    label = cfg.where(source, "robot")
+    return Path(label).parent if Path(label).is_file() else None
+
+
+def _load_named_robot(source: cfg.Source, ref: str) -> Robot:
+    """A built-in robot or a robot TOML file (relative to the scenario file)."""
+    path = _robot_path(ref, source)
+    if ref.endswith(".urdf") or ref.startswith("example-robot-data:"):
+        expected = (
+            "a robot TOML file or built-in robot; a URDF needs its chain: "
+            "robot = { urdf = ..., contact = FRAME, joints = [J1, ...] }"
+        )
+        raise cfg.fail(source, "robot", ref, expected)
+    try:
+        return load_robot(path)
+    except UnknownNameError as exc:
+        raise cfg.fail(source, "robot", ref, f"a built-in robot ({', '.join(exc.known)}) or a robot file") from None
+    except FileSyntaxError as exc:
+        raise FileSyntaxError(
+            exc.source,
+            exc.line,
+            exc.column,
+            f"{exc.problem} (the robot file of key 'robot' in {cfg.where(source, 'robot')})",
+        ) from None
+    except InputError as exc:
+        if exc.key != "<file>":
+            raise  # the robot file itself is invalid: the error names that file
+        known = ", ".join(builtin_robots())
+        expected = f"a built-in robot ({known}) or a readable robot file (looked for {path})"
+        raise cfg.fail(source, "robot", ref, expected) from None
 
 
 def _check_steps(source: cfg.Source, top: dict[str, Any], contact: dict[str, Any], periods: int) -> None:
@@ -551,6 +497,31 @@ def _parse_typed(
                 + f"; missing: {', '.join(missing)}; add --set {prefix}.KEY=VALUE for each (see uneven keys)",
             )
     return {"type": kind, **_parse_fields(source, body, prefix, fields, n)}
+
+
+def _parse_controller(
+    source: cfg.Source, table: Any, robot: Robot, support: dict[str, Any], initial: dict[str, Any], top: dict[str, Any]
+) -> dict[str, Any]:
+    """``[controller]``: its type (default :data:`DEFAULT_TYPE` when absent), its keys, then the computed defaults.
+
+    Computed defaults (automatic gains, targets from the support) are evaluated
+    at the initial angles as written (before ``[initial.solve]``).
+    """
+    if isinstance(table, dict) and "type" not in table:
+        table = {"type": DEFAULT_TYPE, **table}
+    controller = _parse_typed(source, table, "controller", CONTROLLERS, robot.n_joints)
+    model = PlanarModel(robot)
+    q0 = np.zeros(model.nv)
+    q0[PHI] = math.radians(initial["phi_deg"])
+    q0[NB:] = np.radians(initial["theta_deg"])
+    context = ControllerContext(robot, model, q0, support, top["control_period"])
+    try:
+        return CONTROLLER_TYPES[controller["type"]].resolve(controller, context)
+    except FieldProblem as exc:
+        key = f"controller.{exc.key}"
+        # a default the type brought (the key is not written anywhere) is blamed on where the type came from
+        origin = cfg.where(source, key if exc.key in table else "controller.type")
+        raise InputError(origin, key, exc.value, exc.expected) from None
 
 
 def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:
@@ -640,6 +611,19 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
     return origin
 
 
+def _new_controller_type(data: dict[str, Any], overrides: list[str]) -> None:
+    """``--set controller.type=T`` naming another type than the file's starts a fresh ``[controller]`` table.
+
+    The file's gains belong to its own type; the new type gets its defaults
+    (automatic gains), and any ``--set controller.KEY`` applies on top.
+    """
+    for text in overrides:
+        key, value = parse_override(text)
+        table = data.get("controller")
+        if key == "controller.type" and isinstance(table, dict) and table.get("type", DEFAULT_TYPE) != value:
+            data["controller"] = {}
+
+
 SCENARIO_ACCEPTED = (
     "a built-in scenario name (str, see uneven list), a path to a scenario TOML file (str or os.PathLike)"
 )
@@ -693,6 +677,7 @@ def load_scenario(name_or_path: str | os.PathLike, overrides: list[str] | str | 
 
 def _from_data(label: str, data: dict[str, Any], overrides: list[str]) -> Scenario:
     base = copy.deepcopy(data)
+    _new_controller_type(data, overrides)
     origin = apply_overrides(data, overrides)
 
     def source(key: str) -> str:
@@ -747,37 +732,9 @@ def make_support(resolved: dict[str, Any]) -> Support:
     return JointedToe(phi_flat=math.radians(resolved["phi_flat_deg"]), heel_length=resolved["heel_length"])
 
 
-def make_controller(resolved: dict[str, Any], robot: Robot) -> Controller:
-    """The controller object of a resolved ``[controller]`` table."""
-    c = resolved
-    if c["type"] == "inertial-coupling":
-        gains = InertialCouplingGains(
-            kpx=c["kpx"],
-            kdx=c["kdx"],
-            kpphi=c["kpphi"],
-            kdphi=c["kdphi"],
-            kdtheta=tuple(c["kdtheta"]),
-            x_gd=c["x_gd"],
-            phi_d=math.radians(c["phi_d_deg"]),
-            damper=c["damper"],
-            rank_tol=c["rank_tol"],
-        )
-        return InertialCouplingController(gains)
-    knee = [j.name for j in robot.joints].index(c["knee"])
-    gains_b = ComKneeGains(
-        kpx=c["kpx"],
-        kdx=c["kdx"],
-        kpth2=c["kpth2"],
-        kdth2=c["kdth2"],
-        kdtheta13=tuple(c["kdtheta13"]),
-        x_gd=c["x_gd"],
-        th2_d=math.radians(c["th2_d_deg"]),
-        knee=knee,
-        sign=c["sign"],
-        rank_tol=c["rank_tol"],
-        x_gd_landed=c["x_gd_landed"],
-    )
-    return ComKneeController(gains_b, robot.n_joints)
+def make_controller(resolved: dict[str, Any], context: ControllerContext) -> Controller:
+    """The controller object of a resolved ``[controller]`` table (through the registry)."""
+    return CONTROLLER_TYPES[resolved["type"]].make(resolved, context)
 
 
 def build(scenario: Scenario) -> Setup:
@@ -801,7 +758,10 @@ def build(scenario: Scenario) -> Setup:
     return Setup(
         model=model,
         support=support,
-        controller=make_controller(scenario.resolved["controller"], scenario.robot),
+        controller=make_controller(
+            scenario.resolved["controller"],
+            ControllerContext(scenario.robot, model, q0, scenario.resolved["support"], scenario.control_period),
+        ),
         q0=q0,
         v0=v0,
         mode0=support.initial_mode(model),
