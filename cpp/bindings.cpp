@@ -24,8 +24,9 @@ namespace {
 std::vector<uneven::Link> to_links(const std::vector<std::vector<double>>& table) {
   std::vector<uneven::Link> links;
   for (const auto& row : table) {
-    if (row.size() != 4) throw std::invalid_argument("a link is (mass, length, com, inertia)");
-    links.push_back({row[0], row[1], row[2], row[3]});
+    if (row.size() != 4 && row.size() != 5)
+      throw std::invalid_argument("a link is (mass, length, com, inertia[, com_normal])");
+    links.push_back({row[0], row[1], row[2], row[3], row.size() == 5 ? row[4] : 0.0});
   }
   if (links.size() < 2 || static_cast<int>(links.size()) + 1 > uneven::MAX_NV)
     throw std::invalid_argument("the compiled engine takes 2 to " + std::to_string(uneven::MAX_NV - 1) + " links");

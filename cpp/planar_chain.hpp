@@ -3,8 +3,8 @@
 // Same model as uneven.dynamics.build_pinocchio_model (the reference):
 // q = [x_f, phi, theta_1..theta_n]; x_f slides along +x, every other
 // coordinate turns a link counter-clockwise in the x-z plane (about -y);
-// link i has its x axis along the link, its CoM at (com_i, 0) and the next
-// joint at (length_i, 0). Gravity is -9.81 m/s^2 along z.
+// link i has its x axis along the link, its CoM at (com_i, com_normal_i) and the
+// next joint at (length_i, 0). Gravity is -9.81 m/s^2 along z.
 //
 // All terms are the textbook planar ones: the CoM velocity of link i is
 // J_i v with columns (1, 0) for x_f and perp(g_i - p_{j-1}) for angle
@@ -32,10 +32,11 @@ using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, MAX_NV, MAX
 using Mat2N = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, MAX_NV>;
 
 struct Link {
-  double mass;     // [kg] (0 for a massless foot)
-  double length;   // [m]
-  double com;      // [m] from the proximal end, along the link
-  double inertia;  // [kg m^2] about the CoM, out of plane
+  double mass;              // [kg] (0 for a massless foot)
+  double length;            // [m]
+  double com;               // [m] from the proximal end, along the link
+  double inertia;           // [kg m^2] about the CoM, out of plane
+  double com_normal = 0.0;  // [m] from the proximal end, along the link's counter-clockwise normal
 };
 
 // Kinematic quantities of one evaluation (link i = 0..L-1, points p_0..p_L).
@@ -76,12 +77,13 @@ class PlanarChain {
       k.c[i] = c;
       k.s[i] = s;
       k.w[i] = w;
-      k.gx[i] = k.px[i] + l.com * c;
-      k.gz[i] = k.pz[i] + l.com * s;
-      k.vgx[i] = vpx - l.com * w * s;
-      k.vgz[i] = vpz + l.com * w * c;
-      k.agx[i] = apx - l.com * w2 * c;
-      k.agz[i] = apz - l.com * w2 * s;
+      const double rx = l.com * c - l.com_normal * s, rz = l.com * s + l.com_normal * c;  // joint -> CoM
+      k.gx[i] = k.px[i] + rx;
+      k.gz[i] = k.pz[i] + rz;
+      k.vgx[i] = vpx - w * rz;
+      k.vgz[i] = vpz + w * rx;
+      k.agx[i] = apx - w2 * rx;
+      k.agz[i] = apz - w2 * rz;
       k.px[i + 1] = k.px[i] + l.length * c;
       k.pz[i + 1] = k.pz[i] + l.length * s;
       vpx -= l.length * w * s;

@@ -12,7 +12,7 @@ from uneven import engine
 from uneven.controllers import InertialCouplingController
 from uneven.errors import InputError, SimulationError
 from uneven.run import run
-from uneven.scenario import build, load_scenario
+from uneven.scenario import build, builtin_scenarios, load_scenario
 from uneven.sweep.row import flatten
 
 pytestmark = pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
@@ -88,6 +88,14 @@ def test_builtin_scenarios_equal(name):
     assert py.summary["recovered"] and cc.summary["recovered"]
     if name == "jointed-toe":
         assert len(cc.trajectory.events) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe")])
+def test_other_builtin_scenarios_equal(name):
+    """The URDF-reduced robots (CoM off the link axis) and any other built-in scenario, first second."""
+    py, cc = both(name, ["duration=1.0"])
+    assert_equal_runs(py, cc)
 
 
 @pytest.mark.parametrize(

@@ -19,7 +19,7 @@ TOL = 1e-12
 
 
 def links(model: PlanarModel) -> list[list[float]]:
-    return [[k.effective_mass, k.length, k.com, k.effective_inertia] for k in model.robot.links]
+    return [[k.effective_mass, k.length, k.com, k.effective_inertia, k.com_normal] for k in model.robot.links]
 
 
 def rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -91,8 +91,17 @@ def robots(draw):
     out = []
     for i in range(n + 1):
         massless = i == 0 and draw(st.booleans())
+        normal = draw(st.floats(-0.2, 0.2))
         out.append(
-            Link(f"l{i}", draw(positive), draw(length), draw(st.floats(-0.5, 1.0)), draw(positive) * 1e-2, massless)
+            Link(
+                f"l{i}",
+                draw(positive),
+                draw(length),
+                draw(st.floats(-0.5, 1.0)),
+                draw(positive) * 1e-2,
+                massless,
+                com_normal=normal,
+            )
         )
     return Robot("random", tuple(out), tuple(Joint(f"j{i}") for i in range(n)))
 

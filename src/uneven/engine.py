@@ -141,7 +141,10 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
     robot = setup.model.robot
     support = setup.support
     spec: dict[str, Any] = {
-        "links": [[link.effective_mass, link.length, link.com, link.effective_inertia] for link in robot.links],
+        "links": [
+            [link.effective_mass, link.length, link.com, link.effective_inertia, link.com_normal]
+            for link in robot.links
+        ],
         "support_kind": 0,
         "phi_flat": 0.0,
         "heel_length": 0.0,
