@@ -34,6 +34,7 @@ enum FailureCode : int {
   CHATTERING = 6,         // index: event
   CONTROLLER_STOPPED = 7, // the controller hook said stop (a Python controller raised)
   EVENT_NOT_LOCATED = 8,  // Brent's method did not converge
+  DYNAMICS_TERMS = 10,    // index: 0 H, 1 c, 2 g, 3 CoM, 4 CoM velocity became NaN or infinite
   FELL = 9,               // index: criterion (0 foot angle, 1 CoM height, 2 joint speed, 3 torque), a: CoM z, b: z(0)
 };
 
@@ -462,7 +463,19 @@ class Engine {
         }
       }
       chain_.mass_matrix(kin_, H);
-      chain_.bias(kin_, nle, hook ? &grav : nullptr);
+      chain_.bias(kin_, nle, &grav);
+      {
+        int bad = -1;
+        if (!H.allFinite()) bad = 0;
+        else if (!(nle - grav).allFinite()) bad = 1;
+        else if (!grav.allFinite()) bad = 2;
+        else if (!(std::isfinite(c[0]) && std::isfinite(c[1]))) bad = 3;
+        else if (!(std::isfinite(vc[0]) && std::isfinite(vc[1]))) bad = 4;
+        if (bad >= 0) {
+          out.failure = {DYNAMICS_TERMS, t, bad, 0.0, 0.0};
+          return;
+        }
+      }
       Sample s{k, t, &q, &v, mode, &H, &nle, &grav, c[0], vc[0]};
       bool ok;
       if (spec_.controller == 0) {

@@ -140,6 +140,7 @@ def test_failures_equal(name, overrides, reason):
         ("rotating-surface", ["controller.kpx=1e12"]),
         ("rotating-surface", ["controller.kdtheta=[2.0, 0.5, 3.0]"]),
         ("rotating-surface", ["robot_options.foot_massless=true"]),
+        ("rotating-surface", ["initial.dtheta_deg_s=[1e300, 0, 0]"]),
     ],
 )
 def test_divergence_is_reported_as_the_python_engine_does(name, overrides):

@@ -249,6 +249,9 @@ def _failure(
             EVENT_NAMES[index],
             f"more than {MAX_EVENTS_PER_PERIOD} events in one control period (chattering)",
         )
+    if code == 10:
+        label = ("H", "c", "g", "CoM", "CoM velocity")[index]
+        return DivergenceError(t, "dynamics terms", label, "became NaN or infinite")
     if code == 9:
         fell = check_fall(setup.falls, t, row_q[PHI], a, b, row_v[NB:], row_tau)
         if fell is None:
