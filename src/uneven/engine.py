@@ -141,7 +141,10 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
     robot = setup.model.robot
     support = setup.support
     spec: dict[str, Any] = {
-        "links": [[link.effective_mass, link.length, link.com, link.effective_inertia] for link in robot.links],
+        "links": [
+            [link.effective_mass, link.length, link.com, link.effective_inertia, link.com_normal]
+            for link in robot.links
+        ],
         "support_kind": 0,
         "phi_flat": 0.0,
         "heel_length": 0.0,
@@ -246,6 +249,9 @@ def _failure(
             EVENT_NAMES[index],
             f"more than {MAX_EVENTS_PER_PERIOD} events in one control period (chattering)",
         )
+    if code == 10:
+        label = ("H", "c", "g", "CoM", "CoM velocity")[index]
+        return DivergenceError(t, "dynamics terms", label, "became NaN or infinite")
     if code == 9:
         fell = check_fall(setup.falls, t, row_q[PHI], a, b, row_v[NB:], row_tau)
         if fell is None:
