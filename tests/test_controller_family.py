@@ -302,8 +302,10 @@ def test_inertial_coupling_qp_recovers_on_both_builtin_scenarios(scenario):
         ("rotating-surface", ["initial.theta_deg=[0,0,0]"]),
         ("rotating-surface", ["robot=tamegaya-table2", "initial.theta_deg=[0,0,0]"]),
         ("human-rotating-surface", []),
+        ("talos-rotating-surface", ["duration=3.0"]),
+        ("romeo-rotating-surface", ["duration=3.0"]),
     ],
-    ids=["table1", "table1-arm-up", "table2", "human-4link"],
+    ids=["table1", "table1-arm-up", "table2", "human-4link", "talos-left-leg", "romeo-left-leg"],
 )
 def test_default_controller_with_automatic_gains_recovers_from_half_a_degree(scenario, overrides):
     extra = [] if scenario == "human-rotating-surface" else [f"controller.type={DEFAULT_TYPE}"]
