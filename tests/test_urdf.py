@@ -186,14 +186,20 @@ def test_import_urdf_writes_a_loadable_commented_file(tmp_path, capsys):
 def test_import_urdf_refuses_existing_files(tmp_path, capsys):
     out = tmp_path / "talos.toml"
     out.write_text("my own notes\n")
-    code, _, err = import_urdf([TALOS[0], *TALOS_ARGS], out, capsys)
-    assert code == 2 and "does not exist yet (or --overwrite)" in err
-    code, _, err = import_urdf([TALOS[0], *TALOS_ARGS, "--overwrite"], out, capsys)
-    assert code == 2 and "written by `uneven import-urdf` (it is not: not replaced)" in err
+    for extra in ([], ["--overwrite"]):
+        code, _, err = import_urdf([TALOS[0], *TALOS_ARGS, *extra], out, capsys)
+        assert code == 2
+        expected = "a file that uneven import-urdf did not write; choose another --out (it is never replaced)"
+        assert err == f"uneven: error: {out}: {expected}"
     assert out.read_text() == "my own notes\n"
     out.unlink()
     assert import_urdf([TALOS[0], *TALOS_ARGS], out, capsys)[0] == 0
+    code, _, err = import_urdf([TALOS[0], *TALOS_ARGS], out, capsys)
+    assert (code, err) == (2, f"uneven: error: {out}: a robot file exists there; give --overwrite to replace it")
     assert import_urdf([TALOS[0], *TALOS_ARGS, "--overwrite"], out, capsys)[0] == 0
+    code, _, err = import_urdf([TALOS[0], *TALOS_ARGS], tmp_path / "nofolder" / "t.toml", capsys)
+    assert code == 3 and err.startswith("uneven: error: cannot write the robot file ") and "no such folder" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["talos.toml"]
 
 
 def test_lock_changes_the_reduction(tmp_path, capsys):

@@ -56,7 +56,7 @@ import numpy as np
 
 from uneven import config as cfg
 from uneven.dynamics import plane_rotation
-from uneven.errors import InputError
+from uneven.errors import FileSystemError, InputError, OutputExistsError
 from uneven.robot import RESERVED_NAMES, Joint, Link, Robot
 
 #: largest angle [rad] between a kept joint's axis and the sagittal normal (contact frame ``y``)
@@ -503,25 +503,35 @@ def write_robot_file(text: str, out: Path, overwrite: bool = False) -> None:
 
     An existing ``out`` is refused unless ``overwrite``; even then, only a file
     this module wrote (its first line is :data:`HEADER`) is replaced.
+
+    Raises:
+        OutputExistsError: ``out`` exists (without ``overwrite``), or was not written by this module.
+        FileSystemError: the folder is missing or the file system refused the write.
     """
     if out.exists():
-        if not overwrite:
-            raise InputError(str(out), "--out", str(out), "a file that does not exist yet (or --overwrite)")
         try:
-            first = out.read_text().splitlines()[:1]
+            first = out.read_text(encoding="utf-8").splitlines()[:1] if out.is_file() else []
         except (OSError, UnicodeDecodeError):
             first = []
-        if first != [HEADER] or not out.is_file():
-            raise InputError(
-                str(out), "--out", str(out), "a robot file written by `uneven import-urdf` (it is not: not replaced)"
+        if first != [HEADER]:
+            raise OutputExistsError(
+                str(out), "a file that uneven import-urdf did not write", "choose another --out (it is never replaced)"
             )
+        if not overwrite:
+            raise OutputExistsError(str(out), "a robot file exists there", "give --overwrite to replace it")
     if not out.parent.is_dir():
-        raise InputError(str(out), "--out", str(out), f"a path in an existing folder ({out.parent} is none)")
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+        raise FileSystemError(str(out), "write the robot file", f"no such folder {out.parent}")
     try:
-        with os.fdopen(fd, "w") as f:
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    except OSError as exc:
+        raise FileSystemError.from_os(exc, "write the robot file", str(out)) from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
         os.replace(tmp, out)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise FileSystemError.from_os(exc, "write the robot file", str(out)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

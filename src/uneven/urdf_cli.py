@@ -116,6 +116,8 @@ def cmd_real_robots(args: argparse.Namespace) -> int:
 
 def register(sub: Any) -> None:
     """Add ``import-urdf`` and ``real-robots`` to the subcommand parser ``sub``."""
+    from uneven.cli import EXIT_CODES
+
     p = sub.add_parser(
         "import-urdf",
         help="reduce a URDF humanoid to an exact planar chain on one contact point; write a robot TOML",
@@ -125,7 +127,8 @@ def register(sub: Any) -> None:
         "then the chain is exact for planar motion. The robot file is written atomically and never replaces "
         "a file that uneven did not write.",
         epilog="units: lengths [m], masses [kg], inertias [kg m^2], --lock values [rad] (or [m] for a prismatic "
-        "joint); the file's angles are in degrees (keys ending in _deg).",
+        "joint); the file's angles are in degrees (keys ending in _deg).\n" + EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("urdf", metavar="URDF", help="URDF file, or example-robot-data:NAME (e.g. example-robot-data:talos)")
     p.add_argument("--contact", required=True, metavar="FRAME", help="link or frame whose origin is the contact point")
@@ -146,6 +149,8 @@ def register(sub: Any) -> None:
         description="Run " + ", ".join(REAL_ROBOT_SCENARIOS) + " into DIR/<scenario>/ (timeseries.csv, run.json, "
         "figure.png, snapshots.png) and print one line each; DIR/summary.json holds the same. Needs the robots "
         "extra (pip install 'uneven[robots]'). Exit 1 if one did not recover.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
