@@ -139,6 +139,12 @@ class LimitViolationError(SimulationError):
     reason = "joint_limit"
 
 
+class QPError(SimulationError):
+    """A controller's quadratic program has no solution (infeasible) or the solver failed."""
+
+    reason = "qp_failed"
+
+
 class OutputExistsError(UnevenError):
     """An output path holds something ``uneven`` may not replace (user files, a running sweep).
 

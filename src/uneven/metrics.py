@@ -17,7 +17,7 @@ Definitions (all documented in ``run.json`` under ``summary.definitions``):
   the defaults of :data:`RECOVERY_DEFAULTS`.
 - *status*: ``recovered``, ``not recovered`` (completed, not recovered) or
   ``failed`` (stopped early; ``failure.reason`` says why: ``fell``,
-  ``diverged``, ``singular_coupling``, ``joint_limit``).
+  ``diverged``, ``singular_coupling``, ``joint_limit``, ``qp_failed``).
 - *saturation time* per joint [s]: total time the commanded torque exceeded the limit.
 """
 
@@ -72,7 +72,8 @@ def definitions(recovery: dict[str, Any] | None = None) -> dict[str, str]:
         "status": "recovered | not recovered (completed) | failed (stopped early; failure.reason says why)",
         "failure": (
             "why and when the run stopped: reason fell (a physical failure criterion of [failure]: criterion, "
-            "value, bound, SI units), diverged (a number became NaN or infinite), singular_coupling, joint_limit"
+            "value, bound, SI units), diverged (a number became NaN or infinite), singular_coupling, joint_limit, "
+            "qp_failed (a controller's QP has no solution)"
         ),
         "saturation_time": "time the commanded torque exceeded the joint's torque limit [s]",
         "steady_torque": f"mean applied torque over the last {r['window']:g} s [N m]",
@@ -104,7 +105,7 @@ def targets(controller: dict[str, Any], joint_names: list[str]) -> dict[str, Any
         ``x_gd`` [m], ``x_gd_landed`` [m] or None, ``phi_d`` [rad] or None,
         ``knee`` as (joint index, target [rad]) or None.
     """
-    phi_d = math.radians(controller["phi_d_deg"]) if "phi_d_deg" in controller else None
+    phi_d = math.radians(controller["phi_d_deg"]) if controller.get("phi_d_deg") is not None else None
     knee = None
     if "knee" in controller:
         knee = (joint_names.index(controller["knee"]), math.radians(controller["th2_d_deg"]))
