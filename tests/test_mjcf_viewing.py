@@ -88,3 +88,28 @@ def test_real_contact_scene_has_the_resting_initial_state_as_keyframe(tmp_path, 
     z = d.qpos[m.joint("z_f").qposadr[0]]
     assert -0.005 <= z <= 0.0  # resting on the support, not dropped onto it
     assert m.nu == setup.model.n_joints
+    assert np.abs(m.qpos0 - m.key_qpos[0]).max() <= 1e-15  # the viewer opens on it
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_real_contact_viewing_pose_keeps_qpos_and_dynamics(tmp_path, name, rng):
+    """The turned default poses and refs describe the same model as the scene the plant steps."""
+    from uneven.mjcf import contact_mjcf
+
+    view = exported(tmp_path, name, "--real-contact")
+    sc = load_scenario(name, ["plant=mujoco", "contact.model=real"])
+    r = sc.resolved
+    plain = mujoco.MjModel.from_xml_string(contact_mjcf(sc.robot, r["support"], r["contact"], 2e-4))
+    assert view.nq == plain.nq and view.nv == plain.nv
+    dv, dp = mujoco.MjData(view), mujoco.MjData(plain)
+    for k in range(6):
+        q = view.key_qpos[0] + (rng.uniform(-0.5, 0.5, view.nq) if k else 0.0)
+        dv.qpos[:], dp.qpos[:] = q, q
+        mujoco.mj_forward(view, dv)
+        mujoco.mj_forward(plain, dp)
+        assert np.abs(dv.xpos - dp.xpos).max() <= 1e-12
+        assert np.abs(dv.geom_xpos - dp.geom_xpos).max() <= 1e-12
+        Mv, Mp = np.zeros((view.nv, view.nv)), np.zeros((plain.nv, plain.nv))
+        mujoco.mj_fullM(view, dv, Mv)
+        mujoco.mj_fullM(plain, dp, Mp)
+        assert np.abs(Mv - Mp).max() <= 1e-12 * max(1.0, np.abs(Mp).max())

@@ -99,3 +99,9 @@ def test_importing_plots_keeps_the_users_backend():
     code = "import matplotlib; matplotlib.use('svg'); import uneven.plots; print(matplotlib.get_backend())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "svg", out.stderr
+
+
+def test_snapshots_at_chosen_times(jointed):
+    fig = plots.snapshots(jointed, times=[0.0, 0.8, 2.5])
+    titles = [ax.get_title() for ax in fig.axes]
+    assert [t.split("\n")[0] for t in titles] == ["t = 0.000 s", "t = 0.800 s", "t = 2.500 s"]

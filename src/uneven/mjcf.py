@@ -234,7 +234,13 @@ def _sole_frame(angle: float, length: float, thickness: float, offset: float) ->
     return _vec(centre[0], 0.0, centre[1]), _vec(u[0], 0.0, u[1], 0.0, 1.0, 0.0)
 
 
-def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str, Any], timestep: float) -> str:
+def contact_mjcf(
+    robot: Robot,
+    support: Mapping[str, Any],
+    contact: Mapping[str, Any],
+    timestep: float,
+    initial: Mapping[str, float] | None = None,
+) -> str:
     """MJCF of the robot standing, by real contact, on a rocking board or a step edge.
 
     The foot is free in the plane: ``x_f`` (slide along ``x``), ``z_f`` (slide
@@ -249,9 +255,16 @@ def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str,
         support: the resolved ``[support]`` table (``type`` picks the scene).
         contact: the resolved ``[contact]`` table.
         timestep: ``mj_step`` time step [s].
+        initial: joint values [m, rad] by joint name (``x_f``, ``z_f``, ``phi``,
+            the robot's joints, ``board``) to make MuJoCo's default configuration,
+            for viewing: default poses turned there and joint ``ref`` set, so
+            ``qpos`` keeps its meaning and ``qpos0`` is that state.
     """
     foot = robot.links[0]
     width = CONTACT_WIDTH
+    init = dict(initial or {})
+    x0, z0, phi0, board0 = (float(init.get(k, 0.0)) for k in ("x_f", "z_f", "phi", "board"))
+    theta0 = np.array([float(init.get(j.name, 0.0)) for j in robot.joints])
     c = contact
     pair = (
         f'contype="1" conaffinity="1" condim="3" friction="{_vec(c["friction"], 0.005, 0.0001)}" '
@@ -272,8 +285,8 @@ def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str,
         L, T, m = c["board_length"], c["board_thickness"], c["board_mass"]
         I_board = m * (L * L + T * T) / 12.0 + m * (0.5 * T) ** 2  # about the hinge on its top face
         world += [
-            '    <body name="board">',
-            f'      <joint name="board" type="hinge" axis="{HINGE_AXIS}"/>',
+            f'    <body name="board"{_axisangle(board0)}>',
+            f'      <joint name="board" type="hinge" axis="{HINGE_AXIS}"{_ref(board0)}/>',
             f'      <inertial pos="0 0 {_f(-0.5 * T)}" mass="{_f(m)}" '
             f'diaginertia="{_vec(I_board, I_board, I_board)}"/>',
             f'      <geom name="{BOARD}" type="box" pos="0 0 {_f(-0.5 * T)}" size="{_vec(0.5 * L, width, 0.5 * T)}" '
@@ -316,15 +329,18 @@ def contact_mjcf(robot: Robot, support: Mapping[str, Any], contact: Mapping[str,
     lines += world
     if note:
         lines.append(note)
+    # slide axes given in the foot's (default, turned) frame so that they stay world x and z
+    ex, ez = _local(phi0, (1.0, 0.0)), _local(phi0, (0.0, 1.0))
+    foot_pose = f' pos="{_vec(x0, 0.0, z0)}"{_axisangle(phi0)}' if initial else ""
     lines += [
-        f"    <body name={quoteattr(foot.name)}>",
-        '      <joint name="x_f" type="slide" axis="1 0 0"/>',
-        '      <joint name="z_f" type="slide" axis="0 0 1"/>',
-        f'      <joint name="phi" type="hinge" axis="{HINGE_AXIS}"/>',
+        f"    <body name={quoteattr(foot.name)}{foot_pose}>",
+        f'      <joint name="x_f" type="slide" axis="{_vec(ex[0], 0.0, ex[1])}"{_ref(x0)}/>',
+        f'      <joint name="z_f" type="slide" axis="{_vec(ez[0], 0.0, ez[1])}"{_ref(z0)}/>',
+        f'      <joint name="phi" type="hinge" axis="{HINGE_AXIS}"{_ref(phi0)}/>',
         f"      {_inertial(mass, com, inertia)}",
         f"      {_capsule(foot.length)}",
         *("      " + g for g in foot_geoms),
     ]
-    lines += _links(robot, 6)
+    lines += _links(robot, 6, theta0=theta0)
     lines += ["    </body>", "  </worldbody>", "</mujoco>", ""]
     return "\n".join(lines)

@@ -78,8 +78,8 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     if args.real_contact:
         if r["support"]["type"] not in ("rotating-surface", "jointed-toe"):
             raise InputError(sc.source, "support.type", r["support"]["type"], "rotating-surface or jointed-toe")
-        xml = contact_mjcf(sc.robot, r["support"], r["contact"], r["contact"]["timestep"])
-        qpos, qvel = contact_initial_state(sc)
+        qpos, qvel, by_name = contact_initial_state(sc)
+        xml = contact_mjcf(sc.robot, r["support"], r["contact"], r["contact"]["timestep"], initial=by_name)
     else:
         support = make_support(r["support"])
         heel = support.heel_in_foot() if isinstance(support, JointedToe) else None
@@ -94,8 +94,8 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     return 0
 
 
-def contact_initial_state(sc: Any) -> tuple[Any, Any]:
-    """MuJoCo ``qpos``, ``qvel`` of the real-contact scene at the scenario's initial state, resting on its support."""
+def contact_initial_state(sc: Any) -> tuple[Any, Any, dict[str, float]]:
+    """``qpos``, ``qvel`` of the real-contact scene at the initial state, resting on its support; ``qpos`` by joint."""
     import numpy as np
 
     from uneven.plants.base import PlantState
@@ -105,7 +105,9 @@ def contact_initial_state(sc: Any) -> tuple[Any, Any]:
     setup = build(sc)
     plant = MujocoContactPlant(setup.model, sc.resolved["support"], sc.resolved["contact"])
     plant.reset(PlantState(setup.q0, setup.v0, setup.mode0), np.zeros(sc.robot.n_joints))
-    return plant.data.qpos.copy(), plant.data.qvel.copy()
+    m, qpos = plant.mj, plant.data.qpos.copy()
+    by_name = {m.joint(i).name: float(qpos[m.joint(i).qposadr[0]]) for i in range(m.njnt)}
+    return qpos, plant.data.qvel.copy(), by_name
 
 
 def register(sub: Any) -> None:
@@ -138,9 +140,9 @@ def register(sub: Any) -> None:
         help="write a scenario's robot and support as MJCF (open it in MuJoCo's viewer)",
         description="Write the MJCF of a scenario's robot and support to FILE (a temporary file renamed into "
         "place, so a failure leaves no partial file), with a keyframe `initial` at the scenario's initial state "
-        "and one motor per joint (ctrl = torque [N m], ctrlrange = the torque limit). In the idealised scene the "
-        "default configuration qpos0 is the initial state, so MuJoCo's viewer opens on the standing robot; in "
-        "the real-contact scene load the keyframe. An existing FILE is replaced only with --overwrite, and "
+        "and one motor per joint (ctrl = torque [N m], ctrlrange = the torque limit). In both scenes the "
+        "default configuration qpos0 is the initial state (with real contact: resting on its support), so "
+        "MuJoCo's viewer opens on the standing robot. An existing FILE is replaced only with --overwrite, and "
         "only if uneven wrote it (its first line says so).",
         epilog=EXIT_CODES,
         formatter_class=argparse.RawDescriptionHelpFormatter,

@@ -275,10 +275,17 @@ def figure(result: Any, path: Path | str | None = None) -> Figure:
     )
 
 
-def snapshots(result: Any, path: Path | str | None = None, count: int = 7) -> Figure:
-    """Snapshots of a :class:`~uneven.run.RunResult` at ``count`` even times and at each event."""
+def snapshots(result: Any, path: Path | str | None = None, count: int = 7, times: list[float] | None = None) -> Figure:
+    """Snapshots of a :class:`~uneven.run.RunResult`: ``count`` even times and each event, or the given ``times`` [s].
+
+    A time given in ``times`` shows the last sample at or before it.
+    """
     sc = result.scenario
     heel = getattr(result.setup.support, "heel_in_foot", None)
+    t = result.trajectory.t
+    rows = None
+    if times is not None:
+        rows = sorted({int(np.clip(np.searchsorted(t, x + 1e-12, side="right") - 1, 0, len(t) - 1)) for x in times})
     return snapshot_figure(
         result.setup.model,
         result.trajectory,
@@ -288,6 +295,7 @@ def snapshots(result: Any, path: Path | str | None = None, count: int = 7) -> Fi
         heel_in_foot=heel() if heel else None,
         resolved=sc.resolved,
         plant=result.plant,
+        rows=rows,
     )
 
 
