@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import hashlib
 import json
 import math
 import os
@@ -31,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from uneven.errors import InputError
+from uneven.errors import InputError, OutputExistsError
 from uneven.metrics import targets
 from uneven.plots import run_title
 
@@ -338,26 +337,10 @@ def written_by_uneven(path: Path) -> bool:
         return False
 
 
-def _list_in_manifest(path: Path) -> None:
-    """Add ``path`` to its directory's manifest, if it has one, so the run directory stays all uneven's."""
-    from uneven.outdir import MANIFEST, write_file_atomic
-
-    manifest = path.parent / MANIFEST
-    if not manifest.is_file():
-        return
-    try:
-        data = json.loads(manifest.read_text(encoding="utf-8"))
-        files = data["files"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return  # not a manifest uneven can read: leave it alone
-    files[path.name] = {"bytes": path.stat().st_size, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
-    data["files"] = dict(sorted(files.items()))
-    write_file_atomic(manifest, json.dumps(data, indent=2) + "\n")
-
-
 def cmd_animate(args: argparse.Namespace) -> int:
     """Write DIR/animation.gif or .mp4 (or --out FILE)."""
-    from uneven.errors import FileSystemError, OutputExistsError
+    from uneven.errors import FileSystemError
+    from uneven.outdir import record_in_manifest
 
     fps = args.fps
     if not (FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
@@ -380,7 +363,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
         raise FileSystemError(str(out.parent), "write into", "no such directory")
     try:
         frames = write_video(run, out, args.format, fps)
-        _list_in_manifest(out)
+        record_in_manifest(out)  # in a run directory: so --overwrite may replace it with the run
     except OSError as exc:
         raise FileSystemError.from_os(exc, "write", str(out)) from None
     print(f"wrote {out}: {frames} frames at {fps:g} fps ({out.stat().st_size / 1e6:.2f} MB)")

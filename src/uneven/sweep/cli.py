@@ -6,6 +6,7 @@ import argparse
 import sys
 from typing import Any
 
+from uneven.cli_options import add_engine_option, engine_overrides
 from uneven.errors import InputError
 
 EPILOG = """\
@@ -68,6 +69,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
     p.add_argument("--resume", action="store_true", help="complete the sweep in DIR, skipping finished runs")
+    add_engine_option(p, " of every run")
     p.add_argument(
         "--overwrite",
         action="store_true",
@@ -86,7 +88,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.resume and args.overwrite:
         expected = "one of --resume (complete DIR) or --overwrite (start afresh), not both"
         raise InputError("--overwrite", "--resume", True, expected)
-    spec = SweepSpec.from_options(args.scenario, args.param, args.set, args.random, args.seed, args.max_runs)
+    overrides = list(args.set or []) + engine_overrides(args)
+    spec = SweepSpec.from_options(args.scenario, args.param, overrides, args.random, args.seed, args.max_runs)
     try:
         result = run_sweep(
             spec,
