@@ -353,12 +353,22 @@ def cmd_animate(args: argparse.Namespace) -> int:
         raise OutputExistsError(
             f"--out {out}", "the file exists", "choose another file, or add --overwrite to replace a file uneven wrote"
         )
-    if out.exists() and not written_by_uneven(out):
-        raise OutputExistsError(
-            f"--out {out}",
-            "the file exists and was not written by uneven animate",
-            "--overwrite replaces only files uneven wrote; choose another file",
-        )
+    if out.exists():
+        from uneven import outdir
+
+        if (out.parent / outdir.MANIFEST).is_file():  # an output directory: its manifest says what is uneven's
+            if not outdir.written_by_uneven(out):
+                raise OutputExistsError(
+                    f"--out {out}",
+                    f"the file exists and is not listed in {outdir.MANIFEST} as written by uneven",
+                    "--overwrite replaces only files uneven wrote; choose another file",
+                )
+        elif not written_by_uneven(out):
+            raise OutputExistsError(
+                f"--out {out}",
+                "the file exists and was not written by uneven animate",
+                "--overwrite replaces only files uneven wrote; choose another file",
+            )
     if not out.parent.is_dir():
         raise FileSystemError(str(out.parent), "write into", "no such directory")
     try:
