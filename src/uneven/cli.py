@@ -306,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     # subcommands defined next to their code: MuJoCo export/validation, sweeps
     from uneven import animate, mujoco_cli, urdf_cli
+    from uneven.ocp import cli as ocp_cli
     from uneven.sweep import cli as sweep_cli
 
     mujoco_cli.register(sub)
@@ -313,6 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep_cli.register_compare(sub)
     animate.register(sub)
     urdf_cli.register(sub)
+    ocp_cli.register(sub)
     return parser
 
 

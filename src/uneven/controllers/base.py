@@ -106,6 +106,8 @@ class ControllerContext(NamedTuple):
             the angles as written, before ``[initial.solve]``).
         support: the resolved ``[support]`` table (``type`` and its keys).
         control_period: the control period [s].
+        falls: the run's fall criteria (:class:`uneven.falls.FallCriteria`; ``None``: disabled or not
+            known yet, e.g. at parse time), for controllers that keep within them (``mpc``).
     """
 
     robot: Robot
@@ -113,6 +115,7 @@ class ControllerContext(NamedTuple):
     q0: np.ndarray
     support: dict[str, Any]
     control_period: float
+    falls: Any = None
 
 
 @dataclass(frozen=True)
