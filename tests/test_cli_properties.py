@@ -5,7 +5,7 @@ TOML files (values of the wrong type or sign, NaN and infinities, huge numbers,
 missing and unknown keys, broken syntax), random ``--set`` values and random
 argument lists. Each invocation must end in one of:
 
-- exit code 2 with exactly one ``uneven: error:`` line on stderr, no traceback,
+- exit code 2 (3: a file-system error) with exactly one ``uneven: error:`` line on stderr, no traceback,
   and nothing written (the output path does not exist, the directory holding
   it gained nothing);
 - exit code 0 (a completed run) or 1 (a run that stopped: fell or diverged,
@@ -294,12 +294,13 @@ def test_any_input_is_refused_in_one_line_or_runs(tmp_path_factory, data):
         os.chdir(cwd)
     event(f"{argv[0] if argv else '-'}: exit {code}")
     assert "Traceback" not in err, err
-    assert code in (0, 1, 2), (code, err)
-    errors = [line for line in err.splitlines() if line.startswith("uneven: error:")]
-    if code == 2:
+    assert code in (0, 1, 2, 3), (code, err)
+    lines = err.split("\n")  # not splitlines(): it also splits at \x1c-\x1e, \x85, \u2028
+    errors = [line for line in lines if line.startswith("uneven: error:")]
+    if code in (2, 3):
         # exactly one error line; anything else on stderr is progress ("label: k/N periods ...")
         assert len(errors) == 1, err
-        assert all(line in errors or " periods " in line or " runs " in line for line in err.splitlines() if line), err
+        assert all(line in errors or " periods " in line or " runs " in line for line in lines if line), err
         assert listing(tmp / "out") == before, "a refused invocation wrote into the output directory"
     else:
         assert not errors, err

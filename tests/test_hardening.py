@@ -486,3 +486,10 @@ def test_validate_of_runs_that_stop_at_the_first_sample_does_not_crash(tmp_path,
     argv = ["validate", "rotating-surface", "--set", "failure.phi_max_deg=90.4", "--set", "duration=0.01"]
     code = main([*argv, "--out", str(tmp_path / "v")])
     assert code in (0, 1) and "Traceback" not in capsys.readouterr().err
+
+
+def test_an_error_is_one_line_even_with_control_characters(tmp_path, capsys):
+    # found by the property test: a --set value with a newline (or \x1e) made the error two lines
+    assert main(["run", "rotating-surface", "--set", "duration=a\nb", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("uneven: error: --set duration=a\\nb: key 'duration'")

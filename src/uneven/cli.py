@@ -233,7 +233,7 @@ class Parser(argparse.ArgumentParser):
         """Print the problem and where to read the usage on one line, and exit with code 2."""
         sub = self.prog.removeprefix("uneven").strip()
         where = f"{sub}: " if sub else ""
-        self.exit(2, f"uneven: error: {where}{message} (see `{self.prog} --help`)\n")
+        self.exit(2, f"uneven: error: {one_line(where + message)} (see `{self.prog} --help`)\n")
 
 
 def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneven output in DIR") -> None:
@@ -246,6 +246,11 @@ def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneve
     p.add_argument(
         "--quiet", action="store_true", help="no progress (a bar on a terminal, else a line every 10 s or 10%%)"
     )
+
+
+def one_line(text: str) -> str:
+    """``text`` with every control character (a newline in a ``--set`` value, say) escaped, so it is one line."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -333,10 +338,10 @@ def main(argv: list[str] | None = None) -> int:
         print("  no output was written", file=sys.stderr)
         return 1
     except FileSystemError as exc:
-        print(f"uneven: error: {exc}", file=sys.stderr)
+        print(f"uneven: error: {one_line(str(exc))}", file=sys.stderr)
         return 3
     except UnevenError as exc:  # bad input: file, key, value, name, posture; refused output path
-        print(f"uneven: error: {exc}", file=sys.stderr)
+        print(f"uneven: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`
         sys.stderr.close()
