@@ -755,20 +755,19 @@ def build(scenario: Scenario) -> Setup:
     v0[PHI] = math.radians(init["dphi_deg_s"])
     v0[NB:] = np.radians(init["dtheta_deg_s"])
     v0[XF] = 0.0
+    falls = FallCriteria.from_resolved(
+        scenario.resolved["failure"],
+        [j.torque_limit for j in scenario.robot.joints],
+        [j.name for j in scenario.robot.joints],
+    )
+    context = ControllerContext(scenario.robot, model, q0, scenario.resolved["support"], scenario.control_period, falls)
     return Setup(
         model=model,
         support=support,
-        controller=make_controller(
-            scenario.resolved["controller"],
-            ControllerContext(scenario.robot, model, q0, scenario.resolved["support"], scenario.control_period),
-        ),
+        controller=make_controller(scenario.resolved["controller"], context),
         q0=q0,
         v0=v0,
         mode0=support.initial_mode(model),
         limits=JointLimits.from_model(model),
-        falls=FallCriteria.from_resolved(
-            scenario.resolved["failure"],
-            [j.torque_limit for j in scenario.robot.joints],
-            [j.name for j in scenario.robot.joints],
-        ),
+        falls=falls,
     )

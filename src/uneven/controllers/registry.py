@@ -19,6 +19,7 @@ MODULES = (
     "inertial_coupling_qp",
     "joint_pd",
     "wbc_qp",
+    "mpc",
 )
 
 #: the type a scenario gets when its ``[controller]`` table is empty or absent
