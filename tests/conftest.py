@@ -38,3 +38,15 @@ def random_torque(model: PlanarModel, rng: np.random.Generator) -> np.ndarray:
     tau = np.zeros(model.nv)
     tau[NB:] = rng.uniform(-5.0, 5.0, model.n_joints)
     return tau
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` for a child that must see Ctrl-C as a terminal's foreground job does.
+
+    A shell that starts the test run in the background (``pytest &``, some CI
+    runners) leaves SIGINT ignored, and an ignored SIGINT is inherited through
+    exec: Python then installs no KeyboardInterrupt handler in the child.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

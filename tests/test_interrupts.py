@@ -19,6 +19,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
+from conftest import default_sigint
 from uneven.cli import main
 from uneven.outdir import LOCK, MANIFEST
 from uneven.sweep import SweepSpec, read_results, run_sweep
@@ -55,6 +56,7 @@ def held_process(argv: list[str], module: str, function: str) -> subprocess.Pope
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=default_sigint,
     )
 
 

@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import uneven.sweep.runner as runner
+from conftest import default_sigint
 from uneven.cli import main
 from uneven.sweep import SweepInterrupted, SweepSpec, read_results, run_sweep
 from uneven.sweep.backends import SerialBackend
@@ -228,7 +229,14 @@ def _sweep_process(out: Path, workers: int, params: list[str], overrides: list[s
         argv += ["--param", p]
     for o in overrides:
         argv += ["--set", o]
-    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=default_sigint,
+    )
 
 
 def _wait_for_rows(out: Path, count: int, proc: subprocess.Popen, timeout: float = 60.0) -> None:
