@@ -98,6 +98,36 @@ def test_other_builtin_scenarios_equal(name):
     assert_equal_runs(py, cc)
 
 
+def _controller_types() -> list[str]:
+    from uneven.controllers.registry import CONTROLLER_TYPES
+
+    return sorted(CONTROLLER_TYPES)
+
+
+#: known gaps (issue notes): an iterative QP (ProxQP) amplifies the engines' 1e-15 differences in the dynamics
+#: terms to its own tolerance (wbc-qp: 1e-7 N m at the second sample; it is not even bit-reproducible within one
+#: engine, 1e-11); joint-pd on the toe falls within 0.04 s, its gains multiplying any difference ~10x a period.
+#: For these only the outcome (status, failure reason, quantity, where, time within a period) is held equal.
+KNOWN_GAPS = {("jointed-toe", "wbc-qp"), ("jointed-toe", "joint-pd")}
+
+
+@pytest.mark.parametrize("controller", _controller_types())
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_every_registered_controller_gives_the_same_run_on_both_engines(name, controller):
+    """Native (paper) or through the Python callback, every controller type on both built-in supports."""
+    if controller == "mpc":
+        pytest.importorskip("crocoddyl")
+    if controller == "com-knee" and name == "rotating-surface":
+        pytest.skip("com-knee needs a knee joint; the rotating surface's robot has none")
+    py, cc = both(name, [f"controller.type={controller}", "duration=0.2"])
+    assert py.scenario.resolved["controller"]["type"] == controller
+    assert len(py.trajectory.t) > 1
+    if (name, controller) in KNOWN_GAPS:
+        assert_same_outcome(py, cc)
+    else:
+        assert_equal_runs(py, cc)
+
+
 @pytest.mark.parametrize(
     "name, overrides",
     [
