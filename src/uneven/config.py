@@ -151,8 +151,10 @@ def choice(source: Source, key: str, value: Any, options: list[str]) -> str:
     return value
 
 
-def number_list(source: Source, key: str, value: Any, length: int, **bounds: Any) -> tuple[float, ...]:
-    """A list of exactly ``length`` numbers, each checked like :func:`number`."""
+def number_list(
+    source: Source, key: str, value: Any, length: int, each: str = "joint", **bounds: Any
+) -> tuple[float, ...]:
+    """A list of exactly ``length`` numbers (one per ``each``), each checked like :func:`number`."""
     if not isinstance(value, list) or len(value) != length:
-        raise fail(source, key, value, f"a list of {length} numbers (one per joint)")
+        raise fail(source, key, value, f"a list of {length} numbers (one per {each})")
     return tuple(number(source, f"{key}[{i}]", v, **bounds) for i, v in enumerate(value))

@@ -14,6 +14,8 @@ from uneven import config as cfg
 REQUIRED = object()
 #: list length placeholders, resolved against the robot's number of joints
 N_JOINTS, N_JOINTS_MINUS_1 = "n", "n-1"
+#: per-link list length placeholder: the foot and the n links driven by the joints
+N_LINKS = "n+1"
 
 
 @dataclass(frozen=True)
@@ -50,8 +52,9 @@ class Field:
         if self.kind == "robot":
             return value if isinstance(value, dict) else cfg.text(source, key, value)
         if self.kind == "joints":
-            length = n if self.length == N_JOINTS else n - 1
-            return list(cfg.number_list(source, key, value, length, **bounds))
+            length = {N_JOINTS: n, N_JOINTS_MINUS_1: n - 1, N_LINKS: n + 1}[self.length]
+            each = "link, foot first" if self.length == N_LINKS else "joint"
+            return list(cfg.number_list(source, key, value, length, each, **bounds))
         raise AssertionError(self.kind)
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -23,6 +24,8 @@ import numpy as np
 from uneven import config as cfg
 from uneven.controllers.base import Controller, ControllerContext
 from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
+from uneven.disturbances.measured import controller_robot, wrap
+from uneven.disturbances.registry import DISTURBANCE_TYPES
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.engine import ENGINES, resolve_engine
 from uneven.errors import ArgumentError, FileSyntaxError, InputError, UnknownNameError
@@ -110,6 +113,8 @@ SUPPORTS: dict[str, dict[str, Field]] = {
     },
 }
 CONTROLLERS: dict[str, dict[str, Field]] = {name: t.keys for name, t in CONTROLLER_TYPES.items()}
+#: [[disturbance]] tables (any number), by type
+DISTURBANCES: dict[str, dict[str, Field]] = {name: t.keys for name, t in DISTURBANCE_TYPES.items()}
 INITIAL = {
     "phi_deg": Field("initial foot angle phi [deg]"),
     "theta_deg": Field("initial joint angles (guesses for the solved ones) [deg]", "joints"),
@@ -211,6 +216,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "robot_options": ROBOT_OPTIONS,
     **{f"support (type = {k!r})": v for k, v in SUPPORTS.items()},
     **{f"controller (type = {k!r})": v for k, v in CONTROLLERS.items()},
+    **{f"disturbance (type = {k!r})": v for k, v in DISTURBANCES.items()},
     "initial": INITIAL,
     "contact": CONTACT,
     "failure": FAILURE,
@@ -273,7 +279,7 @@ class Scenario:
 
 def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     """Validate a scenario table (already carrying any ``--set`` overrides)."""
-    sections = {"robot_options", "support", "controller", "initial", "contact", "failure", "recovery"}
+    sections = {"robot_options", "support", "controller", "initial", "contact", "failure", "recovery", "disturbance"}
     cfg.check_keys(
         source,
         data,
@@ -319,7 +325,9 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     if "solve" in data["initial"]:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
-    controller = _parse_controller(source, data.get("controller", {}), robot, support, initial, top)
+    disturbance = _parse_disturbances(source, data.get("disturbance", []), robot)
+    ctrl_robot = controller_robot(disturbance, robot)
+    controller = _parse_controller(source, data.get("controller", {}), ctrl_robot, support, initial, top)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
     top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
@@ -337,6 +345,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         "contact": contact,
         "failure": failure,
         "recovery": recovery,
+        "disturbance": disturbance,
     }
     label = source if isinstance(source, str) else source("")
     return Scenario(resolved=resolved, robot=robot, source=label)
@@ -499,6 +508,24 @@ def _parse_typed(
     return {"type": kind, **_parse_fields(source, body, prefix, fields, n)}
 
 
+def _parse_disturbances(source: cfg.Source, tables: Any, robot: Robot) -> list[dict[str, Any]]:
+    """``[[disturbance]]``: any number of tables, each with its type's keys (``disturbance[i].KEY``)."""
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        expected = f"an array of tables [[disturbance]], each with a type out of: {', '.join(DISTURBANCES)}"
+        raise cfg.fail(source, "disturbance", tables, expected)
+    out = []
+    for i, table in enumerate(tables):
+        prefix = f"disturbance[{i}]"
+        d = _parse_typed(source, table, prefix, DISTURBANCES, robot.n_joints)
+        try:
+            out.append(DISTURBANCE_TYPES[d["type"]].resolve(d, robot))
+        except FieldProblem as exc:
+            key = f"{prefix}.{exc.key}"
+            origin = cfg.where(source, f"{prefix}.{exc.key.split('[')[0]}")
+            raise InputError(origin, key, exc.value, exc.expected) from None
+    return out
+
+
 def _parse_controller(
     source: cfg.Source, table: Any, robot: Robot, support: dict[str, Any], initial: dict[str, Any], top: dict[str, Any]
 ) -> dict[str, Any]:
@@ -600,6 +627,9 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
         parts = key.split(".")
         node = data
         for i, part in enumerate(parts[:-1]):
+            if (entry := _ARRAY_ENTRY.match(part)) is not None:  # disturbance[0].KEY: an entry of [[disturbance]]
+                node = _array_entry(node, entry["name"], int(entry["index"]), text, ".".join(parts[:i]))
+                continue
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
                 raise InputError(
@@ -609,6 +639,27 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
         node[parts[-1]] = value
         origin[key] = f"--set {text}"
     return origin
+
+
+_ARRAY_ENTRY = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)\[(?P<index>[0-9]+)\]$")
+
+
+def _array_entry(node: dict[str, Any], name: str, index: int, text: str, above: str) -> dict[str, Any]:
+    """Entry ``index`` of the array of tables ``name`` for ``--set name[i].KEY`` (``i`` = its length appends one)."""
+    array = node.setdefault(name, [])
+    key = cfg.join(above, name)
+    if not isinstance(array, list) or not all(isinstance(t, dict) for t in array):
+        raise InputError(f"--set {text}", key, array, "an array of tables (e.g. [[disturbance]])")
+    if index > len(array):
+        raise InputError(
+            f"--set {text}",
+            f"{key}[{index}]",
+            index,
+            f"an index within 0..{len(array)} ({len(array)} tables; {len(array)} adds one)",
+        )
+    if index == len(array):
+        array.append({})
+    return array[index]
 
 
 def _new_controller_type(data: dict[str, Any], overrides: list[str]) -> None:
@@ -755,13 +806,16 @@ def build(scenario: Scenario) -> Setup:
     v0[PHI] = math.radians(init["dphi_deg_s"])
     v0[NB:] = np.radians(init["dtheta_deg_s"])
     v0[XF] = 0.0
+    # the controller believes in its own robot (model-error) and sees the measured state (sensor noise, delay)
+    disturbance = scenario.resolved.get("disturbance", [])
+    robot = controller_robot(disturbance, scenario.robot)
+    cmodel = model if robot is scenario.robot else PlanarModel(robot)
+    context = ControllerContext(robot, cmodel, q0, scenario.resolved["support"], scenario.control_period)
+    controller = make_controller(scenario.resolved["controller"], context)
     return Setup(
         model=model,
         support=support,
-        controller=make_controller(
-            scenario.resolved["controller"],
-            ControllerContext(scenario.robot, model, q0, scenario.resolved["support"], scenario.control_period),
-        ),
+        controller=wrap(controller, disturbance, robot, model.n_joints, scenario.control_period),
         q0=q0,
         v0=v0,
         mode0=support.initial_mode(model),

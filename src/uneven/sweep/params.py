@@ -7,6 +7,10 @@ then sets each selected entry while the others keep the scenario's value::
     robot_options.torque_limits[0]=5:40:8      # ankle only
     robot_options.torque_limits[0,1]=5:40:8    # ankle and hip, the same value
 
+A section that is an array of tables is addressed by its entry, as with ``--set``::
+
+    disturbance[0].std_phi_deg=0:1:5           # the first [[disturbance]] table
+
 Indices count from 0 in the robot's joint order. Parameters on disjoint
 entries of the same list (``torque_limits[0]`` and ``torque_limits[1]``) are
 merged into one override; parameters that overlap (``torque_limits[0]`` and
@@ -27,7 +31,11 @@ from typing import Any
 
 from uneven.errors import InputError
 
-_KEY = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)(?:\[(?P<idx>[0-9 ,]+)\])?$")
+#: a dotted key whose sections may pick an entry of an array of tables (``disturbance[0].std_phi_deg``)
+_KEY = re.compile(
+    r"^(?P<key>(?:[A-Za-z_][A-Za-z0-9_]*(?:\[[0-9]+\])?\.)*[A-Za-z_][A-Za-z0-9_]*)(?:\[(?P<idx>[0-9 ,]+)\])?$"
+)
+_ENTRY = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)\[(?P<index>[0-9]+)\]$")
 
 
 @dataclass(frozen=True)
@@ -138,9 +146,16 @@ def lookup(resolved: dict[str, Any], key: str) -> Any:
     """The value of a dotted key in a resolved scenario, or ``None`` if absent."""
     node: Any = resolved
     for part in key.split("."):
-        if not isinstance(node, dict) or part not in node:
+        entry = _ENTRY.match(part)
+        name = part if entry is None else entry["name"]
+        if not isinstance(node, dict) or name not in node:
             return None
-        node = node[part]
+        node = node[name]
+        if entry is not None:  # an entry of an array of tables
+            index = int(entry["index"])
+            if not isinstance(node, list) or index >= len(node):
+                return None
+            node = node[index]
     return node
 
 

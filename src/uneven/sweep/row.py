@@ -26,6 +26,7 @@ report it, with their memory, beside the row.
 from __future__ import annotations
 
 import os
+import re
 import resource
 import time
 from typing import Any, NamedTuple
@@ -125,7 +126,7 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
 def _key_unit(column: str) -> str:
     from uneven.scenario import SCHEMA
 
-    key = column.split("[")[0]
+    key = re.sub(r"\[[0-9, ]+\]", "", column)  # disturbance[0].std_phi_deg, torque_limits[0]
     section, _, leaf = key.rpartition(".")
     for prefix, fields in SCHEMA.items():
         if prefix.split(" ")[0] == section and leaf in fields:
