@@ -314,3 +314,49 @@ def test_model_error_gives_the_controller_the_scaled_robot_and_the_plant_the_tru
     predictor = setup.controller.inner.predictor
     assert [link.mass for link in predictor.model.robot.links] == [b.mass for b in believed]
     assert sc.resolved["controller"] != plain.resolved["controller"]
+
+
+# --- outputs ---------------------------------------------------------------------
+def test_timeseries_and_run_json_carry_the_disturbance_and_measured_minus_true(tmp_path) -> None:
+    import csv
+    import json
+
+    from uneven.outputs import write_run
+
+    k = 2
+    result = run(
+        "rotating-surface",
+        [*SHORT, "controller.type=inertial-coupling-qp", "disturbance[0].type=delay", f"disturbance[0].periods={k}"],
+    )
+    write_run(result, tmp_path / "out")
+    record = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert record["scenario"]["disturbance"] == [{"type": "delay", "periods": k}]
+    n = result.scenario.robot.n_joints
+    names = ["meas_err_x_g", "meas_err_dx_g", "meas_err_phi", "meas_err_dphi"]
+    names += [f"meas_err_theta{i + 1}" for i in range(n)] + [f"meas_err_dtheta{i + 1}" for i in range(n)]
+    assert all(record["columns"][c]["unit"] in ("m", "m/s", "rad", "rad/s") for c in names)
+    with open(tmp_path / "out" / "timeseries.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    assert list(table[0])[-len(names) :] == names and list(record["columns"]) == list(table[0])
+    phi = np.array([float(r["phi"]) for r in table])
+    theta = np.array([[float(r[f"theta{i + 1}"]) for i in range(n)] for r in table])
+    x_g = np.array([float(r["x_g"]) for r in table])
+    seen_phi = phi + np.array([float(r["meas_err_phi"]) for r in table])
+    seen_theta = theta + np.array([[float(r[f"meas_err_theta{i + 1}"]) for i in range(n)] for r in table])
+    seen_x_g = x_g + np.array([float(r["meas_err_x_g"]) for r in table])
+    shifted = np.maximum(np.arange(len(table)) - k, 0)
+    assert np.abs(seen_phi - phi[shifted]).max() <= 1e-15
+    assert np.abs(seen_theta - theta[shifted]).max() <= 1e-15
+    assert np.abs(seen_x_g - x_g[shifted]).max() <= 1e-15
+    assert np.abs(phi[k:] - phi[:-k]).max() > 1e-6  # the shift is visible
+
+
+def test_an_undisturbed_run_writes_no_measurement_columns(tmp_path) -> None:
+    import json
+
+    from uneven.outputs import write_run
+
+    write_run(run("rotating-surface", [*SHORT, *IDENTITY]), tmp_path / "out")
+    record = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert not [c for c in record["columns"] if c.startswith("meas_err")]
+    assert len(record["scenario"]["disturbance"]) == 3

@@ -273,7 +273,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=UNITS_HELP
         + EXIT_CODES
         + "timeseries.csv: t [s], x_g [m], dx_g [m/s], phi [rad], dphi [rad/s], theta1..N [rad], "
-        "dtheta1..N [rad/s], tau1..N [N m], mode, tau_cmd1..N [N m]",
+        "dtheta1..N [rad/s], tau1..N [N m], mode, tau_cmd1..N [N m]; with sensor noise, delay or model error "
+        "also meas_err_* (what the controller used minus the truth, units in run.json)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="built-in scenario name (see `uneven list`) or path to a scenario TOML file")

@@ -37,8 +37,8 @@ ROBOT_UNITS = {
 }
 
 
-def columns(n: int) -> list[tuple[str, str, str]]:
-    """``timeseries.csv`` columns: (name, unit, meaning)."""
+def columns(n: int, extra: list[tuple[str, str, str]] | None = None) -> list[tuple[str, str, str]]:
+    """``timeseries.csv`` columns: (name, unit, meaning); ``extra`` (a disturbance's) go last."""
     cols = [
         ("t", "s", "time at the start of the control period"),
         ("x_g", "m", "CoM horizontal position"),
@@ -51,20 +51,39 @@ def columns(n: int) -> list[tuple[str, str, str]]:
     cols += [(f"tau{i + 1}", "N m", f"torque of joint {i + 1} applied over the period") for i in range(n)]
     cols += [("mode", "-", "contact mode during the row (support-specific)")]
     cols += [(f"tau_cmd{i + 1}", "N m", f"torque of joint {i + 1} commanded (before saturation)") for i in range(n)]
-    return cols
+    return cols + list(extra or [])
 
 
-def write_timeseries(path: Path, traj: Trajectory) -> None:
-    """One row per control period; floats with 17 significant digits."""
+def disturbance_columns(result: Any) -> tuple[list[tuple[str, str, str]], np.ndarray | None]:
+    """The measured-minus-true columns of a run whose controller sees a disturbed measurement, and their values."""
+    from uneven.disturbances.measured import MeasuredController, error_columns
+
+    controller = result.setup.controller
+    if not isinstance(controller, MeasuredController):
+        return [], None
+    k, n = len(result.trajectory.t), result.trajectory.tau.shape[1]
+    return error_columns(n), np.array(controller.errors[:k]).reshape(k, 4 + 2 * n)
+
+
+def write_timeseries(
+    path: Path, traj: Trajectory, extra: tuple[list[tuple[str, str, str]], np.ndarray | None] = ([], None)
+) -> None:
+    """One row per control period; floats with 17 significant digits; ``extra``: more columns and their values."""
     n = traj.tau.shape[1]
-    names = [c[0] for c in columns(n)]
+    names = [c[0] for c in columns(n, extra[0])]
+    more = extra[1] if extra[1] is not None else np.zeros((len(traj.t), 0))
     numeric = np.column_stack(
         [traj.t, traj.com_x, traj.com_xdot, traj.q[:, 1], traj.v[:, 1], traj.theta, traj.theta_dot, traj.tau]
     )
     with open(path, "w", encoding="utf-8") as f:
         f.write(",".join(names) + "\n")
-        for row, mode, cmd in zip(numeric, traj.mode, traj.tau_command, strict=True):
-            f.write(",".join(repr(float(x)) for x in row) + f",{mode}," + ",".join(repr(float(x)) for x in cmd) + "\n")
+        for row, mode, cmd, add in zip(numeric, traj.mode, traj.tau_command, more, strict=True):
+            f.write(
+                ",".join(repr(float(x)) for x in row)
+                + f",{mode},"
+                + ",".join(repr(float(x)) for x in [*cmd, *add])
+                + "\n"
+            )
 
 
 def event_dict(event: EventRecord) -> dict[str, Any]:
@@ -126,7 +145,10 @@ def run_record(result: Any) -> dict[str, Any]:
             "joints": [dataclasses.asdict(j) for j in sc.robot.joints],
             "units": ROBOT_UNITS,
         },
-        "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in columns(len(joint_names))},
+        "columns": {
+            name: {"unit": unit, "meaning": meaning}
+            for name, unit, meaning in columns(len(joint_names), disturbance_columns(result)[0])
+        },
         "joints": joint_names,
         "versions": versions(extra),
         "wall_time_s": result.wall_time,
@@ -148,7 +170,7 @@ def write_run(result: Any, out: Path, overwrite: bool = False) -> None:
     from uneven import plots, viewer
 
     with atomic_directory(out, overwrite=overwrite, command="run") as tmp:
-        write_timeseries(tmp / "timeseries.csv", result.trajectory)
+        write_timeseries(tmp / "timeseries.csv", result.trajectory, disturbance_columns(result))
         write_json(tmp / "run.json", run_record(result))
         plots.figure(result, tmp / "figure.png")
         viewer.write_animation(result, tmp / "animation.html")
