@@ -219,13 +219,13 @@ def test_compiled_and_python_engines_agree(disturbance, controller) -> None:
     assert np.abs(tp.tau - tc.tau).max() <= 1e-6 * scale
 
 
-@pytest.mark.parametrize("eng", ENGINES)
+@pytest.mark.parametrize("eng", [*ENGINES, "mujoco"])
 def test_the_same_seed_reproduces_the_noisy_run_and_another_seed_differs(eng) -> None:
-    base = [*SHORT, f"engine={eng}", *NOISE]
+    base = [*SHORT, "plant=mujoco" if eng == "mujoco" else f"engine={eng}", *NOISE]
     a = run("rotating-surface", base, raise_on_failure=False)
     b = run("rotating-surface", base, raise_on_failure=False)
     c = run("rotating-surface", [*base, "disturbance[0].seed=1"], raise_on_failure=False)
-    plain = run("rotating-surface", [*SHORT, f"engine={eng}"], raise_on_failure=False)
+    plain = run("rotating-surface", base[: len(SHORT) + 1], raise_on_failure=False)
     assert np.array_equal(rows(a), rows(b))
     assert np.array_equal(np.array(a.setup.controller.errors), np.array(b.setup.controller.errors))
     assert not np.array_equal(rows(a), rows(c))
@@ -272,13 +272,15 @@ class Recorder:
         return self.inner.compute(inp)
 
 
-@pytest.mark.parametrize("eng", ENGINES)
+@pytest.mark.parametrize("eng", [*ENGINES, "mujoco"])
 @pytest.mark.parametrize("periods", [1, 3])
 def test_a_delay_of_k_shifts_what_the_controller_sees_by_exactly_k_rows(eng, periods) -> None:
+    """On both engines of the Pinocchio plant, and on the MuJoCo plant (its own loop)."""
     sc = load_scenario(
         "rotating-surface",
         [
             *SHORT,
+            *(["plant=mujoco"] if eng == "mujoco" else []),
             "controller.type=inertial-coupling-qp",
             "disturbance[0].type=delay",
             f"disturbance[0].periods={periods}",
