@@ -182,6 +182,22 @@ class PlanarModel:
         """Absolute angle of every link from ``+x`` [rad] (foot first)."""
         return q[PHI] + np.concatenate([[0.0], np.cumsum(q[NB:])])
 
+    def link_point_jacobian(self, q: np.ndarray, link: int, point: np.ndarray) -> np.ndarray:
+        """Jacobian (2 x nv) of the world ``(x, z)`` velocity of a point fixed on link ``link`` (0 = foot).
+
+        Args:
+            q: configuration.
+            link: link index.
+            point: the point in the link frame [m]: along the link from its proximal joint, and along its
+                counter-clockwise normal.
+        """
+        name = "phi" if link == 0 else self.robot.joints[link - 1].name
+        joint = self.model.getJointId(name)
+        pin.computeJointJacobians(self.model, self.data, q)
+        J = pin.getJointJacobian(self.model, self.data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        r = self.data.oMi[joint].rotation @ np.array([point[0], 0.0, point[1]])
+        return (J[:3] - pin.skew(r) @ J[3:])[[0, 2]].copy()
+
     def foot_point_jacobian(self, q: np.ndarray, point_in_foot: np.ndarray) -> np.ndarray:
         """Jacobian (2 x nv) of the world ``(x, z)`` velocity of a point fixed on the foot.
 

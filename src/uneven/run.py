@@ -68,10 +68,10 @@ def make_plant(scenario: Scenario, setup: Setup) -> Plant:
         contact = scenario.resolved["contact"]
         if contact["model"] == "real":
             return MujocoContactPlant(setup.model, scenario.resolved["support"], contact)
-        return MujocoPlant(setup.model, scenario.resolved["support"], substeps, scenario.control_period)
+        return MujocoPlant(setup.model, scenario.resolved["support"], substeps, scenario.control_period, setup.pushes)
     from uneven.plants.pinocchio_plant import PinocchioPlant
 
-    return PinocchioPlant(setup.model, substeps)
+    return PinocchioPlant(setup.model, substeps, setup.pushes)
 
 
 def run(

@@ -24,7 +24,8 @@ import numpy as np
 from uneven import config as cfg
 from uneven.controllers.base import Controller, ControllerContext
 from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
-from uneven.disturbances.measured import controller_robot, wrap
+from uneven.disturbances.measured import controller_robot, pushes, wrap
+from uneven.disturbances.push import Push
 from uneven.disturbances.registry import DISTURBANCE_TYPES
 from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.engine import ENGINES, resolve_engine
@@ -330,6 +331,10 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     controller = _parse_controller(source, data.get("controller", {}), ctrl_robot, support, initial, top)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
+    for i, d in enumerate(disturbance):
+        if d["type"] == "push" and contact["model"] == "real":
+            expected = "a disturbance the real-contact scene applies (push: the ideal supports only, for now)"
+            raise cfg.fail(source, f"disturbance[{i}].type", "push", expected)
     top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
     if why is not None:
         raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")
@@ -774,6 +779,8 @@ class Setup:
     mode0: Mode
     limits: JointLimits
     falls: FallCriteria | None = None
+    #: external forces on the links (``push`` disturbances), applied by the plants; None: none
+    pushes: tuple[Push, ...] | None = None
 
 
 def make_support(resolved: dict[str, Any]) -> Support:
@@ -825,4 +832,5 @@ def build(scenario: Scenario) -> Setup:
             [j.torque_limit for j in scenario.robot.joints],
             [j.name for j in scenario.robot.joints],
         ),
+        pushes=pushes(disturbance, scenario.robot),
     )

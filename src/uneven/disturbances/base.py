@@ -57,6 +57,7 @@ class DisturbanceType:
             control period [s] (measurement-side types), else ``None``.
         controller_robot: the robot the controller's model is built from, given the plant's
             (model-side types), else ``None``.
+        push: the :class:`~uneven.disturbances.push.Push` the plants apply (force types), else ``None``.
     """
 
     name: str
@@ -66,3 +67,4 @@ class DisturbanceType:
     resolve: Callable[[dict[str, Any], Robot], dict[str, Any]] = field(default=lambda d, robot: d)
     stage: Callable[[dict[str, Any], int, float], Stage] | None = None
     controller_robot: Callable[[dict[str, Any], Robot], Robot] | None = None
+    push: Callable[[dict[str, Any], Robot], Any] | None = None

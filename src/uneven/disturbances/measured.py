@@ -36,6 +36,16 @@ def controller_robot(resolved: list[dict[str, Any]], robot: Robot) -> Robot:
     return robot
 
 
+def pushes(resolved: list[dict[str, Any]], robot: Robot) -> tuple[Any, ...] | None:
+    """The forces the plants apply (:class:`~uneven.disturbances.push.Push`), or ``None`` when there are none."""
+    out = []
+    for d in active(resolved):
+        make = DISTURBANCE_TYPES[d["type"]].push
+        if make is not None:
+            out.append(make(d, robot))
+    return tuple(out) or None
+
+
 class MeasuredController:
     """A controller fed the measured state.
 

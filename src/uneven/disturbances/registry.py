@@ -15,6 +15,7 @@ MODULES = (
     "sensor_noise",
     "delay",
     "model_error",
+    "push",
 )
 
 

@@ -43,6 +43,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import brentq
 
+from uneven.disturbances.push import Push, segments
 from uneven.dynamics import NB, PHI, XF, PlanarModel, plane_rotation
 from uneven.errors import DivergenceError, InputError
 from uneven.integrate import EventRecord, integrate_period
@@ -96,7 +97,15 @@ class MujocoPlant:
 
     name = "mujoco"
 
-    def __init__(self, model: PlanarModel, support: Mapping[str, Any], substeps: int, period: float = 0.002) -> None:
+    def __init__(
+        self,
+        model: PlanarModel,
+        support: Mapping[str, Any],
+        substeps: int,
+        period: float = 0.002,
+        pushes: tuple[Push, ...] | None = None,
+    ) -> None:
+        self.pushes = pushes or ()
         self.model = model
         self.substeps = substeps
         self.support = _make_support(support)
@@ -184,25 +193,39 @@ class MujocoPlant:
             self._modes[key] = Mode(mode.name, mode.locked, events)
         return self._modes[key]
 
+    def apply_pushes(self, q: np.ndarray, acting: tuple[Push, ...]) -> None:
+        """Set ``xfrc_applied`` for the pushes acting: each force at its point on its link's body, at ``q``."""
+        m, d = self.mj, self.data
+        d.xfrc_applied[:] = 0.0
+        if not acting:
+            return
+        d.qpos[self.qadr] = q
+        mujoco.mj_kinematics(m, d)
+        for p in acting:
+            body = m.body(self.model.robot.links[p.link].name).id
+            point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ np.array([p.point[0], 0.0, p.point[1]])
+            force = np.array([p.force[0], 0.0, p.force[1]])
+            d.xfrc_applied[body, :3] += force
+            d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], force)
+
     def advance(
         self, state: PlantState, tau: np.ndarray, t0: float, duration: float
     ) -> tuple[PlantState, list[EventRecord]]:
-        """Integrate one period with ``tau`` [N m] held (zero-order hold)."""
+        """Integrate one period with ``tau`` [N m] held (zero-order hold), pushes through ``xfrc_applied``."""
         generalized = np.concatenate([np.zeros(NB), tau])
+        q, v, mode, t, events = state.q, state.v, self._plant_mode(state.mode), t0, []
+        parts = segments(t0, duration, self.substeps, self.pushes) if self.pushes else [(duration, self.substeps, ())]
+        for length, steps, acting in parts:
 
-        def accel(q: np.ndarray, v: np.ndarray, mode: Mode) -> np.ndarray:
-            return self.accelerations(q, v, generalized, mode.locked)
+            def accel(q: np.ndarray, v: np.ndarray, mode: Mode, acting: tuple[Push, ...] = acting) -> np.ndarray:
+                if self.pushes:
+                    self.apply_pushes(q, acting)
+                return self.accelerations(q, v, generalized, mode.locked)
 
-        q, v, mode, events = integrate_period(
-            accel,
-            state.q,
-            state.v,
-            self._plant_mode(state.mode),
-            t0,
-            duration,
-            self.substeps,
-            self.model.coordinate_names,
-        )
+            q, v, mode, new = integrate_period(accel, q, v, mode, t, length, steps, self.model.coordinate_names)
+            events += new
+            t += length
+        self.data.xfrc_applied[:] = 0.0
         return PlantState(q, v, mode), events
 
 

@@ -1,0 +1,105 @@
+"""``push``: a force [N] on a named link at a point, from ``start`` [s] for ``duration`` [s].
+
+The point is given from the link's proximal joint (the contact, for the foot)
+along the link and along its counter-clockwise normal [m]; the force has world
+``x`` and ``z`` components and keeps its direction while the link turns. The
+plants add it to the dynamics as an external force: the Pinocchio plant as the
+generalized force ``J(q)^T f`` of the point's Jacobian, the MuJoCo plant
+through ``xfrc_applied`` on the link's body; both split the integration of a
+control period at the push's start and stop (:func:`segments`). The compiled
+engine does not apply pushes: a scenario with one runs on the Python engine,
+with a notice.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from uneven.disturbances.base import DisturbanceType
+from uneven.fields import NONNEG, POSITIVE, REQUIRED, Field, FieldProblem
+from uneven.robot import Robot
+
+KEYS = {
+    "link": Field("name of the pushed link (not a massless foot)", "string", default=REQUIRED),
+    "force_x": Field("horizontal force (world x) [N]", default=0.0),
+    "force_z": Field("vertical force (world z) [N]", default=0.0),
+    "along": Field("point of application from the link's proximal joint, along the link [m]", default=0.0),
+    "normal": Field("point of application, along the link's counter-clockwise normal [m]", default=0.0),
+    "start": Field("time the push starts [s]", default=0.0, **NONNEG),
+    "duration": Field("how long the push lasts [s]", **POSITIVE),
+}
+
+
+@dataclass(frozen=True)
+class Push:
+    """A constant force on a point of a link over ``[start, stop)``.
+
+    Attributes:
+        link: index of the link (0 = foot).
+        point: the point in the link frame ``(along, normal)`` [m].
+        force: world force ``(f_x, f_z)`` [N].
+        start: start time [s].
+        stop: end time [s].
+    """
+
+    link: int
+    point: tuple[float, float]
+    force: tuple[float, float]
+    start: float
+    stop: float
+
+    def active(self, t: float) -> bool:
+        """Whether the push acts at time ``t`` [s]."""
+        return self.start <= t < self.stop
+
+
+def segments(t0: float, duration: float, substeps: int, pushes: tuple[Push, ...]) -> list[tuple[float, int, tuple]]:
+    """The period ``[t0, t0 + duration)`` split at the pushes' start and stop times.
+
+    Returns:
+        ``(length [s], RK4 steps, pushes acting)`` per segment, in time order; a
+        segment gets as many steps as it needs for steps of at most
+        ``duration / substeps``, so a period without a boundary inside is one
+        segment of ``substeps`` steps, as without pushes.
+    """
+    h = duration / substeps
+    end = t0 + duration
+    eps = 1e-9 * h
+    cuts = sorted({t for p in pushes for t in (p.start, p.stop) if t0 + eps < t < end - eps})
+    bounds = [t0, *cuts, end]
+    out = []
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        mid = 0.5 * (a + b)
+        steps = substeps if len(bounds) == 2 else max(1, math.ceil((b - a) / h - 1e-9))
+        out.append((b - a, steps, tuple(p for p in pushes if p.active(mid))))
+    return out
+
+
+def resolve(d: dict[str, Any], robot: Robot) -> dict[str, Any]:
+    """Check the link name (one with mass)."""
+    names = [link.name for link in robot.links]
+    if d["link"] not in names:
+        raise FieldProblem("link", d["link"], f"a link of robot {robot.name!r}: {', '.join(names)}")
+    if robot.links[names.index(d["link"])].effective_mass == 0.0:
+        raise FieldProblem(
+            "link", d["link"], f"a link with mass (the foot is massless); one of: {', '.join(names[1:])}"
+        )
+    return d
+
+
+def make_push(d: dict[str, Any], robot: Robot) -> Push:
+    """The push of a resolved ``push`` table."""
+    index = [link.name for link in robot.links].index(d["link"])
+    return Push(index, (d["along"], d["normal"]), (d["force_x"], d["force_z"]), d["start"], d["start"] + d["duration"])
+
+
+TYPE = DisturbanceType(
+    name="push",
+    summary="a force on a link at a point over a time interval (both plants; the Python engine)",
+    keys=KEYS,
+    identity=lambda d: d["force_x"] == 0.0 and d["force_z"] == 0.0,
+    resolve=resolve,
+    push=make_push,
+)
