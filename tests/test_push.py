@@ -132,3 +132,23 @@ def test_bad_push_keys_name_the_key_and_what_is_valid() -> None:
         load_scenario(
             "rotating-surface", ["robot_options.foot_massless=true", *push("foot", 1.0, 0.0, 0.0, 0.0, 0.0, 0.1)]
         )
+
+
+def test_timeseries_has_the_push_force(tmp_path) -> None:
+    import csv
+    import json
+
+    from uneven.outputs import write_run
+
+    result = run("rotating-surface", ["duration=0.1", *push("body", 2.5, -1.0, 0.1, 0.0, 0.0203, 0.03)])
+    write_run(result, tmp_path / "out")
+    with open(tmp_path / "out" / "timeseries.csv", newline="") as f:
+        table = list(csv.DictReader(f))
+    record = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert record["columns"]["push_force_x"]["unit"] == "N" and list(record["columns"]) == list(table[0])
+    t = np.array([float(r["t"]) for r in table])
+    fx = np.array([float(r["push_force_x"]) for r in table])
+    fz = np.array([float(r["push_force_z"]) for r in table])
+    on = (t >= 0.0203) & (t < 0.0503)
+    assert on.sum() == 15 and np.all(fx[on] == 2.5) and np.all(fz[on] == -1.0) and np.all(fx[~on] == 0.0)
+    assert record["scenario"]["disturbance"][0]["link"] == "body"

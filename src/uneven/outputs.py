@@ -55,14 +55,23 @@ def columns(n: int, extra: list[tuple[str, str, str]] | None = None) -> list[tup
 
 
 def disturbance_columns(result: Any) -> tuple[list[tuple[str, str, str]], np.ndarray | None]:
-    """The measured-minus-true columns of a run whose controller sees a disturbed measurement, and their values."""
+    """The columns a run's disturbances add (measured minus true; push forces), and their values."""
+    from uneven.disturbances import push
     from uneven.disturbances.measured import MeasuredController, error_columns
 
+    traj = result.trajectory
+    k, n = len(traj.t), traj.tau.shape[1]
+    cols: list[tuple[str, str, str]] = []
+    values: list[np.ndarray] = []
     controller = result.setup.controller
-    if not isinstance(controller, MeasuredController):
-        return [], None
-    k, n = len(result.trajectory.t), result.trajectory.tau.shape[1]
-    return error_columns(n), np.array(controller.errors[:k]).reshape(k, 4 + 2 * n)
+    if isinstance(controller, MeasuredController):
+        cols += error_columns(n)
+        values.append(np.array(controller.errors[:k]).reshape(k, 4 + 2 * n))
+    pushes = getattr(result.setup, "pushes", None)
+    if pushes:
+        cols += push.COLUMNS
+        values.append(push.applied(pushes, traj.t))
+    return cols, (np.column_stack(values) if values else None)
 
 
 def write_timeseries(

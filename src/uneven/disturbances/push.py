@@ -17,6 +17,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from uneven.disturbances.base import DisturbanceType
 from uneven.fields import NONNEG, POSITIVE, REQUIRED, Field, FieldProblem
 from uneven.robot import Robot
@@ -74,6 +76,22 @@ def segments(t0: float, duration: float, substeps: int, pushes: tuple[Push, ...]
         mid = 0.5 * (a + b)
         steps = substeps if len(bounds) == 2 else max(1, math.ceil((b - a) / h - 1e-9))
         out.append((b - a, steps, tuple(p for p in pushes if p.active(mid))))
+    return out
+
+
+#: ``timeseries.csv`` columns of a run with pushes: (name, unit, meaning)
+COLUMNS = [
+    ("push_force_x", "N", "horizontal push force acting at t (all push disturbances summed)"),
+    ("push_force_z", "N", "vertical push force acting at t (all push disturbances summed)"),
+]
+
+
+def applied(pushes: tuple[Push, ...], t: np.ndarray) -> np.ndarray:
+    """The summed world force ``(f_x, f_z)`` [N] acting at each time of ``t`` [s] (len(t) x 2)."""
+    out = np.zeros((len(t), 2))
+    for p in pushes:
+        on = (p.start <= t) & (t < p.stop)
+        out[on] += np.array(p.force)
     return out
 
 
