@@ -229,7 +229,7 @@ def test_full_disk_during_a_run_keeps_the_earlier_output_and_no_temp_dir(tmp_pat
     assert run(out) == 0
     before = tree(out)
 
-    def full(path, traj):
+    def full(path, traj, *extra):
         Path(path).write_bytes(b"partial")
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
 
