@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The test command (README, .ci/run): install uneven with its test and Ray extras,
+# The test command (README, .ci/run): install uneven with its test, Ray and ocp extras,
 # start a private local Ray head for the Ray backend test, run the whole suite,
 # stop that head. Exit code: pytest's (1 if set-up failed).
 #
@@ -37,7 +37,7 @@ trap 'exit 130' INT
 trap 'exit 143' TERM
 
 # --- set-up ------------------------------------------------------------------
-python -m pip install --quiet ".[test,ray,robots]" || exit 1
+python -m pip install --quiet ".[test,ray,robots,ocp]" || exit 1
 # tests/test_viewer.py drives a headless Chromium from the distribution (it skips without one)
 if ! command -v chromium >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
   sudo=""; [ "$(id -u)" = 0 ] || sudo="sudo -n"

@@ -12,7 +12,7 @@ from uneven import engine
 from uneven.controllers import InertialCouplingController
 from uneven.errors import InputError, SimulationError
 from uneven.run import run
-from uneven.scenario import build, load_scenario
+from uneven.scenario import build, builtin_scenarios, load_scenario
 from uneven.sweep.row import flatten
 
 pytestmark = pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
@@ -90,6 +90,14 @@ def test_builtin_scenarios_equal(name):
         assert len(cc.trajectory.events) == 1
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe")])
+def test_other_builtin_scenarios_equal(name):
+    """The URDF-reduced robots (CoM off the link axis) and any other built-in scenario, first second."""
+    py, cc = both(name, ["duration=1.0"])
+    assert_equal_runs(py, cc)
+
+
 @pytest.mark.parametrize(
     "name, overrides",
     [
@@ -132,6 +140,7 @@ def test_failures_equal(name, overrides, reason):
         ("rotating-surface", ["controller.kpx=1e12"]),
         ("rotating-surface", ["controller.kdtheta=[2.0, 0.5, 3.0]"]),
         ("rotating-surface", ["robot_options.foot_massless=true"]),
+        ("rotating-surface", ["initial.dtheta_deg_s=[1e300, 0, 0]"]),
     ],
 )
 def test_divergence_is_reported_as_the_python_engine_does(name, overrides):

@@ -813,11 +813,16 @@ def build(scenario: Scenario) -> Setup:
     v0[PHI] = math.radians(init["dphi_deg_s"])
     v0[NB:] = np.radians(init["dtheta_deg_s"])
     v0[XF] = 0.0
+    falls = FallCriteria.from_resolved(
+        scenario.resolved["failure"],
+        [j.torque_limit for j in scenario.robot.joints],
+        [j.name for j in scenario.robot.joints],
+    )
     # the controller believes in its own robot (model-error) and sees the measured state (sensor noise, delay)
     disturbance = scenario.resolved.get("disturbance", [])
     robot = controller_robot(disturbance, scenario.robot)
     cmodel = model if robot is scenario.robot else PlanarModel(robot)
-    context = ControllerContext(robot, cmodel, q0, scenario.resolved["support"], scenario.control_period)
+    context = ControllerContext(robot, cmodel, q0, scenario.resolved["support"], scenario.control_period, falls)
     controller = make_controller(scenario.resolved["controller"], context)
     return Setup(
         model=model,
@@ -827,10 +832,6 @@ def build(scenario: Scenario) -> Setup:
         v0=v0,
         mode0=support.initial_mode(model),
         limits=JointLimits.from_model(model),
-        falls=FallCriteria.from_resolved(
-            scenario.resolved["failure"],
-            [j.torque_limit for j in scenario.robot.joints],
-            [j.name for j in scenario.robot.joints],
-        ),
+        falls=falls,
         pushes=pushes(disturbance, scenario.robot),
     )
