@@ -152,3 +152,24 @@ def test_timeseries_has_the_push_force(tmp_path) -> None:
     on = (t >= 0.0203) & (t < 0.0503)
     assert on.sum() == 15 and np.all(fx[on] == 2.5) and np.all(fz[on] == -1.0) and np.all(fx[~on] == 0.0)
     assert record["scenario"]["disturbance"][0]["link"] == "body"
+
+
+def test_an_impulse_is_its_force_over_one_period() -> None:
+    base = ["duration=0.2", "controller.type=inertial-coupling-qp"]
+    common = [
+        "disturbance[0].type=push",
+        "disturbance[0].link=body",
+        "disturbance[0].along=0.1",
+        "disturbance[0].start=0.05",
+    ]
+    by_impulse = run("rotating-surface", [*base, *common, "disturbance[0].impulse_x=0.3"])
+    d = by_impulse.scenario.resolved["disturbance"][0]
+    assert d["duration"] == 0.002 and d["force_x"] == 0.3 / 0.002 and d["impulse_x"] == 0.3
+    by_force = run(
+        "rotating-surface", [*base, *common, f"disturbance[0].force_x={0.3 / 0.002!r}", "disturbance[0].duration=0.002"]
+    )
+    assert np.array_equal(by_impulse.trajectory.q, by_force.trajectory.q)
+    with pytest.raises(InputError, match=r"disturbance\[0\].force_x.*a force or an impulse"):
+        load_scenario("rotating-surface", [*common, "disturbance[0].impulse_x=0.3", "disturbance[0].force_x=1"])
+    with pytest.raises(InputError, match=r"--set disturbance\[0\].type=push: key 'disturbance\[0\].duration'"):
+        load_scenario("rotating-surface", [*common, "disturbance[0].force_x=1"])

@@ -326,7 +326,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     if "solve" in data["initial"]:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
 
-    disturbance = _parse_disturbances(source, data.get("disturbance", []), robot)
+    disturbance = _parse_disturbances(source, data.get("disturbance", []), robot, top["control_period"])
     ctrl_robot = controller_robot(disturbance, robot)
     controller = _parse_controller(source, data.get("controller", {}), ctrl_robot, support, initial, top)
 
@@ -513,7 +513,7 @@ def _parse_typed(
     return {"type": kind, **_parse_fields(source, body, prefix, fields, n)}
 
 
-def _parse_disturbances(source: cfg.Source, tables: Any, robot: Robot) -> list[dict[str, Any]]:
+def _parse_disturbances(source: cfg.Source, tables: Any, robot: Robot, period: float) -> list[dict[str, Any]]:
     """``[[disturbance]]``: any number of tables, each with its type's keys (``disturbance[i].KEY``)."""
     if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
         expected = f"an array of tables [[disturbance]], each with a type out of: {', '.join(DISTURBANCES)}"
@@ -523,10 +523,12 @@ def _parse_disturbances(source: cfg.Source, tables: Any, robot: Robot) -> list[d
         prefix = f"disturbance[{i}]"
         d = _parse_typed(source, table, prefix, DISTURBANCES, robot.n_joints)
         try:
-            out.append(DISTURBANCE_TYPES[d["type"]].resolve(d, robot))
+            out.append(DISTURBANCE_TYPES[d["type"]].resolve(d, robot, period))
         except FieldProblem as exc:
             key = f"{prefix}.{exc.key}"
-            origin = cfg.where(source, f"{prefix}.{exc.key.split('[')[0]}")
+            name = exc.key.split("[")[0]
+            # a key the table does not give (its computed default) is blamed on where the type came from
+            origin = cfg.where(source, f"{prefix}.{name}" if name in table else f"{prefix}.type")
             raise InputError(origin, key, exc.value, exc.expected) from None
     return out
 

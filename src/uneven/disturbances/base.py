@@ -51,7 +51,7 @@ class DisturbanceType:
         summary: one line for ``uneven keys``.
         keys: its scenario keys (units and defaults in each field's doc).
         identity: whether resolved keys leave the run unchanged (zero noise, zero delay, unit scales).
-        resolve: fills computed defaults (per-link lists) given the robot; may raise
+        resolve: fills computed defaults (per-link lists) given the robot and the control period [s]; may raise
             :class:`~uneven.fields.FieldProblem`.
         stage: builds the measurement stage from the resolved keys, the number of joints and the
             control period [s] (measurement-side types), else ``None``.
@@ -64,7 +64,7 @@ class DisturbanceType:
     summary: str
     keys: Mapping[str, Field]
     identity: Callable[[dict[str, Any]], bool]
-    resolve: Callable[[dict[str, Any], Robot], dict[str, Any]] = field(default=lambda d, robot: d)
+    resolve: Callable[[dict[str, Any], Robot, float], dict[str, Any]] = field(default=lambda d, robot, period: d)
     stage: Callable[[dict[str, Any], int, float], Stage] | None = None
     controller_robot: Callable[[dict[str, Any], Robot], Robot] | None = None
     push: Callable[[dict[str, Any], Robot], Any] | None = None

@@ -62,7 +62,7 @@ def scaled_robot(d: dict[str, Any], robot: Robot) -> Robot:
     return replace(robot, links=links, source=f"{robot.source} (model-error)")
 
 
-def resolve(d: dict[str, Any], robot: Robot) -> dict[str, Any]:
+def resolve(d: dict[str, Any], robot: Robot, period: float) -> dict[str, Any]:
     """Fill the per-link defaults; refuse values that take a link outside the robot bounds."""
     out = dict(d)
     for key, value in DEFAULTS.items():

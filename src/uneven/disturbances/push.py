@@ -1,4 +1,8 @@
-"""``push``: a force [N] on a named link at a point, from ``start`` [s] for ``duration`` [s].
+"""``push``: a force [N] on a named link at a point, from ``start`` [s] for ``duration`` [s], or an impulse.
+
+An impulse [N s] (``impulse_x``, ``impulse_z``) instead of a force is applied
+as the force ``impulse / control_period`` over one control period from
+``start``; the resolved table records that force and duration too.
 
 The point is given from the link's proximal joint (the contact, for the foot)
 along the link and along its counter-clockwise normal [m]; the force has world
@@ -30,7 +34,11 @@ KEYS = {
     "along": Field("point of application from the link's proximal joint, along the link [m]", default=0.0),
     "normal": Field("point of application, along the link's counter-clockwise normal [m]", default=0.0),
     "start": Field("time the push starts [s]", default=0.0, **NONNEG),
-    "duration": Field("how long the push lasts [s]", **POSITIVE),
+    "duration": Field(
+        "how long the push lasts [s] (default with an impulse: one control period)", default=None, **POSITIVE
+    ),
+    "impulse_x": Field("horizontal impulse instead of a force, over one control period [N s]", default=0.0),
+    "impulse_z": Field("vertical impulse instead of a force, over one control period [N s]", default=0.0),
 }
 
 
@@ -95,8 +103,8 @@ def applied(pushes: tuple[Push, ...], t: np.ndarray) -> np.ndarray:
     return out
 
 
-def resolve(d: dict[str, Any], robot: Robot) -> dict[str, Any]:
-    """Check the link name (one with mass)."""
+def resolve(d: dict[str, Any], robot: Robot, period: float) -> dict[str, Any]:
+    """Check the link name (one with mass); turn an impulse into its force over one period."""
     names = [link.name for link in robot.links]
     if d["link"] not in names:
         raise FieldProblem("link", d["link"], f"a link of robot {robot.name!r}: {', '.join(names)}")
@@ -104,6 +112,20 @@ def resolve(d: dict[str, Any], robot: Robot) -> dict[str, Any]:
         raise FieldProblem(
             "link", d["link"], f"a link with mass (the foot is massless); one of: {', '.join(names[1:])}"
         )
+    d = dict(d)
+    impulse = d["impulse_x"] != 0.0 or d["impulse_z"] != 0.0
+    if impulse:
+        force = d["force_x"] != 0.0 or d["force_z"] != 0.0
+        if force:
+            key = "force_x" if d["force_x"] != 0.0 else "force_z"
+            raise FieldProblem(key, d[key], "0 (not given) with an impulse: a push is a force or an impulse")
+        if d["duration"] is not None and d["duration"] != period:
+            raise FieldProblem(
+                "duration", d["duration"], f"not given with an impulse (it acts over one period, {period:g} s)"
+            )
+        d["force_x"], d["force_z"], d["duration"] = d["impulse_x"] / period, d["impulse_z"] / period, period
+    elif d["duration"] is None:
+        raise FieldProblem("duration", None, "a duration > 0 [s] with a force (or give impulse_x / impulse_z instead)")
     return d
 
 
