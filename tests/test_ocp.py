@@ -104,3 +104,36 @@ def test_missing_crocoddyl_names_the_extra(monkeypatch, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert len(err) == 1 and "pip install 'uneven[ocp]'" in err[0]
+
+
+def test_compare_with_a_bound_reports_each_controllers_share_of_the_recoverable_set(tmp_path, capsys):
+    """`uneven compare --bound DIR` end to end: the shares printed and recorded equal those counted from the tables."""
+    import json
+
+    from uneven.cli import main
+    from uneven.sweep import read_results
+
+    grid = ["--param", "initial.phi_deg=90.4:90.8:2", "--set", "duration=1.0", "--quiet"]
+    assert main(["bound", "rotating-surface", *grid, "--out", str(tmp_path / "b")]) == 0
+    controllers = ["inertial-coupling", "inertial-coupling-qp"]
+    argv = ["compare", "rotating-surface", "--controllers", ",".join(controllers), *grid]
+    capsys.readouterr()
+    assert main([*argv, "--bound", str(tmp_path / "b"), "--out", str(tmp_path / "c")]) == 0
+    printed = capsys.readouterr().out
+    bound = read_results(tmp_path / "b").to_pylist()
+    recoverable = {r["initial.phi_deg"] for r in bound if r["recoverable"]}
+    assert recoverable  # the check below is not vacuous
+    record = {
+        r["controller"]: r for r in json.loads((tmp_path / "c" / "compare.json").read_text())["bound"]["controllers"]
+    }
+    for c in controllers:
+        runs = read_results(tmp_path / "c" / "runs" / c).to_pylist()
+        recovered = {r["initial.phi_deg"] for r in runs if r["status"] == "recovered"}
+        assert recovered <= recoverable  # every recovered point is a certificate the bound must hold too
+        share = len(recovered & recoverable) / len(recoverable)
+        assert record[c]["recovered"] == len(recovered)
+        assert record[c]["fraction_of_recoverable"] == pytest.approx(share)
+        assert record[c]["outside_recoverable"] == []
+        line = next(x for x in printed.splitlines() if x.split()[:1] == [c] and "%" in x)
+        assert f"{share:.0%}" in line and line.endswith("none")
+    assert (tmp_path / "c" / "bound.png").stat().st_size > 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from uneven.cli_options import add_engine_option, engine_overrides
@@ -210,8 +211,28 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
         columns = [parse_param(text, False).column for text in args.param]
         others = {c: sweep.table for c, sweep in result.sweeps.items()}
-        reference.print_table(reference.compare(read_results(bound), others, columns))
+        rows = reference.compare(read_results(bound), others, columns)
+        reference.print_table(rows)
         reference.draw(read_results(bound), others, columns, args.scenario, result.out / "bound.png")
+        _record_bound(result.out / "compare.json", str(args.bound), rows)
         extra = ", bound.png"
     print(f"wrote {result.out}/: results.parquet, basin.csv, compare.json, compare.png{extra}, runs/<controller>/")
     return 0
+
+
+def _record_bound(path: Path, bound_dir: str, rows: list[dict]) -> None:
+    """Add each controller's share of the recoverable set to ``compare.json`` (rewritten atomically)."""
+    import json
+
+    from uneven.outdir import write_file_atomic
+
+    record = json.loads(path.read_text(encoding="utf-8"))
+    record["bound"] = {
+        "dir": bound_dir,
+        "definition": "fraction_of_recoverable: the controller's recovered grid points that the bound shows "
+        "recoverable, over all points it shows recoverable (an inner estimate); outside_recoverable: recovered "
+        "points the bound did not show recoverable (each a certificate the bound missed)",
+        "controllers": [{**r, "outside_recoverable": [list(p) for p in r["outside_recoverable"]]} for r in rows],
+    }
+    record["files"]["bound.png"] = "each controller's recovered points over the recoverable set of --bound"
+    write_file_atomic(path, json.dumps(record, indent=2) + "\n")
