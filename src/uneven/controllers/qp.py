@@ -3,15 +3,21 @@
 Problems are ``min 1/2 x^T P x + q^T x`` subject to ``A x = b``, ``G x <= h``
 and ``lb <= x <= ub`` (qpsolvers' convention). Tolerances are tight
 (:data:`EPS_ABS`, relaxed once if ProxQP cannot reach them) because the problems are tiny (a few variables) and the
-answers are torques held for a whole control period.
+answers are torques held for a whole control period. ProxSuite runs its plain
+build (:mod:`uneven.controllers.proxsuite_build`), so the same problem gives the
+same bits in every run.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from qpsolvers import Problem, solve_problem
 
+from uneven.controllers import proxsuite_build
 from uneven.errors import QPError
+
+proxsuite_build.load()  # before qpsolvers imports ProxSuite with its AVX build
+
+from qpsolvers import Problem, solve_problem  # noqa: E402
 
 #: ProxQP's absolute stopping tolerances, tried in turn while it reports MAX_ITER_REACHED
 #: [units of the problem's residuals]: tight for the small robots, looser for heavy ones
