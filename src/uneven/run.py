@@ -67,7 +67,7 @@ def make_plant(scenario: Scenario, setup: Setup) -> Plant:
 
         contact = scenario.resolved["contact"]
         if contact["model"] == "real":
-            return MujocoContactPlant(setup.model, scenario.resolved["support"], contact)
+            return MujocoContactPlant(setup.model, scenario.resolved["support"], contact, setup.pushes)
         return MujocoPlant(setup.model, scenario.resolved["support"], substeps, scenario.control_period, setup.pushes)
     from uneven.plants.pinocchio_plant import PinocchioPlant
 

@@ -331,10 +331,6 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     controller = _parse_controller(source, data.get("controller", {}), ctrl_robot, support, initial, top)
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
-    for i, d in enumerate(disturbance):
-        if d["type"] == "push" and contact["model"] == "real":
-            expected = "a disturbance the real-contact scene applies (push: the ideal supports only, for now)"
-            raise cfg.fail(source, f"disturbance[{i}].type", "push", expected)
     top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
     if why is not None:
         raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")

@@ -10,7 +10,9 @@ along the link and along its counter-clockwise normal [m]; the force has world
 plants add it to the dynamics as an external force: the Pinocchio plant as the
 generalized force ``J(q)^T f`` of the point's Jacobian, the MuJoCo plant
 through ``xfrc_applied`` on the link's body; both split the integration of a
-control period at the push's start and stop (:func:`segments`). The compiled
+control period at the push's start and stop (:func:`segments`). MuJoCo's
+real-contact plant steps ``mj_step`` on a fixed grid and sets ``xfrc_applied``
+before each step, scaled by the fraction of the step the push covers. The compiled
 engine does not apply pushes: a scenario with one runs on the Python engine,
 with a notice.
 """

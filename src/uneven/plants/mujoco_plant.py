@@ -29,7 +29,11 @@ integer number of steps per control period) on the scene of
 MuJoCo's state back to ``uneven``'s: ``x_f`` is the x of the foot's contact
 point (sole centre on the board, toe on the step), ``phi`` the foot vector's
 angle, ``theta`` the joint angles; the foot's height is not part of it. It
-logs the contact states every step (:class:`ContactLog`).
+logs the contact states every step (:class:`ContactLog`). Pushes go through
+``xfrc_applied`` as in the ideal plant, set before each ``mj_step`` at that
+step's configuration; a step that a push covers only in part gets the force
+times the covered fraction of the step, so the impulse is exact while the step
+grid stays that of the run without the push (:func:`step_fraction`).
 """
 
 from __future__ import annotations
@@ -257,19 +261,46 @@ class ContactLog:
         return {k: np.array(getattr(self, k)) for k in keys}
 
 
+def step_fraction(push: Push, t: float, h: float) -> float:
+    """The fraction [-] of the time step ``[t, t + h)`` [s] that ``push`` acts over (1.0 exactly when it covers it)."""
+    if push.start <= t and t + h <= push.stop:
+        return 1.0
+    return max(0.0, min(push.stop, t + h) - max(push.start, t)) / h
+
+
+def push_wrench(m: mujoco.MjModel, d: mujoco.MjData, body: int, point: tuple[float, float], force: np.ndarray) -> None:
+    """Add to ``xfrc_applied`` the world ``force`` [N] (3) at ``point`` (along, normal in the body frame) [m].
+
+    MuJoCo applies ``xfrc_applied`` at the body's centre of mass ``xipos``: the
+    force there plus the moment ``(p - xipos) x f`` [N m]. Needs the kinematics
+    (``xpos``, ``xmat``, ``xipos``) at the current configuration.
+    """
+    p = d.xpos[body] + d.xmat[body].reshape(3, 3) @ np.array([point[0], 0.0, point[1]])
+    d.xfrc_applied[body, :3] += force
+    d.xfrc_applied[body, 3:] += np.cross(p - d.xipos[body], force)
+
+
 class MujocoContactPlant:
     """Real contact: MuJoCo steps the robot standing on a rocking board or a step edge.
 
     Args:
-        model: the controller's model (its robot is exported).
+        model: the plant's (true) model; its robot is exported.
         support: the resolved ``[support]`` table (the scene: rotating surface -> rocking
             board, jointed toe -> step edge).
         contact: the resolved ``[contact]`` table (friction, softness, time step, geometry).
+        pushes: forces on links over time intervals, applied through ``xfrc_applied``.
     """
 
     name = "mujoco-contact"
 
-    def __init__(self, model: PlanarModel, support: Mapping[str, Any], contact: Mapping[str, Any]) -> None:
+    def __init__(
+        self,
+        model: PlanarModel,
+        support: Mapping[str, Any],
+        contact: Mapping[str, Any],
+        pushes: tuple[Push, ...] | None = None,
+    ) -> None:
+        self.pushes = pushes or ()
         self.model = model
         self.support_table = dict(support)
         self.support = _make_support(support)
@@ -296,6 +327,7 @@ class MujocoContactPlant:
             heel = geom[HEEL] if geom[HEEL] >= 0 else geom[SOLE]
             self._heel_pair = {heel, geom[GROUND]}
         self.log = ContactLog()
+        self._push_bodies = [m.body(model.robot.links[p.link].name).id for p in self.pushes]
         self._last_q: np.ndarray | None = None
         self._mode: Mode | None = None
         self._slip0 = 0.0
@@ -360,10 +392,26 @@ class MujocoContactPlant:
         """``uneven``'s ``(q, v)`` of MuJoCo's current state."""
         return self.data.qpos[self.qadr].copy(), self.data.qvel[self.dadr].copy()
 
+    def apply_pushes(self, t: float) -> None:
+        """Set ``xfrc_applied`` for the step ``[t, t + timestep)`` [s] at MuJoCo's current configuration.
+
+        Each push acting in the step adds its force times the fraction of the
+        step it covers (:func:`step_fraction`), at its point on its link's body.
+        """
+        m, d, h = self.mj, self.data, self.timestep
+        d.xfrc_applied[:] = 0.0
+        acting = [(p, b, step_fraction(p, t, h)) for p, b in zip(self.pushes, self._push_bodies, strict=True)]
+        acting = [(p, b, f) for p, b, f in acting if f > 0.0]
+        if not acting:
+            return
+        mujoco.mj_kinematics(m, d)
+        for p, body, fraction in acting:
+            push_wrench(m, d, body, p.point, fraction * np.array([p.force[0], 0.0, p.force[1]]))
+
     def advance(
         self, state: PlantState, tau: np.ndarray, t0: float, duration: float
     ) -> tuple[PlantState, list[EventRecord]]:
-        """``mj_step`` over one period with ``tau`` [N m] held on the joints.
+        """``mj_step`` over one period with ``tau`` [N m] held on the joints, pushes through ``xfrc_applied``.
 
         The plant keeps MuJoCo's full state (foot height, board angle, contact
         forces' warm start) between periods; it re-initialises from ``state``
@@ -379,6 +427,8 @@ class MujocoContactPlant:
         bad = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS]
         for k in range(n_steps):
             q_before, v_before = self.state()
+            if self.pushes:
+                self.apply_pushes(t0 + k * self.timestep)
             mujoco.mj_step(m, d)
             if any(d.warning[w].number > 0 for w in bad) or not np.all(np.isfinite(d.qpos)):
                 # MuJoCo has reset its data (autoreset): the time is ours, not d.time
@@ -408,6 +458,7 @@ class MujocoContactPlant:
                     )
                 )
                 self._mode = flat  # the foot's angle is locked in the controller's model from now on
+        d.xfrc_applied[:] = 0.0
         q, v = self.state()
         self._last_q = q
         return PlantState(q, v, self._mode), events
