@@ -8,7 +8,9 @@ the push's impulse. With MuJoCo's RK4 integrator it does to 1e-9 (measured
 1e-14; RK4's error is O(h^4)); the default ``implicitfast`` is first order
 (semi-implicit Euler), and its error in the momentum balance is that of the
 integrator: it halves with the time step and stays orders of magnitude below
-the F h an impulse rounded to whole steps would be off by.
+the F h an impulse rounded to whole steps would be off by. The moment arm is
+checked in closed loop on contact: the wrench at the body's centre of mass
+equals the point Jacobian's ``J^T f`` applied as a generalized force.
 
 Sensor noise, delay and model error act on the controller only; they are
 checked here on this plant's own loop.
@@ -22,7 +24,7 @@ import pytest
 
 from uneven.disturbances.push import Push
 from uneven.plants.base import PlantState
-from uneven.plants.mujoco_plant import step_fraction
+from uneven.plants.mujoco_plant import MujocoContactPlant, step_fraction
 from uneven.run import make_plant, run
 from uneven.scenario import build, load_scenario
 from uneven.simulate import simulate
@@ -236,3 +238,64 @@ def test_model_error_on_real_contact_scales_the_controllers_robot_not_the_scene(
     wrong = run("rotating-surface", [*base, *error])
     assert wrong.error is None and not np.array_equal(rows(plain), rows(wrong))
     assert np.array_equal(rows(wrong), rows(run("rotating-surface", [*base, *error])))
+
+
+class JacobianPushes(MujocoContactPlant):
+    """The same plant with the pushes as the generalized force ``J(q)^T f`` of the point (``mj_jac``)."""
+
+    _added: np.ndarray | None = None
+    _left: np.ndarray | None = None
+
+    def apply_pushes(self, t: float) -> None:
+        m, d = self.mj, self.data
+        if self._left is not None and np.array_equal(d.qfrc_applied, self._left):
+            d.qfrc_applied -= self._added  # the previous step's pushes (advance resets it every period)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        added = np.zeros(m.nv)
+        for p, body in zip(self.pushes, self._push_bodies, strict=True):
+            point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ np.array([p.point[0], 0.0, p.point[1]])
+            jacp = np.zeros((3, m.nv))
+            mujoco.mj_jac(m, d, jacp, None, point, body)
+            added += jacp.T @ (step_fraction(p, t, self.timestep) * np.array([p.force[0], 0.0, p.force[1]]))
+        d.qfrc_applied += added
+        self._added, self._left = added, d.qfrc_applied.copy()
+
+
+def test_the_wrench_at_the_body_com_is_the_points_jacobian_force_in_closed_loop_on_contact() -> None:
+    """xfrc_applied (force at xipos plus the moment (p - xipos) x f) against J(p)^T f, standing on the board.
+
+    Both are the same generalized force at the step's configuration, so the runs
+    (controller, contact, gravity, two pushes with normal offsets, ends inside
+    steps) agree to rounding: measured 2e-14 in q. (With MuJoCo's RK4 they differ by
+    O(h) within each step, where the body turns under a fixed moment.)
+    """
+    pushes = [
+        *push(0, "body", 5.0, -3.0, 0.1, 0.04, 0.10013, 0.05),
+        *push(1, "arm", -2.0, 0.0, 0.15, -0.03, 0.0511, 0.0833),
+    ]
+    sc = load_scenario("rotating-surface", ["duration=0.3", "controller.type=inertial-coupling-qp", *REAL, *pushes])
+    runs = []
+    for cls in (MujocoContactPlant, JacobianPushes):
+        setup = build(sc)
+        plant = cls(setup.model, sc.resolved["support"], sc.resolved["contact"], setup.pushes)
+        runs.append(
+            simulate(
+                setup.model,
+                setup.controller,
+                plant,
+                setup.q0,
+                setup.v0,
+                setup.mode0,
+                sc.duration,
+                sc.control_period,
+                setup.limits,
+                None,
+                setup.falls,
+            )
+        )
+    a, b = runs
+    assert len(a.t) == len(b.t) == 151
+    assert np.abs(a.q - b.q).max() <= 1e-10 and np.abs(a.v - b.v).max() <= 1e-9
+    plain = run("rotating-surface", ["duration=0.3", "controller.type=inertial-coupling-qp", *REAL]).trajectory
+    assert np.abs(a.q - plain.q).max() > 1e-2  # the pushes act
