@@ -74,18 +74,23 @@ import numpy as np
 sys.path.insert(0, {tests!r})
 from test_determinism import fingerprint, shuffle_heap
 shuffle_heap(np.random.default_rng(int(sys.argv[1])), [])
-print(fingerprint(sys.argv[2], sys.argv[3], 1.0))
+print(fingerprint(sys.argv[2], sys.argv[3], float(sys.argv[4])))
 """
 
 
-@pytest.mark.parametrize(("scenario", "controller"), [CASES[0], CASES[3]])
-def test_identical_runs_in_two_processes_are_equal_bit_for_bit(scenario: str, controller: str) -> None:
+@pytest.mark.parametrize(
+    ("scenario", "controller", "duration"),
+    [(*CASES[0], 1.0), (*CASES[3], 1.0), ("rotating-surface", "mpc", 0.2)],
+)
+def test_identical_runs_in_two_processes_are_equal_bit_for_bit(scenario: str, controller: str, duration: float) -> None:
     from pathlib import Path
 
+    if controller == "mpc":
+        pytest.importorskip("crocoddyl")
     script = SCRIPT.format(tests=str(Path(__file__).parent))
     prints = [
         subprocess.run(
-            [sys.executable, "-c", script, str(seed), scenario, controller],
+            [sys.executable, "-c", script, str(seed), scenario, controller, str(duration)],
             capture_output=True,
             text=True,
             check=True,
@@ -93,7 +98,7 @@ def test_identical_runs_in_two_processes_are_equal_bit_for_bit(scenario: str, co
         ).stdout.strip()
         for seed in (1, 2)
     ]
-    assert prints[0] == prints[1] == fingerprint(scenario, controller, 1.0)
+    assert prints[0] == prints[1] == fingerprint(scenario, controller, duration)
 
 
 def test_proxsuite_imported_before_uneven_keeps_its_build_and_says_so() -> None:
