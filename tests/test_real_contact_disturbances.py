@@ -113,6 +113,15 @@ def test_a_push_changes_the_free_robots_momentum_by_its_impulse(timestep: float)
     assert abs(IMPULSE[0]) > 1e-3  # a push the test can see
 
 
+def test_rounding_the_pushs_ends_to_whole_steps_would_miss_the_impulse(monkeypatch) -> None:
+    """Why the covered fraction: a push switched on or off for whole steps is off by up to F h per end."""
+    import uneven.plants.mujoco_plant as mujoco_plant
+
+    monkeypatch.setattr(mujoco_plant, "step_fraction", lambda p, t, h: float(p.start <= t + 0.5 * h < p.stop))
+    error = np.abs(momentum_change(PUSHES, 2e-4, "RK4") - IMPULSE).max()
+    assert 1e-5 < error <= 2 * (7.0 + 3.0 + 2.0) * 2e-4  # measured 7.9e-4 N s horizontally
+
+
 def test_the_default_integrators_momentum_error_is_first_order_in_the_time_step() -> None:
     """implicitfast (semi-implicit Euler) does not conserve momentum exactly: its error halves with h.
 
