@@ -114,3 +114,14 @@ def test_proxsuite_imported_before_uneven_keeps_its_build_and_says_so() -> None:
         assert has_avx2 == "False" and out.stderr == ""
     else:
         assert "ProxSuite was imported before uneven" in out.stderr and "import uneven first" in out.stderr
+
+
+def test_run_json_names_the_proxsuite_build(tmp_path) -> None:
+    import json
+
+    from uneven.outputs import write_run
+
+    write_run(run("rotating-surface", ["duration=0.05", "controller.type=wbc-qp"]), tmp_path / "out")
+    record = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert record["versions"]["proxsuite_build"] == proxsuite_build.PLAIN
+    assert record["versions"]["proxsuite"] != "not installed"

@@ -109,13 +109,16 @@ def event_dict(event: EventRecord) -> dict[str, Any]:
 
 
 def versions(extra: tuple[str, ...] = ()) -> dict[str, str]:
-    """Versions of uneven, Python and the numerical dependencies."""
+    """Versions of uneven, Python and the numerical dependencies, and ProxSuite's compiled build in use."""
+    from uneven.controllers import proxsuite_build
+
     out = {"python": platform.python_version()}
-    for dist in ("uneven", "pin", "numpy", "scipy", "matplotlib", *extra):
+    for dist in ("uneven", "pin", "numpy", "scipy", "matplotlib", "proxsuite", "qpsolvers", *extra):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
+    out["proxsuite_build"] = proxsuite_build.BUILD or "not loaded"
     return out
 
 
