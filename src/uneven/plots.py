@@ -12,7 +12,11 @@ Python API, all from a :class:`~uneven.run.RunResult`::
     plots.viewer(result, "animation.html")      # the interactive, self-contained viewer
 
 ``path`` may be omitted for the two figures (the Figure is returned for further
-editing). Titles say what ran: scenario, controller, plant and every
+editing). With ``[[disturbance]]`` tables the time histories show them: every
+push interval shaded on every panel, and a panel per kind of disturbance below
+the four — the applied push force [N], the support's motion (floor
+displacement [mm], deck tilt [deg]) and the measured-minus-true state where
+noise, delay or model error act (:class:`DisturbanceTraces`). Titles say what ran: scenario, controller, plant and every
 ``--set`` override. Angles are drawn in degrees, x_g in mm, everything else SI.
 No pyplot: figures are :class:`matplotlib.figure.Figure` objects rendered by
 Agg, so importing this module does not change the user's matplotlib backend.
@@ -21,6 +25,7 @@ Agg, so importing this module does not change the user's matplotlib backend.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +42,74 @@ from uneven.simulate import Trajectory
 #: ROBUST_PERCENTILES [%] when the full range is more than twice that, so an initial spike does not squash it
 TRANSIENT_FRACTION = 0.03
 ROBUST_PERCENTILES = (0.5, 99.5)
+
+#: how a push interval is shaded on every time panel
+PUSH_SPAN = {"color": "tab:red", "alpha": 0.18, "lw": 0}
+
+#: support-motion columns drawn in the support panel: column -> (label, unit drawn, factor from SI)
+SUPPORT_SERIES = {
+    "support_x": ("floor displacement $s_x$", "mm", 1e3),
+    "support_tilt": ("deck tilt $s_{tilt}$", "deg", 180.0 / math.pi),
+}
+
+#: measured-minus-true columns drawn (positions; velocities stay in timeseries.csv): column -> (label, unit, factor)
+ERROR_SERIES = {"meas_err_phi": (r"$\phi$", "deg", 180.0 / math.pi), "meas_err_x_g": ("$x_g$", "mm", 1e3)}
+
+
+@dataclass(frozen=True)
+class DisturbanceTraces:
+    """What a run's disturbances did, as drawn below the four panels.
+
+    Attributes:
+        pushes: ``(start [s], stop [s], f_x [N], f_z [N])`` per push.
+        force: summed push force at each row, ``(rows, 2)`` [N], or ``None`` without pushes.
+        support: ``timeseries.csv`` support-motion columns at each row (SI: m, rad), by column name.
+        errors: measured-minus-true columns at each row (SI: m, rad), by column name; those not identically 0.
+    """
+
+    pushes: tuple[tuple[float, float, float, float], ...] = ()
+    force: np.ndarray | None = None
+    support: dict[str, np.ndarray] = field(default_factory=dict)
+    errors: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def panels(self) -> list[str]:
+        """The extra panels, in order: ``push``, ``support``, ``errors`` (only those with something to draw)."""
+        return [
+            name
+            for name, has in (
+                ("push", self.force is not None),
+                ("support", bool(self.support)),
+                ("errors", bool(self.errors)),
+            )
+            if has
+        ]
+
+
+def disturbance_traces(result: Any) -> DisturbanceTraces | None:
+    """The :class:`DisturbanceTraces` of a :class:`~uneven.run.RunResult`, or ``None`` if nothing disturbs it.
+
+    The columns are those ``timeseries.csv`` gets (:func:`uneven.outputs.disturbance_columns`), so the
+    figure shows exactly what the table holds.
+    """
+    from uneven.outputs import disturbance_columns
+
+    cols, values = disturbance_columns(result)
+    pushes = tuple(
+        (p.start, p.stop, float(p.force[0]), float(p.force[1])) for p in (getattr(result.setup, "pushes", None) or ())
+    )
+    if values is None and not pushes:
+        return None
+    by_name = {c[0]: values[:, i] for i, c in enumerate(cols)} if values is not None else {}
+    force = np.column_stack([by_name["push_force_x"], by_name["push_force_z"]]) if "push_force_x" in by_name else None
+    n = result.trajectory.tau.shape[1]
+    error_names = ["meas_err_phi", *(f"meas_err_theta{i + 1}" for i in range(n)), "meas_err_x_g"]
+    return DisturbanceTraces(
+        pushes=pushes,
+        force=force,
+        support={k: by_name[k] for k in SUPPORT_SERIES if k in by_name},
+        # a controller wrapped only for other disturbances (a push) measures the truth: nothing to draw
+        errors={k: by_name[k] for k in error_names if k in by_name and np.any(by_name[k] != 0.0)},
+    )
 
 
 def run_title(resolved: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> str:
@@ -90,8 +163,13 @@ def time_histories(
     target: dict[str, Any] | None = None,
     torque_limits: list[float | None] | None = None,
     phi_flat: float | None = None,
+    disturbance: DisturbanceTraces | None = None,
 ) -> Figure:
     """Four panels: (a) CoM x [mm], (b) foot angle [deg], (c) joint velocities [rad/s], (d) torques [N m].
+
+    With ``disturbance``, every push interval is shaded on every panel and panels follow for the push
+    force [N], the support motion (displacement [mm], tilt [deg]) and the measured-minus-true state
+    (angles [deg], CoM [mm]), as far as the run has them.
 
     Args:
         traj: the run's rows.
@@ -101,9 +179,13 @@ def time_histories(
         target: the controller's targets (:func:`uneven.metrics.targets`), drawn dashed.
         torque_limits: per-joint torque limits [N m] (``None`` or inf: none), drawn dotted.
         phi_flat: foot angle with the heel down [rad] (jointed toe), drawn dotted.
+        disturbance: what the disturbances did (:func:`disturbance_traces`), or ``None``.
     """
-    fig = Figure(figsize=(10, 6.8), layout="constrained")
-    axes = fig.subplots(2, 2, sharex=True)
+    extra = disturbance.panels() if disturbance is not None else []
+    rows = 2 + (len(extra) + 1) // 2
+    fig = Figure(figsize=(10, 6.8 + 3.0 * (rows - 2)), layout="constrained")
+    grid = fig.subplots(rows, 2, sharex=True)
+    axes = grid[:2]
     t = traj.t
     ax = axes[0, 0]
     ax.plot(t, traj.com_x * 1e3, color="C0", label="$x_g$")
@@ -142,18 +224,91 @@ def time_histories(
                 ax.axhline(sign * lim, color="0.3", ls=":", lw=1)
     ax.set_ylabel(r"torque $\tau$ [N m]")
     ax.set_title(title_d, fontsize=10 if clipped else None)
-    for ax in axes.flat:
+    drawn = list(axes.flat)
+    twins: dict[int, list[Any]] = {}
+    for k, name in enumerate(extra):
+        ax = grid[2 + k // 2, k % 2]
+        twins[id(ax)] = _DISTURBANCE_PANELS[name](ax, t, disturbance, joint_names, f"({'efgh'[k]})")
+        drawn.append(ax)
+    if len(extra) % 2:
+        grid[-1, 1].set_visible(False)
+    for ax in drawn:
         ax.grid(True, alpha=0.3)
         _mark_events(ax, traj)
-        ax.legend(loc="best", fontsize=8)
-    for ax in axes[1]:
+        if disturbance is not None:
+            _shade_pushes(ax, disturbance.pushes, first=ax is drawn[0])
+        _legend(ax, twins.get(id(ax), []))
+    for ax in [grid[-1, 0], grid[-1, 1] if len(extra) % 2 == 0 else grid[-2, 1]]:
         ax.set_xlabel("time [s]")
+        ax.xaxis.set_tick_params(labelbottom=True)
     if not traj.complete and traj.failure:
         title += f"\nstopped at t = {traj.failure['time']:.4f} s: {traj.failure['reason']} ({traj.failure['detail']})"
     fig.suptitle(title)
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
+
+
+def _shade_pushes(ax: Any, pushes: tuple[tuple[float, float, float, float], ...], first: bool) -> None:
+    """Shade each push interval; on the ``first`` panel, label each with its force."""
+    for start, stop, fx, fz in pushes:
+        ax.axvspan(start, stop, **PUSH_SPAN, label=f"push ({fx:g}, {fz:g}) N" if first else None)
+
+
+def _legend(ax: Any, twins: list[Any]) -> None:
+    """One legend for a panel and its twin axes."""
+    handles, labels = [], []
+    for a in (ax, *twins):
+        h, lab = a.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    if handles:
+        ax.legend(handles, labels, loc="best", fontsize=8)
+
+
+def _push_panel(ax: Any, t: np.ndarray, d: DisturbanceTraces, joint_names: list[str], letter: str) -> list[Any]:
+    ax.step(t, d.force[:, 0], where="post", color="tab:red", label="$f_x$")
+    if np.any(d.force[:, 1]):
+        ax.step(t, d.force[:, 1], where="post", color="tab:purple", label="$f_z$")
+    ax.set_ylabel("push force [N]")
+    ax.set_title(f"{letter} push force (at each sample; shaded: while it acts)")
+    return []
+
+
+def _support_panel(ax: Any, t: np.ndarray, d: DisturbanceTraces, joint_names: list[str], letter: str) -> list[Any]:
+    units = []
+    target = ax
+    for k, (name, values) in enumerate(d.support.items()):
+        label, unit, factor = SUPPORT_SERIES[name]
+        if units and unit not in units:
+            target = ax.twinx()
+        units.append(unit)
+        target.plot(t, values * factor, color=f"C{4 + k}", label=label)
+        target.set_ylabel(f"{label} [{unit}]")
+    ax.set_title(f"{letter} support motion")
+    return [target] if target is not ax else []
+
+
+def _error_panel(ax: Any, t: np.ndarray, d: DisturbanceTraces, joint_names: list[str], letter: str) -> list[Any]:
+    twin = None
+    for k, (name, values) in enumerate(d.errors.items()):
+        if name.startswith("meas_err_theta"):
+            i = int(name.removeprefix("meas_err_theta")) - 1
+            label, unit, factor = rf"$\theta$ {joint_names[i]}", "deg", 180.0 / math.pi
+        else:
+            label, unit, factor = ERROR_SERIES[name]
+        target = ax
+        if unit == "mm":
+            twin = twin or ax.twinx()
+            target = twin
+            target.set_ylabel("CoM $x_g$ error [mm] (dashed)")
+        target.plot(t, values * factor, lw=0.8, ls="--" if unit == "mm" else "-", color=f"C{k}", label=label)
+    ax.set_ylabel("angle error [deg]")
+    ax.set_title(f"{letter} measured minus true")
+    return [twin] if twin is not None else []
+
+
+_DISTURBANCE_PANELS = {"push": _push_panel, "support": _support_panel, "errors": _error_panel}
 
 
 def snapshot_rows(t: np.ndarray, event_times: list[float], count: int = 7) -> list[int]:
@@ -272,6 +427,7 @@ def figure(result: Any, path: Path | str | None = None) -> Figure:
         target=targets(sc.resolved["controller"], joint_names),
         torque_limits=[j.torque_limit for j in sc.robot.joints],
         phi_flat=getattr(support, "phi_flat", None),
+        disturbance=disturbance_traces(result),
     )
 
 
