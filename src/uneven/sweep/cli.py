@@ -145,7 +145,11 @@ def register_compare(subparsers: Any) -> None:
     )
     p.add_argument("scenario", help="built-in scenario name (see `uneven list`) or path to a scenario TOML file")
     p.add_argument(
-        "--controllers", required=True, metavar="A,B,...", help="controller types to compare (see `uneven keys`)"
+        "--controllers",
+        required=True,
+        metavar="A,B,...|all",
+        help="controller types to compare (see `uneven keys`), or all: every registered type (one that cannot run "
+        "the scenario is reported, not run)",
     )
     p.add_argument(
         "--param", action="append", required=True, metavar="KEY=START:STOP:COUNT", help="swept key (one or two)"
@@ -193,6 +197,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     except SweepInterrupted as exc:
         print(f"uneven: compare {exc}; complete it with the same command and --resume", file=sys.stderr)
         return 130
+    for c, why in result.cannot_run.items():
+        print(f"cannot run: {c}: {why}")
     keys = list(result.basin[0])
     print("  ".join(keys))
     for row in result.basin:

@@ -7,9 +7,18 @@ Layout of ``DIR``::
     basin.csv            per controller and value of the first parameter: the largest and smallest value
                          of the second that recovered, and the recovered fraction (one parameter: one
                          row per controller)
-    compare.json         the command, the controllers, the basin table and each controller's recovered
-                         fraction of the whole grid
-    compare.png          every controller's recovered boundary on one map
+    compare.json         the command, the controllers, the basin table, each controller's recovered
+                         fraction of the whole grid, and ``cannot_run``: the controllers that cannot run
+                         this scenario at all, each with the one-line reason
+    compare.png          every controller's recovered boundary on one map (its title names those that
+                         cannot run)
+
+``--controllers all`` is every registered controller type. A controller that
+cannot run the scenario at all (its own validation refuses it: ``com-knee``
+needs a knee joint, for example) is not dropped silently: it is left out of
+the runs, and the reason is printed, recorded in ``compare.json`` and named in
+``compare.png``; every other controller still runs. If none can run, the
+first one's error is raised, before any run.
 
 Each controller's sweep is ``uneven sweep SCENARIO ... --set controller.type=T``:
 a type other than the scenario's starts from a fresh ``[controller]`` table
@@ -31,7 +40,7 @@ import pyarrow.parquet as pq
 from uneven.errors import InputError
 from uneven.outputs import write_json
 from uneven.sweep.runner import SweepResult, run_sweep
-from uneven.sweep.spec import SweepSpec
+from uneven.sweep.spec import SweepSpec, plan
 
 
 class CompareResult(NamedTuple):
@@ -43,6 +52,7 @@ class CompareResult(NamedTuple):
         basin: the rows of ``basin.csv``.
         fractions: controller -> recovered fraction of its grid [-].
         sweeps: controller -> its sweep's result.
+        cannot_run: controller -> why it cannot run the scenario (one line); it has no sweep.
     """
 
     out: Path
@@ -50,16 +60,21 @@ class CompareResult(NamedTuple):
     basin: list[dict[str, Any]]
     fractions: dict[str, float]
     sweeps: dict[str, SweepResult]
+    cannot_run: dict[str, str]
 
 
 def parse_controllers(text: str) -> list[str]:
-    """``A,B,...`` -> distinct registered controller types, in the order given."""
+    """``A,B,...`` -> distinct registered controller types, in the order given; ``all``: every one, registry order."""
     from uneven.controllers.registry import CONTROLLER_TYPES
 
-    names = [p.strip() for p in text.split(",") if p.strip()]
     known = list(CONTROLLER_TYPES)
+    if text.strip() == "all":
+        return known
+    names = [p.strip() for p in text.split(",") if p.strip()]
     if not names or any(n not in known for n in names) or len(set(names)) != len(names):
-        raise InputError("--controllers", "A,B,...", text, f"distinct controller types out of: {', '.join(known)}")
+        raise InputError(
+            "--controllers", "A,B,...", text, f"all, or distinct controller types out of: {', '.join(known)}"
+        )
     return names
 
 
@@ -110,6 +125,17 @@ def run_compare(
     specs = {
         c: SweepSpec.from_options(scenario, params, [*(overrides or []), f"controller.type={c}"]) for c in controllers
     }
+    cannot_run: dict[str, str] = {}
+    errors: dict[str, InputError] = {}
+    for c, spec in specs.items():
+        try:
+            plan(spec)  # every point validated (or a representative set), no run
+        except InputError as exc:
+            errors[c] = exc
+            cannot_run[c] = str(exc)
+    if len(errors) == len(specs):
+        raise next(iter(errors.values()))
+    specs = {c: spec for c, spec in specs.items() if c not in cannot_run}
     first = next(iter(specs.values()))
     if first.kind != "grid" or len(first.params) > 2:
         raise InputError("--param", "KEY=START:STOP:COUNT", params, "one or two grid parameters")
@@ -146,6 +172,7 @@ def run_compare(
             "params": first.columns,
             "set": list(overrides or []),
             "recovered_fraction": fractions,
+            "cannot_run": cannot_run,
             "basin": rows,
             "files": {
                 "runs/<controller>/": "that controller's sweep (uneven sweep ... --set controller.type=<controller>)",
@@ -163,8 +190,8 @@ def run_compare(
         cols = [np.array(result.table.column(name).to_pylist(), dtype=float)[rec] for name in first.columns]
         points[c] = tuple(cols)
     title = first.scenario.rsplit("/", 1)[-1]
-    draw_compare(rows, first.columns, fractions, title, out / "compare.png", points)
-    return CompareResult(out, table, rows, fractions, sweeps)
+    draw_compare(rows, first.columns, fractions, title, out / "compare.png", points, cannot_run=list(cannot_run))
+    return CompareResult(out, table, rows, fractions, sweeps, cannot_run)
 
 
 def _write_parquet(path: Path, table: pa.Table) -> None:

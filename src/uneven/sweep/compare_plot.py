@@ -28,6 +28,7 @@ def draw_compare(
     title: str,
     path: Path,
     points: dict[str, tuple[np.ndarray, ...]] | None = None,
+    cannot_run: list[str] | None = None,
 ) -> None:
     """Draw the basin rows of :func:`uneven.sweep.compare.basin` into ``path`` (temporary name, then renamed).
 
@@ -38,6 +39,7 @@ def draw_compare(
         title: the figure's title (the scenario).
         path: the PNG to write.
         points: controller -> its recovered points, ``(x, y)`` for two parameters, ``(y,)`` for one.
+        cannot_run: controllers that cannot run the scenario (named in the title).
     """
     fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
@@ -73,7 +75,10 @@ def draw_compare(
         ax.set_ylabel(f"{last}: recovered range")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
-    ax.set_title(f"{title}: recovered region of each controller", fontsize=10)
+    heading = f"{title}: recovered region of each controller"
+    if cannot_run:
+        heading += f"\ncannot run this scenario (not shown): {', '.join(cannot_run)}"
+    ax.set_title(heading, fontsize=10)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)

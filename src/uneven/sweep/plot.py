@@ -6,7 +6,10 @@
   runs hatched (their metrics are not meaningful), recovered cells dotted, and
   the boundary between recovered and not-recovered cells drawn along cell edges;
 - two parameters sampled at random: a scatter coloured by the metric, failed
-  runs as crosses, and the 0.5 level of the interpolated recovered indicator.
+  runs as crosses, and the 0.5 level of the interpolated recovered indicator;
+- ``--metric status``: the outcome itself, one colour per class
+  (:data:`OUTCOMES`: recovered, not recovered, fell, other failures), as cells
+  of the grid (two parameters), points (random) or a strip (one parameter).
 """
 
 from __future__ import annotations
@@ -29,6 +32,23 @@ from uneven.sweep.spec import SweepSpec  # noqa: E402
 
 BOUNDARY = {"color": "black", "lw": 2.2}
 FAILED = {"facecolor": "0.85", "edgecolor": "0.45", "hatch": "///", "lw": 0.0}
+
+#: the classes of ``--metric status``, in colour order: (label, colour)
+OUTCOMES = (
+    ("recovered", "tab:green"),
+    ("not recovered", "tab:orange"),
+    ("fell", "tab:red"),
+    ("failed otherwise (diverged, limit, singular, error)", "0.55"),
+)
+
+
+def outcome_class(status: np.ndarray, reason: np.ndarray) -> np.ndarray:
+    """Index into :data:`OUTCOMES` of each run, from its ``status`` and ``failure_reason``."""
+    out = np.full(status.shape, 3, dtype=int)
+    out[status == "recovered"] = 0
+    out[status == "not recovered"] = 1
+    out[(status == "failed") & (reason == "fell")] = 2
+    return out
 
 
 def _floats(values: list) -> np.ndarray:
@@ -72,13 +92,17 @@ def largest_recovered(table: pa.Table, spec: SweepSpec) -> list[tuple[float, flo
 def draw_map(table: pa.Table, spec: SweepSpec, metric: str, units: dict[str, str], title: str, path: Path) -> None:
     """Draw ``metric`` over the swept parameters into ``path`` (written to a temporary name, then renamed)."""
     status = np.array(table.column("status").to_pylist())
-    z = _floats(table.column(metric).to_pylist())
     fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
-    if len(spec.params) == 1:
+    if metric == "status":
+        reason = np.array([r or "" for r in table.column("failure_reason").to_pylist()])
+        _outcomes(ax, spec, table, outcome_class(status, reason), units)
+    elif len(spec.params) == 1:
+        z = _floats(table.column(metric).to_pylist())
         _line(ax, _floats(table.column(spec.columns[0]).to_pylist()), z, status)
         ax.set_xlabel(_label(spec.columns[0], units))
         ax.set_ylabel(_label(metric, units))
     else:
+        z = _floats(table.column(metric).to_pylist())
         x = _floats(table.column(spec.columns[0]).to_pylist())
         y = _floats(table.column(spec.columns[1]).to_pylist())
         mappable = (_heat if spec.kind == "grid" else _scatter)(ax, x, y, z, status)
@@ -86,6 +110,8 @@ def draw_map(table: pa.Table, spec: SweepSpec, metric: str, units: dict[str, str
         ax.set_xlabel(_label(spec.columns[0], units))
         ax.set_ylabel(_label(spec.columns[1], units))
     counts = {s: int((status == s).sum()) for s in ("recovered", "not recovered", "failed")}
+    if metric == "status":
+        metric = "outcome"
     ax.set_title(
         f"{title}: {metric}\n{len(status)} runs: {counts['recovered']} recovered, "
         f"{counts['not recovered']} not recovered, {counts['failed']} failed",
@@ -95,6 +121,37 @@ def draw_map(table: pa.Table, spec: SweepSpec, metric: str, units: dict[str, str
     fig.savefig(tmp, dpi=120)
     plt.close(fig)
     os.replace(tmp, path)
+
+
+def _outcomes(ax: plt.Axes, spec: SweepSpec, table: pa.Table, cls: np.ndarray, units: dict[str, str]) -> None:
+    """Each run coloured by its outcome class (:data:`OUTCOMES`)."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    cmap = ListedColormap([c for _, c in OUTCOMES])
+    norm = BoundaryNorm(np.arange(len(OUTCOMES) + 1) - 0.5, cmap.N)
+    x = _floats(table.column(spec.columns[0]).to_pylist())
+    if len(spec.params) == 1:
+        order = np.argsort(x, kind="stable")
+        ax.scatter(x[order], np.zeros(len(x)), c=cls[order], cmap=cmap, norm=norm, marker="s", s=120)
+        ax.set_yticks([])
+    elif spec.kind == "grid":
+        y = _floats(table.column(spec.columns[1]).to_pylist())
+        xs, ys = np.unique(x), np.unique(y)
+        grid = np.full((ys.size, xs.size), np.nan)
+        grid[np.searchsorted(ys, y), np.searchsorted(xs, x)] = cls
+        ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(grid), cmap=cmap, norm=norm, shading="flat")
+        ax.set_xlim(_edges(xs)[0], _edges(xs)[-1])
+        ax.set_ylim(_edges(ys)[0], _edges(ys)[-1])
+    else:
+        y = _floats(table.column(spec.columns[1]).to_pylist())
+        ax.scatter(x, y, c=cls, cmap=cmap, norm=norm, s=28)
+    if len(spec.params) == 2:
+        ax.set_ylabel(_label(spec.columns[1], units))
+    ax.set_xlabel(_label(spec.columns[0], units))
+    handles = [
+        Patch(color=colour, label=f"{label} ({int((cls == k).sum())})") for k, (label, colour) in enumerate(OUTCOMES)
+    ]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title="outcome (runs)")
 
 
 def _line(ax: plt.Axes, x: np.ndarray, z: np.ndarray, status: np.ndarray) -> None:

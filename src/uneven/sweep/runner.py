@@ -66,11 +66,11 @@ class SweepResult(NamedTuple):
 
 
 def check_metric(metric: str | None, cols: list[Column], params: list[str]) -> str:
-    """The metric to map: a numeric result column."""
+    """The metric to map: a numeric result column, or ``status`` (the outcome: recovered, not recovered, fell, ...)."""
     metric = metric or DEFAULT_METRIC
     allowed = [c.name for c in cols if c.kind in ("float", "int", "bool") and c.name not in ("run_index", *params)]
-    if metric not in allowed:
-        raise InputError("--metric", "NAME", metric, f"a numeric result column: {', '.join(allowed)}")
+    if metric not in (*allowed, "status"):
+        raise InputError("--metric", "NAME", metric, f"status or a numeric result column: {', '.join(allowed)}")
     return metric
 
 
