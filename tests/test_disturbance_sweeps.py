@@ -124,3 +124,16 @@ def test_bad_controller_lists_are_refused(text, capsys):
     with pytest.raises(InputError) as exc:
         parse_controllers(text)
     assert "all, or distinct controller types" in str(exc.value)
+
+
+def test_a_zero_impulse_is_no_push_so_impulse_sweeps_can_start_at_zero():
+    """``impulse_x = 0`` (no force, no duration) is valid and changes nothing, bit for bit."""
+    import uneven
+
+    pushed = uneven.run("push-recovery", overrides=["duration=0.3", "disturbance[0].impulse_x=0"])
+    table = pushed.scenario.resolved["disturbance"][0]
+    assert table["impulse_x"] == 0.0 and table["force_x"] == 0.0 and table["duration"] == 0.002
+    plain = uneven.run("push-recovery", overrides=["duration=0.3", "disturbance=[]"])
+    assert plain.scenario.resolved["disturbance"] == []
+    assert np.array_equal(pushed.trajectory.q, plain.trajectory.q)
+    assert np.array_equal(pushed.trajectory.tau, plain.trajectory.tau)

@@ -124,8 +124,10 @@ def resolve(d: dict[str, Any], robot: Robot, period: float) -> dict[str, Any]:
                 "duration", d["duration"], f"not given with an impulse (it acts over one period, {period:g} s)"
             )
         d["force_x"], d["force_z"], d["duration"] = d["impulse_x"] / period, d["impulse_z"] / period, period
-    elif d["duration"] is None:
+    elif d["duration"] is None and (d["force_x"] != 0.0 or d["force_z"] != 0.0):
         raise FieldProblem("duration", None, "a duration > 0 [s] with a force (or give impulse_x / impulse_z instead)")
+    elif d["duration"] is None:  # no force and no impulse (a sweep's zero point): a zero impulse, nothing acts
+        d["duration"] = period
     return d
 
 
