@@ -151,7 +151,7 @@ def _outcomes(ax: plt.Axes, spec: SweepSpec, table: pa.Table, cls: np.ndarray, u
     handles = [
         Patch(color=colour, label=f"{label} ({int((cls == k).sum())})") for k, (label, colour) in enumerate(OUTCOMES)
     ]
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title="outcome (runs)")
+    ax.figure.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8, title="outcome (runs)")
 
 
 def _line(ax: plt.Axes, x: np.ndarray, z: np.ndarray, status: np.ndarray) -> None:
