@@ -17,7 +17,6 @@ with a notice.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +24,7 @@ import numpy as np
 
 from uneven.disturbances.base import DisturbanceType
 from uneven.fields import NONNEG, POSITIVE, REQUIRED, Field, FieldProblem
+from uneven.integrate import split_period
 from uneven.robot import Robot
 
 KEYS = {
@@ -69,22 +69,16 @@ def segments(t0: float, duration: float, substeps: int, pushes: tuple[Push, ...]
     """The period ``[t0, t0 + duration)`` split at the pushes' start and stop times.
 
     Returns:
-        ``(length [s], RK4 steps, pushes acting)`` per segment, in time order; a
-        segment gets as many steps as it needs for steps of at most
-        ``duration / substeps``, so a period without a boundary inside is one
-        segment of ``substeps`` steps, as without pushes.
+        ``(length [s], RK4 steps, pushes acting)`` per segment, in time order
+        (:func:`uneven.integrate.split_period` at the pushes' :func:`break_times`).
     """
-    h = duration / substeps
-    end = t0 + duration
-    eps = 1e-9 * h
-    cuts = sorted({t for p in pushes for t in (p.start, p.stop) if t0 + eps < t < end - eps})
-    bounds = [t0, *cuts, end]
-    out = []
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-        mid = 0.5 * (a + b)
-        steps = substeps if len(bounds) == 2 else max(1, math.ceil((b - a) / h - 1e-9))
-        out.append((b - a, steps, tuple(p for p in pushes if p.active(mid))))
-    return out
+    parts = split_period(t0, duration, substeps, break_times(pushes))
+    return [(s.length, s.steps, tuple(p for p in pushes if p.active(s.mid))) for s in parts]
+
+
+def break_times(pushes: tuple[Push, ...]) -> list[float]:
+    """The times [s] at which a push starts or stops."""
+    return [t for p in pushes for t in (p.start, p.stop)]
 
 
 #: ``timeseries.csv`` columns of a run with pushes: (name, unit, meaning)

@@ -60,12 +60,19 @@ class Event:
         direction: +1 fires only on a crossing from negative to non-negative,
             -1 only from positive to non-positive, 0 on both.
         reset: maps the state at the crossing to the state after it.
+        timed: the guard and the reset also take the time [s] as their third
+            argument (a support moving on a prescribed trajectory).
     """
 
     name: str
-    function: Callable[[np.ndarray, np.ndarray], float]
+    function: Callable[..., float]
     direction: int
-    reset: Callable[[np.ndarray, np.ndarray], Reset]
+    reset: Callable[..., Reset]
+    timed: bool = False
+
+    def value(self, q: np.ndarray, v: np.ndarray, t: float) -> float:
+        """The guard at ``(q, v)`` and time ``t`` [s] (the time only for a timed guard)."""
+        return self.function(q, v, t) if self.timed else self.function(q, v)
 
     def crossed(self, before: float, after: float) -> bool:
         """Whether going from guard value ``before`` to ``after`` fires the event."""
