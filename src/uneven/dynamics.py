@@ -151,6 +151,19 @@ class PlanarModel:
         a[free] = pin.aba(reduced, data, q[free], v[free], tau[free])
         return a
 
+    def prescribed_dynamics(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, locked: tuple[int, ...], a_locked: dict[int, float]
+    ) -> np.ndarray:
+        """Accelerations with ``locked`` coordinates moving on prescribed accelerations (a moving support).
+
+        ``H_FF a_F = tau_F - n_F - H_FC a_C`` with ``H`` by CRBA and the
+        nonlinear effects ``n = c + g`` by RNEA at ``(q, v)``, the locked
+        coordinates' velocities included; ``a_C = a_locked`` (0 where not given).
+        """
+        H = self.mass_matrix(q)
+        nle = pin.nonLinearEffects(self.model, self.data, q, v)
+        return constrained_accelerations(H, tau - nle, locked, a_locked)
+
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Generalized forces ``H a + c + g`` [N, N m] (RNEA)."""
         return pin.rnea(self.model, self.data, q, v, a).copy()
@@ -214,6 +227,32 @@ class PlanarModel:
         r = self.data.oMi[foot].rotation @ np.array([point_in_foot[0], 0.0, point_in_foot[1]])
         J_point = J[:3] - pin.skew(r) @ J[3:]
         return J_point[[0, 2]].copy()
+
+
+def constrained_accelerations(
+    H: np.ndarray, force: np.ndarray, locked: tuple[int, ...], a_locked: dict[int, float]
+) -> np.ndarray:
+    r"""Accelerations of a chain whose ``locked`` coordinates have prescribed accelerations.
+
+    .. math::
+
+        H_{FF}\, a_F = f_F - H_{FC}\, a_C
+
+    Args:
+        H: joint-space inertia (nv x nv).
+        force: generalized force minus the nonlinear effects ``tau - c - g`` [N, N m].
+        locked: the constrained coordinates C.
+        a_locked: their accelerations [m/s^2, rad/s^2] (0 where not given).
+    """
+    nv = len(force)
+    C = sorted(locked)
+    free = [i for i in range(nv) if i not in locked]
+    a = np.zeros(nv)
+    for i, value in a_locked.items():
+        a[i] = value
+    rhs = force[free] - H[np.ix_(free, C)] @ a[C]
+    a[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+    return a
 
 
 def plane_rotation(angle: float) -> np.ndarray:

@@ -55,7 +55,7 @@ def columns(n: int, extra: list[tuple[str, str, str]] | None = None) -> list[tup
 
 
 def disturbance_columns(result: Any) -> tuple[list[tuple[str, str, str]], np.ndarray | None]:
-    """The columns a run's disturbances add (measured minus true; push forces), and their values."""
+    """The columns a run's disturbances add (measured minus true; push forces; support motion), and their values."""
     from uneven.disturbances import push
     from uneven.disturbances.measured import MeasuredController, error_columns
 
@@ -64,13 +64,18 @@ def disturbance_columns(result: Any) -> tuple[list[tuple[str, str, str]], np.nda
     cols: list[tuple[str, str, str]] = []
     values: list[np.ndarray] = []
     controller = result.setup.controller
-    if isinstance(controller, MeasuredController):
+    if isinstance(controller, MeasuredController) and controller.logs_errors:
         cols += error_columns(n)
         values.append(np.array(controller.errors[:k]).reshape(k, 4 + 2 * n))
     pushes = getattr(result.setup, "pushes", None)
     if pushes:
         cols += push.COLUMNS
         values.append(push.applied(pushes, traj.t))
+    motion = getattr(result.setup, "support_motion", None)
+    if motion is not None:
+        more, vals = motion.columns(traj.t)
+        cols += more
+        values.append(vals)
     return cols, (np.column_stack(values) if values else None)
 
 

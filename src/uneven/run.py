@@ -68,10 +68,17 @@ def make_plant(scenario: Scenario, setup: Setup) -> Plant:
         contact = scenario.resolved["contact"]
         if contact["model"] == "real":
             return MujocoContactPlant(setup.model, scenario.resolved["support"], contact)
-        return MujocoPlant(setup.model, scenario.resolved["support"], substeps, scenario.control_period, setup.pushes)
+        return MujocoPlant(
+            setup.model,
+            scenario.resolved["support"],
+            substeps,
+            scenario.control_period,
+            setup.pushes,
+            setup.support_motion,
+        )
     from uneven.plants.pinocchio_plant import PinocchioPlant
 
-    return PinocchioPlant(setup.model, substeps, setup.pushes)
+    return PinocchioPlant(setup.model, substeps, setup.pushes, setup.support_motion)
 
 
 def run(

@@ -24,7 +24,8 @@ import numpy as np
 from uneven import config as cfg
 from uneven.controllers.base import Controller, ControllerContext
 from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
-from uneven.disturbances.measured import controller_robot, pushes, wrap
+from uneven.disturbances import support_motion
+from uneven.disturbances.measured import active, controller_robot, pushes, wrap
 from uneven.disturbances.push import Push
 from uneven.disturbances.registry import DISTURBANCE_TYPES
 from uneven.dynamics import NB, PHI, XF, PlanarModel
@@ -335,6 +336,8 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         if d["type"] == "push" and contact["model"] == "real":
             expected = "a disturbance the real-contact scene applies (push: the ideal supports only, for now)"
             raise cfg.fail(source, f"disturbance[{i}].type", "push", expected)
+    if (problem := support_motion.check_tables(disturbance, make_support(support), contact["model"])) is not None:
+        raise cfg.fail(source, *problem)
     top["engine"], why = resolve_engine(top["engine"], top["plant"], support["type"], n)
     if why is not None:
         raise cfg.fail(source, "engine", "compiled", f"'python' here: {why}")
@@ -522,6 +525,9 @@ def _parse_disturbances(source: cfg.Source, tables: Any, robot: Robot, period: f
     for i, table in enumerate(tables):
         prefix = f"disturbance[{i}]"
         d = _parse_typed(source, table, prefix, DISTURBANCES, robot.n_joints)
+        for key in DISTURBANCE_TYPES[d["type"]].files:  # paths relative to the scenario file
+            if d[key] is not None:
+                d[key] = _input_file(source, f"{prefix}.{key}", d[key])
         try:
             out.append(DISTURBANCE_TYPES[d["type"]].resolve(d, robot, period))
         except FieldProblem as exc:
@@ -531,6 +537,17 @@ def _parse_disturbances(source: cfg.Source, tables: Any, robot: Robot, period: f
             origin = cfg.where(source, f"{prefix}.{name}" if name in table else f"{prefix}.type")
             raise InputError(origin, key, exc.value, exc.expected) from None
     return out
+
+
+def _input_file(source: cfg.Source, key: str, ref: str) -> str:
+    """An existing file named by ``key``: relative to the scenario file (to the current directory with --set)."""
+    origin = cfg.where(source, key)
+    path = Path(ref).expanduser()
+    if not path.is_absolute() and Path(origin).is_file():
+        path = Path(origin).parent / path
+    if not path.is_file():
+        raise InputError(origin, key, ref, f"an existing file (looked for {path.resolve()})")
+    return str(path.resolve())
 
 
 def _parse_controller(
@@ -783,6 +800,8 @@ class Setup:
     falls: FallCriteria | None = None
     #: external forces on the links (``push`` disturbances), applied by the plants; None: none
     pushes: tuple[Push, ...] | None = None
+    #: the prescribed motion of the support (``support-motion`` disturbances); None: at rest
+    support_motion: support_motion.SupportMotion | None = None
 
 
 def make_support(resolved: dict[str, Any]) -> Support:
@@ -815,13 +834,18 @@ def build(scenario: Scenario) -> Setup:
     v0[PHI] = math.radians(init["dphi_deg_s"])
     v0[NB:] = np.radians(init["dtheta_deg_s"])
     v0[XF] = 0.0
+    mode0 = support.initial_mode(model)
+    disturbance = scenario.resolved.get("disturbance", [])
+    step = scenario.control_period / scenario.resolved["substeps"]
+    motion = support_motion.make(active(disturbance), support, step)
+    q_start, v_start = (q0, v0) if motion is None else motion.initial(q0, v0, mode0)  # moving with the support
     falls = FallCriteria.from_resolved(
         scenario.resolved["failure"],
         [j.torque_limit for j in scenario.robot.joints],
         [j.name for j in scenario.robot.joints],
     )
-    # the controller believes in its own robot (model-error) and sees the measured state (sensor noise, delay)
-    disturbance = scenario.resolved.get("disturbance", [])
+    # the controller believes in its own robot (model-error) and sees the measured state (floor frame,
+    # sensor noise, delay)
     robot = controller_robot(disturbance, scenario.robot)
     cmodel = model if robot is scenario.robot else PlanarModel(robot)
     context = ControllerContext(robot, cmodel, q0, scenario.resolved["support"], scenario.control_period, falls)
@@ -829,11 +853,12 @@ def build(scenario: Scenario) -> Setup:
     return Setup(
         model=model,
         support=support,
-        controller=wrap(controller, disturbance, robot, model.n_joints, scenario.control_period),
-        q0=q0,
-        v0=v0,
-        mode0=support.initial_mode(model),
+        controller=wrap(controller, disturbance, robot, model.n_joints, scenario.control_period, motion),
+        q0=q_start,
+        v0=v_start,
+        mode0=mode0,
         limits=JointLimits.from_model(model),
         falls=falls,
         pushes=pushes(disturbance, scenario.robot),
+        support_motion=motion,
     )

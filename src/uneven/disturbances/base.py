@@ -58,6 +58,8 @@ class DisturbanceType:
         controller_robot: the robot the controller's model is built from, given the plant's
             (model-side types), else ``None``.
         push: the :class:`~uneven.disturbances.push.Push` the plants apply (force types), else ``None``.
+        files: keys that are file paths (relative to the scenario file; the scenario resolves them and
+            checks that the file exists before ``resolve``).
     """
 
     name: str
@@ -68,3 +70,4 @@ class DisturbanceType:
     stage: Callable[[dict[str, Any], int, float], Stage] | None = None
     controller_robot: Callable[[dict[str, Any], Robot], Robot] | None = None
     push: Callable[[dict[str, Any], Robot], Any] | None = None
+    files: tuple[str, ...] = ()

@@ -7,6 +7,12 @@ controller's model: the plant's robot, or the ``model-error`` one). The
 wrapper logs measured minus true at every sample (``timeseries.csv``).
 Both engines call it once per control period (the compiled one through its
 Python-controller callback).
+
+On a moving support (``support-motion``) the true state is first taken to the
+floor's frame (:meth:`MeasuredController.floor_frame`): ``x_f - s_x(t)``,
+``dx_f - s_x'(t)`` (the pinned value and 0 where ``x_f`` is locked), so the
+CoM is relative to the floor too; the foot angle stays absolute. The stages
+act on that, and the logged errors are relative to it.
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ import numpy as np
 from uneven.controllers.base import ControlInput, Controller, ControlOutput
 from uneven.disturbances.base import Measurement, Stage
 from uneven.disturbances.registry import DISTURBANCE_TYPES
-from uneven.dynamics import NB, PHI, PlanarModel
+from uneven.dynamics import NB, PHI, XF, PlanarModel
 from uneven.robot import Robot
 
 
@@ -54,14 +60,27 @@ class MeasuredController:
         model: the controller's model (terms and CoM at the measured state).
         stages: measurement stages, applied in order.
         period: control period [s] (sample index ``k = round(t / period)``).
+        floor: the support's prescribed motion (:class:`~uneven.disturbances.support_motion.SupportMotion`), or None.
+        logs_errors: whether measured minus true is a disturbance of its own (noise, delay, model error) to
+            write to ``timeseries.csv``.
     """
 
-    def __init__(self, inner: Controller, model: PlanarModel, stages: list[Stage], period: float) -> None:
+    def __init__(
+        self,
+        inner: Controller,
+        model: PlanarModel,
+        stages: list[Stage],
+        period: float,
+        floor: Any = None,
+        logs_errors: bool = True,
+    ) -> None:
         self.inner = inner
         self.name = inner.name
         self.model = model
         self.stages = stages
         self.period = period
+        self.floor = floor
+        self.logs_errors = logs_errors
         self.errors: list[np.ndarray] = []
 
     def __getattr__(self, name: str) -> Any:
@@ -70,8 +89,21 @@ class MeasuredController:
             raise AttributeError(name)
         return getattr(self.inner, name)
 
+    def floor_frame(self, inp: ControlInput) -> ControlInput:
+        """The true sample in the moving floor's frame (``x_f``, its velocity and the CoM relative to the floor)."""
+        s, ds = self.floor.values(inp.t).get(XF, (0.0, 0.0))
+        q, v = np.array(inp.q, dtype=float), np.array(inp.v, dtype=float)
+        if XF in inp.mode.locked:  # the controller believes the lock at rest at its pinned value
+            q[XF], v[XF] = self.floor.origin[XF], 0.0
+        else:
+            q[XF] -= s
+            v[XF] -= ds
+        return ControlInput(inp.t, q, v, inp.mode, inp.terms, inp.com_x - s, inp.com_xdot - ds)
+
     def compute(self, inp: ControlInput) -> ControlOutput:
         """The inner controller's torques at the measured state."""
+        if self.floor is not None:
+            inp = self.floor_frame(inp)
         k = round(inp.t / self.period)
         if k == 0:
             for s in self.stages:
@@ -110,8 +142,15 @@ def error_columns(n: int) -> list[tuple[str, str, str]]:
     return cols
 
 
-def wrap(controller: Controller, resolved: list[dict[str, Any]], robot: Robot, n: int, period: float) -> Controller:
-    """``controller`` fed through the active disturbances, or itself when none is active.
+def wrap(
+    controller: Controller,
+    resolved: list[dict[str, Any]],
+    robot: Robot,
+    n: int,
+    period: float,
+    floor: Any = None,
+) -> Controller:
+    """``controller`` fed through the active disturbances, or itself when none acts on what it sees.
 
     Args:
         controller: the controller (built from ``robot``).
@@ -119,13 +158,16 @@ def wrap(controller: Controller, resolved: list[dict[str, Any]], robot: Robot, n
         robot: the controller's robot (:func:`controller_robot`).
         n: number of joints.
         period: control period [s].
+        floor: the support's prescribed motion, or None.
     """
     todo = active(resolved)
-    if not todo:
-        return controller
     stages = []
     for d in todo:
         make = DISTURBANCE_TYPES[d["type"]].stage
         if make is not None:
             stages.append(make(d, n, period))
-    return MeasuredController(controller, PlanarModel(robot), stages, period)
+    if not todo:
+        return controller
+    # the floor's frame alone is no measurement error: no meas_err columns for it
+    logs = any(d["type"] != "support-motion" for d in todo)
+    return MeasuredController(controller, PlanarModel(robot), stages, period, floor, logs)

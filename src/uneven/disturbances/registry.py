@@ -16,6 +16,7 @@ MODULES = (
     "delay",
     "model_error",
     "push",
+    "support_motion",
 )
 
 

@@ -23,6 +23,15 @@ The heel impact of a jointed toe is solved with MuJoCo's mass matrix and
 MuJoCo's heel Jacobian (``mj_jacSite`` / ``mj_jac``) by the same impulse
 equations (:func:`uneven.supports.impact.inelastic_impact`).
 
+A moving support (``support-motion``) makes the locked coordinates P
+prescribed: ``M_FF vdot_F = f_smooth,F - M_FP s''(t)`` from the same
+``mj_fullM`` and ``qfrc_smooth`` at ``qpos = q, qvel = v`` (the prescribed
+velocities included), the prescribed entries overwritten with their exact
+values after every substep, the impulsive start and the heel strike on the
+moving deck with MuJoCo's mass matrix
+(:mod:`uneven.disturbances.support_motion`): an independent check of the
+Pinocchio plant's rheonomic dynamics. The real-contact scene refuses it.
+
 :class:`MujocoContactPlant` (real contact) steps MuJoCo itself (``mj_step``, an
 integer number of steps per control period) on the scene of
 :func:`uneven.mjcf.contact_mjcf`, where the foot is free in the plane, and maps
@@ -43,10 +52,10 @@ import mujoco
 import numpy as np
 from scipy.optimize import brentq
 
-from uneven.disturbances.push import Push, segments
-from uneven.dynamics import NB, PHI, XF, PlanarModel, plane_rotation
+from uneven.disturbances.push import Push, break_times, segments
+from uneven.dynamics import NB, PHI, XF, PlanarModel, constrained_accelerations, plane_rotation
 from uneven.errors import DivergenceError, InputError
-from uneven.integrate import EventRecord, integrate_period
+from uneven.integrate import EventRecord, integrate_period, split_period
 from uneven.mjcf import BOARD, GROUND, HEEL, SOLE, STEP, contact_mjcf, ideal_mjcf
 from uneven.plants.base import PlantState
 from uneven.supports.base import Event, Mode, Reset
@@ -93,6 +102,9 @@ class MujocoPlant:
         substeps: RK4 steps per control period.
         period: control period [s], only written to the MJCF's ``timestep``
             (``period / substeps``); default 0.002 s.
+        pushes: external forces on the links, or None.
+        support_motion: the support's prescribed motion
+            (:class:`~uneven.disturbances.support_motion.SupportMotion`), or None.
     """
 
     name = "mujoco"
@@ -104,8 +116,10 @@ class MujocoPlant:
         substeps: int,
         period: float = 0.002,
         pushes: tuple[Push, ...] | None = None,
+        support_motion: Any = None,
     ) -> None:
         self.pushes = pushes or ()
+        self.motion = support_motion
         self.model = model
         self.substeps = substeps
         self.support = _make_support(support)
@@ -118,6 +132,12 @@ class MujocoPlant:
         self.dadr = np.array([self.mj.joint(n).dofadr[0] for n in names])
         self._M = np.zeros((self.mj.nv, self.mj.nv))
         self._modes: dict[tuple[str, tuple[int, ...]], Mode] = {}
+        self.inertia = self.inertia_at
+
+    def inertia_at(self, q: np.ndarray) -> np.ndarray:
+        """MuJoCo's mass matrix at ``q`` [kg, kg m, kg m^2], in ``uneven``'s order."""
+        self.forward(q, np.zeros_like(q), np.zeros_like(q))
+        return self.mass_matrix()
 
     # --- MuJoCo's dynamics, in uneven's coordinate order ----------------------------
     def forward(self, q: np.ndarray, v: np.ndarray, generalized: np.ndarray) -> None:
@@ -138,10 +158,17 @@ class MujocoPlant:
         return self.data.qfrc_bias[self.dadr].copy()
 
     def accelerations(
-        self, q: np.ndarray, v: np.ndarray, generalized: np.ndarray, locked: tuple[int, ...]
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        generalized: np.ndarray,
+        locked: tuple[int, ...],
+        a_locked: dict[int, float] | None = None,
     ) -> np.ndarray:
-        """Accelerations [m/s^2, rad/s^2] with ``locked`` coordinates held (see the module docstring)."""
+        """Accelerations [m/s^2, rad/s^2] with ``locked`` coordinates held, or moving on ``a_locked`` (prescribed)."""
         self.forward(q, v, generalized)
+        if a_locked:
+            return constrained_accelerations(self.mass_matrix(), self.data.qfrc_smooth[self.dadr], locked, a_locked)
         if not locked:
             return self.data.qacc[self.dadr].copy()
         free = [i for i in range(len(q)) if i not in locked]
@@ -213,6 +240,8 @@ class MujocoPlant:
     ) -> tuple[PlantState, list[EventRecord]]:
         """Integrate one period with ``tau`` [N m] held (zero-order hold), pushes through ``xfrc_applied``."""
         generalized = np.concatenate([np.zeros(NB), tau])
+        if self.motion is not None:
+            return self._advance_moving(state, generalized, t0, duration)
         q, v, mode, t, events = state.q, state.v, self._plant_mode(state.mode), t0, []
         parts = segments(t0, duration, self.substeps, self.pushes) if self.pushes else [(duration, self.substeps, ())]
         for length, steps, acting in parts:
@@ -225,6 +254,42 @@ class MujocoPlant:
             q, v, mode, new = integrate_period(accel, q, v, mode, t, length, steps, self.model.coordinate_names)
             events += new
             t += length
+        self.data.xfrc_applied[:] = 0.0
+        return PlantState(q, v, mode), events
+
+    def _advance_moving(
+        self, state: PlantState, generalized: np.ndarray, t0: float, duration: float
+    ) -> tuple[PlantState, list[EventRecord]]:
+        """One period on a moving support: MuJoCo's M and ``qfrc_smooth`` in the rheonomic free rows."""
+        from uneven.plants.pinocchio_plant import jump_records
+
+        motion = self.motion
+        q, v, mode, t, events = state.q, state.v, state.mode, t0, []
+        for seg in split_period(t0, duration, self.substeps, break_times(self.pushes) + motion.break_times()):
+            acting = tuple(p for p in self.pushes if p.active(seg.mid))
+            on = motion.on(seg)
+            v, jumps = jump_records(on, q, v, mode, seg, self.inertia)
+            events += jumps
+
+            def accel(q: np.ndarray, v: np.ndarray, mode: Mode, t: float, acting: tuple = acting, on=on) -> np.ndarray:
+                self.apply_pushes(q, acting)
+                return self.accelerations(q, v, generalized, mode.locked, on.accelerations(mode, t))
+
+            plant_mode = on.mode(self._plant_mode(motion.support_mode(mode)), self.inertia)
+            q, v, mode, new = integrate_period(
+                accel,
+                q,
+                v,
+                plant_mode,
+                t,
+                seg.length,
+                seg.steps,
+                self.model.coordinate_names,
+                timed=True,
+                exact=on.exact,
+            )
+            events += new
+            t += seg.length
         self.data.xfrc_applied[:] = 0.0
         return PlantState(q, v, mode), events
 

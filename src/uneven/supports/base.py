@@ -85,6 +85,8 @@ class Support(Protocol):
     """The ground model: initial mode and the coordinates it pins."""
 
     name: str
+    #: the coordinates some mode of the support locks (a moving support can prescribe them)
+    lockable: tuple[int, ...]
 
     def initial_mode(self, model: PlanarModel) -> Mode:
         """The mode a run starts in; its events may use ``model`` (e.g. for an impact)."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -33,6 +34,8 @@ class JointedToe:
     phi_flat: float = math.radians(120.0)
     heel_length: float = 0.1
     name: str = "jointed-toe"
+    #: the coordinates some mode locks (``phi``: the foot lock of ``flat``)
+    lockable: ClassVar[tuple[int, ...]] = (XF, PHI)
 
     def heel_in_foot(self) -> np.ndarray:
         """Heel position in the foot frame [m] (along, normal to the foot vector)."""

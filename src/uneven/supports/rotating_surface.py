@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from uneven.dynamics import XF
 from uneven.supports.base import Mode
@@ -13,6 +14,8 @@ class RotatingSurface:
     """Passive pivot at the origin: ``x_f`` locked at 0, ``phi`` passive, no events."""
 
     name: str = "rotating-surface"
+    #: the coordinates some mode locks
+    lockable: ClassVar[tuple[int, ...]] = (XF,)
 
     def initial_mode(self, model: object = None) -> Mode:
         """The only mode: ``pivot``."""
