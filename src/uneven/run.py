@@ -12,6 +12,7 @@ Example::
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from collections.abc import Callable
@@ -19,6 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from uneven.dynamics import XF
 from uneven.engine import CompiledPlant, notice, setup_unsupported, simulate_compiled
 from uneven.errors import ArgumentError, SimulationError
 from uneven.metrics import summarize
@@ -57,6 +61,19 @@ class RunResult:
     wall_time: float
     error: SimulationError | None = None
     plant: Plant | None = None
+
+
+def floor_relative(traj: Trajectory, setup: Setup) -> Trajectory:
+    """``traj`` with its CoM relative to a moving floor (``x_g - s_x``, ``xdot_g - s_x'``): what the summary scores.
+
+    The controller's targets are relative to the floor it stands on; without a
+    ``support-motion`` on ``x`` this is ``traj`` itself.
+    """
+    motion = setup.support_motion
+    if motion is None or not any(p.coordinate == "x" for p in motion.profiles):
+        return traj
+    s = np.array([motion.values(float(t)).get(XF, (0.0, 0.0)) for t in traj.t]).reshape(len(traj.t), 2)
+    return dataclasses.replace(traj, com_x=traj.com_x - s[:, 0], com_xdot=traj.com_xdot - s[:, 1])
 
 
 def make_plant(scenario: Scenario, setup: Setup) -> Plant:
@@ -148,7 +165,7 @@ def run(
     wall = time.perf_counter() - start
     joint_names = [j.name for j in scenario.robot.joints]
     summary = summarize(
-        traj,
+        floor_relative(traj, setup),
         scenario.resolved["controller"],
         joint_names,
         scenario.resolved["robot_options"]["torque_limits"],

@@ -109,13 +109,15 @@ KEYS = {
     ),
     "shape": Field("'sine', 'ramp' or 'csv' (a time series)", "choice", default=REQUIRED, options=SHAPES),
     "start": Field("time the motion starts (sine, ramp); at rest before [s]", default=0.0, **NONNEG),
-    "amplitude": Field("sine amplitude [m for x, deg for tilt]", default=None),
-    "frequency": Field("sine frequency [Hz]", default=None, **NONNEG),
+    "amplitude": Field("sine amplitude [m for x, deg for tilt] (required with shape sine)", default=None),
+    "frequency": Field("sine frequency [Hz] (required with shape sine)", default=None, **NONNEG),
     "phase_deg": Field("sine phase [deg]; s(t) = A [sin(2 pi f (t - start) + phase) - sin(phase)]", default=0.0),
-    "rate": Field("ramp rate [m/s for x, deg/s for tilt]; s(t) = rate (t - start)", default=None),
+    "rate": Field(
+        "ramp rate [m/s for x, deg/s for tilt]; s(t) = rate (t - start) (required with shape ramp)", default=None
+    ),
     "file": Field(
         "csv time series: header t,value; t [s] strictly increasing, value [m or deg]; "
-        "path relative to the scenario file",
+        "path relative to the scenario file (required with shape csv)",
         "string",
         default=None,
     ),
