@@ -13,7 +13,8 @@ import uneven
 from uneven import plots
 from uneven.outputs import disturbance_columns
 
-PUSH = ["duration=0.7"]  # push-recovery pushes at 0.5 s for 10 ms
+# push-recovery pushes at 0.5 s; here 30 N for 10 ms (five 2-ms samples) instead of its impulse over one period
+PUSH = ["duration=0.7", "disturbance[0].impulse_x=0", "disturbance[0].force_x=30", "disturbance[0].duration=0.01"]
 
 
 def _panels(fig):
@@ -123,3 +124,26 @@ def test_support_motion_panel_draws_the_displacement_and_tilt():
     np.testing.assert_allclose(lines["floor displacement $s_x$"].get_ydata(), s_x * 1e3, rtol=1e-14)
     np.testing.assert_allclose(lines["deck tilt $s_{tilt}$"].get_ydata(), np.degrees(tilt), rtol=1e-14)
     assert len(panels) == 5 and sum(not ax.get_visible() for ax in fig.axes) == 1  # the empty sixth cell hidden
+
+
+def test_moving_floor_and_tilting_deck_figures_draw_the_support_motion_of_the_run():
+    """Real runs: the panel's curves are the run's support_x / support_tilt columns, the targets move with them."""
+    for name, column, label, factor in (
+        ("moving-floor", "support_x", "floor displacement $s_x$", 1e3),
+        ("tilting-deck", "support_tilt", "deck tilt $s_{tilt}$", 180.0 / np.pi),
+    ):
+        result = uneven.run(name, overrides=["duration=1.4"], raise_on_failure=False)
+        cols, values = disturbance_columns(result)
+        column_values = values[:, [c[0] for c in cols].index(column)]
+        assert np.ptp(column_values) > 0.0
+        fig = plots.figure(result)
+        panels = _panels(fig)
+        assert panels["(e)"].get_title() == "(e) support motion"
+        lines = {ln.get_label(): ln for ax in fig.axes for ln in ax.get_lines()}
+        np.testing.assert_allclose(lines[label].get_ydata(), column_values * factor, rtol=1e-14)
+        if name == "moving-floor":  # the CoM target is relative to the floor
+            target = lines["target $x_{gd} + s_x$ (on the moving floor)"].get_ydata()
+            np.testing.assert_allclose(target, column_values * 1e3, rtol=1e-14, atol=1e-15)
+        else:  # heel down on the deck
+            flat = lines[r"heel down on the deck $\phi_{flat} + s_{tilt}$"].get_ydata()
+            np.testing.assert_allclose(flat, np.degrees(np.radians(120.0) + column_values), rtol=1e-14)

@@ -137,3 +137,51 @@ def test_a_zero_impulse_is_no_push_so_impulse_sweeps_can_start_at_zero():
     assert plain.scenario.resolved["disturbance"] == []
     assert np.array_equal(pushed.trajectory.q, plain.trajectory.q)
     assert np.array_equal(pushed.trajectory.tau, plain.trajectory.tau)
+
+
+def test_compare_counting_completed_runs_gives_the_stayed_up_region(tmp_path, capsys):
+    """A deck tilting to the end: no run is at rest at its end, but the small tilt is survived and counted."""
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "deck"
+    argv = [
+        "compare",
+        "tilting-deck",
+        "--controllers",
+        "com-knee",
+        "--param",
+        "disturbance[0].amplitude=1:30:2",
+        "--set",
+        "duration=1.6",
+        "--set",
+        "disturbance[0].frequency=2.0",
+        "--set",
+        "robot_options.torque_limits=[3.0,3.0,3.0]",
+        "--criterion",
+        "completed",
+        "--workers",
+        "1",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    table = pq.read_table(out / "results.parquet")
+    status = dict(
+        zip(table.column("disturbance[0].amplitude").to_pylist(), table.column("status").to_pylist(), strict=True)
+    )
+    assert status == {1.0: "not recovered", 30.0: "failed"}
+    info = json.loads((out / "compare.json").read_text())
+    assert info["completed_fraction"] == {"com-knee": 0.5}
+    assert info["basin"] == [
+        {
+            "controller": "com-knee",
+            "largest_completed disturbance[0].amplitude": 1.0,
+            "smallest_completed disturbance[0].amplitude": 1.0,
+            "completed_fraction": 0.5,
+            "runs": 2,
+        }
+    ]
+    assert "--criterion completed" in info["command"]
+    assert "completed fraction of the grid: com-knee 0.500" in printed

@@ -130,8 +130,12 @@ def link_colours(n: int) -> list[str]:
 
 
 def _mark_events(ax: Any, traj: Trajectory) -> None:
-    for k, event in enumerate(traj.events):
-        ax.axvline(event.time, color="0.4", ls="--", lw=0.8, label=event.name.replace("_", " ") if k == 0 else None)
+    """A dashed line at every event; each kind of event named once in the legend."""
+    named = set()
+    for event in traj.events:
+        label = event.name.replace("_", " ") if event.name not in named else None
+        named.add(event.name)
+        ax.axvline(event.time, color="0.4", ls="--", lw=0.8, label=label)
 
 
 def robust_limits(t: np.ndarray, values: np.ndarray) -> tuple[float, float, bool]:
@@ -189,16 +193,23 @@ def time_histories(
     t = traj.t
     ax = axes[0, 0]
     ax.plot(t, traj.com_x * 1e3, color="C0", label="$x_g$")
+    moving = disturbance.support if disturbance is not None else {}
     if target is not None:
         x_t = np.broadcast_to(com_target(traj, target), t.shape)
-        ax.plot(t, x_t * 1e3, color="C3", ls="--", lw=1, label="target $x_{gd}$")
+        label = "target $x_{gd}$"
+        if "support_x" in moving:  # the controller's target is relative to the moving floor
+            x_t, label = x_t + moving["support_x"], "target $x_{gd} + s_x$ (on the moving floor)"
+        ax.plot(t, x_t * 1e3, color="C3", ls="--", lw=1, label=label)
     ax.set_ylabel("CoM position $x_g$ [mm]")
     ax.set_title("(a) CoM position")
     ax = axes[0, 1]
     ax.plot(t, np.degrees(traj.phi), color="C1", label=r"$\phi$")
     if target is not None and target.get("phi_d") is not None:
         ax.axhline(math.degrees(target["phi_d"]), color="C3", ls="--", lw=1, label=r"target $\phi_d$")
-    if phi_flat is not None:
+    if phi_flat is not None and "support_tilt" in moving:
+        flat = np.degrees(phi_flat + moving["support_tilt"])
+        ax.plot(t, flat, color="0.3", ls=":", lw=1, label=r"heel down on the deck $\phi_{flat} + s_{tilt}$")
+    elif phi_flat is not None:
         ax.axhline(math.degrees(phi_flat), color="0.3", ls=":", lw=1, label=r"heel down $\phi_{flat}$")
     ax.set_ylabel(r"foot angle $\phi$ [deg]")
     ax.set_title("(b) foot angle")

@@ -157,6 +157,13 @@ def register_compare(subparsers: Any) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="fixed override for every run")
     p.add_argument("--out", required=True, metavar="DIR", help="comparison directory (new or empty, or with --resume)")
     p.add_argument("--metric", metavar="NAME", help="results column drawn in each runs/T/map.png")
+    p.add_argument(
+        "--criterion",
+        choices=("recovered", "completed"),
+        default="recovered",
+        help="what the basin counts: recovered runs (default) or completed ones (stayed up to the end, for "
+        "disturbances that last the whole run)",
+    )
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead")
     p.add_argument("--resume", action="store_true", help="complete the comparison in DIR")
@@ -193,6 +200,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             resume=args.resume,
             metric=args.metric,
             progress=not args.quiet,
+            criterion=args.criterion,
         )
     except SweepInterrupted as exc:
         print(f"uneven: compare {exc}; complete it with the same command and --resume", file=sys.stderr)
@@ -208,7 +216,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 for k in keys
             )
         )
-    print("recovered fraction of the grid: " + ", ".join(f"{c} {f:.3f}" for c, f in result.fractions.items()))
+    print(f"{args.criterion} fraction of the grid: " + ", ".join(f"{c} {f:.3f}" for c, f in result.fractions.items()))
     extra = ""
     if bound is not None:
         from uneven.ocp import reference

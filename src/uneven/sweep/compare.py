@@ -13,6 +13,12 @@ Layout of ``DIR``::
     compare.png          every controller's recovered boundary on one map (its title names those that
                          cannot run)
 
+``--criterion completed`` counts the runs that completed without failing (the
+robot stayed up: ``recovered`` or ``not recovered``) instead of those that
+recovered: for disturbances that go on to the end of the run (a moving floor,
+a tilting deck), where no run can be at rest at its end. The column names
+then say ``completed`` (``largest_completed KEY``, ``completed_fraction``).
+
 ``--controllers all`` is every registered controller type. A controller that
 cannot run the scenario at all (its own validation refuses it: ``com-knee``
 needs a knee joint, for example) is not dropped silently: it is left out of
@@ -42,6 +48,9 @@ from uneven.outputs import write_json
 from uneven.sweep.runner import SweepResult, run_sweep
 from uneven.sweep.spec import SweepSpec, plan
 
+#: what a comparison counts: criterion -> the statuses that count
+CRITERIA = {"recovered": ("recovered",), "completed": ("recovered", "not recovered")}
+
 
 class CompareResult(NamedTuple):
     """A finished comparison.
@@ -50,7 +59,7 @@ class CompareResult(NamedTuple):
         out: the comparison directory.
         table: every row, column ``controller`` first.
         basin: the rows of ``basin.csv``.
-        fractions: controller -> recovered fraction of its grid [-].
+        fractions: controller -> fraction of its grid meeting the criterion (recovered, or completed) [-].
         sweeps: controller -> its sweep's result.
         cannot_run: controller -> why it cannot run the scenario (one line); it has no sweep.
     """
@@ -78,27 +87,31 @@ def parse_controllers(text: str) -> list[str]:
     return names
 
 
-def basin(table: pa.Table, controller: str, columns: list[str]) -> list[dict[str, Any]]:
+def counted(table: pa.Table, criterion: str = "recovered") -> np.ndarray:
+    """Which rows of a sweep table meet ``criterion`` (:data:`CRITERIA`)."""
+    return np.isin(np.array(table.column("status").to_pylist()), CRITERIA[criterion])
+
+
+def basin(table: pa.Table, controller: str, columns: list[str], criterion: str = "recovered") -> list[dict[str, Any]]:
     """The basin rows of one controller's sweep table (see the module docstring)."""
-    status = np.array(table.column("status").to_pylist())
-    rec = status == "recovered"
+    rec = counted(table, criterion)
     if len(columns) == 1:
         x = np.array(table.column(columns[0]).to_pylist(), dtype=float)
-        return [_extent({"controller": controller}, columns[0], x, rec)]
+        return [_extent({"controller": controller}, columns[0], x, rec, criterion)]
     x = np.array(table.column(columns[0]).to_pylist(), dtype=float)
     y = np.array(table.column(columns[1]).to_pylist(), dtype=float)
     return [
-        _extent({"controller": controller, columns[0]: float(xv)}, columns[1], y[x == xv], rec[x == xv])
+        _extent({"controller": controller, columns[0]: float(xv)}, columns[1], y[x == xv], rec[x == xv], criterion)
         for xv in np.unique(x)
     ]
 
 
-def _extent(row: dict[str, Any], name: str, values: np.ndarray, rec: np.ndarray) -> dict[str, Any]:
+def _extent(row: dict[str, Any], name: str, values: np.ndarray, rec: np.ndarray, criterion: str) -> dict[str, Any]:
     return {
         **row,
-        f"largest_recovered {name}": float(values[rec].max()) if rec.any() else None,
-        f"smallest_recovered {name}": float(values[rec].min()) if rec.any() else None,
-        "recovered_fraction": float(rec.mean()) if rec.size else 0.0,
+        f"largest_{criterion} {name}": float(values[rec].max()) if rec.any() else None,
+        f"smallest_{criterion} {name}": float(values[rec].min()) if rec.any() else None,
+        f"{criterion}_fraction": float(rec.mean()) if rec.size else 0.0,
         "runs": int(rec.size),
     }
 
@@ -115,6 +128,7 @@ def run_compare(
     resume: bool = False,
     metric: str | None = None,
     progress: bool = True,
+    criterion: str = "recovered",
 ) -> CompareResult:
     """Run the sweep for every controller into ``out/runs/<controller>`` and combine them.
 
@@ -122,6 +136,8 @@ def run_compare(
         InputError: bad controllers, parameters or directory, before any run.
     """
     out = Path(out)
+    if criterion not in CRITERIA:
+        raise InputError("--criterion", "NAME", criterion, " or ".join(CRITERIA))
     specs = {
         c: SweepSpec.from_options(scenario, params, [*(overrides or []), f"controller.type={c}"]) for c in controllers
     }
@@ -153,16 +169,16 @@ def run_compare(
         tables.append(t.add_column(0, pa.field("controller", pa.string()), pa.array([c] * t.num_rows, pa.string())))
     table = pa.concat_tables(tables, promote_options="default")
     _write_parquet(out / "results.parquet", table)
-    rows = [r for c, result in sweeps.items() for r in basin(result.table, c, first.columns)]
-    fractions = {
-        c: float(np.mean(np.array(r.table.column("status").to_pylist()) == "recovered")) for c, r in sweeps.items()
-    }
+    rows = [r for c, result in sweeps.items() for r in basin(result.table, c, first.columns, criterion)]
+    fractions = {c: float(np.mean(counted(r.table, criterion))) for c, r in sweeps.items()}
     _write_csv(out / "basin.csv", rows)
     argv = ["uneven", "compare", scenario, "--controllers", ",".join(controllers)]
     for p in params:
         argv += ["--param", p]
     for o in overrides or []:
         argv += ["--set", o]
+    if criterion != "recovered":
+        argv += ["--criterion", criterion]
     write_json(
         out / "compare.json",
         {
@@ -171,14 +187,15 @@ def run_compare(
             "controllers": controllers,
             "params": first.columns,
             "set": list(overrides or []),
-            "recovered_fraction": fractions,
+            "criterion": f"{criterion}: status in {list(CRITERIA[criterion])}",
+            f"{criterion}_fraction": fractions,
             "cannot_run": cannot_run,
             "basin": rows,
             "files": {
                 "runs/<controller>/": "that controller's sweep (uneven sweep ... --set controller.type=<controller>)",
                 "results.parquet": "every run, column controller first; units in the schema metadata",
-                "basin.csv": "largest / smallest recovered value of the last parameter per value of the first",
-                "compare.png": "every controller's recovered boundary on one map",
+                "basin.csv": f"largest / smallest {criterion} value of the last parameter per value of the first",
+                "compare.png": f"every controller's {criterion} boundary on one map",
             },
         },
     )
@@ -186,11 +203,13 @@ def run_compare(
 
     points = {}
     for c, result in sweeps.items():
-        rec = np.array(result.table.column("status").to_pylist()) == "recovered"
+        rec = counted(result.table, criterion)
         cols = [np.array(result.table.column(name).to_pylist(), dtype=float)[rec] for name in first.columns]
         points[c] = tuple(cols)
     title = first.scenario.rsplit("/", 1)[-1]
-    draw_compare(rows, first.columns, fractions, title, out / "compare.png", points, cannot_run=list(cannot_run))
+    draw_compare(
+        rows, first.columns, fractions, title, out / "compare.png", points, cannot_run=list(cannot_run), word=criterion
+    )
     return CompareResult(out, table, rows, fractions, sweeps, cannot_run)
 
 

@@ -29,6 +29,7 @@ def draw_compare(
     path: Path,
     points: dict[str, tuple[np.ndarray, ...]] | None = None,
     cannot_run: list[str] | None = None,
+    word: str = "recovered",
 ) -> None:
     """Draw the basin rows of :func:`uneven.sweep.compare.basin` into ``path`` (temporary name, then renamed).
 
@@ -40,6 +41,7 @@ def draw_compare(
         path: the PNG to write.
         points: controller -> its recovered points, ``(x, y)`` for two parameters, ``(y,)`` for one.
         cannot_run: controllers that cannot run the scenario (named in the title).
+        word: what the rows count, ``recovered`` or ``completed`` (:data:`uneven.sweep.compare.CRITERIA`).
     """
     fig, ax = plt.subplots(figsize=(7.5, 5.2), constrained_layout=True)
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
@@ -47,13 +49,9 @@ def draw_compare(
     last = columns[-1]
     for i, c in enumerate(controllers):
         mine = [r for r in rows if r["controller"] == c]
-        label = f"{c} ({100 * fractions[c]:.0f}% of the grid recovered)"
-        top = np.array(
-            [np.nan if r[f"largest_recovered {last}"] is None else r[f"largest_recovered {last}"] for r in mine]
-        )
-        low = np.array(
-            [np.nan if r[f"smallest_recovered {last}"] is None else r[f"smallest_recovered {last}"] for r in mine]
-        )
+        label = f"{c} ({100 * fractions[c]:.0f}% of the grid {word})"
+        top = np.array([np.nan if r[f"largest_{word} {last}"] is None else r[f"largest_{word} {last}"] for r in mine])
+        low = np.array([np.nan if r[f"smallest_{word} {last}"] is None else r[f"smallest_{word} {last}"] for r in mine])
         if len(columns) == 2:
             x = np.array([r[columns[0]] for r in mine])
             ax.plot(x, top, "o-", color=colors(i), lw=2, label=label)
@@ -69,13 +67,15 @@ def draw_compare(
                 ax.scatter(np.full(len(points[c][0]), i), points[c][0], s=12, color=colors(i), zorder=3)
     if len(columns) == 2:
         ax.set_xlabel(columns[0])
-        ax.set_ylabel(f"{last}: recovered between the dashed and the solid line")
+        ax.set_ylabel(f"{last}: {word} between the dashed and the solid line")
     else:
         ax.set_xticks(range(len(controllers)), controllers, rotation=15)
-        ax.set_ylabel(f"{last}: recovered range")
+        ax.set_ylabel(f"{last}: {word} range")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     heading = f"{title}: recovered region of each controller"
+    if word != "recovered":
+        heading = f"{title}: region of each controller that {word} the run without failing (stayed up)"
     if cannot_run:
         heading += f"\ncannot run this scenario (not shown): {', '.join(cannot_run)}"
     ax.set_title(heading, fontsize=10)
