@@ -3,6 +3,7 @@
 # Usage (from the repository root, with uneven installed):
 #   bash scripts/make-doc-figures.sh            # every figure
 #   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep bound eq18 viewer animations
+#                                               #   compare real disturbances
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -135,11 +136,32 @@ real() {
   done
 }
 
+# README, "Disturbances": the three built-in disturbance scenarios, the push and deck maps and the comparisons
+# of every controller (pushes and support motion run on the Python engine until the compiled one applies them)
+disturbances() {
+  for s in push-recovery moving-floor tilting-deck; do
+    uneven run "$s" --out "$out/run-$s" --quiet >/dev/null
+    cp "$out/run-$s/figure.png" "$fig/$s-figure.png"
+  done
+  nice uneven sweep push-recovery --param 'disturbance[0].along=0:0.145:6' --param 'disturbance[0].impulse_x=-1.2:1.2:25' \
+    --metric status --out "$out/push-map" --quiet
+  cp "$out/push-map/map.png" "$fig/sweep-push-impulse-vs-height.png"
+  nice uneven sweep tilting-deck --param 'disturbance[0].frequency=0.25:2:8' --param 'disturbance[0].amplitude=0:20:9' \
+    --set 'robot_options.torque_limits=[3.0,3.0,3.0]' --metric status --out "$out/deck-map" --quiet
+  cp "$out/deck-map/map.png" "$fig/sweep-deck-tilt-amplitude-vs-frequency.png"
+  nice uneven compare push-recovery --controllers all --param 'disturbance[0].impulse_x=-1.2:1.2:13' \
+    --out "$out/push-compare" --quiet
+  cp "$out/push-compare/compare.png" "$fig/compare-push-impulse.png"
+  nice uneven compare tilting-deck --controllers all --param 'disturbance[0].amplitude=0:30:7' \
+    --set 'robot_options.torque_limits=[3.0,3.0,3.0]' --criterion completed --out "$out/deck-compare" --quiet
+  cp "$out/deck-compare/compare.png" "$fig/compare-deck-tilt.png"
+}
+
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep bound eq18 viewer animations compare real)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep bound eq18 viewer animations compare real disturbances)
 for g in "${groups[@]}"; do
   case "$g" in
-    paper | validate | sweep | bound | eq18 | viewer | animations | compare | real) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep bound eq18 viewer animations compare real)" >&2; exit 2 ;;
+    paper | validate | sweep | bound | eq18 | viewer | animations | compare | real | disturbances) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep bound eq18 viewer animations compare real disturbances)" >&2; exit 2 ;;
   esac
 done
