@@ -120,6 +120,66 @@ T get(const nb::dict& d, const char* key) {
   return nb::cast<T>(d[key]);
 }
 
+// Pushes as rows (link, along, normal, fx, fz, start, stop).
+std::vector<uneven::PushSpec> to_pushes(const std::vector<std::vector<double>>& rows, int n_links) {
+  std::vector<uneven::PushSpec> out;
+  for (const auto& r : rows) {
+    if (r.size() != 7) throw std::invalid_argument("a push is (link, along, normal, fx, fz, start, stop)");
+    const int link = static_cast<int>(r[0]);
+    if (link < 0 || link >= n_links || static_cast<double>(link) != r[0])
+      throw std::invalid_argument("a push's link is a link index");
+    out.push_back({link, r[1], r[2], r[3], r[4], r[5], r[6]});
+  }
+  return out;
+}
+
+Array link_point_jacobian(const std::vector<std::vector<double>>& table, const InArray& q, int link, double along,
+                          double normal) {
+  uneven::PlanarChain chain(to_links(table));
+  const int nv = chain.nv();
+  if (link < 0 || link >= chain.n_links()) throw std::invalid_argument("link index out of range");
+  Vec qv = to_vec(q, nv, "q"), vv = Vec::Zero(nv);
+  uneven::ChainKinematics k;
+  chain.kinematics(qv.data(), vv.data(), k);
+  uneven::Mat2N J;
+  chain.link_point_jacobian(k, link, along, normal, J);
+  uneven::Mat Jm = J;
+  return from_mat(Jm);
+}
+
+std::vector<std::tuple<double, int, std::vector<int>>> segments(double t0, double duration, int substeps,
+                                                                 const std::vector<std::vector<double>>& pushes) {
+  std::vector<uneven::Segment> segs;
+  uneven::segments(t0, duration, substeps, to_pushes(pushes, uneven::MAX_NV), segs);
+  std::vector<std::tuple<double, int, std::vector<int>>> out;
+  for (const auto& s : segs) out.emplace_back(s.length, s.steps, s.acting);
+  return out;
+}
+
+// One control period of the engine's integrator (segments, pushes, events) with `locked` held and no support
+// event: the physics checks of tests/test_compiled_kernel.py.
+std::tuple<Array, Array> advance(const std::vector<std::vector<double>>& table, const InArray& q, const InArray& v,
+                                 const InArray& tau, const std::vector<int>& locked, double t0, double duration,
+                                 int substeps, const std::vector<std::vector<double>>& pushes, double gravity) {
+  uneven::RunSpec spec;
+  spec.links = to_links(table);
+  spec.substeps = substeps;
+  spec.gravity = gravity;
+  spec.pushes = to_pushes(pushes, static_cast<int>(spec.links.size()));
+  uneven::Engine engine(spec);
+  const int nv = engine.nv();
+  for (int i : locked)
+    if (i < 0 || i >= nv) throw std::invalid_argument("locked index out of range");
+  engine.set_locked(0, locked);
+  Vec qv = to_vec(q, nv, "q"), vv = to_vec(v, nv, "v"), tv = to_vec(tau, nv, "tau");
+  int mode = 0;
+  std::vector<uneven::EventRecord> events;
+  uneven::Failure f;
+  if (!engine.advance(qv, vv, mode, tv, t0, duration, events, f))
+    throw std::runtime_error("the integration failed (code " + std::to_string(f.code) + ")");
+  return {from_vec(qv), from_vec(vv)};
+}
+
 uneven::RunSpec to_spec(const nb::dict& d) {
   uneven::RunSpec s;
   s.links = to_links(get<std::vector<std::vector<double>>>(d, "links"));
@@ -177,6 +237,8 @@ uneven::RunSpec to_spec(const nb::dict& d) {
     s.max_torque = get<std::vector<double>>(d, "max_torque");
     if (s.max_torque.size() != n) throw std::invalid_argument("max_torque needs one value per joint");
   }
+  if (d.contains("pushes"))
+    s.pushes = to_pushes(get<std::vector<std::vector<double>>>(d, "pushes"), static_cast<int>(s.links.size()));
   return s;
 }
 
@@ -246,6 +308,12 @@ NB_MODULE(_engine, m) {
   m.def("forward_dynamics", &forward_dynamics, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a,
         "accelerations with the locked coordinates held");
   m.def("com", &com, "links"_a, "q"_a, "v"_a, "CoM (x, z), its velocity and its Jacobian (2 x nv)");
+  m.def("link_point_jacobian", &link_point_jacobian, "links"_a, "q"_a, "link"_a, "along"_a, "normal"_a,
+        "Jacobian (2 x nv) of the world (x, z) velocity of a point of a link, given in the link frame");
+  m.def("segments", &segments, "t0"_a, "duration"_a, "substeps"_a, "pushes"_a,
+        "a control period split at the pushes' start and stop: (length, steps, acting push indices)");
+  m.def("advance", &advance, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a, "t0"_a, "duration"_a, "substeps"_a,
+        "pushes"_a, "gravity"_a, "one period of the engine's integrator with `locked` held (no support event)");
   m.def("run", &run, "spec"_a, "q0"_a, "v0"_a, "mode0"_a, "q"_a, "v"_a, "tau"_a, "tau_cmd"_a, "com_x"_a,
         "com_xdot"_a, "mode"_a, "hook"_a.none(), "one whole run; returns (rows, failure, events)");
 }

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -83,6 +84,49 @@ struct ControllerB {
   double x_gd_landed = 0.0;
 };
 
+// --- disturbances -----------------------------------------------------------------
+// A constant world force (fx, fz) [N] on the point (along, normal) [m] of link `link` over [start, stop) [s]
+// (uneven.disturbances.push.Push).
+struct PushSpec {
+  int link;
+  double along, normal, fx, fz, start, stop;
+  bool active(double t) const { return start <= t && t < stop; }
+};
+
+// One piece of a control period split at break times (uneven.disturbances.push.segments).
+struct Segment {
+  double length;
+  int steps;
+  std::vector<int> acting;  // indices of the pushes acting
+};
+
+// The period [t0, t0 + duration) split at the pushes' start and stop times, as the Python segments():
+// the same cuts (within 1e-9 h of an end: none), lengths b - a and step counts.
+inline void segments(double t0, double duration, int substeps, const std::vector<PushSpec>& pushes,
+                     std::vector<Segment>& out) {
+  const double h = duration / substeps;
+  const double end = t0 + duration;
+  const double eps = 1e-9 * h;
+  std::vector<double> bounds{t0};
+  for (const PushSpec& p : pushes)
+    for (double t : {p.start, p.stop})
+      if (t0 + eps < t && t < end - eps) bounds.push_back(t);
+  std::sort(bounds.begin() + 1, bounds.end());
+  bounds.erase(std::unique(bounds.begin() + 1, bounds.end()), bounds.end());
+  bounds.push_back(end);
+  out.clear();
+  for (size_t i = 0; i + 1 < bounds.size(); ++i) {
+    const double a = bounds[i], b = bounds[i + 1];
+    const double mid = 0.5 * (a + b);
+    Segment seg;
+    seg.length = b - a;
+    seg.steps = bounds.size() == 2 ? substeps : std::max(1, static_cast<int>(std::ceil((b - a) / h - 1e-9)));
+    for (size_t j = 0; j < pushes.size(); ++j)
+      if (pushes[j].active(mid)) seg.acting.push_back(static_cast<int>(j));
+    out.push_back(std::move(seg));
+  }
+}
+
 // What a controller sees at a sample (ControlInput).
 struct Sample {
   int k;
@@ -113,6 +157,8 @@ struct RunSpec {
   bool falls = false;
   double phi_min = 0.0, phi_max = 0.0, com_height_fraction = 0.0, max_joint_speed = 0.0;
   std::vector<double> max_torque;  // per joint; inf on a joint with a torque limit
+  std::vector<PushSpec> pushes;    // forces on link points (J^T f)
+  double gravity = GRAVITY;        // [m/s^2] along -z
 };
 
 // Output rows (row-major arrays owned by the caller, n_periods + 1 rows).
@@ -131,7 +177,7 @@ struct RunOutput {
 
 class Engine {
  public:
-  explicit Engine(const RunSpec& spec) : spec_(spec), chain_(spec.links) {
+  explicit Engine(const RunSpec& spec) : spec_(spec), chain_(spec.links, spec.gravity) {
     nv_ = chain_.nv();
     n_ = nv_ - NB;
     Mode first;
@@ -150,12 +196,27 @@ class Engine {
   int nv() const { return nv_; }
   const PlanarChain& chain() const { return chain_; }
 
+  // Replace mode `mode`'s locked coordinates (tests: a chain with nothing locked).
+  void set_locked(int mode, const std::vector<int>& locked) {
+    for (int i = 0; i < MAX_NV; ++i) modes_[mode].locked[i] = false;
+    for (int i : locked) modes_[mode].locked[i] = true;
+  }
+
   // --- dynamics -----------------------------------------------------------------
   void accel(const Vec& q, const Vec& v, int mode, const Vec& tau_full, Vec& a) {
     chain_.kinematics(q.data(), v.data(), kin_);
     chain_.mass_matrix(kin_, Hw_);
     chain_.bias(kin_, nle_w_, nullptr);
-    a = tau_full - nle_w_;
+    if (acting_.empty()) {
+      a = tau_full - nle_w_;
+    } else {  // pushes: tau + sum J^T f (PinocchioPlant.advance)
+      fw_ = tau_full;
+      for (int j : acting_) {
+        const PushSpec& p = spec_.pushes[j];
+        chain_.add_point_force(kin_, p.link, p.along, p.normal, p.fx, p.fz, fw_);
+      }
+      a = fw_ - nle_w_;
+    }
     solve_free(Hw_, a, modes_[mode].locked, nv_);
   }
 
@@ -255,9 +316,8 @@ class Engine {
   }
 
   // Returns false on failure (f set).
-  bool integrate_period(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration,
+  bool integrate_period(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration, int substeps,
                         std::vector<EventRecord>& events, Failure& f) {
-    const int substeps = spec_.substeps;
     const double h = duration / substeps;
     double t = t0;
     int n_records = 0;
@@ -303,6 +363,22 @@ class Engine {
       }
       t = t_end;
       if (!check_finite(t, q, v, f)) return false;
+    }
+    return true;
+  }
+
+  // One control period (PinocchioPlant.advance): in one piece without pushes, else split by segments().
+  bool advance(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration,
+               std::vector<EventRecord>& events, Failure& f) {
+    if (spec_.pushes.empty()) return integrate_period(q, v, mode, tau, t0, duration, spec_.substeps, events, f);
+    segments(t0, duration, spec_.substeps, spec_.pushes, segs_);
+    double t = t0;
+    for (const Segment& seg : segs_) {
+      acting_ = seg.acting;
+      const bool ok = integrate_period(q, v, mode, tau, t, seg.length, seg.steps, events, f);
+      acting_.clear();
+      if (!ok) return false;
+      t += seg.length;
     }
     return true;
   }
@@ -509,7 +585,7 @@ class Engine {
         }
       }
       if (k < N) {
-        if (!integrate_period(q, v, mode, tau_full, t, spec_.period, out.events, out.failure)) return;
+        if (!advance(q, v, mode, tau_full, t, spec_.period, out.events, out.failure)) return;
       }
     }
   }
@@ -521,7 +597,9 @@ class Engine {
   std::vector<Mode> modes_;
   ChainKinematics kin_;
   Mat Hw_;
-  Vec nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;
+  std::vector<int> acting_;  // pushes acting in the segment being integrated
+  std::vector<Segment> segs_;
+  Vec fw_, nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;
 };
 
 }  // namespace uneven

@@ -50,7 +50,8 @@ struct ChainKinematics {
 
 class PlanarChain {
  public:
-  explicit PlanarChain(std::vector<Link> links) : links_(std::move(links)) {
+  explicit PlanarChain(std::vector<Link> links, double gravity = GRAVITY)
+      : links_(std::move(links)), gravity_(gravity) {
     L_ = static_cast<int>(links_.size());
     nv_ = L_ + 1;
     total_mass_ = 0.0;
@@ -123,18 +124,46 @@ class PlanarChain {
     double Fx = 0.0, Fz = 0.0, T = 0.0, Gz = 0.0, Tg = 0.0;
     for (int i = L_ - 1; i >= 0; --i) {
       const double m = links_[i].mass;
-      const double ax = k.agx[i], az = k.agz[i] + GRAVITY;
+      const double ax = k.agx[i], az = k.agz[i] + gravity_;
       Fx += m * ax;
       Fz += m * az;
       T += m * (k.gx[i] * az - k.gz[i] * ax);
-      Gz += m * GRAVITY;
-      Tg += m * k.gx[i] * GRAVITY;
+      Gz += m * gravity_;
+      Tg += m * k.gx[i] * gravity_;
       const int j = i + 1;  // the coordinate that turns link i about p_i
       nle[j] = T - (k.px[i] * Fz - k.pz[i] * Fx);
       if (grav) (*grav)[j] = Tg - k.px[i] * Gz;
     }
     nle[0] = Fx;
     if (grav) (*grav)[0] = 0.0;
+  }
+
+  // World (x, z) [m] of the point (along, normal) of link `link` (0 = foot) in that link's frame.
+  void link_point(const ChainKinematics& k, int link, double along, double normal, double& x, double& z) const {
+    x = k.px[link] + along * k.c[link] - normal * k.s[link];
+    z = k.pz[link] + along * k.s[link] + normal * k.c[link];
+  }
+
+  // Jacobian (2 x nv) of the world (x, z) velocity of that point: column x_f is (1, 0); angle
+  // coordinate j turns links j-1.. about p_{j-1}, so its column is perp(p - p_{j-1}) for j - 1 <= link.
+  void link_point_jacobian(const ChainKinematics& k, int link, double along, double normal, Mat2N& J) const {
+    double x, z;
+    link_point(k, link, along, normal, x, z);
+    J.setZero(2, nv_);
+    J(0, 0) = 1.0;
+    for (int j = 1; j <= link + 1; ++j) {
+      J(0, j) = -(z - k.pz[j - 1]);
+      J(1, j) = x - k.px[j - 1];
+    }
+  }
+
+  // Adds J^T (fx, fz), the generalized force of a world force on that point, to gf (nv).
+  void add_point_force(const ChainKinematics& k, int link, double along, double normal, double fx, double fz,
+                       Vec& gf) const {
+    double x, z;
+    link_point(k, link, along, normal, x, z);
+    gf[0] += fx;
+    for (int j = 1; j <= link + 1; ++j) gf[j] += -(z - k.pz[j - 1]) * fx + (x - k.px[j - 1]) * fz;
   }
 
   // CoM (x, z) [m], its velocity [m/s] and optionally its Jacobian (2 x nv).
@@ -169,6 +198,7 @@ class PlanarChain {
 
  private:
   std::vector<Link> links_;
+  double gravity_ = GRAVITY;  // [m/s^2] along -z
   int L_ = 0, nv_ = 0;
   double total_mass_ = 0.0;
 };

@@ -113,3 +113,133 @@ def test_random_link_tables_match_pinocchio(robot, seed):
     rng = np.random.default_rng(seed)
     q, v = random_state(model, rng)
     check_against_pinocchio(model, q, v, random_torque(model, rng))
+
+
+# --- pushes: the link-point Jacobian and the integrator's J^T f -------------------------------------
+def frame_jacobian(model: PlanarModel, q: np.ndarray, link: int, point: tuple[float, float]) -> np.ndarray:
+    """Pinocchio's frame Jacobian (world x, z rows) of an operational frame at ``point`` on ``link``."""
+    m = pin.Model(model.model)
+    name = "phi" if link == 0 else model.robot.joints[link - 1].name
+    placement = pin.SE3(np.eye(3), np.array([point[0], 0.0, point[1]]))
+    frame = m.addFrame(pin.Frame("push_point", m.getJointId(name), placement, pin.FrameType.OP_FRAME))
+    d = m.createData()
+    return pin.computeFrameJacobian(m, d, q, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[[0, 2]]
+
+
+def check_point_jacobians(model: PlanarModel, q: np.ndarray, rng: np.random.Generator) -> None:
+    table = links(model)
+    for link in range(len(model.robot.links)):
+        point = (float(rng.uniform(-0.5, 1.0)), float(rng.uniform(-0.3, 0.3)))
+        mine = engine._engine.link_point_jacobian(table, q, link, *point)
+        ref = frame_jacobian(model, q, link, point)
+        assert rel(mine, ref) <= TOL
+        assert rel(mine, model.link_point_jacobian(q, link, np.array(point))) <= TOL  # the Python plant's
+
+
+def test_link_point_jacobian_matches_pinocchio_on_the_builtin_robots(model, rng):
+    for _ in range(20):
+        q, _ = random_state(model, rng)
+        check_point_jacobians(model, q, rng)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(robots(), st.integers(min_value=0, max_value=2**32 - 1))
+def test_link_point_jacobian_matches_pinocchio_on_random_link_tables(robot, seed):
+    model = PlanarModel(robot)
+    rng = np.random.default_rng(seed)
+    q, _ = random_state(model, rng)
+    check_point_jacobians(model, q, rng)
+
+
+times = st.floats(min_value=0.0, max_value=0.05, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(
+    st.integers(min_value=0, max_value=30),
+    st.sampled_from([0.001, 0.002, 0.005]),
+    st.integers(min_value=1, max_value=20),
+    st.lists(st.tuples(times, st.floats(min_value=1e-6, max_value=0.02)), max_size=4),
+    st.booleans(),
+)
+def test_segments_are_the_python_segments(k, period, substeps, intervals, on_grid):
+    """The compiled split of a period: the same cuts, lengths and step counts, bit for bit."""
+    from uneven.disturbances.push import Push, segments
+
+    t0 = k * period
+    if on_grid:  # starts and stops on substep boundaries and period ends, the rounding-prone cases
+        h = period / substeps
+        intervals = [(round(a / h) * h, max(1, round(d / h)) * h) for a, d in intervals]
+    pushes = tuple(Push(1, (0.1, 0.0), (1.0, 0.0), a, a + d) for a, d in intervals)
+    ref = segments(t0, period, substeps, pushes)
+    rows = [[1.0, 0.1, 0.0, 1.0, 0.0, p.start, p.stop] for p in pushes]
+    mine = engine._engine.segments(t0, period, substeps, rows)
+    assert [(length, steps, tuple(pushes[i] for i in acting)) for length, steps, acting in mine] == ref
+
+
+def advance_both(model, q, v, tau, locked, t0, period, substeps, pushes, gravity=9.81):
+    """One period with pushes, nothing else acting: the compiled integrator and the Pinocchio plant."""
+    from uneven.plants.base import PlantState
+    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.supports.base import Mode
+
+    rows = [[float(p.link), *p.point, *p.force, p.start, p.stop] for p in pushes]
+    mine = engine._engine.advance(links(model), q, v, tau, list(locked), t0, period, substeps, rows, gravity)
+    state, _ = PinocchioPlant(model, substeps, pushes).advance(
+        PlantState(q, v, Mode("m", tuple(locked))), tau[NB:], t0, period
+    )
+    return mine, (state.q, state.v)
+
+
+def test_the_compiled_integrator_applies_pushes_as_the_pinocchio_plant(model, rng):
+    from uneven.disturbances.push import Push
+
+    n_links = len(model.robot.links)
+    first = 1 if model.robot.links[0].effective_mass == 0.0 else 0
+    period, substeps = 0.002, 10
+    for trial in range(10):
+        q, v = random_state(model, rng, lock_xf=True)
+        tau = random_torque(model, rng)
+        t0 = 0.004 * trial
+        pushes = (
+            Push(int(rng.integers(first, n_links)), (0.1, 0.02), (5.0, -3.0), t0 + 0.00037, t0 + 0.0013),
+            Push(n_links - 1, (0.05, -0.01), (-2.0, 1.0), t0 - 0.001, t0 + 0.0011),
+        )
+        for locked in ((XF,), (XF, PHI)):
+            vl = v.copy()
+            vl[list(locked)] = 0.0
+            (qm, vm), (qr, vr) = advance_both(model, q, vl, tau, locked, t0, period, substeps, pushes)
+            assert max(rel(qm, qr), rel(vm, vr)) <= 1e-11
+
+
+def test_a_push_changes_the_horizontal_momentum_by_its_impulse_on_the_compiled_integrator():
+    """Gravity off, zero torques, a massive foot, nothing locked: d(H[x_f] v) = F dt, to 1e-9."""
+    from uneven.disturbances.push import Push
+    from uneven.robot import load_robot
+
+    model = PlanarModel(load_robot("tamegaya-table1").with_foot_massless(False))
+    q = np.zeros(model.nv)
+    q[1] = 1.6
+    q[NB:] = [-0.2, 0.4, 2.9]
+    v = np.zeros(model.nv)
+    v[NB:] = [0.3, -0.5, 1.0]
+    force, start, duration, period = 7.0, 0.0013, 0.0314, 0.002
+    pushes = [[2.0, 0.2, 0.05, force, 0.0, start, start + duration]]
+    p0 = float(model.mass_matrix(q)[XF] @ v)
+    zero = np.zeros(model.nv)
+    for k in range(20):  # 40 ms: before, during and after the push
+        q, v = engine._engine.advance(links(model), q, v, zero, [], k * period, period, 10, pushes, 0.0)
+    assert float(model.mass_matrix(q)[XF] @ v) - p0 == pytest.approx(force * duration, abs=1e-9)
+    assert abs(v[XF]) > 1e-3  # the contact slid
+    # and the pushed run is the Pinocchio plant's with gravity off
+    ref = PlanarModel(model.robot)
+    ref.model.gravity.linear[:] = 0.0
+    from uneven.plants.base import PlantState
+    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.supports.base import Mode
+
+    state = PlantState(np.array([0.0, 1.6, -0.2, 0.4, 2.9]), np.array([0.0, 0.0, 0.3, -0.5, 1.0]), Mode("free", ()))
+    plant = PinocchioPlant(ref, 10, (Push(2, (0.2, 0.05), (force, 0.0), start, start + duration),))
+    for k in range(20):
+        state, _ = plant.advance(state, np.zeros(3), k * period, period)
+    assert max(rel(q, state.q), rel(v, state.v)) <= 1e-11

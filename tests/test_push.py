@@ -104,12 +104,12 @@ def test_a_horizontal_push_changes_the_horizontal_momentum_by_its_impulse(plant_
     assert abs(state.v[XF]) > 1e-3  # the contact slid
 
 
-def test_the_compiled_engine_hands_a_push_to_the_python_engine_with_a_notice(capsys) -> None:
+@pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
+def test_the_compiled_engine_runs_a_push_itself(capsys) -> None:
     engine._noticed.clear()
     result = run("rotating-surface", ["duration=0.1", "engine=compiled", *push("body", 1.0, 0.0, 0.1, 0.0, 0.01, 0.01)])
-    assert result.scenario.resolved["engine"] == "python"
-    if engine.UNAVAILABLE is None:
-        assert "does not run Setup.pushes" in capsys.readouterr().err
+    assert result.scenario.resolved["engine"] == "compiled"
+    assert "Python engine" not in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("eng", ["python", "compiled"] if engine.UNAVAILABLE is None else ["python"])

@@ -9,7 +9,9 @@ events (the heel strike located by the same Brent method to the same
 tolerance), controllers A and B natively with every option, any other
 controller called from C++ once per control period with the same
 :class:`~uneven.controllers.base.ControlInput`, zero-order hold, torque
-saturation, joint ranges and the same failures (reason, time, quantity,
+saturation, joint ranges, pushes (``J^T f`` with the period split at their
+start and stop as :func:`uneven.disturbances.push.segments` does) and the
+same failures (reason, time, quantity,
 where, detail). Its dynamics are a planar recursion checked against
 Pinocchio's (``tests/test_compiled_kernel.py``).
 
@@ -105,7 +107,7 @@ def resolve_engine(requested: str | None, plant: str, support_type: str, n_joint
 
 
 #: the parts of a :class:`uneven.scenario.Setup` the compiled engine runs
-KNOWN_SETUP = ("model", "support", "controller", "q0", "v0", "mode0", "limits", "falls")
+KNOWN_SETUP = ("model", "support", "controller", "q0", "v0", "mode0", "limits", "falls", "pushes")
 
 
 def setup_unsupported(setup: Any) -> str | None:
@@ -165,6 +167,12 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
             max_joint_speed=float(falls.max_joint_speed),
             max_torque=[float(x) for x in falls.max_torque],
         )
+    pushes = getattr(setup, "pushes", None) or ()
+    if pushes:  # forces on link points, J^T f; the period is split at their start and stop (push.segments)
+        spec["pushes"] = [
+            [float(p.link), float(p.point[0]), float(p.point[1]), float(p.force[0]), float(p.force[1]), p.start, p.stop]
+            for p in pushes
+        ]
     if isinstance(support, JointedToe):
         spec.update(support_kind=1, phi_flat=float(support.phi_flat), heel_length=float(support.heel_length))
     elif not isinstance(support, RotatingSurface):

@@ -11,8 +11,8 @@ plants add it to the dynamics as an external force: the Pinocchio plant as the
 generalized force ``J(q)^T f`` of the point's Jacobian, the MuJoCo plant
 through ``xfrc_applied`` on the link's body; both split the integration of a
 control period at the push's start and stop (:func:`segments`). The compiled
-engine does not apply pushes: a scenario with one runs on the Python engine,
-with a notice.
+engine applies them natively, as ``J^T f`` of its own link-point Jacobian,
+with the period split by the same rule (``cpp/engine.hpp``: ``segments``).
 """
 
 from __future__ import annotations
@@ -137,7 +137,7 @@ def make_push(d: dict[str, Any], robot: Robot) -> Push:
 
 TYPE = DisturbanceType(
     name="push",
-    summary="a force on a link at a point over a time interval (both plants; the Python engine)",
+    summary="a force on a link at a point over a time interval (both plants, both engines)",
     keys=KEYS,
     identity=lambda d: d["force_x"] == 0.0 and d["force_z"] == 0.0,
     resolve=resolve,
