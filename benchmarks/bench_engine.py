@@ -9,7 +9,8 @@ Per run (rotating surface, 3 s, 1500 control periods), the median over
 - the compiled engine at its default (the scenario's ``substeps``, 10);
 - MuJoCo's ``mj_step`` (RK4 at the same substep, 16) with the controller in
   Python (``plant = "mujoco"``), the outside reference;
-- the Python engine at the new default (10 substeps), for reference.
+- the Python engine at the new default (10 substeps), for reference;
+- both engines at the default with a push on the body (``PUSH``).
 
 Each as µs per control period, ms per run and the ratio to the baseline.
 First, with ``--accuracy``, the integration error behind the default: the max
@@ -24,7 +25,7 @@ sweep.
 
 Usage::
 
-    python benchmarks/bench_engine.py [--accuracy] [--repeats 3] [--sweep-runs 1000] [--python-runs 40] [--workers K]
+    python benchmarks/bench_engine.py [--accuracy] [--per-run-only] [--repeats 3] [--sweep-runs 1000] [--python-runs 40] [--workers K]
 """
 
 from __future__ import annotations
@@ -43,12 +44,24 @@ from uneven.sweep.backends import ProcessPoolBackend, default_workers
 
 MIB = 1024 * 1024
 
+#: a 2 N push on the body from mid-period at 1.0003 s for 0.1 s (the periods split at its start and stop)
+PUSH = [
+    "disturbance[0].type=push",
+    "disturbance[0].link=body",
+    "disturbance[0].along=0.2",
+    "disturbance[0].force_x=2.0",
+    "disturbance[0].start=1.0003",
+    "disturbance[0].duration=0.1",
+]
+
 CASES = {
     "python engine, 16 substeps (baseline)": ["engine=python", "substeps=16"],
     "compiled engine, 16 substeps": ["engine=compiled", "substeps=16"],
     "compiled engine, default substeps": ["engine=compiled"],
     "MuJoCo mj_step RK4, 16 substeps, controller in Python": ["plant=mujoco", "substeps=16"],
     "python engine, default substeps": ["engine=python"],
+    "python engine, default substeps, a push": ["engine=python", *PUSH],
+    "compiled engine, default substeps, a push": ["engine=compiled", *PUSH],
 }
 
 
@@ -128,6 +141,7 @@ def main() -> None:
     parser.add_argument("--python-runs", type=int, default=40, help="points of the Python-engine sweep")
     parser.add_argument("--workers", type=int, default=None, help="sweep processes (default: every core)")
     parser.add_argument("--accuracy", action="store_true", help="first print the error of 4..16 substeps vs 64")
+    parser.add_argument("--per-run-only", action="store_true", help="stop after the per-run table (no sweeps)")
     args = parser.parse_args()
     periods = 1500
     if args.accuracy:
@@ -140,6 +154,8 @@ def main() -> None:
     for label in CASES:
         t = statistics.median(times[label])
         print(f"{label:56s} {t / periods * 1e6:10.1f} {t * 1e3:9.1f} {base / t:11.1f}")
+    if args.per_run_only:
+        return
 
     workers = args.workers or default_workers()
     one, many = thread_rate(1, 40), thread_rate(workers, 40)
