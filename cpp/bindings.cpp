@@ -156,6 +156,15 @@ std::vector<std::tuple<double, int, std::vector<int>>> segments(double t0, doubl
   return out;
 }
 
+std::vector<std::tuple<double, double, int, double, std::vector<double>>> split_period(
+    double t0, double duration, int substeps, const std::vector<double>& breaks) {
+  std::vector<uneven::Segment> segs;
+  uneven::split_period(t0, duration, substeps, breaks, segs);
+  std::vector<std::tuple<double, double, int, double, std::vector<double>>> out;
+  for (const auto& s : segs) out.emplace_back(s.start, s.length, s.steps, s.mid, s.at);
+  return out;
+}
+
 // One control period of the engine's integrator (segments, pushes, events) with `locked` held and no support
 // event: the physics checks of tests/test_compiled_kernel.py.
 std::tuple<Array, Array> advance(const std::vector<std::vector<double>>& table, const InArray& q, const InArray& v,
@@ -310,6 +319,8 @@ NB_MODULE(_engine, m) {
   m.def("com", &com, "links"_a, "q"_a, "v"_a, "CoM (x, z), its velocity and its Jacobian (2 x nv)");
   m.def("link_point_jacobian", &link_point_jacobian, "links"_a, "q"_a, "link"_a, "along"_a, "normal"_a,
         "Jacobian (2 x nv) of the world (x, z) velocity of a point of a link, given in the link frame");
+  m.def("split_period", &split_period, "t0"_a, "duration"_a, "substeps"_a, "breaks"_a,
+        "a control period split at break times: (start, length, steps, mid, breaks at its start)");
   m.def("segments", &segments, "t0"_a, "duration"_a, "substeps"_a, "pushes"_a,
         "a control period split at the pushes' start and stop: (length, steps, acting push indices)");
   m.def("advance", &advance, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a, "t0"_a, "duration"_a, "substeps"_a,

@@ -93,38 +93,104 @@ struct PushSpec {
   bool active(double t) const { return start <= t && t < stop; }
 };
 
-// One piece of a control period split at break times (uneven.disturbances.push.segments).
-struct Segment {
-  double length;
-  int steps;
-  std::vector<int> acting;  // indices of the pushes acting
+// A prescribed support coordinate (uneven.disturbances.support_motion): the floor's horizontal displacement
+// (coordinate XF) [m] or the deck's tilt (coordinate PHI) [rad], at rest (0) before `start`.
+struct SupportMotionSpec {
+  int coordinate = XF;
+  int shape = 0;  // 0 sine A [sin(omega (t - start) + phase) - sin(phase)], 1 ramp rate (t - start), 2 csv
+  double start = 0.0, amplitude = 0.0, omega = 0.0, phase = 0.0, rate = 0.0;
+  // csv: a clamped cubic spline as a piecewise cubic (scipy's PPoly .x and .c): on [x_i, x_{i+1}],
+  // c0 d^3 + c1 d^2 + c2 d + c3 with d = t - x_i; coefficients row-major 4 x m. Before x_0 it is `first`,
+  // after x_m `last` (both at rest).
+  std::vector<double> x, c;
+  double first = 0.0, last = 0.0;
+
+  // Displacement, velocity and acceleration at t [s].
+  void eval(double t, double& s, double& sd, double& sdd) const {
+    if (shape == 2) {
+      const int m = static_cast<int>(x.size()) - 1;
+      if (t < x[0] || t > x[m]) {
+        s = t < x[0] ? first : last;
+        sd = sdd = 0.0;
+        return;
+      }
+      int i = static_cast<int>(std::upper_bound(x.begin(), x.end(), t) - x.begin()) - 1;
+      i = std::min(std::max(i, 0), m - 1);
+      const double d = t - x[i];
+      const double c0 = c[i], c1 = c[m + i], c2 = c[2 * m + i], c3 = c[3 * m + i];
+      s = ((c0 * d + c1) * d + c2) * d + c3;
+      sd = (3.0 * c0 * d + 2.0 * c1) * d + c2;
+      sdd = 6.0 * c0 * d + 2.0 * c1;
+      return;
+    }
+    if (t < start) {
+      s = sd = sdd = 0.0;
+      return;
+    }
+    if (shape == 1) {
+      s = rate * (t - start);
+      sd = rate;
+      sdd = 0.0;
+      return;
+    }
+    const double arg = omega * (t - start) + phase;
+    const double sn = std::sin(arg);
+    s = amplitude * (sn - std::sin(phase));
+    sd = amplitude * omega * std::cos(arg);
+    sdd = -amplitude * omega * omega * sn;
+  }
 };
 
-// The period [t0, t0 + duration) split at the pushes' start and stop times, as the Python segments():
-// the same cuts (within 1e-9 h of an end: none), lengths b - a and step counts.
-inline void segments(double t0, double duration, int substeps, const std::vector<PushSpec>& pushes,
-                     std::vector<Segment>& out) {
+// One piece of a control period between break times (uneven.integrate.Segment).
+struct Segment {
+  double start, length;
+  int steps;
+  double mid;
+  std::vector<double> at;   // the break times at its start (within the tolerance)
+  std::vector<int> acting;  // indices of the pushes acting (at its midpoint)
+};
+
+// The period [t0, t0 + duration) split at the break times inside it, as uneven.integrate.split_period: the
+// same cuts (a break within 1e-9 h of an end is not one), lengths b - a and step counts.
+inline void split_period(double t0, double duration, int substeps, const std::vector<double>& breaks,
+                         std::vector<Segment>& out) {
   const double h = duration / substeps;
   const double end = t0 + duration;
   const double eps = 1e-9 * h;
   std::vector<double> bounds{t0};
-  for (const PushSpec& p : pushes)
-    for (double t : {p.start, p.stop})
-      if (t0 + eps < t && t < end - eps) bounds.push_back(t);
+  for (double t : breaks)
+    if (t0 + eps < t && t < end - eps) bounds.push_back(t);
   std::sort(bounds.begin() + 1, bounds.end());
   bounds.erase(std::unique(bounds.begin() + 1, bounds.end()), bounds.end());
   bounds.push_back(end);
   out.clear();
   for (size_t i = 0; i + 1 < bounds.size(); ++i) {
     const double a = bounds[i], b = bounds[i + 1];
-    const double mid = 0.5 * (a + b);
     Segment seg;
+    seg.start = a;
     seg.length = b - a;
     seg.steps = bounds.size() == 2 ? substeps : std::max(1, static_cast<int>(std::ceil((b - a) / h - 1e-9)));
-    for (size_t j = 0; j < pushes.size(); ++j)
-      if (pushes[j].active(mid)) seg.acting.push_back(static_cast<int>(j));
+    seg.mid = 0.5 * (a + b);
+    for (double t : breaks)
+      if (std::fabs(t - a) <= eps) seg.at.push_back(t);
+    std::sort(seg.at.begin(), seg.at.end());
+    seg.at.erase(std::unique(seg.at.begin(), seg.at.end()), seg.at.end());
     out.push_back(std::move(seg));
   }
+}
+
+// The period split at the pushes' start and stop times (uneven.disturbances.push.segments).
+inline void segments(double t0, double duration, int substeps, const std::vector<PushSpec>& pushes,
+                     std::vector<Segment>& out) {
+  std::vector<double> breaks;
+  for (const PushSpec& p : pushes) {
+    breaks.push_back(p.start);
+    breaks.push_back(p.stop);
+  }
+  split_period(t0, duration, substeps, breaks, out);
+  for (Segment& seg : out)
+    for (size_t j = 0; j < pushes.size(); ++j)
+      if (pushes[j].active(seg.mid)) seg.acting.push_back(static_cast<int>(j));
 }
 
 // What a controller sees at a sample (ControlInput).
@@ -158,6 +224,8 @@ struct RunSpec {
   double phi_min = 0.0, phi_max = 0.0, com_height_fraction = 0.0, max_joint_speed = 0.0;
   std::vector<double> max_torque;  // per joint; inf on a joint with a torque limit
   std::vector<PushSpec> pushes;    // forces on link points (J^T f)
+  std::vector<SupportMotionSpec> motions;  // at most one per coordinate (XF, PHI)
+  double x_f0 = 0.0;               // the support's pinned contact [m]
   double gravity = GRAVITY;        // [m/s^2] along -z
 };
 
@@ -191,6 +259,33 @@ class Engine {
     } else {
       modes_ = {first};
     }
+    for (size_t i = 0; i < spec.motions.size(); ++i) (spec.motions[i].coordinate == XF ? motion_x_ : motion_tilt_) = int(i);
+  }
+
+  // --- support motion (rheonomic constraints) -------------------------------------------
+  bool moving() const { return motion_x_ >= 0 || motion_tilt_ >= 0; }
+  // The table prescribing coordinate `coord` in mode `mode` (the mode locks it), or null.
+  const SupportMotionSpec* prescribed(int mode, int coord) const {
+    const int i = coord == XF ? motion_x_ : motion_tilt_;
+    return i >= 0 && modes_[mode].locked[coord] ? &spec_.motions[i] : nullptr;
+  }
+  // The reference value of a prescribed coordinate: x_f0 + s_x, phi_flat + s_tilt.
+  double reference(int coord) const { return coord == XF ? spec_.x_f0 : spec_.support.phi_flat; }
+  // The deck's tilt at t (0 without a tilt table) [rad], [rad/s].
+  void tilt(double t, double& s, double& sd) const {
+    double sdd;
+    s = sd = 0.0;
+    if (motion_tilt_ >= 0) spec_.motions[motion_tilt_].eval(t, s, sd, sdd);
+  }
+  // The prescribed entries of (q, v) at their exact values at t (integrate_period's `exact`).
+  void exact(Vec& q, Vec& v, int mode, double t) const {
+    for (int coord : {XF, PHI})
+      if (const SupportMotionSpec* m = prescribed(mode, coord)) {
+        double s, sd, sdd;
+        m->eval(t, s, sd, sdd);
+        q[coord] = reference(coord) + s;
+        v[coord] = sd;
+      }
   }
 
   int nv() const { return nv_; }
@@ -203,7 +298,8 @@ class Engine {
   }
 
   // --- dynamics -----------------------------------------------------------------
-  void accel(const Vec& q, const Vec& v, int mode, const Vec& tau_full, Vec& a) {
+  // Accelerations at (q, v) and time t: H_FF a_F = tau_F - nle_F - H_FP a_P, a_P = s''(t), a_L = 0.
+  void accel(const Vec& q, const Vec& v, int mode, const Vec& tau_full, double t, Vec& a) {
     chain_.kinematics(q.data(), v.data(), kin_);
     chain_.mass_matrix(kin_, Hw_);
     chain_.bias(kin_, nle_w_, nullptr);
@@ -217,28 +313,48 @@ class Engine {
       }
       a = fw_ - nle_w_;
     }
+    if (!moving()) {
+      solve_free(Hw_, a, modes_[mode].locked, nv_);
+      return;
+    }
+    double ap[NB] = {0.0, 0.0};
+    bool has[NB] = {false, false};
+    for (int coord : {XF, PHI})
+      if (const SupportMotionSpec* m = prescribed(mode, coord)) {
+        double s, sd;
+        m->eval(t, s, sd, ap[coord]);
+        has[coord] = true;
+        a -= Hw_.col(coord) * ap[coord];
+      }
     solve_free(Hw_, a, modes_[mode].locked, nv_);
+    for (int coord : {XF, PHI})
+      if (has[coord]) a[coord] = ap[coord];
   }
 
-  void rk4_step(const Vec& q, const Vec& v, int mode, const Vec& tau, double h, Vec& qn, Vec& vn) {
-    accel(q, v, mode, tau, a1_);
+  // One RK4 step of length h from time t (stage times t, t + h/2, t + h/2, t + h).
+  void rk4_step(const Vec& q, const Vec& v, int mode, const Vec& tau, double h, double t, Vec& qn, Vec& vn) {
+    accel(q, v, mode, tau, t, a1_);
     q2_ = q + 0.5 * h * v;
     v2_ = v + 0.5 * h * a1_;
-    accel(q2_, v2_, mode, tau, a2_);
+    accel(q2_, v2_, mode, tau, t + 0.5 * h, a2_);
     q3_ = q + 0.5 * h * v2_;
     v3_ = v + 0.5 * h * a2_;
-    accel(q3_, v3_, mode, tau, a3_);
+    accel(q3_, v3_, mode, tau, t + 0.5 * h, a3_);
     q4_ = q + h * v3_;
     v4_ = v + h * a3_;
-    accel(q4_, v4_, mode, tau, a4_);
+    accel(q4_, v4_, mode, tau, t + h, a4_);
     qn = q + (h / 6.0) * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
     vn = v + (h / 6.0) * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
   }
 
   // --- the support's event --------------------------------------------------------
-  double guard(int event, const Vec& q, const Vec&) const {
+  // The heel-strike guard at time t: q[phi] - (phi_flat + s_tilt(t)) on a tilting deck.
+  double guard(int event, const Vec& q, const Vec&, double t) const {
     (void)event;  // HEEL_STRIKE
-    return q[PHI] - spec_.support.phi_flat;
+    if (motion_tilt_ < 0) return q[PHI] - spec_.support.phi_flat;
+    double s, sd;
+    tilt(t, s, sd);
+    return q[PHI] - (spec_.support.phi_flat + s);
   }
   static bool crossed(int direction, double before, double after) {
     if (direction >= 0 && before < 0.0 && 0.0 <= after) return true;
@@ -247,8 +363,10 @@ class Engine {
   static int direction(int event) { return (void)event, +1; }
 
   // Inelastic heel impact with the toe pin holding (rows x_f and heel z); the foot locks.
-  void reset(int event, const Vec& q, const Vec& v, Vec& q_after, Vec& v_after, int& mode_after, double* info) {
+  void reset(int event, const Vec& q, const Vec& v, double t, Vec& q_after, Vec& v_after, int& mode_after,
+             double* info) {
     (void)event;
+    if (moving()) return moving_impact(q, v, t, q_after, v_after, mode_after, info);
     q_after = q;
     q_after[PHI] = spec_.support.phi_flat;
     const double ang = M_PI - spec_.support.phi_flat;
@@ -275,6 +393,42 @@ class Engine {
     mode_after = 1;
   }
 
+  // Heel strike on a moving support: the flat mode's prescribed coordinates P = {x_f, phi} take their exact
+  // velocities v_P+ = (s_x'(t), s_tilt'(t)) and dv_F = -H_FF^-1 H_FP (v_P+ - v_P-); the impulses are the
+  // constraint impulse H dv on the rows x_f and phi (the heel's as the phi row over the heel's dz/dphi).
+  void moving_impact(const Vec& q, const Vec& v, double t, Vec& q_after, Vec& v_after, int& mode_after,
+                     double* info) {
+    q_after = q;
+    double s, sd;
+    tilt(t, s, sd);
+    q_after[PHI] = spec_.support.phi_flat + s;
+    double vx = 0.0;
+    if (motion_x_ >= 0) {
+      double sx, sdd;
+      spec_.motions[motion_x_].eval(t, sx, vx, sdd);
+    }
+    chain_.kinematics(q_after.data(), v.data(), kin_);
+    chain_.mass_matrix(kin_, Hw_);
+    Vec dv = Vec::Zero(nv_);
+    dv[XF] = vx - v[XF];
+    dv[PHI] = sd - v[PHI];
+    Vec rhs = -(Hw_.col(XF) * dv[XF] + Hw_.col(PHI) * dv[PHI]);
+    bool locked[MAX_NV] = {};
+    locked[XF] = locked[PHI] = true;
+    solve_free(Hw_, rhs, locked, nv_);
+    for (int i = NB; i < nv_; ++i) dv[i] = rhs[i];
+    v_after = v + dv;
+    v_after[XF] = vx;
+    v_after[PHI] = sd;
+    const Vec impulse = Hw_ * dv;
+    const double ang = M_PI - spec_.support.phi_flat;
+    const double bx = spec_.support.heel_length * std::cos(ang), bz = spec_.support.heel_length * std::sin(ang);
+    const double phi = q_after[PHI];
+    info[0] = impulse[XF];
+    info[1] = impulse[PHI] / (bx * std::cos(phi) - bz * std::sin(phi));
+    mode_after = 1;
+  }
+
   // --- integrate_period ---------------------------------------------------------------
   bool check_finite(double t, const Vec& q, const Vec& v, Failure& f) const {
     for (int which = 0; which < 2; ++which) {
@@ -293,12 +447,12 @@ class Engine {
                       double& s_out, int& event_out, Failure& f, double t) {
     const int ev = modes_[mode].event;
     if (ev < 0) return false;
-    const double g0 = guard(ev, q, v), g1 = guard(ev, q1, v1);
+    const double g0 = guard(ev, q, v, t), g1 = guard(ev, q1, v1, t + h);
     const int dir = direction(ev);
     if (!crossed(dir, g0, g1)) return false;
     auto g = [&](double s) {
-      rk4_step(q, v, mode, tau, s, gq_, gv_);
-      return guard(ev, gq_, gv_);
+      rk4_step(q, v, mode, tau, s, t, gq_, gv_);
+      return guard(ev, gq_, gv_, t + s);
     };
     double s = h;
     if (g1 != 0.0) {
@@ -325,7 +479,7 @@ class Engine {
       const double t_end = t0 + (k + 1) * h;
       double remaining = t_end - t;
       while (remaining > 0.0) {
-        rk4_step(q, v, mode, tau, remaining, q1_, v1_);
+        rk4_step(q, v, mode, tau, remaining, t, q1_, v1_);
         double s = 0.0;
         int ev = -1;
         f.code = OK;
@@ -340,7 +494,7 @@ class Engine {
           f = {CHATTERING, t + s, ev, 0.0, 0.0};
           return false;
         }
-        rk4_step(q, v, mode, tau, s, qc_, vc_);
+        rk4_step(q, v, mode, tau, s, t, qc_, vc_);
         if (!check_finite(t + s, qc_, vc_, f)) return false;
         EventRecord rec;
         rec.time = t + s;
@@ -349,9 +503,10 @@ class Engine {
         rec.q_before = qc_;
         rec.v_before = vc_;
         int mode_after = mode;
-        reset(ev, qc_, vc_, rec.q_after, rec.v_after, mode_after, rec.info);
+        reset(ev, qc_, vc_, t + s, rec.q_after, rec.v_after, mode_after, rec.info);
         for (int i = 0; i < nv_; ++i)
           if (modes_[mode_after].locked[i]) rec.v_after[i] = 0.0;
+        if (moving()) exact(rec.q_after, rec.v_after, mode_after, t + s);
         rec.mode_after = mode_after;
         q = rec.q_after;
         v = rec.v_after;
@@ -362,6 +517,7 @@ class Engine {
         remaining = t_end - t;
       }
       t = t_end;
+      if (moving()) exact(q, v, mode, t);
       if (!check_finite(t, q, v, f)) return false;
     }
     return true;
@@ -597,6 +753,7 @@ class Engine {
   std::vector<Mode> modes_;
   ChainKinematics kin_;
   Mat Hw_;
+  int motion_x_ = -1, motion_tilt_ = -1;  // index in spec_.motions of the x and tilt tables, -1: none
   std::vector<int> acting_;  // pushes acting in the segment being integrated
   std::vector<Segment> segs_;
   Vec fw_, nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;

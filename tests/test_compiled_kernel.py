@@ -177,6 +177,27 @@ def test_segments_are_the_python_segments(k, period, substeps, intervals, on_gri
     assert [(length, steps, tuple(pushes[i] for i in acting)) for length, steps, acting in mine] == ref
 
 
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(
+    st.integers(min_value=0, max_value=30),
+    st.sampled_from([0.001, 0.002, 0.005]),
+    st.integers(min_value=1, max_value=20),
+    st.lists(times, max_size=6),
+    st.booleans(),
+)
+def test_split_period_is_the_python_split_period(k, period, substeps, breaks, on_grid):
+    """Any break times (a push, a support motion's start): the same segments, breaks at their start included."""
+    from uneven.integrate import split_period
+
+    t0 = k * period
+    if on_grid:
+        h = period / substeps
+        breaks = [round(t / h) * h for t in breaks] + [t0, t0 + period, t0 + 1e-13 * h]
+    mine = engine._engine.split_period(t0, period, substeps, breaks)
+    ref = split_period(t0, period, substeps, breaks)
+    assert [(a, b, c, d, tuple(e)) for a, b, c, d, e in mine] == [tuple(s) for s in ref]
+
+
 def advance_both(model, q, v, tau, locked, t0, period, substeps, pushes, gravity=9.81):
     """One period with pushes, nothing else acting: the compiled integrator and the Pinocchio plant."""
     from uneven.plants.base import PlantState

@@ -111,7 +111,7 @@ def error_columns(n: int) -> list[tuple[str, str, str]]:
 
 
 def wrap(controller: Controller, resolved: list[dict[str, Any]], robot: Robot, n: int, period: float) -> Controller:
-    """``controller`` fed through the active disturbances, or itself when none is active.
+    """``controller`` fed through the active disturbances, or itself when none acts on what it measures.
 
     Args:
         controller: the controller (built from ``robot``).
@@ -128,4 +128,6 @@ def wrap(controller: Controller, resolved: list[dict[str, Any]], robot: Robot, n
         make = DISTURBANCE_TYPES[d["type"]].stage
         if make is not None:
             stages.append(make(d, n, period))
+    if not stages and all(DISTURBANCE_TYPES[d["type"]].controller_robot is None for d in todo):
+        return controller  # only the plant is disturbed (pushes): the controller measures the true state
     return MeasuredController(controller, PlanarModel(robot), stages, period)
