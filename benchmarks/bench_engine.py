@@ -25,7 +25,8 @@ sweep.
 
 Usage::
 
-    python benchmarks/bench_engine.py [--accuracy] [--per-run-only] [--repeats 3] [--sweep-runs 1000] [--python-runs 40] [--workers K]
+    python benchmarks/bench_engine.py [--accuracy] [--per-run-only] [--repeats 3] [--sweep-runs 1000]
+        [--python-runs 40] [--workers K]
 """
 
 from __future__ import annotations
