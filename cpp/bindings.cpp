@@ -189,6 +189,36 @@ std::tuple<Array, Array> advance(const std::vector<std::vector<double>>& table, 
   return {from_vec(qv), from_vec(vv)};
 }
 
+uneven::SupportMotionSpec to_motion(const nb::dict& m) {
+  uneven::SupportMotionSpec sm;
+  sm.coordinate = get<int>(m, "coordinate");
+  sm.shape = get<int>(m, "shape");
+  if ((sm.coordinate != uneven::XF && sm.coordinate != uneven::PHI) || sm.shape < 0 || sm.shape > 2)
+    throw std::invalid_argument("a support motion has coordinate 0 (x_f) or 1 (phi) and shape 0, 1 or 2");
+  sm.start = get<double>(m, "start");
+  sm.amplitude = get<double>(m, "amplitude");
+  sm.omega = get<double>(m, "omega");
+  sm.phase = get<double>(m, "phase");
+  sm.rate = get<double>(m, "rate");
+  if (sm.shape == 2) {
+    sm.x = get<std::vector<double>>(m, "x");
+    sm.c = get<std::vector<double>>(m, "c");
+    sm.first = get<double>(m, "first");
+    sm.last = get<double>(m, "last");
+    if (sm.x.size() < 2 || sm.c.size() != 4 * (sm.x.size() - 1))
+      throw std::invalid_argument("a csv support motion needs breakpoints x (>= 2) and 4 x (len(x) - 1) c");
+  }
+  return sm;
+}
+
+std::tuple<int, double, double, double> motion_at(const nb::dict& m, double t) {
+  const uneven::SupportMotionSpec sm = to_motion(m);
+  const int k = sm.piece(t);
+  double s, sd, sdd;
+  sm.at(t, k, s, sd, sdd);
+  return {k, s, sd, sdd};
+}
+
 uneven::RunSpec to_spec(const nb::dict& d) {
   uneven::RunSpec s;
   s.links = to_links(get<std::vector<std::vector<double>>>(d, "links"));
@@ -245,6 +275,12 @@ uneven::RunSpec to_spec(const nb::dict& d) {
     s.max_joint_speed = get<double>(d, "max_joint_speed");
     s.max_torque = get<std::vector<double>>(d, "max_torque");
     if (s.max_torque.size() != n) throw std::invalid_argument("max_torque needs one value per joint");
+  }
+  if (d.contains("motions")) {
+    for (const nb::handle& h : nb::cast<nb::list>(d["motions"])) s.motions.push_back(to_motion(nb::cast<nb::dict>(h)));
+    s.x_f0 = get<double>(d, "x_f0");
+    s.motion_tol = get<double>(d, "motion_tol");
+    s.floor_frame = get<bool>(d, "floor_frame");
   }
   if (d.contains("pushes"))
     s.pushes = to_pushes(get<std::vector<std::vector<double>>>(d, "pushes"), static_cast<int>(s.links.size()));
@@ -325,6 +361,8 @@ NB_MODULE(_engine, m) {
         "a control period split at the pushes' start and stop: (length, steps, acting push indices)");
   m.def("advance", &advance, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a, "t0"_a, "duration"_a, "substeps"_a,
         "pushes"_a, "gravity"_a, "one period of the engine's integrator with `locked` held (no support event)");
+  m.def("motion_at", &motion_at, "motion"_a, "t"_a,
+        "a support-motion profile at t: (piece, s, s', s'') [m or rad, per s, per s^2]");
   m.def("run", &run, "spec"_a, "q0"_a, "v0"_a, "mode0"_a, "q"_a, "v"_a, "tau"_a, "tau_cmd"_a, "com_x"_a,
         "com_xdot"_a, "mode"_a, "hook"_a.none(), "one whole run; returns (rows, failure, events)");
 }

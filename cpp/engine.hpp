@@ -52,7 +52,7 @@ struct Mode {
   int event = -1;  // index of this mode's event, -1: none
 };
 
-enum EventKind : int { HEEL_STRIKE = 0 };
+enum EventKind : int { HEEL_STRIKE = 0, SUPPORT_JUMP = 1 };
 
 struct SupportSpec {
   int kind = 0;  // 0 rotating surface, 1 jointed toe
@@ -93,51 +93,93 @@ struct PushSpec {
   bool active(double t) const { return start <= t && t < stop; }
 };
 
-// A prescribed support coordinate (uneven.disturbances.support_motion): the floor's horizontal displacement
-// (coordinate XF) [m] or the deck's tilt (coordinate PHI) [rad], at rest (0) before `start`.
+// A prescribed support coordinate (uneven.disturbances.support_motion.Profile): the floor's horizontal
+// displacement (coordinate XF) [m] or the deck's tilt (coordinate PHI) [rad], in pieces between its break
+// times: a sine's or ramp's start (piece 0: at rest), a csv's first and last times (pieces 0 and 2: at rest at
+// its first and last values).
 struct SupportMotionSpec {
   int coordinate = XF;
   int shape = 0;  // 0 sine A [sin(omega (t - start) + phase) - sin(phase)], 1 ramp rate (t - start), 2 csv
   double start = 0.0, amplitude = 0.0, omega = 0.0, phase = 0.0, rate = 0.0;
-  // csv: a clamped cubic spline as a piecewise cubic (scipy's PPoly .x and .c): on [x_i, x_{i+1}],
-  // c0 d^3 + c1 d^2 + c2 d + c3 with d = t - x_i; coefficients row-major 4 x m. Before x_0 it is `first`,
-  // after x_m `last` (both at rest).
+  // csv: scipy's CubicSpline as its piecewise polynomial (.x, .c): on [x_i, x_{i+1}) the cubic with
+  // coefficients c[k][i] of d^(3-k), d = t - x_i (row-major 4 x m); `first`, `last`: its values at the ends.
   std::vector<double> x, c;
   double first = 0.0, last = 0.0;
 
-  // Displacement, velocity and acceleration at t [s].
-  void eval(double t, double& s, double& sd, double& sdd) const {
+  std::vector<double> breaks() const {
+    if (shape == 2) return {x.front(), x.back()};
+    return {start};
+  }
+  // The piece at t (the number of breaks at or before t).
+  int piece(double t) const {
+    int n = 0;
+    for (double b : breaks()) n += b <= t;
+    return n;
+  }
+  // Displacement, velocity and acceleration at t [s] on piece `k` (Profile.at).
+  void at(double t, int k, double& s, double& sd, double& sdd) const {
     if (shape == 2) {
-      const int m = static_cast<int>(x.size()) - 1;
-      if (t < x[0] || t > x[m]) {
-        s = t < x[0] ? first : last;
+      if (k != 1) {
+        s = k == 0 ? first : last;
         sd = sdd = 0.0;
         return;
       }
-      int i = static_cast<int>(std::upper_bound(x.begin(), x.end(), t) - x.begin()) - 1;
-      i = std::min(std::max(i, 0), m - 1);
-      const double d = t - x[i];
-      const double c0 = c[i], c1 = c[m + i], c2 = c[2 * m + i], c3 = c[3 * m + i];
-      s = ((c0 * d + c1) * d + c2) * d + c3;
-      sd = (3.0 * c0 * d + 2.0 * c1) * d + c2;
-      sdd = 6.0 * c0 * d + 2.0 * c1;
+      spline(t, s, sd, sdd);
       return;
     }
-    if (t < start) {
+    if (k == 0) {
       s = sd = sdd = 0.0;
       return;
     }
+    const double tau = t - start;
     if (shape == 1) {
-      s = rate * (t - start);
+      s = rate * tau;
       sd = rate;
       sdd = 0.0;
       return;
     }
-    const double arg = omega * (t - start) + phase;
-    const double sn = std::sin(arg);
-    s = amplitude * (sn - std::sin(phase));
-    sd = amplitude * omega * std::cos(arg);
-    sdd = -amplitude * omega * omega * sn;
+    const double arg = omega * tau + phase;
+    const double a = amplitude, w = omega;
+    s = a * (std::sin(arg) - std::sin(phase));
+    sd = a * w * std::cos(arg);
+    sdd = -a * w * w * std::sin(arg);
+  }
+  // scipy.interpolate.PPoly evaluation (its interval search, extrapolating from the end intervals, and its
+  // power sums: derivative nu sums c[3-p] z prefactor over the powers p >= nu).
+  void spline(double t, double& s, double& sd, double& sdd) const {
+    const int m = static_cast<int>(x.size()) - 1;
+    int i;
+    if (t < x[0]) i = 0;
+    else if (t >= x[m]) i = m - 1;
+    else i = static_cast<int>(std::upper_bound(x.begin(), x.end(), t) - x.begin()) - 1;
+    const double d = t - x[i];
+    const double c0 = c[i], c1 = c[m + i], c2 = c[2 * m + i], c3 = c[3 * m + i];
+    // nu = 0: c3 + c2 d + c1 d^2 + c0 d^3
+    double z = 1.0, r = 0.0;
+    r = r + c3 * z * 1.0;
+    z *= d;
+    r = r + c2 * z * 1.0;
+    z *= d;
+    r = r + c1 * z * 1.0;
+    z *= d;
+    r = r + c0 * z * 1.0;
+    s = r;
+    // nu = 1: c2 + 2 c1 d + 3 c0 d^2
+    z = 1.0;
+    r = 0.0;
+    r = r + c2 * z * 1.0;
+    z *= d;
+    r = r + c1 * z * 2.0;
+    z *= d;
+    r = r + c0 * z * 3.0;
+    sd = r;
+    // nu = 2: 2 c1 + 6 c0 d
+    z = 1.0;
+    r = 0.0;
+    r = r + c1 * z * 2.0;
+    z *= d;
+    r = r + c0 * z * 6.0;
+    sdd = r;
   }
 };
 
@@ -224,8 +266,10 @@ struct RunSpec {
   double phi_min = 0.0, phi_max = 0.0, com_height_fraction = 0.0, max_joint_speed = 0.0;
   std::vector<double> max_torque;  // per joint; inf on a joint with a torque limit
   std::vector<PushSpec> pushes;    // forces on link points (J^T f)
+  bool floor_frame = false;        // a native controller sees the state in the moving floor's frame
   std::vector<SupportMotionSpec> motions;  // at most one per coordinate (XF, PHI)
   double x_f0 = 0.0;               // the support's pinned contact [m]
+  double motion_tol = 0.0;         // break-time tolerance [s] (SupportMotion.tol)
   double gravity = GRAVITY;        // [m/s^2] along -z
 };
 
@@ -259,33 +303,7 @@ class Engine {
     } else {
       modes_ = {first};
     }
-    for (size_t i = 0; i < spec.motions.size(); ++i) (spec.motions[i].coordinate == XF ? motion_x_ : motion_tilt_) = int(i);
-  }
-
-  // --- support motion (rheonomic constraints) -------------------------------------------
-  bool moving() const { return motion_x_ >= 0 || motion_tilt_ >= 0; }
-  // The table prescribing coordinate `coord` in mode `mode` (the mode locks it), or null.
-  const SupportMotionSpec* prescribed(int mode, int coord) const {
-    const int i = coord == XF ? motion_x_ : motion_tilt_;
-    return i >= 0 && modes_[mode].locked[coord] ? &spec_.motions[i] : nullptr;
-  }
-  // The reference value of a prescribed coordinate: x_f0 + s_x, phi_flat + s_tilt.
-  double reference(int coord) const { return coord == XF ? spec_.x_f0 : spec_.support.phi_flat; }
-  // The deck's tilt at t (0 without a tilt table) [rad], [rad/s].
-  void tilt(double t, double& s, double& sd) const {
-    double sdd;
-    s = sd = 0.0;
-    if (motion_tilt_ >= 0) spec_.motions[motion_tilt_].eval(t, s, sd, sdd);
-  }
-  // The prescribed entries of (q, v) at their exact values at t (integrate_period's `exact`).
-  void exact(Vec& q, Vec& v, int mode, double t) const {
-    for (int coord : {XF, PHI})
-      if (const SupportMotionSpec* m = prescribed(mode, coord)) {
-        double s, sd, sdd;
-        m->eval(t, s, sd, sdd);
-        q[coord] = reference(coord) + s;
-        v[coord] = sd;
-      }
+    pieces_.assign(spec.motions.size(), 0);
   }
 
   int nv() const { return nv_; }
@@ -295,6 +313,88 @@ class Engine {
   void set_locked(int mode, const std::vector<int>& locked) {
     for (int i = 0; i < MAX_NV; ++i) modes_[mode].locked[i] = false;
     for (int i : locked) modes_[mode].locked[i] = true;
+  }
+
+  // --- support motion (rheonomic constraints; uneven.disturbances.support_motion) -------------------
+  bool moving() const { return !spec_.motions.empty(); }
+  // The reference of a prescribed coordinate (SupportMotion.origin): x_f0, or phi_flat for the foot lock.
+  double origin(int coord) const { return coord == XF ? spec_.x_f0 : spec_.support.phi_flat; }
+  // Profile i's (s, s', s'') at t on the current segment's piece (MotionOnSegment).
+  void motion_at(int i, double t, double& s, double& sd, double& sdd) const {
+    spec_.motions[i].at(t, pieces_[i], s, sd, sdd);
+  }
+  // The prescribed entries of (q, v) at their exact values at t (MotionOnSegment.exact).
+  void exact(Vec& q, Vec& v, int mode, double t) const {
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const int idx = spec_.motions[i].coordinate;
+      if (!modes_[mode].locked[idx]) continue;
+      double s, sd, sdd;
+      motion_at(int(i), t, s, sd, sdd);
+      q[idx] = origin(idx) + s;
+      v[idx] = sd;
+    }
+  }
+  // v+ = v- + dv with dv_C = target_C - v_C, dv_F = -H_FF^-1 H_FC dv_C (C: the locked coordinates);
+  // impulse = (H dv) (supports.impact.prescribed_impact). H is Hw_ at the configuration.
+  void prescribed_impact(const bool* locked, const Vec& v, const Vec& target, Vec& v_plus, Vec& impulse) {
+    Vec dv = Vec::Zero(nv_);
+    for (int i = 0; i < nv_; ++i)
+      if (locked[i]) dv[i] = target[i] - v[i];
+    Vec rhs = Vec::Zero(nv_);
+    for (int i = 0; i < nv_; ++i) {
+      if (locked[i]) continue;
+      double sum = 0.0;
+      for (int j = 0; j < nv_; ++j)
+        if (locked[j]) sum += Hw_(i, j) * dv[j];
+      rhs[i] = sum;
+    }
+    solve_free(Hw_, rhs, locked, nv_);
+    for (int i = 0; i < nv_; ++i)
+      if (!locked[i]) dv[i] = -rhs[i];
+    v_plus = v + dv;
+    for (int i = 0; i < nv_; ++i)
+      if (locked[i]) v_plus[i] = target[i];
+    impulse = Hw_ * dv;
+  }
+  // The impulsive start of the motion at the start of `seg` (MotionOnSegment.jump): every coordinate the mode
+  // locks with a break there whose exact velocity differs from v jumps; one support_jump event each.
+  void jump(const Vec& q, Vec& v, int mode, const Segment& seg, std::vector<EventRecord>& events) {
+    if (seg.at.empty() || seg.start <= spec_.motion_tol) return;
+    Vec target = v;
+    int jumped[NB], n_jumped = 0;
+    double dvs[NB];
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const SupportMotionSpec& m = spec_.motions[i];
+      const int idx = m.coordinate;
+      bool here = false;
+      for (double b : m.breaks()) here = here || std::fabs(b - seg.start) <= spec_.motion_tol;
+      if (!modes_[mode].locked[idx] || !here) continue;
+      double s, sd, sdd;
+      motion_at(int(i), seg.start, s, sd, sdd);
+      if (sd != v[idx]) {
+        jumped[n_jumped] = idx;
+        dvs[n_jumped++] = sd - v[idx];
+        target[idx] = sd;
+      }
+    }
+    if (n_jumped == 0) return;
+    chain_.kinematics(q.data(), v.data(), kin_);
+    chain_.mass_matrix(kin_, Hw_);
+    Vec v_plus, impulse;
+    prescribed_impact(modes_[mode].locked, v, target, v_plus, impulse);
+    for (int j = 0; j < n_jumped; ++j) {
+      EventRecord rec;
+      rec.time = seg.start;
+      rec.event = SUPPORT_JUMP;
+      rec.mode_before = rec.mode_after = mode;
+      rec.q_before = rec.q_after = q;
+      rec.v_before = v;
+      rec.v_after = v_plus;
+      rec.info[0] = jumped[j];
+      rec.info[1] = dvs[j];
+      events.push_back(rec);
+    }
+    v = v_plus;
   }
 
   // --- dynamics -----------------------------------------------------------------
@@ -319,16 +419,18 @@ class Engine {
     }
     double ap[NB] = {0.0, 0.0};
     bool has[NB] = {false, false};
-    for (int coord : {XF, PHI})
-      if (const SupportMotionSpec* m = prescribed(mode, coord)) {
-        double s, sd;
-        m->eval(t, s, sd, ap[coord]);
-        has[coord] = true;
-        a -= Hw_.col(coord) * ap[coord];
-      }
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const int idx = spec_.motions[i].coordinate;
+      if (!modes_[mode].locked[idx]) continue;
+      double s, sd;
+      motion_at(int(i), t, s, sd, ap[idx]);
+      has[idx] = true;
+    }
+    for (int idx : {XF, PHI})
+      if (has[idx]) a -= Hw_.col(idx) * ap[idx];
     solve_free(Hw_, a, modes_[mode].locked, nv_);
-    for (int coord : {XF, PHI})
-      if (has[coord]) a[coord] = ap[coord];
+    for (int idx : {XF, PHI})
+      if (has[idx]) a[idx] = ap[idx];
   }
 
   // One RK4 step of length h from time t (stage times t, t + h/2, t + h/2, t + h).
@@ -348,13 +450,17 @@ class Engine {
   }
 
   // --- the support's event --------------------------------------------------------
-  // The heel-strike guard at time t: q[phi] - (phi_flat + s_tilt(t)) on a tilting deck.
+  // The heel-strike guard at time t, in the floor's frame on a moving support: (q[phi] - s_tilt(t)) - phi_flat.
   double guard(int event, const Vec& q, const Vec&, double t) const {
     (void)event;  // HEEL_STRIKE
-    if (motion_tilt_ < 0) return q[PHI] - spec_.support.phi_flat;
-    double s, sd;
-    tilt(t, s, sd);
-    return q[PHI] - (spec_.support.phi_flat + s);
+    double phi = q[PHI];
+    for (size_t i = 0; i < spec_.motions.size(); ++i)
+      if (spec_.motions[i].coordinate == PHI) {
+        double s, sd, sdd;
+        motion_at(int(i), t, s, sd, sdd);
+        phi -= s;
+      }
+    return phi - spec_.support.phi_flat;
   }
   static bool crossed(int direction, double before, double after) {
     if (direction >= 0 && before < 0.0 && 0.0 <= after) return true;
@@ -393,40 +499,24 @@ class Engine {
     mode_after = 1;
   }
 
-  // Heel strike on a moving support: the flat mode's prescribed coordinates P = {x_f, phi} take their exact
-  // velocities v_P+ = (s_x'(t), s_tilt'(t)) and dv_F = -H_FF^-1 H_FP (v_P+ - v_P-); the impulses are the
-  // constraint impulse H dv on the rows x_f and phi (the heel's as the phi row over the heel's dz/dphi).
+  // Heel strike on a moving support (MotionOnSegment._event's reset): the flat mode's locks at their values
+  // (phi_flat; the prescribed ones exact at t) and their exact velocities (s'(t) if prescribed, else 0), the
+  // free ones by prescribed_impact at the new configuration; impulses p = H dv: toe_x = p[x_f],
+  // heel_z = -p[phi] / heel_length (normal to the deck).
   void moving_impact(const Vec& q, const Vec& v, double t, Vec& q_after, Vec& v_after, int& mode_after,
                      double* info) {
+    mode_after = 1;
     q_after = q;
-    double s, sd;
-    tilt(t, s, sd);
-    q_after[PHI] = spec_.support.phi_flat + s;
-    double vx = 0.0;
-    if (motion_x_ >= 0) {
-      double sx, sdd;
-      spec_.motions[motion_x_].eval(t, sx, vx, sdd);
-    }
+    q_after[PHI] = spec_.support.phi_flat;
+    Vec target = Vec::Zero(nv_);
+    exact(q_after, target, mode_after, t);
     chain_.kinematics(q_after.data(), v.data(), kin_);
     chain_.mass_matrix(kin_, Hw_);
-    Vec dv = Vec::Zero(nv_);
-    dv[XF] = vx - v[XF];
-    dv[PHI] = sd - v[PHI];
-    Vec rhs = -(Hw_.col(XF) * dv[XF] + Hw_.col(PHI) * dv[PHI]);
-    bool locked[MAX_NV] = {};
-    locked[XF] = locked[PHI] = true;
-    solve_free(Hw_, rhs, locked, nv_);
-    for (int i = NB; i < nv_; ++i) dv[i] = rhs[i];
-    v_after = v + dv;
-    v_after[XF] = vx;
-    v_after[PHI] = sd;
-    const Vec impulse = Hw_ * dv;
-    const double ang = M_PI - spec_.support.phi_flat;
-    const double bx = spec_.support.heel_length * std::cos(ang), bz = spec_.support.heel_length * std::sin(ang);
-    const double phi = q_after[PHI];
+    Vec impulse;
+    prescribed_impact(modes_[mode_after].locked, v, target, v_after, impulse);
     info[0] = impulse[XF];
-    info[1] = impulse[PHI] / (bx * std::cos(phi) - bz * std::sin(phi));
-    mode_after = 1;
+    info[1] = spec_.support.heel_length != 0.0 ? -impulse[PHI] / spec_.support.heel_length
+                                               : std::numeric_limits<double>::quiet_NaN();
   }
 
   // --- integrate_period ---------------------------------------------------------------
@@ -523,14 +613,28 @@ class Engine {
     return true;
   }
 
-  // One control period (PinocchioPlant.advance): in one piece without pushes, else split by segments().
+  // One control period (PinocchioPlant.advance): in one piece without pushes or support motion, else split at
+  // their break times (split_period), with the pushes acting at each segment's midpoint and every support
+  // profile on the piece of the midpoint, after the impulsive start of any motion at the segment's start.
   bool advance(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration,
                std::vector<EventRecord>& events, Failure& f) {
-    if (spec_.pushes.empty()) return integrate_period(q, v, mode, tau, t0, duration, spec_.substeps, events, f);
-    segments(t0, duration, spec_.substeps, spec_.pushes, segs_);
+    if (spec_.pushes.empty() && !moving())
+      return integrate_period(q, v, mode, tau, t0, duration, spec_.substeps, events, f);
+    breaks_.clear();
+    for (const PushSpec& p : spec_.pushes) {
+      breaks_.push_back(p.start);
+      breaks_.push_back(p.stop);
+    }
+    for (const SupportMotionSpec& m : spec_.motions)
+      for (double b : m.breaks()) breaks_.push_back(b);
+    split_period(t0, duration, spec_.substeps, breaks_, segs_);
     double t = t0;
     for (const Segment& seg : segs_) {
-      acting_ = seg.acting;
+      acting_.clear();
+      for (size_t j = 0; j < spec_.pushes.size(); ++j)
+        if (spec_.pushes[j].active(seg.mid)) acting_.push_back(static_cast<int>(j));
+      for (size_t i = 0; i < spec_.motions.size(); ++i) pieces_[i] = spec_.motions[i].piece(seg.mid);
+      if (moving()) jump(q, v, mode, seg, events);
       const bool ok = integrate_period(q, v, mode, tau, t, seg.length, seg.steps, events, f);
       acting_.clear();
       if (!ok) return false;
@@ -659,6 +763,27 @@ class Engine {
     return -1;
   }
 
+  // The sample in the moving floor's frame (MeasuredController.floor_frame): x_f at its pinned value and at rest
+  // where it is locked, else minus s_x and s_x' on the sample's piece (the left limit at a break, the right one
+  // at t = 0); the foot angle stays absolute. The controller's terms and CoM are then those at this state.
+  void floor_frame(double t, const Vec& q, const Vec& v, int mode, Vec& qm, Vec& vm) const {
+    qm = q;
+    vm = v;
+    if (modes_[mode].locked[XF]) {
+      qm[XF] = spec_.x_f0;
+      vm[XF] = 0.0;
+      return;
+    }
+    for (const SupportMotionSpec& m : spec_.motions) {
+      if (m.coordinate != XF) continue;
+      const int piece = t <= spec_.motion_tol ? m.piece(t + spec_.motion_tol) : m.piece(t - spec_.motion_tol);
+      double s, sd, sdd;
+      m.at(t, piece, s, sd, sdd);
+      qm[XF] -= s;
+      vm[XF] -= sd;
+    }
+  }
+
   // --- the loop (uneven.simulate.simulate) -------------------------------------------------
   void run(const Vec& q0, const Vec& v0, int mode0, RunOutput& out, const ControllerHook* hook) {
     Vec q = q0, v = v0, tau(n_), tau_full = Vec::Zero(nv_), grav;
@@ -709,6 +834,15 @@ class Engine {
         }
       }
       Sample s{k, t, &q, &v, mode, &H, &nle, &grav, c[0], vc[0]};
+      if (spec_.floor_frame) {  // a native controller on a moving support sees the floor's frame
+        floor_frame(t, q, v, mode, qm_, vm_);
+        chain_.kinematics(qm_.data(), vm_.data(), kin_);
+        chain_.mass_matrix(kin_, Hm_);
+        chain_.bias(kin_, nlem_, &gravm_);
+        double cm[2], vcm[2];
+        chain_.com(kin_, cm, vcm, nullptr);
+        s = Sample{k, t, &qm_, &vm_, mode, &Hm_, &nlem_, &gravm_, cm[0], vcm[0]};
+      }
       bool ok;
       if (spec_.controller == 0) {
         ok = control_a(s, tau, out.failure);
@@ -753,7 +887,10 @@ class Engine {
   std::vector<Mode> modes_;
   ChainKinematics kin_;
   Mat Hw_;
-  int motion_x_ = -1, motion_tilt_ = -1;  // index in spec_.motions of the x and tilt tables, -1: none
+  Vec qm_, vm_, nlem_, gravm_;
+  Mat Hm_;
+  std::vector<int> pieces_;   // the piece of each support-motion profile in the segment being integrated
+  std::vector<double> breaks_;
   std::vector<int> acting_;  // pushes acting in the segment being integrated
   std::vector<Segment> segs_;
   Vec fw_, nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;

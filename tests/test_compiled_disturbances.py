@@ -86,3 +86,129 @@ def test_pushes_run_on_the_compiled_engine_without_a_notice(capsys):
     result = run("rotating-surface", ["duration=0.1", *BODY_MID_PERIOD])
     assert result.scenario.resolved["engine"] == "compiled"
     assert "Python engine" not in capsys.readouterr().err
+
+
+# --- support motion: a moving floor and a tilting deck ----------------------------------------------
+def motion(i: int, coordinate: str, shape: str, **keys: object) -> list[str]:
+    """``--set`` lines of ``disturbance[i]``: a support-motion table."""
+    out = [f"disturbance[{i}].type=support-motion", f"disturbance[{i}].coordinate={coordinate}"]
+    return out + [f"disturbance[{i}].shape={shape}"] + [f"disturbance[{i}].{k}={v!r}" for k, v in keys.items()]
+
+
+FLOOR = motion(0, "x", "sine", amplitude=0.004, frequency=1.5)  # moving with the floor from t = 0
+FLOOR_LATER = motion(0, "x", "sine", amplitude=0.004, frequency=1.5, start=0.3001)  # impulsive start mid-period
+FLOOR_RAMP = motion(0, "x", "ramp", rate=0.05, start=0.2)  # impulsive start on a period boundary
+DECK = motion(0, "tilt", "sine", amplitude=1.0, frequency=0.5, start=1.0)  # after landing, on a period boundary
+DECK_MID = motion(0, "tilt", "sine", amplitude=1.0, frequency=0.7, phase_deg=40.0, start=1.1003)
+DECK_BEFORE = motion(0, "tilt", "sine", amplitude=1.0, frequency=0.5, start=0.5003)  # the heel lands on a moving deck
+QP = ["controller.type=inertial-coupling-qp"]
+
+
+@pytest.mark.parametrize(
+    "name, overrides, native",
+    [
+        ("rotating-surface", FLOOR, True),
+        ("rotating-surface", FLOOR_LATER, True),
+        ("rotating-surface", FLOOR_RAMP, True),
+        ("rotating-surface", [*QP, *FLOOR], False),
+        ("rotating-surface", [*QP, *FLOOR_LATER], False),
+        ("rotating-surface", [*FLOOR_LATER, *push(1, "body", 0.2, 0.0, 0.2999, force_x=2.0, duration=0.1)], True),
+        ("jointed-toe", DECK, True),
+        ("jointed-toe", DECK_MID, True),
+        ("jointed-toe", DECK_BEFORE, True),
+        ("jointed-toe", motion(0, "x", "sine", amplitude=0.003, frequency=1.0, start=0.4), True),
+        ("jointed-toe", [*DECK_MID, *motion(1, "x", "sine", amplitude=0.002, frequency=0.8, start=1.1003)], True),
+    ],
+)
+def test_support_motion_gives_the_same_run_on_both_engines(name, overrides, native):
+    py, cc = both(name, ["duration=2.0", *overrides])
+    assert cc.setup.support_motion is not None
+    assert_equal_runs(py, cc)
+    assert (cc.trajectory.q[:, 0] != 0.0).any() or name == "jointed-toe"
+    spec = engine._spec(cc.setup, 2.0, 0.002, 10)
+    assert spec["floor_frame"] == native and (spec["controller"] == 2) != native  # A/B natively, else the callback
+    plain = run(name, ["duration=2.0", "engine=compiled", *[o for o in overrides if not o.startswith("dist")]])
+    k = min(len(plain.trajectory.t), len(cc.trajectory.t))
+    assert np.abs(plain.trajectory.q[:k, 1:] - cc.trajectory.q[:k, 1:]).max() > 1e-6  # the support moved the robot
+
+
+def test_a_support_motion_with_noise_through_the_callback():
+    """Controller A wrapped with a noise stage runs through the callback, which takes the floor's frame itself."""
+    noisy = ["disturbance[1].type=sensor-noise", "disturbance[1].std_phi_deg=0.002", "disturbance[1].seed=5"]
+    py, cc = both("rotating-surface", ["duration=1.0", *FLOOR_LATER, *noisy])
+    assert engine._spec(cc.setup, 1.0, 0.002, 10)["controller"] == 2
+    assert_equal_runs(py, cc)
+
+
+def test_a_csv_support_motion_gives_the_same_run_on_both_engines(tmp_path):
+    """The clamped cubic spline evaluated in C++ from scipy's piecewise polynomial."""
+    times = np.linspace(0.1033, 0.9, 9)
+    values = 0.003 * np.sin(7.0 * times) * np.linspace(0.0, 1.0, 9)
+    path = tmp_path / "floor.csv"
+    path.write_text("t,value\n" + "".join(f"{float(t)!r},{float(v)!r}\n" for t, v in zip(times, values, strict=True)))
+    keys = [*motion(0, "x", "csv"), f"disturbance[0].file={path}"]
+    py, cc = both("rotating-surface", ["duration=1.2", *keys])
+    assert_equal_runs(py, cc)
+    profile = cc.setup.support_motion.profiles[0]
+    spec = engine._motion_spec(profile)
+    for t in np.concatenate([np.linspace(0.0, 1.0, 201), times]):
+        piece, *mine = engine._engine.motion_at(spec, float(t))
+        assert piece == profile.piece(float(t))
+        ref = profile.at(float(t), piece)
+        assert np.abs(np.array(mine) - ref).max() <= 1e-15 * max(1.0, np.abs(ref).max()) * 100
+
+
+@pytest.mark.parametrize(
+    "keys",
+    [
+        motion(0, "x", "sine", amplitude=0.01, frequency=1.3, phase_deg=25.0, start=0.2),
+        motion(0, "x", "ramp", rate=-0.2, start=0.1),
+        motion(0, "tilt", "sine", amplitude=3.0, frequency=0.9, start=0.0),
+    ],
+)
+def test_profiles_are_evaluated_as_the_python_profile(keys):
+    name = "jointed-toe" if "tilt" in keys[1] else "rotating-surface"
+    setup = run(name, ["duration=0.01", "engine=python", *keys]).setup
+    profile = setup.support_motion.profiles[0]
+    spec = engine._motion_spec(profile)
+    for t in np.linspace(0.0, 2.0, 401):
+        piece, *mine = engine._engine.motion_at(spec, float(t))
+        assert piece == profile.piece(float(t))
+        assert np.abs(np.array(mine) - profile.at(float(t), piece)).max() <= 1e-14
+
+
+def test_galilean_a_floor_at_constant_velocity_on_the_compiled_engine():
+    """A ramp from t = 0: the motion relative to the floor is the static run's (1e-10)."""
+    rate = 0.7
+    static = run("rotating-surface", ["engine=compiled", "duration=1.0"]).trajectory
+    moving = run("rotating-surface", ["engine=compiled", "duration=1.0", *motion(0, "x", "ramp", rate=rate)])
+    assert moving.scenario.resolved["engine"] == "compiled"
+    tr = moving.trajectory
+    assert np.abs(tr.q[:, 1:] - static.q[:, 1:]).max() < 1e-10
+    assert np.abs(tr.v[:, 1:] - static.v[:, 1:]).max() < 1e-10
+    assert np.abs(tr.tau - static.tau).max() < 1e-10
+    assert np.abs(tr.q[:, 0] - rate * tr.t).max() < 1e-12 and np.abs(tr.v[:, 0] - rate).max() < 1e-12
+    assert np.abs(tr.com_x - rate * tr.t - static.com_x).max() < 1e-10
+
+
+@pytest.mark.parametrize("overrides", [FLOOR_LATER, FLOOR_RAMP])
+def test_an_impulsive_start_conserves_the_free_rows_momentum_on_the_compiled_engine(overrides):
+    """Across the support_jump the free rows' momentum (Pinocchio's H v) is unchanged; x_f takes s'(t_b+)."""
+    result = run("rotating-surface", ["engine=compiled", "duration=0.5", *overrides], raise_on_failure=False)
+    (jump,) = [e for e in result.trajectory.events if e.name == "support_jump"]
+    H = result.setup.model.mass_matrix(jump.q_before)
+    free = list(range(1, H.shape[0]))
+    before, after = (H @ jump.v_before)[free], (H @ jump.v_after)[free]
+    assert np.abs(after - before).max() <= 1e-12 * max(1.0, np.abs(before).max())
+    profile = result.setup.support_motion.profiles[0]
+    assert jump.v_after[0] == profile.at(jump.time, 1)[1] and jump.v_before[0] == 0.0
+    assert jump.info["dv"] == jump.v_after[0]
+
+
+def test_the_heel_lands_on_the_moving_deck_at_its_exact_velocity():
+    result = run("jointed-toe", ["engine=compiled", "duration=1.0", *DECK_BEFORE])
+    (strike,) = result.trajectory.events
+    profile = result.setup.support_motion.profiles[0]
+    s, ds, _ = profile.at(strike.time, 1)
+    assert strike.q_after[1] == result.setup.support.phi_flat + s and strike.v_after[1] == ds
+    assert strike.info["on"] == "moving support (heel_z normal to the deck)"

@@ -68,8 +68,12 @@ def assert_equal_runs(py, cc) -> None:
         assert abs(ep.time - ec.time) <= EVENT_TOL
         assert np.abs(ep.q_after - ec.q_after).max() <= STATE_TOL
         assert np.abs(ep.v_after - ec.v_after).max() <= STATE_TOL
-        for key, value in ep.info["impulse"].items():
+        assert ep.info.keys() == ec.info.keys()
+        for key, value in ep.info.get("impulse", {}).items():
             assert ec.info["impulse"][key] == pytest.approx(value, abs=1e-9)
+        if ep.name == "support_jump":  # a moving support's impulsive start
+            assert ep.info["coordinate"] == ec.info["coordinate"] and ep.info["dv_unit"] == ec.info["dv_unit"]
+            assert ec.info["dv"] == pytest.approx(ep.info["dv"], abs=1e-9)
     if tp.failure is not None:
         assert tp.failure.keys() == tc.failure.keys()
         for key, value in tp.failure.items():

@@ -208,7 +208,6 @@ def test_an_impulsive_start_conserves_the_free_rows_momentum(plant_name) -> None
 def test_the_initial_state_moves_with_the_support() -> None:
     setup = build(load_scenario("rotating-surface", motion("x", "sine", amplitude=0.02, frequency=1.0, phase_deg=30.0)))
     assert setup.q0[XF] == 0.0 and setup.v0[XF] == pytest.approx(0.02 * 2 * math.pi * math.cos(math.radians(30)))
-    assert "support_motion" not in engine.KNOWN_SETUP
 
 
 def test_the_controller_sees_the_state_relative_to_the_floor() -> None:
@@ -286,14 +285,14 @@ def test_a_csv_cubic_is_the_analytic_motion(tmp_path) -> None:
 
 
 # --- outputs, sweeps, the compiled engine --------------------------------------------
-def test_the_compiled_engine_hands_a_support_motion_to_the_python_engine_with_a_notice(capsys) -> None:
+@pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
+def test_the_compiled_engine_runs_a_support_motion_itself(capsys) -> None:
+    """(Compiled against Python: tests/test_compiled_disturbances.py.)"""
     engine._noticed.clear()
     result = run("rotating-surface", ["engine=compiled", "duration=0.02", *motion("x", "ramp", rate=0.1)])
-    assert result.scenario.resolved["engine"] == "python"
+    assert result.scenario.resolved["engine"] == "compiled"
     assert result.plant.name == "pinocchio" and result.trajectory.q[-1, XF] == pytest.approx(0.002)
-    err = capsys.readouterr().err
-    if engine.UNAVAILABLE is None:
-        assert "the compiled engine does not run Setup.support_motion" in err
+    assert "Python engine" not in capsys.readouterr().err
 
 
 def test_timeseries_and_run_json_have_the_support_motion(tmp_path) -> None:

@@ -33,7 +33,8 @@ import numpy as np
 from uneven.controllers.base import ControlInput, Controller
 from uneven.controllers.com_knee import ComKneeController
 from uneven.controllers.inertial_coupling import InertialCouplingController
-from uneven.dynamics import NB, PHI, DynamicsTerms
+from uneven.disturbances.measured import MeasuredController
+from uneven.dynamics import NB, PHI, XF, DynamicsTerms
 from uneven.errors import DivergenceError, SimulationError, SingularCouplingError
 from uneven.falls import check as check_fall
 from uneven.integrate import MAX_EVENTS_PER_PERIOD, EventRecord
@@ -55,7 +56,10 @@ else:
         UNAVAILABLE = f"the compiled engine cannot be loaded ({exc})"
 
 #: event names by the compiled engine's event index
-EVENT_NAMES = ("heel_strike",)
+EVENT_NAMES = ("heel_strike", "support_jump")
+#: support-motion coordinates by their index in q (x_f, phi)
+_COORDINATES = {XF: "x", PHI: "tilt"}
+_SHAPES = {"sine": 0, "ramp": 1, "csv": 2}
 
 _noticed: set[str] = set()
 
@@ -107,7 +111,7 @@ def resolve_engine(requested: str | None, plant: str, support_type: str, n_joint
 
 
 #: the parts of a :class:`uneven.scenario.Setup` the compiled engine runs
-KNOWN_SETUP = ("model", "support", "controller", "q0", "v0", "mode0", "limits", "falls", "pushes")
+KNOWN_SETUP = ("model", "support", "controller", "q0", "v0", "mode0", "limits", "falls", "pushes", "support_motion")
 
 
 def setup_unsupported(setup: Any) -> str | None:
@@ -173,11 +177,20 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
             [float(p.link), float(p.point[0]), float(p.point[1]), float(p.force[0]), float(p.force[1]), p.start, p.stop]
             for p in pushes
         ]
+    motion = getattr(setup, "support_motion", None)
+    if motion is not None:  # rheonomic locks; the period is split at the profiles' breaks too
+        spec["motions"] = [_motion_spec(p) for p in motion.profiles]
+        spec["x_f0"] = float(motion.origin.get(XF, 0.0))
+        spec["motion_tol"] = float(motion.tol)
+        spec["floor_frame"] = False
     if isinstance(support, JointedToe):
         spec.update(support_kind=1, phi_flat=float(support.phi_flat), heel_length=float(support.heel_length))
     elif not isinstance(support, RotatingSurface):
         raise TypeError(f"the compiled engine has no support {type(support).__name__}")
     c = setup.controller
+    if _floor_only(c, setup):  # the floor's frame alone: applied natively before controller A or B
+        spec["floor_frame"] = True
+        c = c.inner
     if type(c) is InertialCouplingController:
         g = c.gains
         spec["controller"] = 0
@@ -212,6 +225,52 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
     else:
         spec["controller"] = 2  # any other controller: called back from C++ once per period
     return spec
+
+
+def _floor_only(c: Any, setup: Any) -> bool:
+    """Whether ``c`` is controller A or B seeing only the moving floor's frame (no other measurement stage)."""
+    return (
+        isinstance(c, MeasuredController)
+        and c.floor is not None
+        and not c.stages
+        and not c.logs_errors
+        and c.model.robot == setup.model.robot
+        and type(c.inner) in (InertialCouplingController, ComKneeController)
+    )
+
+
+def _motion_spec(p: Any) -> dict[str, Any]:
+    """A support-motion profile (:class:`~uneven.disturbances.support_motion.Profile`) for the engine."""
+    spec: dict[str, Any] = {
+        "coordinate": int(p.index),
+        "shape": _SHAPES[p.shape],
+        "start": float(p.breaks[0]),
+        "amplitude": float(p.amplitude),
+        "omega": float(p.omega),
+        "phase": float(p.phase),
+        "rate": float(p.rate),
+    }
+    if p.shape == "csv":  # the clamped cubic spline as its piecewise polynomial, evaluated in C++
+        sp = p.spline
+        spec.update(
+            x=[float(x) for x in sp.x],
+            c=[float(x) for x in np.ascontiguousarray(sp.c).ravel()],
+            first=float(sp(sp.x[0])),
+            last=float(sp(sp.x[-1])),
+        )
+    return spec
+
+
+def _event_info(kind: int, a: float, b: float, moving: bool) -> dict[str, Any]:
+    """The ``info`` of an event as the Python plant records it."""
+    if kind == 1:
+        coordinate = _COORDINATES[int(a)]
+        return {"coordinate": coordinate, "dv": b, "dv_unit": "m/s" if coordinate == "x" else "rad/s"}
+    impulse = {"toe_x": a} if math.isnan(b) else {"toe_x": a, "heel_z": b}
+    info: dict[str, Any] = {"impulse": impulse, "impulse_unit": "N s"}
+    if moving:
+        info["on"] = "moving support (heel_z normal to the deck)"
+    return info
 
 
 def _modes(setup: Any) -> list[Any]:
@@ -338,7 +397,7 @@ def simulate_compiled(
             v_before=np.array(e[5]),
             q_after=np.array(e[6]),
             v_after=np.array(e[7]),
-            info={"impulse": {"toe_x": e[8], "heel_z": e[9]}, "impulse_unit": "N s"},
+            info=_event_info(e[1], e[8], e[9], "motions" in spec),
         )
         for e in events
     ]
