@@ -219,6 +219,24 @@ std::tuple<int, double, double, double> motion_at(const nb::dict& m, double t) {
   return {k, s, sd, sdd};
 }
 
+// The engine's accelerations at (q, v, t) with `locked` held and the support motions prescribing the locked
+// coordinates they name (each on its piece at t): the kernel checks of tests/test_compiled_kernel.py.
+Array accel(const std::vector<std::vector<double>>& table, const InArray& q, const InArray& v, const InArray& tau,
+            const std::vector<int>& locked, double t, const nb::list& motions) {
+  uneven::RunSpec spec;
+  spec.links = to_links(table);
+  for (const nb::handle& h : motions) spec.motions.push_back(to_motion(nb::cast<nb::dict>(h)));
+  uneven::Engine engine(spec);
+  const int nv = engine.nv();
+  for (int i : locked)
+    if (i < 0 || i >= nv) throw std::invalid_argument("locked index out of range");
+  engine.set_locked(0, locked);
+  engine.set_pieces(t);
+  Vec qv = to_vec(q, nv, "q"), vv = to_vec(v, nv, "v"), tv = to_vec(tau, nv, "tau"), a;
+  engine.accel(qv, vv, 0, tv, t, a);
+  return from_vec(a);
+}
+
 uneven::RunSpec to_spec(const nb::dict& d) {
   uneven::RunSpec s;
   s.links = to_links(get<std::vector<std::vector<double>>>(d, "links"));
@@ -363,6 +381,8 @@ NB_MODULE(_engine, m) {
         "pushes"_a, "gravity"_a, "one period of the engine's integrator with `locked` held (no support event)");
   m.def("motion_at", &motion_at, "motion"_a, "t"_a,
         "a support-motion profile at t: (piece, s, s', s'') [m or rad, per s, per s^2]");
+  m.def("accel", &accel, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a, "t"_a, "motions"_a,
+        "the engine's accelerations with `locked` held, the support motions prescribing theirs");
   m.def("run", &run, "spec"_a, "q0"_a, "v0"_a, "mode0"_a, "q"_a, "v"_a, "tau"_a, "tau_cmd"_a, "com_x"_a,
         "com_xdot"_a, "mode"_a, "hook"_a.none(), "one whole run; returns (rows, failure, events)");
 }

@@ -323,6 +323,10 @@ class Engine {
   void motion_at(int i, double t, double& s, double& sd, double& sdd) const {
     spec_.motions[i].at(t, pieces_[i], s, sd, sdd);
   }
+  // Every profile on its piece at t (tests; advance() sets the pieces of each segment's midpoint).
+  void set_pieces(double t) {
+    for (size_t i = 0; i < spec_.motions.size(); ++i) pieces_[i] = spec_.motions[i].piece(t);
+  }
   // The prescribed entries of (q, v) at their exact values at t (MotionOnSegment.exact).
   void exact(Vec& q, Vec& v, int mode, double t) const {
     for (size_t i = 0; i < spec_.motions.size(); ++i) {

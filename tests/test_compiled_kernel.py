@@ -264,3 +264,69 @@ def test_a_push_changes_the_horizontal_momentum_by_its_impulse_on_the_compiled_i
     for k in range(20):
         state, _ = plant.advance(state, np.zeros(3), k * period, period)
     assert max(rel(q, state.q), rel(v, state.v)) <= 1e-11
+
+
+# --- support motion: the rheonomic forward dynamics -------------------------------------------------
+def motion_specs(rng: np.random.Generator, coordinates: tuple[int, ...]) -> tuple[list[dict], dict[int, tuple]]:
+    """Random sine and ramp profiles on ``coordinates`` for the engine, and (shape, values) to evaluate them."""
+    out, ref = [], {}
+    for c in coordinates:
+        sine = bool(rng.integers(2))
+        spec = {
+            "coordinate": c,
+            "shape": 0 if sine else 1,
+            "start": float(rng.uniform(0.0, 0.5)),
+            "amplitude": float(rng.uniform(-0.1, 0.1)),
+            "omega": float(rng.uniform(0.5, 20.0)),
+            "phase": float(rng.uniform(-np.pi, np.pi)),
+            "rate": float(rng.uniform(-1.0, 1.0)),
+        }
+        out.append(spec)
+        ref[c] = spec
+    return out, ref
+
+
+def prescribed_acceleration(spec: dict, t: float) -> float:
+    if t < spec["start"]:
+        return 0.0
+    if spec["shape"] == 1:
+        return 0.0
+    return -spec["amplitude"] * spec["omega"] ** 2 * np.sin(spec["omega"] * (t - spec["start"]) + spec["phase"])
+
+
+def test_rheonomic_accelerations_match_pinocchio(model, rng):
+    """H_FF a_F = tau_F - nle_F - H_FP a_P with Pinocchio's CRBA and RNEA (the Python plant's prescribed_dynamics)."""
+    check_rheonomic(model, rng, 20)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(robots(), st.integers(min_value=0, max_value=2**32 - 1))
+def test_rheonomic_accelerations_match_pinocchio_on_random_link_tables(robot, seed):
+    check_rheonomic(PlanarModel(robot), np.random.default_rng(seed), 2)
+
+
+def check_rheonomic(model: PlanarModel, rng: np.random.Generator, n: int) -> None:
+    table = links(model)
+    for _ in range(n):
+        q, v = random_state(model, rng)
+        tau = random_torque(model, rng)
+        t = float(rng.uniform(0.0, 1.0))
+        for locked, coordinates in (((XF,), (XF,)), ((XF, PHI), (PHI,)), ((XF, PHI), (XF, PHI))):
+            free = [i for i in range(model.nv) if i not in locked]
+            cond = np.linalg.cond(model.mass_matrix(q)[np.ix_(free, free)])
+            if not cond < 1e12:
+                continue
+            specs, ref = motion_specs(rng, coordinates)
+            a_locked = {c: prescribed_acceleration(ref[c], t) for c in coordinates}
+            mine = engine._engine.accel(table, q, v, tau, list(locked), t, specs)
+            expected = model.prescribed_dynamics(q, v, tau, locked, a_locked)
+            # backward error in Pinocchio's own equation of motion (rnea, the prescribed accelerations included)
+            residual = pin.rnea(model.model, model.data, q, v, mine)[free] - tau[free]
+            scale = np.abs(tau).max() + np.abs(model.mass_matrix(q)).max() * np.abs(mine).max()
+            assert np.abs(residual).max() <= TOL * (
+                scale + np.abs(pin.nonLinearEffects(model.model, model.data, q, v)).max()
+            )
+            # forward error: that of a backward-stable solve, eps x condition number
+            assert np.abs(mine - expected).max() <= max(TOL, 1e-15 * cond) * max(1.0, np.abs(expected).max())
+            assert all(abs(mine[c] - a_locked[c]) <= 1e-14 * max(1.0, abs(a_locked[c])) for c in coordinates)
+            assert all(mine[i] == 0.0 for i in locked if i not in coordinates)
