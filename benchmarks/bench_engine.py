@@ -10,7 +10,8 @@ Per run (rotating surface, 3 s, 1500 control periods), the median over
 - MuJoCo's ``mj_step`` (RK4 at the same substep, 16) with the controller in
   Python (``plant = "mujoco"``), the outside reference;
 - the Python engine at the new default (10 substeps), for reference;
-- both engines at the default with a push on the body (``PUSH``).
+- both engines at the default with a push on the body (``PUSH``) and on a
+  moving floor (``FLOOR``).
 
 Each as µs per control period, ms per run and the ratio to the baseline.
 First, with ``--accuracy``, the integration error behind the default: the max
@@ -55,6 +56,15 @@ PUSH = [
     "disturbance[0].duration=0.1",
 ]
 
+#: the pivot on a floor moving sinusoidally (4 mm, 1.5 Hz) from t = 0 (rheonomic x_f)
+FLOOR = [
+    "disturbance[0].type=support-motion",
+    "disturbance[0].coordinate=x",
+    "disturbance[0].shape=sine",
+    "disturbance[0].amplitude=0.004",
+    "disturbance[0].frequency=1.5",
+]
+
 CASES = {
     "python engine, 16 substeps (baseline)": ["engine=python", "substeps=16"],
     "compiled engine, 16 substeps": ["engine=compiled", "substeps=16"],
@@ -63,6 +73,8 @@ CASES = {
     "python engine, default substeps": ["engine=python"],
     "python engine, default substeps, a push": ["engine=python", *PUSH],
     "compiled engine, default substeps, a push": ["engine=compiled", *PUSH],
+    "python engine, default substeps, a moving floor": ["engine=python", *FLOOR],
+    "compiled engine, default substeps, a moving floor": ["engine=compiled", *FLOOR],
 }
 
 

@@ -10,7 +10,12 @@ tolerance), controllers A and B natively with every option, any other
 controller called from C++ once per control period with the same
 :class:`~uneven.controllers.base.ControlInput`, zero-order hold, torque
 saturation, joint ranges, pushes (``J^T f`` with the period split at their
-start and stop as :func:`uneven.disturbances.push.segments` does) and the
+start and stop as :func:`uneven.disturbances.push.segments` does), support
+motion (the rheonomic locks of :mod:`uneven.disturbances.support_motion`:
+sine and ramp evaluated in C++, a csv's spline from scipy's piecewise
+polynomial; impulsive starts, the heel strike on a moving deck, and the
+floor's frame for controllers A and B; any other controller takes it through
+its :class:`~uneven.disturbances.measured.MeasuredController`) and the
 same failures (reason, time, quantity,
 where, detail). Its dynamics are a planar recursion checked against
 Pinocchio's (``tests/test_compiled_kernel.py``).
