@@ -323,7 +323,11 @@ def test_200_random_sweep_points():
             assert_equal_runs(py, cc)
             continue
         own = [perturbed(name, overrides, shift) for shift in (1e-12, -1e-12, 2e-12, -2e-12)]
-        assert dev <= 10.0 * max(deviation(py, o) for o in own), (name, overrides, dev)
+        spread = max(deviation(py, o) for o in own)
+        # excused only where the reference itself is not reproducible to 1e-9: a 1e-12 deg change of its
+        # input moves the Python engine's own run by more than the tolerance
+        assert spread > STATE_TOL, (name, overrides, dev, spread)
+        assert dev <= 10.0 * spread, (name, overrides, dev, spread)
         rc = flatten(cc.summary, cc.trajectory.failure)
         outcomes = {(row["status"], row["failure_reason"])}
         outcomes |= {
