@@ -212,3 +212,14 @@ def test_the_heel_lands_on_the_moving_deck_at_its_exact_velocity():
     s, ds, _ = profile.at(strike.time, 1)
     assert strike.q_after[1] == result.setup.support.phi_flat + s and strike.v_after[1] == ds
     assert strike.info["on"] == "moving support (heel_z normal to the deck)"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["push-recovery", "moving-floor", "tilting-deck"])
+def test_the_disturbed_builtin_scenarios_run_natively_and_equal_over_the_whole_run(name):
+    """No fallback: the built-in push and support-motion scenarios on the compiled engine, to 1e-9."""
+    py, cc = both(name, [])
+    assert cc.setup.pushes or cc.setup.support_motion
+    assert engine.setup_unsupported(cc.setup) is None
+    assert len(py.trajectory.t) == round(py.scenario.duration / py.scenario.control_period) + 1
+    assert_equal_runs(py, cc)

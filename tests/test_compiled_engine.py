@@ -94,34 +94,13 @@ def test_builtin_scenarios_equal(name):
         assert len(cc.trajectory.events) == 1
 
 
-#: built-in scenarios whose disturbances the compiled engine does not apply yet (a run falls back to the Python
-#: engine with a notice), left out of the engine comparison below by name; whoever lands the missing part in the
-#: compiled engine removes the entry (test_not_yet_compiled_scenarios_still_fall_back fails until then)
-NOT_YET_COMPILED = {
-    "push-recovery": "pushes (Setup.pushes)",
-    "moving-floor": "support motion",
-    "tilting-deck": "support motion",
-}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe", *NOT_YET_COMPILED)]
-)
+@pytest.mark.parametrize("name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe")])
 def test_other_builtin_scenarios_equal(name):
-    """The URDF-reduced robots (CoM off the link axis) and any other built-in scenario, first second."""
+    """The URDF-reduced robots (CoM off the link axis), the disturbed scenarios (push-recovery, moving-floor,
+    tilting-deck: pushes and support motion natively) and any other built-in scenario, first second."""
     py, cc = both(name, ["duration=1.0"])
     assert_equal_runs(py, cc)
-
-
-@pytest.mark.parametrize("name", sorted(set(NOT_YET_COMPILED) & set(builtin_scenarios())))
-def test_not_yet_compiled_scenarios_still_fall_back(name):
-    """The exception list above is not stale: each scenario on it is still one the compiled engine refuses."""
-    from uneven.engine import setup_unsupported
-
-    assert setup_unsupported(build(load_scenario(name))) is not None, (
-        f"the compiled engine now runs {name}: remove it from NOT_YET_COMPILED"
-    )
 
 
 def _controller_types() -> list[str]:
