@@ -68,8 +68,12 @@ def assert_equal_runs(py, cc) -> None:
         assert abs(ep.time - ec.time) <= EVENT_TOL
         assert np.abs(ep.q_after - ec.q_after).max() <= STATE_TOL
         assert np.abs(ep.v_after - ec.v_after).max() <= STATE_TOL
-        for key, value in ep.info["impulse"].items():
+        assert ep.info.keys() == ec.info.keys()
+        for key, value in ep.info.get("impulse", {}).items():
             assert ec.info["impulse"][key] == pytest.approx(value, abs=1e-9)
+        if ep.name == "support_jump":  # a moving support's impulsive start
+            assert ep.info["coordinate"] == ec.info["coordinate"] and ep.info["dv_unit"] == ec.info["dv_unit"]
+            assert ec.info["dv"] == pytest.approx(ep.info["dv"], abs=1e-9)
     if tp.failure is not None:
         assert tp.failure.keys() == tc.failure.keys()
         for key, value in tp.failure.items():
@@ -90,34 +94,13 @@ def test_builtin_scenarios_equal(name):
         assert len(cc.trajectory.events) == 1
 
 
-#: built-in scenarios whose disturbances the compiled engine does not apply yet (a run falls back to the Python
-#: engine with a notice), left out of the engine comparison below by name; whoever lands the missing part in the
-#: compiled engine removes the entry (test_not_yet_compiled_scenarios_still_fall_back fails until then)
-NOT_YET_COMPILED = {
-    "push-recovery": "pushes (Setup.pushes)",
-    "moving-floor": "support motion",
-    "tilting-deck": "support motion",
-}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe", *NOT_YET_COMPILED)]
-)
+@pytest.mark.parametrize("name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe")])
 def test_other_builtin_scenarios_equal(name):
-    """The URDF-reduced robots (CoM off the link axis) and any other built-in scenario, first second."""
+    """The URDF-reduced robots (CoM off the link axis), the disturbed scenarios (push-recovery, moving-floor,
+    tilting-deck: pushes and support motion natively) and any other built-in scenario, first second."""
     py, cc = both(name, ["duration=1.0"])
     assert_equal_runs(py, cc)
-
-
-@pytest.mark.parametrize("name", sorted(set(NOT_YET_COMPILED) & set(builtin_scenarios())))
-def test_not_yet_compiled_scenarios_still_fall_back(name):
-    """The exception list above is not stale: each scenario on it is still one the compiled engine refuses."""
-    from uneven.engine import setup_unsupported
-
-    assert setup_unsupported(build(load_scenario(name))) is not None, (
-        f"the compiled engine now runs {name}: remove it from NOT_YET_COMPILED"
-    )
 
 
 def _controller_types() -> list[str]:
@@ -345,7 +328,11 @@ def test_200_random_sweep_points():
             assert_equal_runs(py, cc)
             continue
         own = [perturbed(name, overrides, shift) for shift in (1e-12, -1e-12, 2e-12, -2e-12)]
-        assert dev <= 10.0 * max(deviation(py, o) for o in own), (name, overrides, dev)
+        spread = max(deviation(py, o) for o in own)
+        # excused only where the reference itself is not reproducible to 1e-9: a 1e-12 deg change of its
+        # input moves the Python engine's own run by more than the tolerance
+        assert spread > STATE_TOL, (name, overrides, dev, spread)
+        assert dev <= 10.0 * spread, (name, overrides, dev, spread)
         rc = flatten(cc.summary, cc.trajectory.failure)
         outcomes = {(row["status"], row["failure_reason"])}
         outcomes |= {

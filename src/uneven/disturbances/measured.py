@@ -166,8 +166,10 @@ def wrap(
         make = DISTURBANCE_TYPES[d["type"]].stage
         if make is not None:
             stages.append(make(d, n, period))
-    if not todo:
-        return controller
-    # the floor's frame alone is no measurement error: no meas_err columns for it
-    logs = any(d["type"] != "support-motion" for d in todo)
+    model_error = any(DISTURBANCE_TYPES[d["type"]].controller_robot is not None for d in todo)
+    if not stages and not model_error and floor is None:
+        return controller  # nothing acts on what it sees (no table, or only pushes on the plant)
+    # measured minus true is written only for a disturbance of what the controller measures (noise, delay,
+    # model error); the floor's frame and pushes are none
+    logs = bool(stages) or model_error
     return MeasuredController(controller, PlanarModel(robot), stages, period, floor, logs)
