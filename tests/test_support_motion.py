@@ -211,6 +211,16 @@ def test_the_initial_state_moves_with_the_support() -> None:
     assert "support_motion" not in engine.KNOWN_SETUP
 
 
+@pytest.mark.parametrize("other", [["disturbance[1].type=delay", "disturbance[1].periods=2"], []])
+def test_the_floor_frame_comes_before_the_other_stages(other) -> None:
+    """A delayed controller on a floor at constant velocity: the same run as the delayed one on a still floor."""
+    base = ["engine=python", "duration=0.3", "controller.type=inertial-coupling-qp"]
+    static = run("rotating-surface", [*base, *[o.replace("[1]", "[0]") for o in other]]).trajectory
+    moving = run("rotating-surface", [*base, *motion("x", "ramp", rate=0.5), *other]).trajectory
+    assert np.abs(moving.q[:, 1:] - static.q[:, 1:]).max() < 1e-10
+    assert np.abs(moving.tau - static.tau).max() < 1e-10
+
+
 def test_the_controller_sees_the_state_relative_to_the_floor() -> None:
     from uneven.controllers.base import ControlInput
 
@@ -358,6 +368,12 @@ BAD = [
         motion("x", "sine", amplitude=1.0, frequency=1.0, rate=2.0),
         "--set disturbance[0].rate=2.0: key 'disturbance[0].rate': value 2.0 is invalid: not given with shape "
         "'sine' (it uses: amplitude, frequency, phase_deg, start)",
+    ),
+    (
+        "rotating-surface",
+        motion("x", "ramp", rate=1.0, phase_deg=30.0),
+        "--set disturbance[0].phase_deg=30.0: key 'disturbance[0].phase_deg': value 30.0 is invalid: 0 (not given) "
+        "with shape 'ramp' (it uses: rate, start)",
     ),
     (
         "rotating-surface",

@@ -403,11 +403,10 @@ def resolve(d: dict[str, Any], robot: Robot, period: float) -> dict[str, Any]:
             raise FieldProblem(key, None, f"a value with shape {shape!r} (it uses: {', '.join(used)})")
         if key not in used and d[key] is not None:
             raise FieldProblem(key, d[key], f"not given with shape {shape!r} (it uses: {', '.join(used)})")
-    for key, rest in (("phase_deg", 0.0), ("start", 0.0)):
-        if key not in used and d[key] != rest:
-            raise FieldProblem(
-                key, d[key], f"{rest:g} (not given) with shape {shape!r}: a csv's times are absolute (it uses: file)"
-            )
+    for key in ("phase_deg", "start"):
+        if key not in used and d[key] != 0.0:
+            why = ": a csv's times are absolute" if shape == "csv" and key == "start" else ""
+            raise FieldProblem(key, d[key], f"0 (not given) with shape {shape!r}{why} (it uses: {', '.join(used)})")
     if shape == "csv":
         _read_csv(Path(d["file"]))
     return d
