@@ -108,6 +108,21 @@ def test_pinocchio_and_mujoco_plants_agree_on_a_tilting_deck(controller, start) 
     assert np.ptp(tr.q[flat, PHI]) > math.radians(1.0)
 
 
+def test_pinocchio_and_mujoco_plants_agree_with_a_moving_and_tilting_deck_under_the_toe() -> None:
+    """The floor jumps into a sine under the toe; the heel lands on a deck tilting at a constant rate."""
+    keys = [*motion("x", "sine", amplitude=0.005, frequency=1.0, start=0.2013), *motion("tilt", "ramp", 1, rate=2.0)]
+    a, b = both_plants("jointed-toe", ["duration=1.0", *keys])
+    assert_states_agree(a, b, 1e-8)
+    jump, strike = a.trajectory.events
+    assert jump.name == "support_jump" and strike.name == "heel_strike"
+    assert strike.v_after[PHI] == math.radians(2.0)  # the foot locks onto the turning deck
+    sx = a.setup.support_motion.profiles[0]
+    assert strike.v_after[XF] == sx.at(strike.time, 1)[1]
+    assert strike.q_after[PHI] == pytest.approx(math.radians(120.0 + 2.0 * strike.time), abs=1e-15)
+    for key in ("toe_x", "heel_z"):
+        assert strike.info["impulse"][key] == pytest.approx(b.trajectory.events[1].info["impulse"][key], rel=1e-9)
+
+
 # --- physics ------------------------------------------------------------------------
 @pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
 def test_galilean_a_floor_at_constant_velocity_leaves_the_relative_motion_unchanged(plant) -> None:
