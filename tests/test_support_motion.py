@@ -156,6 +156,44 @@ def test_a_support_at_rest_reproduces_the_undisturbed_run_bit_for_bit(keys) -> N
     assert [e.time for e in plain.events] == [e.time for e in still.events]
 
 
+class Parabola(Profile):
+    """``s = a t^2 / 2`` from ``t = 0`` (the floor at constant acceleration ``a = amplitude``)."""
+
+    def at(self, t: float, piece: int) -> tuple[float, float, float]:
+        a = self.amplitude
+        return (0.5 * a * t * t, a * t, a) if piece == 1 else (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("plant_name", ["pinocchio", "mujoco"])
+def test_a_floor_at_constant_acceleration_is_gravity_tilted_the_other_way(plant_name) -> None:
+    """Equivalence principle: relative to a floor accelerating at ``a``, the chain moves as on a still floor
+    under gravity ``(-a, -g)``; the rheonomic term ``H_FP a_P`` against the plant's own gravity terms."""
+    accel = 0.8
+    scenario = load_scenario("rotating-surface")
+    setup = build(scenario)
+    tol = 1e-9 * PERIOD / SUBSTEPS
+    floor = SupportMotion((Parabola("x", XF, "ramp", (0.0,), amplitude=accel),), {XF: 0.0}, None, tol)
+    still = SupportMotion((Parabola("x", XF, "ramp", (0.0,), amplitude=0.0),), {XF: 0.0}, None, tol)
+    tilted = PlanarModel(scenario.robot)
+    tilted.model.gravity = pin.Motion(np.array([-accel, 0.0, -9.81]), np.zeros(3))
+    if plant_name == "pinocchio":
+        moving = PinocchioPlant(setup.model, SUBSTEPS, None, floor)
+        static = PinocchioPlant(tilted, SUBSTEPS, None, still)  # a zero motion: the full model, its gravity
+    else:
+        moving = MujocoPlant(setup.model, scenario.resolved["support"], SUBSTEPS, PERIOD, None, floor)
+        static = MujocoPlant(setup.model, scenario.resolved["support"], SUBSTEPS, PERIOD, None, still)
+        static.mj.opt.gravity[:] = [-accel, 0.0, -9.81]
+    tau = np.array([0.3, -0.2, 0.1])
+    a = b = PlantState(setup.q0, setup.v0, setup.mode0)
+    for k in range(100):
+        a, _ = moving.advance(a, tau, k * PERIOD, PERIOD)
+        b, _ = static.advance(b, tau, k * PERIOD, PERIOD)
+        t = (k + 1) * PERIOD
+        assert np.abs(a.q[1:] - b.q[1:]).max() < 1e-12 and np.abs(a.v[1:] - b.v[1:]).max() < 1e-11
+        assert a.q[XF] == pytest.approx(0.5 * accel * t * t, abs=1e-15) and a.v[XF] == pytest.approx(accel * t)
+    assert np.abs(a.q[1:] - setup.q0[1:]).max() > 0.01  # it moved
+
+
 def test_the_moving_heel_impact_is_todays_impact_when_the_deck_is_still() -> None:
     """A tilt that starts after the run: the heel strike goes through the moving-deck reset, with zero motion."""
     plain = run("jointed-toe", ["engine=python", "duration=1.0"]).trajectory
