@@ -124,12 +124,20 @@ def test_pinocchio_and_mujoco_plants_agree_with_a_moving_and_tilting_deck_under_
 
 
 # --- physics ------------------------------------------------------------------------
-@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
-def test_galilean_a_floor_at_constant_velocity_leaves_the_relative_motion_unchanged(plant) -> None:
-    base = ["engine=python", "duration=0.4", f"plant={plant}"]
+@pytest.mark.parametrize(
+    ("name", "plant", "duration"),
+    [("rotating-surface", "pinocchio", 0.4), ("rotating-surface", "mujoco", 0.4), ("jointed-toe", "pinocchio", 1.0)],
+)
+def test_galilean_a_floor_at_constant_velocity_leaves_the_relative_motion_unchanged(name, plant, duration) -> None:
+    base = ["engine=python", f"duration={duration}", f"plant={plant}"]
     rate = 0.7
-    static = run("rotating-surface", base).trajectory
-    moving = run("rotating-surface", [*base, *motion("x", "ramp", rate=rate)]).trajectory
+    static = run(name, base).trajectory
+    moving = run(name, [*base, *motion("x", "ramp", rate=rate)]).trajectory
+    assert [e.name for e in moving.events] == [e.name for e in static.events]
+    for a, b in zip(moving.events, static.events, strict=True):  # the heel lands as on a still floor
+        assert abs(a.time - b.time) < 1e-10
+        for key in a.info.get("impulse", {}):
+            assert a.info["impulse"][key] == pytest.approx(b.info["impulse"][key], rel=1e-9)
     assert np.abs(moving.q[:, 1:] - static.q[:, 1:]).max() < 1e-10
     assert np.abs(moving.v[:, 1:] - static.v[:, 1:]).max() < 1e-10
     assert np.abs(moving.tau - static.tau).max() < 1e-10
