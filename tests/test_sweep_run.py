@@ -125,7 +125,7 @@ def test_files_carry_units_spec_and_state(reference) -> None:
 
 
 def test_same_table_from_one_and_two_workers(reference, tmp_path) -> None:
-    two = run_sweep(grid_spec(), tmp_path / "two", workers=2, progress=False)
+    two = run_sweep(grid_spec(), tmp_path / "two", workers=2, backend_kind="processes", progress=False)
     assert two.backend == "local pool (2 processes)"
     assert_same_table(two.table, reference.table)
     assert_same_table(pq.read_table(tmp_path / "two" / "results.parquet"), reference.table)

@@ -120,6 +120,15 @@ def setup_unsupported(setup: Any) -> str | None:
     return None
 
 
+#: controllers the compiled engine runs natively (any other is called back in Python once per period)
+NATIVE_CONTROLLERS = (InertialCouplingController, ComKneeController)
+
+
+def native(setup: Any) -> bool:
+    """Whether the compiled engine runs a built setup without calling Python (the GIL released the whole run)."""
+    return _engine is not None and setup_unsupported(setup) is None and type(setup.controller) in NATIVE_CONTROLLERS
+
+
 # --- running on the compiled engine ---------------------------------------------
 class CompiledPlant:
     """What :class:`uneven.run.RunResult` holds as the plant of a compiled run.

@@ -50,6 +50,7 @@ as MuJoCo needs.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, replace
@@ -323,12 +324,31 @@ def builtin_robots() -> list[str]:
 
 
 def load_robot(name_or_path: str | Path) -> Robot:
-    """Load a built-in robot by name, or a robot file by path."""
+    """Load a built-in robot by name, or a robot file by path.
+
+    A :class:`Robot` is immutable, so each file is read and validated once per
+    process while it is unchanged (same modification time and size): a sweep
+    loads the same robot for every point.
+    """
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
-        return robot_from_dict(cfg.read_toml(path), str(path))
-    if str(name_or_path) not in builtin_robots():
-        raise UnknownNameError("robot", str(name_or_path), builtin_robots())
-    res = resources.files("uneven.robots") / f"{name_or_path}.toml"
+        try:
+            st = path.stat()
+        except OSError:  # unreadable or missing: read_toml says why
+            return robot_from_dict(cfg.read_toml(path), str(path))
+        return _robot_file(str(path), st.st_mtime_ns, st.st_size)
+    return _builtin_robot(str(name_or_path))
+
+
+@functools.lru_cache(maxsize=32)
+def _robot_file(path: str, mtime_ns: int, size: int) -> Robot:
+    return robot_from_dict(cfg.read_toml(Path(path)), path)
+
+
+@functools.lru_cache(maxsize=32)
+def _builtin_robot(name: str) -> Robot:
+    if name not in builtin_robots():
+        raise UnknownNameError("robot", name, builtin_robots())
+    res = resources.files("uneven.robots") / f"{name}.toml"
     with resources.as_file(res) as p:
-        return robot_from_dict(cfg.read_toml(p), f"robot:{name_or_path}")
+        return robot_from_dict(cfg.read_toml(p), f"robot:{name}")

@@ -24,6 +24,9 @@ an interrupted or killed sweep keeps its finished rows; --resume completes it.
 One process writes DIR at a time (it holds DIR/sweep.lock): a second sweep on
 it is refused. A new sweep refuses a DIR that holds files; --overwrite replaces
 an earlier uneven output (never a file no uneven command wrote).
+The table is the same whatever --backend, --workers and --chunk: each row
+depends only on its point. A task is a chunk of points; an interruption keeps
+the rows of every chunk that finished.
 Exit codes: 0 complete (failed runs are rows, not errors), 2 bad input or a
 refused DIR, 3 the file system refused (path and reason printed; the rows
 stored until then are kept), 130 Ctrl-C, 143 SIGTERM (rows kept; --resume
@@ -66,7 +69,24 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--metric", metavar="NAME", help="results column drawn in map.png (default max_abs_x_g_error)")
     p.add_argument(
-        "--workers", type=int, metavar="K", help="local worker processes (default: all cores; 1: in this process)"
+        "--workers",
+        type=int,
+        metavar="K",
+        help="local worker processes or threads (default: all cores; 1: in this process)",
+    )
+    p.add_argument(
+        "--backend",
+        default="auto",
+        metavar="KIND",
+        help="where runs execute: auto (default: threads when every run is wholly compiled -- the engine "
+        "releases the GIL -- else processes), processes, threads",
+    )
+    p.add_argument(
+        "--chunk",
+        type=int,
+        metavar="N",
+        help="points per task sent to a worker (default: automatic; 1 for in-process backends and the Python "
+        "engine, else up to 75000 control periods of runs per task)",
     )
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
     p.add_argument("--resume", action="store_true", help="complete the sweep in DIR, skipping finished runs")
@@ -97,6 +117,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             ray=args.ray,
+            backend_kind=args.backend,
+            chunk=args.chunk,
             resume=args.resume,
             overwrite=args.overwrite,
             metric=args.metric,
@@ -186,6 +208,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             ray=args.ray,
+            backend_kind=args.backend,
+            chunk=args.chunk,
             resume=args.resume,
             metric=args.metric,
             progress=not args.quiet,

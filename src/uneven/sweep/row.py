@@ -172,16 +172,20 @@ def flatten(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str
 def run_task(task: Task) -> Outcome:
     """Run one point: ``uneven.run(load_scenario(scenario, overrides), raise_on_failure=False)``.
 
+    The scenario comes from the worker's base scenario plus the point's own
+    overrides (:func:`uneven.sweep.batch.point_scenario`): the same scenario,
+    without reading the file again.
+
     A run that stops (a fall, divergence, singular coupling, joint limit) or whose
     initial posture cannot be solved is a ``failed`` row with its reason; it
     does not raise. Any other error (a bug) propagates and stops the sweep.
     """
     from uneven.run import run
-    from uneven.scenario import load_scenario
+    from uneven.sweep.batch import point_scenario
 
     start = time.perf_counter()
     try:
-        result = run(load_scenario(task.scenario, list(task.overrides)), raise_on_failure=False)
+        result = run(point_scenario(task), raise_on_failure=False)
         failure = result.error.as_dict() if result.error is not None else None
         metrics = flatten(result.summary, failure)
     except PostureError as exc:

@@ -14,7 +14,8 @@ import pyarrow as pa
 
 from uneven.errors import FileSystemError, InputError
 from uneven.interrupts import deferred, signal_number
-from uneven.sweep.backends import Backend, make_backend
+from uneven.sweep.backends import Backend, check_kind, make_backend
+from uneven.sweep.batch import check_chunk, chunk_size, chunks, run_chunk, runs_natively
 from uneven.sweep.row import Column, Outcome, columns, run_task
 from uneven.sweep.spec import SweepSpec, Task, plan
 from uneven.sweep.store import ResultStore
@@ -81,6 +82,8 @@ def run_sweep(
     workers: int | None = None,
     ray: str | None = None,
     backend: Backend | None = None,
+    backend_kind: str | None = None,
+    chunk: int | None = None,
     resume: bool = False,
     overwrite: bool = False,
     metric: str | None = None,
@@ -96,9 +99,12 @@ def run_sweep(
     Args:
         spec: what to sweep.
         out: the sweep directory (new or empty; or the earlier one with ``resume``).
-        workers: local processes (default: every core; 1 runs in this process).
+        workers: local processes or threads (default: every core; 1 runs in this process).
         ray: ``auto`` or a Ray cluster address, instead of local processes.
         backend: a ready backend, instead of ``workers``/``ray`` (tests, benchmarks); it is closed at the end.
+        backend_kind: ``auto`` (default: threads for wholly compiled runs, else processes), ``processes`` or
+            ``threads`` (see :mod:`uneven.sweep.backends`).
+        chunk: points per task (default: automatic, :func:`uneven.sweep.batch.chunk_size`).
         resume: complete the sweep already in ``out``, running only the missing runs.
         overwrite: replace an earlier ``uneven`` output in ``out`` (never a file uneven did not write).
         metric: column drawn in ``map.png`` (default :data:`DEFAULT_METRIC`).
@@ -117,8 +123,11 @@ def run_sweep(
         SweepInterrupted: on Ctrl-C or SIGTERM, after storing every finished row.
     """
     start = time.perf_counter()
+    standard = task is None  # uneven's own runs: their cost is known (chunking, threads)
     task = task or run_task
     out = Path(out)
+    chunk = check_chunk(chunk)
+    check_kind(backend_kind, ray)
     validated = plan(spec)
     cols = columns(validated.base, spec.columns) + list(extra_columns)
     metric = check_metric(metric, cols, spec.columns)
@@ -132,9 +141,11 @@ def run_sweep(
     else:
         ResultStore.check_new(out, overwrite)
         todo = validated.tasks
+    native = bool(todo) and standard and runs_natively(todo[0])
     if backend is None and todo:
         try:
-            backend = make_backend(workers, ray)  # after validation: bad input never starts workers
+            # after validation: bad input never starts workers
+            backend = make_backend(workers, ray, backend_kind, native)
         except BaseException:
             if resume:
                 store.close("stopped")
@@ -144,20 +155,25 @@ def run_sweep(
     resume_command = shlex.join([*spec.command(out, command), "--resume"])
     bar = _bar(f"sweep {validated.base.name}", total, total - len(todo), progress, backend)
     ran = 0
+    size = 1
+    if todo:
+        periods = round(validated.base.duration / validated.base.control_period)
+        size = chunk_size(chunk, len(todo), backend.workers, getattr(backend, "in_process", False), native, periods)
     try:
         try:
-            for outcome in backend.map_unordered(task, todo) if todo else ():
-                with deferred():  # a row is stored whole (journal, table, counts) or not at all
-                    store.add([outcome.row])
-                ran += 1
+            for outcomes in backend.map_unordered(run_chunk, chunks(task, todo, size)) if todo else ():
+                with deferred():  # a chunk's rows are stored whole (journal, table, counts) or not at all
+                    store.add([o.row for o in outcomes])
+                ran += len(outcomes)
                 if bar is not None:
                     c = store.counts()
                     bar.set_postfix_str(
                         f"recovered {c['recovered']}, not {c['not_recovered']}, failed {c['failed']}", refresh=False
                     )
-                    bar.update(1)
+                    bar.update(len(outcomes))
                 if on_outcome is not None:
-                    on_outcome(outcome)
+                    for outcome in outcomes:
+                        on_outcome(outcome)
         except BaseException:
             if backend is not None:
                 backend.close(cancel=True)

@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uneven.errors import InputError
-from uneven.scenario import Scenario, load_scenario
+from uneven.scenario import Scenario, load_scenario, with_overrides
 from uneven.sweep.params import Param, parse_param, point_overrides
 
 #: default bound on the number of runs of one sweep (--max-runs)
@@ -55,12 +55,14 @@ class Task(NamedTuple):
         scenario: built-in scenario name or absolute path of a scenario file.
         overrides: ``--set`` overrides, the sweep's own last.
         values: swept value of each parameter column [unit of its key].
+        fixed: how many of ``overrides`` (the first ones) are the same for every point of the sweep.
     """
 
     index: int
     scenario: str
     overrides: tuple[str, ...]
     values: dict[str, float]
+    fixed: int = 0
 
 
 @dataclass(frozen=True)
@@ -222,7 +224,7 @@ def plan(spec: SweepSpec) -> Plan:
         own = point_overrides(spec.params, [float(v) for v in row], base.resolved)
         overrides = (*spec.overrides, *(text for _, text in own))
         values_by_column = {p.column: float(v) for p, v in zip(spec.params, row, strict=True)}
-        tasks.append(Task(index, spec.scenario, overrides, values_by_column))
+        tasks.append(Task(index, spec.scenario, overrides, values_by_column, len(spec.overrides)))
     checked = range(len(tasks)) if len(tasks) <= FULL_VALIDATION else representative(spec, values)
     for index in checked:
         _validate(spec, base, values[index])
@@ -254,8 +256,8 @@ def representative(spec: SweepSpec, values: np.ndarray) -> list[int]:
 
 def _validate(spec: SweepSpec, base: Scenario, row: np.ndarray) -> None:
     own = point_overrides(spec.params, [float(v) for v in row], base.resolved)
-    try:
-        load_scenario(spec.scenario, [*spec.overrides, *(text for _, text in own)])
+    try:  # the same as load_scenario(spec.scenario, [*spec.overrides, *own]), without reading the file again
+        with_overrides(base, [text for _, text in own], "uneven sweep")
     except InputError as exc:
         for p, text in own:
             if exc.source == f"--set {text}":

@@ -22,10 +22,12 @@ class Backend(Protocol):
     Attributes:
         name: short description for messages, e.g. ``local pool (2 processes)``.
         workers: how many tasks run at once.
+        in_process: tasks run in this process (threads, serial): no messages to amortise.
     """
 
     name: str
     workers: int
+    in_process: bool
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         """Yield ``fn(task)`` for every task, in the order they finish."""

@@ -33,13 +33,18 @@ class ProcessPoolBackend:
         workers: number of processes (default: every core available).
     """
 
+    in_process = False
+
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or default_workers()
         self.name = f"local pool ({self.workers} processes)"
         self._pool = multiprocessing.get_context("spawn").Pool(self.workers, initializer=_ignore_sigint)
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
-        """Yield ``fn(task)`` as each finishes (one task per message, so the order is by completion)."""
+        """Yield ``fn(task)`` as each finishes (one task per message, so the order is by completion).
+
+        A sweep's task is a chunk of points (:mod:`uneven.sweep.batch`).
+        """
         yield from self._pool.imap_unordered(fn, tasks, chunksize=1)
 
     def close(self, cancel: bool = False) -> None:

@@ -26,6 +26,8 @@ class RayBackend:
         address: ``auto`` or the cluster address.
     """
 
+    in_process = False
+
     def __init__(self, address: str) -> None:
         try:
             import ray

@@ -11,6 +11,7 @@ class SerialBackend:
 
     name = "this process"
     workers = 1
+    in_process = True
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         """Yield ``fn(task)`` for each task in turn."""
