@@ -15,12 +15,20 @@ Each as µs per control period, ms per run and the ratio to the baseline.
 First, with ``--accuracy``, the integration error behind the default: the max
 state deviation (q and v) of both built-in scenarios at 4, 8, 10 and 16
 substeps from the 64-substep solution (compiled engine).
-Then full-run sweep throughput (runs/s, local process pool, every core):
-``--sweep-runs`` points on the compiled engine at its default against
-``--python-runs`` points on the Python engine at 16 substeps, over the same
-tilt range, through the whole sweep machinery (validation, storage, map), and
-the worker memory (RSS) over the first and the second half of the compiled
-sweep.
+Then full-run sweep throughput (runs/s, every core), through the whole sweep
+machinery (validation, storage, map), over the same tilt range:
+
+- ``--python-runs`` points on the Python engine at 16 substeps (the automatic
+  backend: a process pool), the baseline;
+- ``--sweep-runs`` points on the compiled engine at its default, three ways:
+  one point per task on a process pool with the scenario file read, parsed
+  and built for every point (the path before batching, :func:`unbatched_task`);
+  the batched path on a process pool (chunks of points, the base scenario
+  loaded once per worker); the batched path on threads (``--backend threads``,
+  the automatic choice for compiled runs);
+
+each with its ratio to the baseline, and the worker memory (RSS) over the
+first and the second half of each compiled sweep.
 
 Usage::
 
@@ -30,6 +38,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import tempfile
 import time
@@ -38,8 +47,8 @@ from pathlib import Path
 
 from uneven.run import run
 from uneven.scenario import load_scenario
-from uneven.sweep import SweepSpec, run_sweep
-from uneven.sweep.backends import ProcessPoolBackend, default_workers
+from uneven.sweep import Outcome, SweepSpec, Task, run_sweep
+from uneven.sweep.backends import default_workers
 
 MIB = 1024 * 1024
 
@@ -97,17 +106,40 @@ def thread_rate(threads: int, runs: int) -> float:
     return (runs // threads) * threads / (time.perf_counter() - start)
 
 
-def sweep_rate(engine_overrides: list[str], runs: int, workers: int, out: Path) -> tuple[float, list]:
+def unbatched_task(task: Task) -> Outcome:
+    """One point as sweeps ran it before batching: read, parse and build the scenario file for this point alone."""
+    from uneven.errors import UnevenError
+    from uneven.sweep.row import flatten
+
+    start = time.perf_counter()
+    try:
+        result = run(load_scenario(task.scenario, list(task.overrides)), raise_on_failure=False)
+        metrics = flatten(result.summary, result.error.as_dict() if result.error is not None else None)
+    except UnevenError as exc:
+        metrics = flatten({}, {"reason": "error", "time": 0.0, "detail": str(exc)})
+    row = {"run_index": task.index, **task.values, **metrics}
+    with open("/proc/self/statm", encoding="ascii") as f:
+        rss = int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    return Outcome(row, os.getpid(), time.perf_counter() - start, rss, 0)
+
+
+def sweep_rate(
+    engine_overrides: list[str], runs: int, workers: int, out: Path, kind: str = "auto", **options
+) -> tuple[float, list, str]:
+    """Runs/s of a whole sweep (``run_sweep``, from validation to the map), its outcomes and its backend."""
     spec = SweepSpec.from_options(
         "rotating-surface", [f"initial.phi_deg=89.5:90.5:{runs}"], ["duration=3.0", *engine_overrides]
     )
     outcomes = []
     start = time.perf_counter()
-    run_sweep(spec, out, backend=ProcessPoolBackend(workers), progress=False, on_outcome=outcomes.append)
-    return runs / (time.perf_counter() - start), outcomes
+    result = run_sweep(
+        spec, out, workers=workers, backend_kind=kind, progress=False, on_outcome=outcomes.append, **options
+    )
+    return runs / (time.perf_counter() - start), outcomes, result.backend
 
 
 def memory(outcomes: list) -> str:
+    """Max RSS of each worker process over the first and the second half of a sweep."""
     half = len(outcomes) // 2
     lines = []
     for pid in sorted({o.pid for o in outcomes}):
@@ -115,7 +147,7 @@ def memory(outcomes: list) -> str:
         second = [o.rss for o in outcomes[half:] if o.pid == pid and o.rss]
         if first and second:
             lines.append(
-                f"  worker {pid}: max RSS {max(first) / MIB:.1f} MiB (first half), "
+                f"    process {pid}: max RSS {max(first) / MIB:.1f} MiB (first half), "
                 f"{max(second) / MIB:.1f} MiB (second half)"
             )
     return "\n".join(lines)
@@ -144,15 +176,26 @@ def main() -> None:
     workers = args.workers or default_workers()
     one, many = thread_rate(1, 40), thread_rate(workers, 40)
     print(f"\ncompiled runs in threads (GIL released): 1 thread {one:.1f} runs/s, {workers} threads {many:.1f} runs/s")
+    compiled = {
+        "compiled, one point per task, scenario file per point": ("processes", {"chunk": 1, "task": unbatched_task}),
+        "compiled, batched, processes (--backend processes)": ("processes", {}),
+        "compiled, batched, threads (--backend threads, auto)": ("threads", {}),
+    }
+    print(f"\nfull-run sweeps (rotating surface, 3 s runs, {workers} workers, whole sweep machinery included):")
+    print(f"  {'path':56s} {'runs':>5s} {'runs/s':>8s} {'x python':>9s}  backend")
     with tempfile.TemporaryDirectory() as tmp:
-        py_rate, _ = sweep_rate(["engine=python", "substeps=16"], args.python_runs, workers, Path(tmp) / "py")
-        cc_rate, outcomes = sweep_rate(["engine=compiled"], args.sweep_runs, workers, Path(tmp) / "cc")
-    print(f"\nfull-run sweeps (rotating surface, 3 s runs, local pool of {workers} processes, machinery included):")
-    print(f"  python engine, 16 substeps: {args.python_runs} runs at {py_rate:.2f} runs/s")
-    print(f"  compiled engine, default:   {args.sweep_runs} runs at {cc_rate:.1f} runs/s")
-    print(f"  ratio: {cc_rate / py_rate:.1f}x")
-    print("compiled sweep, worker memory:")
-    print(memory(outcomes))
+        py_rate, _, name = sweep_rate(["engine=python", "substeps=16"], args.python_runs, workers, Path(tmp) / "py")
+        print(f"  {'python engine, 16 substeps (baseline)':56s} {args.python_runs:5d} {py_rate:8.2f} {1:9.1f}  {name}")
+        memories = {}
+        for i, (label, (kind, options)) in enumerate(compiled.items()):
+            rate, outcomes, name = sweep_rate(
+                ["engine=compiled"], args.sweep_runs, workers, Path(tmp) / f"cc{i}", kind, **options
+            )
+            print(f"  {label:56s} {args.sweep_runs:5d} {rate:8.1f} {rate / py_rate:9.1f}  {name}", flush=True)
+            memories[label] = memory(outcomes)
+    print("worker memory over the compiled sweeps:")
+    for label, text in memories.items():
+        print(f"  {label}:\n{text}")
 
 
 if __name__ == "__main__":
