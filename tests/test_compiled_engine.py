@@ -251,6 +251,67 @@ def test_python_controller_failure_propagates():
     assert len(info.value.trajectory.t) == 0
 
 
+class SingularAfter(WrappedA):
+    """Controller A plus its own linear solve, whose matrix becomes exactly singular at ``t_singular``."""
+
+    def __init__(self, inner: InertialCouplingController, t_singular: float) -> None:
+        super().__init__(inner)
+        self.t_singular = t_singular
+
+    def compute(self, inp):
+        out = super().compute(inp)
+        gram = inp.terms.H_fl @ inp.terms.H_fl.T * (inp.t < self.t_singular - 1e-12)
+        np.linalg.solve(gram, inp.terms.H_fl @ out.tau)  # numpy raises LinAlgError("Singular matrix")
+        return out
+
+
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_linalg_error_in_a_controller_is_the_same_divergence_on_both_engines(name):
+    """numpy's LinAlgError in a controller is ``diverged`` at that sample on both engines, with the same message."""
+    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulate import simulate
+
+    sc = load_scenario(name, ["duration=0.5"])
+    setup = build(sc)
+    t_singular = 0.1
+    with pytest.raises(SimulationError) as python:
+        simulate(
+            setup.model,
+            SingularAfter(setup.controller, t_singular),
+            PinocchioPlant(setup.model, sc.resolved["substeps"]),
+            setup.q0,
+            setup.v0,
+            setup.mode0,
+            sc.duration,
+            sc.control_period,
+            setup.limits,
+            None,
+            setup.falls,
+        )
+    with pytest.raises(SimulationError) as compiled:
+        engine.simulate_compiled(
+            setup,
+            sc.duration,
+            sc.control_period,
+            sc.resolved["substeps"],
+            controller=SingularAfter(setup.controller, t_singular),
+        )
+    expected = {
+        "reason": "diverged",
+        "time": pytest.approx(t_singular, abs=1e-12),
+        "quantity": "controller",
+        "where": "linear algebra",
+        "detail": "Singular matrix",
+    }
+    for exc in (python.value, compiled.value):
+        assert type(exc).__name__ == "DivergenceError"
+        assert {k: exc.as_dict()[k] for k in expected} == expected
+    assert compiled.value.as_dict() == python.value.as_dict()
+    ref, traj = python.value.trajectory, compiled.value.trajectory
+    assert len(ref.t) == len(traj.t) == round(t_singular / sc.control_period)
+    assert np.abs(ref.q - traj.q).max() <= STATE_TOL and np.abs(ref.v - traj.v).max() <= STATE_TOL
+
+
 def random_points(n: int, seed: int) -> list[tuple[str, list[str]]]:
     """Tilts, gains, torque limits and joint ranges drawn around both paper scenarios."""
     rng = np.random.default_rng(seed)

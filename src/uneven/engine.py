@@ -319,6 +319,9 @@ def simulate_compiled(
             except SimulationError as exc:
                 raised.append(exc)
                 return None
+            except np.linalg.LinAlgError as exc:  # as the Python engine's loop reports it
+                raised.append(DivergenceError(t, "controller", "linear algebra", str(exc)))
+                return None
             return np.ascontiguousarray(out.tau, dtype=float)
 
     q0 = np.ascontiguousarray(setup.q0, dtype=float)
