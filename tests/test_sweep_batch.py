@@ -18,7 +18,7 @@ from uneven.cli import main
 from uneven.errors import InputError
 from uneven.scenario import load_scenario
 from uneven.sweep import SweepInterrupted, SweepSpec, plan, read_results, run_sweep
-from uneven.sweep.backends import SerialBackend, ThreadBackend, make_backend
+from uneven.sweep.backends import AUTO_THREADS, SerialBackend, ThreadBackend, choose, make_backend
 from uneven.sweep.batch import MAX_CHUNK_PERIODS, chunk_size, point_scenario, runs_natively
 
 SCENARIO = "rotating-surface"
@@ -112,6 +112,11 @@ def test_automatic_backend_follows_the_engine() -> None:
     assert runs_natively(compiled)
     assert not runs_natively(python)
     assert not runs_natively(qp)  # a controller in Python holds the GIL every period
+    assert choose("auto", 2, True) == "threads"
+    assert choose("auto", AUTO_THREADS + 1, True) == "processes"  # beyond a few threads the GIL sets the pace
+    assert choose("auto", 2, False) == "processes"
+    assert choose("threads", 8, False) == "threads" and choose("processes", 2, True) == "processes"
+    assert choose("threads", 1, True) == "serial"
     serial = make_backend(1, None, "threads", True)
     assert isinstance(serial, SerialBackend)
     threads = make_backend(2, None, "auto", True)

@@ -9,6 +9,7 @@ from typing import Any
 
 from uneven.cli_options import add_engine_option, engine_overrides
 from uneven.errors import InputError
+from uneven.sweep.backends import AUTO_THREADS
 
 EPILOG = """\
 KEY is any scenario key, as for --set (see `uneven keys`); a per-joint list key
@@ -78,8 +79,8 @@ def register(subparsers: Any) -> None:
         "--backend",
         default="auto",
         metavar="KIND",
-        help="where runs execute: auto (default: threads when every run is wholly compiled -- the engine "
-        "releases the GIL -- else processes), processes, threads",
+        help="where runs execute: auto (default: threads when the runs are wholly compiled -- the engine "
+        f"releases the GIL -- on at most {AUTO_THREADS} workers, else processes), processes, threads",
     )
     p.add_argument(
         "--chunk",

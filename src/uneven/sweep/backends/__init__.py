@@ -7,8 +7,11 @@
 
 ``--backend auto`` (the default) takes threads when the sweep's runs are
 wholly compiled (the engine releases the GIL for a whole run: no worker
-processes to start) and processes otherwise (the Python engine, a controller
-in Python: they hold the GIL).
+processes to start) and there are at most :data:`AUTO_THREADS` workers, and
+processes otherwise: the Python engine and controllers in Python hold the GIL,
+and even a compiled run holds it for about 13% of its time (scenario, set-up,
+metrics, measured on a 3-s rotating-surface run), so beyond a few threads the
+GIL, not the cores, would set the pace.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ from uneven.sweep.backends.threads import ThreadBackend
 
 #: ``--backend`` values
 KINDS = ("auto", "processes", "threads")
+#: ``auto`` takes threads for compiled runs on at most this many workers
+AUTO_THREADS = 4
 
 
 def check_kind(kind: str | None, ray: str | None = None) -> str:
@@ -58,14 +63,31 @@ def make_backend(
 
         return RayBackend(ray)
     workers = workers or default_workers()
-    if workers == 1:
+    chosen = choose(kind, workers, native)
+    if chosen == "serial":
         return SerialBackend()
-    if kind == "threads" or (kind == "auto" and native):
+    if chosen == "threads":
         return ThreadBackend(workers)
     return ProcessPoolBackend(workers)
 
 
+def choose(kind: str, workers: int, native: bool) -> str:
+    """``serial``, ``threads`` or ``processes`` for ``--backend kind`` on ``workers`` local workers.
+
+    Args:
+        kind: ``auto``, ``processes`` or ``threads``.
+        workers: local workers (1 runs in this process).
+        native: the runs are wholly compiled (see :func:`uneven.engine.native`).
+    """
+    if workers == 1:
+        return "serial"
+    if kind == "auto":
+        return "threads" if native and workers <= AUTO_THREADS else "processes"
+    return kind
+
+
 __all__ = [
+    "AUTO_THREADS",
     "KINDS",
     "Backend",
     "BackendError",
@@ -73,6 +95,7 @@ __all__ = [
     "SerialBackend",
     "ThreadBackend",
     "check_kind",
+    "choose",
     "default_workers",
     "make_backend",
 ]
