@@ -6,7 +6,8 @@ each), through the full sweep machinery (validation, row journal, parquet
 consolidation), and reports:
 
 - runs per second of a sweep in this process (``--workers 1``), of the local
-  pool (every core) and, if ``RAY_ADDRESS`` is set, of the Ray cluster, as
+  process pool and of local threads (every core; ``--backend processes`` and
+  ``--backend threads``) and, if ``RAY_ADDRESS`` is set, of the Ray cluster, as
   ratios to the baseline measured first in the same invocation: ``run_task``
   called in a plain loop in this process (no sweep machinery) over
   ``--baseline`` runs spread over the same range. "overall" counts everything from the call to the end
@@ -111,10 +112,13 @@ def main() -> None:
 
         serial = measured_sweep(spec_for(args.baseline, args.duration), Path(tmp) / "serial", backend=SerialBackend())
         report(f"sweep --workers 1 (in process, {args.baseline} runs)", *serial[:2], 1)
-        rate, steady, outcomes = measured_sweep(spec, Path(tmp) / "pool", workers=args.workers)
-        report(f"sweep --workers {args.workers} (local pool)", rate, steady, args.workers)
-        print(f"worker memory, first {args.runs // 2} vs last {args.runs - args.runs // 2} runs (completion order):")
-        print("\n".join(memory_report(outcomes, args.runs // 2)))
+        for kind in ("processes", "threads"):
+            rate, steady, outcomes = measured_sweep(spec, Path(tmp) / kind, workers=args.workers, backend_kind=kind)
+            report(f"sweep --workers {args.workers} --backend {kind}", rate, steady, args.workers)
+            print(
+                f"worker memory, first {args.runs // 2} vs last {args.runs - args.runs // 2} runs (completion order):"
+            )
+            print("\n".join(memory_report(outcomes, args.runs // 2)))
         if "RAY_ADDRESS" in os.environ:
             rate, steady, outcomes = measured_sweep(spec, Path(tmp) / "ray", ray=os.environ["RAY_ADDRESS"])
             report(f"sweep --ray {os.environ['RAY_ADDRESS']}", rate, steady, args.workers)
