@@ -68,8 +68,12 @@ def assert_equal_runs(py, cc) -> None:
         assert abs(ep.time - ec.time) <= EVENT_TOL
         assert np.abs(ep.q_after - ec.q_after).max() <= STATE_TOL
         assert np.abs(ep.v_after - ec.v_after).max() <= STATE_TOL
-        for key, value in ep.info["impulse"].items():
+        assert ep.info.keys() == ec.info.keys()
+        for key, value in ep.info.get("impulse", {}).items():
             assert ec.info["impulse"][key] == pytest.approx(value, abs=1e-9)
+        if ep.name == "support_jump":  # a moving support's impulsive start
+            assert ep.info["coordinate"] == ec.info["coordinate"] and ep.info["dv_unit"] == ec.info["dv_unit"]
+            assert ec.info["dv"] == pytest.approx(ep.info["dv"], abs=1e-9)
     if tp.failure is not None:
         assert tp.failure.keys() == tc.failure.keys()
         for key, value in tp.failure.items():
@@ -93,7 +97,8 @@ def test_builtin_scenarios_equal(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe")])
 def test_other_builtin_scenarios_equal(name):
-    """The URDF-reduced robots (CoM off the link axis) and any other built-in scenario, first second."""
+    """The URDF-reduced robots (CoM off the link axis), the disturbed scenarios (push-recovery, moving-floor,
+    tilting-deck: pushes and support motion natively) and any other built-in scenario, first second."""
     py, cc = both(name, ["duration=1.0"])
     assert_equal_runs(py, cc)
 
@@ -251,6 +256,67 @@ def test_python_controller_failure_propagates():
     assert len(info.value.trajectory.t) == 0
 
 
+class SingularAfter(WrappedA):
+    """Controller A plus its own linear solve, whose matrix becomes exactly singular at ``t_singular``."""
+
+    def __init__(self, inner: InertialCouplingController, t_singular: float) -> None:
+        super().__init__(inner)
+        self.t_singular = t_singular
+
+    def compute(self, inp):
+        out = super().compute(inp)
+        gram = inp.terms.H_fl @ inp.terms.H_fl.T * (inp.t < self.t_singular - 1e-12)
+        np.linalg.solve(gram, inp.terms.H_fl @ out.tau)  # numpy raises LinAlgError("Singular matrix")
+        return out
+
+
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_linalg_error_in_a_controller_is_the_same_divergence_on_both_engines(name):
+    """numpy's LinAlgError in a controller is ``diverged`` at that sample on both engines, with the same message."""
+    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulate import simulate
+
+    sc = load_scenario(name, ["duration=0.5"])
+    setup = build(sc)
+    t_singular = 0.1
+    with pytest.raises(SimulationError) as python:
+        simulate(
+            setup.model,
+            SingularAfter(setup.controller, t_singular),
+            PinocchioPlant(setup.model, sc.resolved["substeps"]),
+            setup.q0,
+            setup.v0,
+            setup.mode0,
+            sc.duration,
+            sc.control_period,
+            setup.limits,
+            None,
+            setup.falls,
+        )
+    with pytest.raises(SimulationError) as compiled:
+        engine.simulate_compiled(
+            setup,
+            sc.duration,
+            sc.control_period,
+            sc.resolved["substeps"],
+            controller=SingularAfter(setup.controller, t_singular),
+        )
+    expected = {
+        "reason": "diverged",
+        "time": pytest.approx(t_singular, abs=1e-12),
+        "quantity": "controller",
+        "where": "linear algebra",
+        "detail": "Singular matrix",
+    }
+    for exc in (python.value, compiled.value):
+        assert type(exc).__name__ == "DivergenceError"
+        assert {k: exc.as_dict()[k] for k in expected} == expected
+    assert compiled.value.as_dict() == python.value.as_dict()
+    ref, traj = python.value.trajectory, compiled.value.trajectory
+    assert len(ref.t) == len(traj.t) == round(t_singular / sc.control_period)
+    assert np.abs(ref.q - traj.q).max() <= STATE_TOL and np.abs(ref.v - traj.v).max() <= STATE_TOL
+
+
 def random_points(n: int, seed: int) -> list[tuple[str, list[str]]]:
     """Tilts, gains, torque limits and joint ranges drawn around both paper scenarios."""
     rng = np.random.default_rng(seed)
@@ -323,7 +389,11 @@ def test_200_random_sweep_points():
             assert_equal_runs(py, cc)
             continue
         own = [perturbed(name, overrides, shift) for shift in (1e-12, -1e-12, 2e-12, -2e-12)]
-        assert dev <= 10.0 * max(deviation(py, o) for o in own), (name, overrides, dev)
+        spread = max(deviation(py, o) for o in own)
+        # excused only where the reference itself is not reproducible to 1e-9: a 1e-12 deg change of its
+        # input moves the Python engine's own run by more than the tolerance
+        assert spread > STATE_TOL, (name, overrides, dev, spread)
+        assert dev <= 10.0 * spread, (name, overrides, dev, spread)
         rc = flatten(cc.summary, cc.trajectory.failure)
         outcomes = {(row["status"], row["failure_reason"])}
         outcomes |= {

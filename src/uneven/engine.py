@@ -9,7 +9,14 @@ events (the heel strike located by the same Brent method to the same
 tolerance), controllers A and B natively with every option, any other
 controller called from C++ once per control period with the same
 :class:`~uneven.controllers.base.ControlInput`, zero-order hold, torque
-saturation, joint ranges and the same failures (reason, time, quantity,
+saturation, joint ranges, pushes (``J^T f`` with the period split at their
+start and stop as :func:`uneven.disturbances.push.segments` does), support
+motion (the rheonomic locks of :mod:`uneven.disturbances.support_motion`:
+sine and ramp evaluated in C++, a csv's spline from scipy's piecewise
+polynomial; impulsive starts, the heel strike on a moving deck, and the
+floor's frame for controllers A and B; any other controller takes it through
+its :class:`~uneven.disturbances.measured.MeasuredController`) and the
+same failures (reason, time, quantity,
 where, detail). Its dynamics are a planar recursion checked against
 Pinocchio's (``tests/test_compiled_kernel.py``).
 
@@ -31,7 +38,8 @@ import numpy as np
 from uneven.controllers.base import ControlInput, Controller
 from uneven.controllers.com_knee import ComKneeController
 from uneven.controllers.inertial_coupling import InertialCouplingController
-from uneven.dynamics import NB, PHI, DynamicsTerms
+from uneven.disturbances.measured import MeasuredController
+from uneven.dynamics import NB, PHI, XF, DynamicsTerms
 from uneven.errors import DivergenceError, SimulationError, SingularCouplingError
 from uneven.falls import check as check_fall
 from uneven.integrate import MAX_EVENTS_PER_PERIOD, EventRecord
@@ -53,7 +61,10 @@ else:
         UNAVAILABLE = f"the compiled engine cannot be loaded ({exc})"
 
 #: event names by the compiled engine's event index
-EVENT_NAMES = ("heel_strike",)
+EVENT_NAMES = ("heel_strike", "support_jump")
+#: support-motion coordinates by their index in q (x_f, phi)
+_COORDINATES = {XF: "x", PHI: "tilt"}
+_SHAPES = {"sine": 0, "ramp": 1, "csv": 2}
 
 _noticed: set[str] = set()
 
@@ -105,7 +116,7 @@ def resolve_engine(requested: str | None, plant: str, support_type: str, n_joint
 
 
 #: the parts of a :class:`uneven.scenario.Setup` the compiled engine runs
-KNOWN_SETUP = ("model", "support", "controller", "q0", "v0", "mode0", "limits", "falls")
+KNOWN_SETUP = ("model", "support", "controller", "q0", "v0", "mode0", "limits", "falls", "pushes", "support_motion")
 
 
 def setup_unsupported(setup: Any) -> str | None:
@@ -118,6 +129,15 @@ def setup_unsupported(setup: Any) -> str | None:
     if not isinstance(setup.support, JointedToe | RotatingSurface):
         return f"support {type(setup.support).__name__} has no compiled version"
     return None
+
+
+#: controllers the compiled engine runs natively (any other is called back in Python once per period)
+NATIVE_CONTROLLERS = (InertialCouplingController, ComKneeController)
+
+
+def native(setup: Any) -> bool:
+    """Whether the compiled engine runs a built setup without calling Python (the GIL released the whole run)."""
+    return _engine is not None and setup_unsupported(setup) is None and type(setup.controller) in NATIVE_CONTROLLERS
 
 
 # --- running on the compiled engine ---------------------------------------------
@@ -165,11 +185,26 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
             max_joint_speed=float(falls.max_joint_speed),
             max_torque=[float(x) for x in falls.max_torque],
         )
+    pushes = getattr(setup, "pushes", None) or ()
+    if pushes:  # forces on link points, J^T f; the period is split at their start and stop (push.segments)
+        spec["pushes"] = [
+            [float(p.link), float(p.point[0]), float(p.point[1]), float(p.force[0]), float(p.force[1]), p.start, p.stop]
+            for p in pushes
+        ]
+    motion = getattr(setup, "support_motion", None)
+    if motion is not None:  # rheonomic locks; the period is split at the profiles' breaks too
+        spec["motions"] = [_motion_spec(p) for p in motion.profiles]
+        spec["x_f0"] = float(motion.origin.get(XF, 0.0))
+        spec["motion_tol"] = float(motion.tol)
+        spec["floor_frame"] = False
     if isinstance(support, JointedToe):
         spec.update(support_kind=1, phi_flat=float(support.phi_flat), heel_length=float(support.heel_length))
     elif not isinstance(support, RotatingSurface):
         raise TypeError(f"the compiled engine has no support {type(support).__name__}")
     c = setup.controller
+    if _floor_only(c, setup):  # the floor's frame alone: applied natively before controller A or B
+        spec["floor_frame"] = True
+        c = c.inner
     if type(c) is InertialCouplingController:
         g = c.gains
         spec["controller"] = 0
@@ -204,6 +239,52 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
     else:
         spec["controller"] = 2  # any other controller: called back from C++ once per period
     return spec
+
+
+def _floor_only(c: Any, setup: Any) -> bool:
+    """Whether ``c`` is controller A or B seeing only the moving floor's frame (no other measurement stage)."""
+    return (
+        isinstance(c, MeasuredController)
+        and c.floor is not None
+        and not c.stages
+        and not c.logs_errors
+        and c.model.robot == setup.model.robot
+        and type(c.inner) in (InertialCouplingController, ComKneeController)
+    )
+
+
+def _motion_spec(p: Any) -> dict[str, Any]:
+    """A support-motion profile (:class:`~uneven.disturbances.support_motion.Profile`) for the engine."""
+    spec: dict[str, Any] = {
+        "coordinate": int(p.index),
+        "shape": _SHAPES[p.shape],
+        "start": float(p.breaks[0]),
+        "amplitude": float(p.amplitude),
+        "omega": float(p.omega),
+        "phase": float(p.phase),
+        "rate": float(p.rate),
+    }
+    if p.shape == "csv":  # the clamped cubic spline as its piecewise polynomial, evaluated in C++
+        sp = p.spline
+        spec.update(
+            x=[float(x) for x in sp.x],
+            c=[float(x) for x in np.ascontiguousarray(sp.c).ravel()],
+            first=float(sp(sp.x[0])),
+            last=float(sp(sp.x[-1])),
+        )
+    return spec
+
+
+def _event_info(kind: int, a: float, b: float, moving: bool) -> dict[str, Any]:
+    """The ``info`` of an event as the Python plant records it."""
+    if kind == 1:
+        coordinate = _COORDINATES[int(a)]
+        return {"coordinate": coordinate, "dv": b, "dv_unit": "m/s" if coordinate == "x" else "rad/s"}
+    impulse = {"toe_x": a} if math.isnan(b) else {"toe_x": a, "heel_z": b}
+    info: dict[str, Any] = {"impulse": impulse, "impulse_unit": "N s"}
+    if moving:
+        info["on"] = "moving support (heel_z normal to the deck)"
+    return info
 
 
 def _modes(setup: Any) -> list[Any]:
@@ -310,6 +391,9 @@ def simulate_compiled(
             except SimulationError as exc:
                 raised.append(exc)
                 return None
+            except np.linalg.LinAlgError as exc:  # as the Python engine's loop reports it
+                raised.append(DivergenceError(t, "controller", "linear algebra", str(exc)))
+                return None
             return np.ascontiguousarray(out.tau, dtype=float)
 
     q0 = np.ascontiguousarray(setup.q0, dtype=float)
@@ -330,7 +414,7 @@ def simulate_compiled(
             v_before=np.array(e[5]),
             q_after=np.array(e[6]),
             v_after=np.array(e[7]),
-            info={"impulse": {"toe_x": e[8], "heel_z": e[9]}, "impulse_unit": "N s"},
+            info=_event_info(e[1], e[8], e[9], "motions" in spec),
         )
         for e in events
     ]

@@ -12,14 +12,13 @@ generalized force ``J(q)^T f`` of the point's Jacobian, the MuJoCo plant
 through ``xfrc_applied`` on the link's body; both split the integration of a
 control period at the push's start and stop (:func:`segments`). MuJoCo's
 real-contact plant steps ``mj_step`` on a fixed grid and sets ``xfrc_applied``
-before each step, scaled by the fraction of the step the push covers. The compiled
-engine does not apply pushes: a scenario with one runs on the Python engine,
-with a notice.
+before each step, scaled by the fraction of the step the push covers. The
+compiled engine applies them natively, as ``J^T f`` of its own link-point
+Jacobian, with the period split by the same rule (``cpp/engine.hpp``: ``segments``).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +26,7 @@ import numpy as np
 
 from uneven.disturbances.base import DisturbanceType
 from uneven.fields import NONNEG, POSITIVE, REQUIRED, Field, FieldProblem
+from uneven.integrate import split_period
 from uneven.robot import Robot
 
 KEYS = {
@@ -71,22 +71,16 @@ def segments(t0: float, duration: float, substeps: int, pushes: tuple[Push, ...]
     """The period ``[t0, t0 + duration)`` split at the pushes' start and stop times.
 
     Returns:
-        ``(length [s], RK4 steps, pushes acting)`` per segment, in time order; a
-        segment gets as many steps as it needs for steps of at most
-        ``duration / substeps``, so a period without a boundary inside is one
-        segment of ``substeps`` steps, as without pushes.
+        ``(length [s], RK4 steps, pushes acting)`` per segment, in time order
+        (:func:`uneven.integrate.split_period` at the pushes' :func:`break_times`).
     """
-    h = duration / substeps
-    end = t0 + duration
-    eps = 1e-9 * h
-    cuts = sorted({t for p in pushes for t in (p.start, p.stop) if t0 + eps < t < end - eps})
-    bounds = [t0, *cuts, end]
-    out = []
-    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-        mid = 0.5 * (a + b)
-        steps = substeps if len(bounds) == 2 else max(1, math.ceil((b - a) / h - 1e-9))
-        out.append((b - a, steps, tuple(p for p in pushes if p.active(mid))))
-    return out
+    parts = split_period(t0, duration, substeps, break_times(pushes))
+    return [(s.length, s.steps, tuple(p for p in pushes if p.active(s.mid))) for s in parts]
+
+
+def break_times(pushes: tuple[Push, ...]) -> list[float]:
+    """The times [s] at which a push starts or stops."""
+    return [t for p in pushes for t in (p.start, p.stop)]
 
 
 #: ``timeseries.csv`` columns of a run with pushes: (name, unit, meaning)
@@ -126,8 +120,10 @@ def resolve(d: dict[str, Any], robot: Robot, period: float) -> dict[str, Any]:
                 "duration", d["duration"], f"not given with an impulse (it acts over one period, {period:g} s)"
             )
         d["force_x"], d["force_z"], d["duration"] = d["impulse_x"] / period, d["impulse_z"] / period, period
-    elif d["duration"] is None:
+    elif d["duration"] is None and (d["force_x"] != 0.0 or d["force_z"] != 0.0):
         raise FieldProblem("duration", None, "a duration > 0 [s] with a force (or give impulse_x / impulse_z instead)")
+    elif d["duration"] is None:  # no force and no impulse (a sweep's zero point): a zero impulse, nothing acts
+        d["duration"] = period
     return d
 
 
@@ -139,7 +135,7 @@ def make_push(d: dict[str, Any], robot: Robot) -> Push:
 
 TYPE = DisturbanceType(
     name="push",
-    summary="a force on a link at a point over a time interval (both plants; the Python engine)",
+    summary="a force on a link at a point over a time interval (both plants, both engines)",
     keys=KEYS,
     identity=lambda d: d["force_x"] == 0.0 and d["force_z"] == 0.0,
     resolve=resolve,
