@@ -45,13 +45,18 @@ def test_the_qp_controllers_use_proxsuites_plain_build() -> None:
     assert proxsuite_build.BUILD == proxsuite_build.PLAIN == proxsuite._submodule.__name__
 
 
-@pytest.mark.parametrize(("scenario", "controller"), CASES)
-def test_identical_runs_in_one_process_are_equal_bit_for_bit(scenario: str, controller: str) -> None:
+@pytest.mark.parametrize(
+    ("scenario", "controller", "eng"),
+    [*[(*case, "default") for case in CASES], ("rotating-surface", "wbc-qp", "python")],
+)
+def test_identical_runs_in_one_process_are_equal_bit_for_bit(scenario: str, controller: str, eng: str) -> None:
+    """On the scenario's default engine (the compiled one, calling the controller back, where built) and on Python."""
     rng, keep = np.random.default_rng(0), []
     runs = []
+    extra = [] if eng == "default" else [f"engine={eng}"]
     for _ in range(3):
         shuffle_heap(rng, keep)
-        traj = run(scenario, [f"controller.type={controller}", "duration=1.0"]).trajectory
+        traj = run(scenario, [f"controller.type={controller}", "duration=1.0", *extra]).trajectory
         runs.append(traj)
     for other in runs[1:]:
         for name in ("q", "v", "tau", "tau_command", "com_x", "com_xdot"):
