@@ -57,10 +57,14 @@ def load() -> str:
 
     BUILD = getattr(proxsuite, "_submodule", proxsuite).__name__
     if BUILD != PLAIN:
+        why = (
+            "ProxSuite was imported before uneven (import uneven first for bit-reproducible runs)"
+            if preloaded
+            else f"this ProxSuite ({getattr(proxsuite, '__version__', '?')}) did not load its plain build"
+        )
         print(
-            f"uneven: ProxSuite was imported before uneven and runs its {BUILD.rsplit('_', 1)[-1]} build: "
-            "QP controllers' answers may differ in the last bits between identical runs "
-            "(import uneven first for bit-reproducible runs)",
+            f"uneven: {why}; it runs {BUILD}: QP controllers' answers may differ in the last bits "
+            "between identical runs",
             file=sys.stderr,
         )
     return BUILD
