@@ -135,18 +135,24 @@ def test_the_default_integrators_momentum_error_is_first_order_in_the_time_step(
     assert errors[0][0] <= 1e-2 * 7.0 * 2e-4  # horizontal: far below F h, a push's end rounded to a whole step
 
 
-def test_a_push_moves_the_standing_robot_and_a_zero_push_changes_nothing() -> None:
-    base = ["duration=0.3", "controller.type=inertial-coupling-qp", *REAL]
-    plain = run("rotating-surface", base)
-    zero = run("rotating-surface", [*base, *push(0, "body", 0.0, 0.0, 0.3, 0.0, 0.1, 0.05)])
-    pushed = run("rotating-surface", [*base, *push(0, "body", 5.0, 0.0, 0.3, 0.0, 0.10013, 0.05)])
-    again = run("rotating-surface", [*base, *push(0, "body", 5.0, 0.0, 0.3, 0.0, 0.10013, 0.05)])
+@pytest.mark.parametrize(
+    ("scenario", "controller", "fx"),
+    [("rotating-surface", ["controller.type=inertial-coupling-qp"], 5.0), ("jointed-toe", [], -5.0)],
+)
+def test_a_push_moves_the_standing_robot_and_a_zero_push_changes_nothing(scenario, controller, fx) -> None:
+    """Rocking board and step edge (the jointed toe with its own controller, its heel landing by contact)."""
+    base = ["duration=0.4", *controller, *REAL]
+    plain = run(scenario, base)
+    zero = run(scenario, [*base, *push(0, "body", 0.0, 0.0, 0.3, 0.0, 0.1, 0.05)])
+    pushed = run(scenario, [*base, *push(0, "body", fx, 0.0, 0.2, 0.0, 0.10013, 0.05)])
+    again = run(scenario, [*base, *push(0, "body", fx, 0.0, 0.2, 0.0, 0.10013, 0.05)])
     assert pushed.scenario.resolved["contact"]["model"] == "real" and pushed.plant.name == "mujoco-contact"
     assert np.array_equal(rows(plain), rows(zero))
     assert np.array_equal(rows(pushed), rows(again))  # same inputs, same bits
     k = int(round(0.1 / PERIOD))
     assert np.array_equal(rows(plain)[: k + 1], rows(pushed)[: k + 1])  # nothing before the push
     assert np.abs(pushed.trajectory.q[k + 2 :] - plain.trajectory.q[k + 2 :]).max() > 1e-4
+    assert [e.name for e in pushed.trajectory.events] == [e.name for e in plain.trajectory.events]
 
 
 def test_a_push_that_topples_the_robot_is_a_fall_with_when_where_and_why() -> None:
