@@ -146,13 +146,13 @@ disturbances() {
   nice uneven sweep push-recovery --param 'disturbance[0].along=0:0.145:6' --param 'disturbance[0].impulse_x=-1.2:1.2:25' \
     --metric status --out "$out/push-map" --quiet
   cp "$out/push-map/map.png" "$fig/sweep-push-impulse-vs-height.png"
-  nice uneven sweep tilting-deck --param 'disturbance[0].frequency=0.25:2:8' --param 'disturbance[0].amplitude=0:20:9' \
+  nice uneven sweep tilting-deck --param 'disturbance[0].frequency=0.25:2:8' --param 'disturbance[0].amplitude=-20:20:17' \
     --set 'robot_options.torque_limits=[3.0,3.0,3.0]' --metric status --out "$out/deck-map" --quiet
   cp "$out/deck-map/map.png" "$fig/sweep-deck-tilt-amplitude-vs-frequency.png"
   nice uneven compare push-recovery --controllers all --param 'disturbance[0].impulse_x=-1.2:1.2:13' \
     --out "$out/push-compare" --quiet
   cp "$out/push-compare/compare.png" "$fig/compare-push-impulse.png"
-  nice uneven compare tilting-deck --controllers all --param 'disturbance[0].amplitude=0:30:7' \
+  nice uneven compare tilting-deck --controllers all --param 'disturbance[0].amplitude=-30:30:13' \
     --set 'robot_options.torque_limits=[3.0,3.0,3.0]' --criterion completed --out "$out/deck-compare" --quiet
   cp "$out/deck-compare/compare.png" "$fig/compare-deck-tilt.png"
 }
