@@ -58,7 +58,7 @@ def test_push_interval_shaded_on_every_panel_and_force_drawn(pushed):
     for name, ax in panels.items():
         assert _spans(ax) == [pytest.approx((push.start, push.stop), abs=1e-12)], name
     labels = [h.get_label() for h in panels["(a)"].get_legend().legend_handles]
-    assert "push (30, 0) N" in labels
+    assert "push (30, 0) N, 0.5-0.51 s" in labels
     (line,) = [ln for ln in panels["(e)"].get_lines() if ln.get_label() == "$f_x$"]
     t, f = line.get_xdata(), line.get_ydata()
     on = (t >= push.start - 1e-12) & (t < push.stop - 1e-12)

@@ -261,9 +261,11 @@ def time_histories(
 
 
 def _shade_pushes(ax: Any, pushes: tuple[tuple[float, float, float, float], ...], first: bool) -> None:
-    """Shade each push interval; on the ``first`` panel, label each with its force."""
+    """Shade each push interval and mark its start (a push of one period is narrow); label it on ``first``."""
     for start, stop, fx, fz in pushes:
-        ax.axvspan(start, stop, **PUSH_SPAN, label=f"push ({fx:g}, {fz:g}) N" if first else None)
+        label = f"push ({fx:g}, {fz:g}) N, {start:g}-{stop:g} s" if first else None
+        ax.axvspan(start, stop, **PUSH_SPAN, label=label)
+        ax.axvline(start, color=PUSH_SPAN["color"], lw=0.8, alpha=0.7)
 
 
 def _legend(ax: Any, twins: list[Any]) -> None:
