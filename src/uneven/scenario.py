@@ -329,7 +329,9 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
 
     disturbance = _parse_disturbances(source, data.get("disturbance", []), robot, top["control_period"])
     ctrl_robot = controller_robot(disturbance, robot)
-    controller = _parse_controller(source, data.get("controller", {}), ctrl_robot, support, initial, top)
+    controller = _parse_controller(
+        source, data.get("controller", {}), ctrl_robot, support, initial, top, tuple(disturbance)
+    )
 
     contact = _parse_contact(source, data.get("contact", {}), top, n)
     for i, d in enumerate(disturbance):
@@ -551,7 +553,13 @@ def _input_file(source: cfg.Source, key: str, ref: str) -> str:
 
 
 def _parse_controller(
-    source: cfg.Source, table: Any, robot: Robot, support: dict[str, Any], initial: dict[str, Any], top: dict[str, Any]
+    source: cfg.Source,
+    table: Any,
+    robot: Robot,
+    support: dict[str, Any],
+    initial: dict[str, Any],
+    top: dict[str, Any],
+    disturbances: tuple[dict[str, Any], ...] = (),
 ) -> dict[str, Any]:
     """``[controller]``: its type (default :data:`DEFAULT_TYPE` when absent), its keys, then the computed defaults.
 
@@ -565,7 +573,7 @@ def _parse_controller(
     q0 = np.zeros(model.nv)
     q0[PHI] = math.radians(initial["phi_deg"])
     q0[NB:] = np.radians(initial["theta_deg"])
-    context = ControllerContext(robot, model, q0, support, top["control_period"])
+    context = ControllerContext(robot, model, q0, support, top["control_period"], disturbances=disturbances)
     try:
         return CONTROLLER_TYPES[controller["type"]].resolve(controller, context)
     except FieldProblem as exc:

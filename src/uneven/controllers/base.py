@@ -108,6 +108,8 @@ class ControllerContext(NamedTuple):
         control_period: the control period [s].
         falls: the run's fall criteria (:class:`uneven.falls.FallCriteria`; ``None``: disabled or not
             known yet, e.g. at parse time), for controllers that keep within them (``mpc``).
+        disturbances: the resolved ``[[disturbance]]`` tables, for a controller that cannot run under
+            some of them and says so (``mpc`` under a tilting deck).
     """
 
     robot: Robot
@@ -116,6 +118,7 @@ class ControllerContext(NamedTuple):
     support: dict[str, Any]
     control_period: float
     falls: Any = None
+    disturbances: tuple[dict[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ import numpy as np
 from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput
 from uneven.dynamics import NB, PlanarModel
 from uneven.errors import DivergenceError
-from uneven.fields import POSITIVE, Field
+from uneven.fields import POSITIVE, Field, FieldProblem
 
 
 @dataclass(frozen=True)
@@ -264,9 +264,24 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> MpcController:
 
 
 def resolve(c: dict[str, Any], ctx: ControllerContext) -> dict[str, Any]:
-    """Fill the foot-angle target from the support, as the other balance controllers do."""
+    """Fill the foot-angle target from the support, as the other balance controllers do.
+
+    Raises:
+        FieldProblem: a support-motion ``tilt`` table: the problem holds a locked coordinate at a fixed
+            value (a fixed placement in its Crocoddyl model), so a deck tilting under the locked foot
+            would need a new problem, built cold, at every control period.
+    """
     from uneven.controllers.gains import foot_target_deg
 
+    for i, d in enumerate(ctx.disturbances):
+        if d.get("type") == "support-motion" and d.get("coordinate") == "tilt":
+            raise FieldProblem(
+                "type",
+                "mpc",
+                f"a controller that runs on a tilting deck (disturbance[{i}] tilts the floor under the locked "
+                "foot; mpc's problem holds locked coordinates fixed and would be rebuilt cold every period): "
+                "another controller type, or no tilt table",
+            )
     out = dict(c)
     if out["phi_d_deg"] is None:
         out["phi_d_deg"] = foot_target_deg(ctx.support)
