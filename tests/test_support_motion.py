@@ -354,6 +354,13 @@ def test_a_csv_cubic_is_the_analytic_motion(tmp_path) -> None:
         assert np.abs(state.q - traj.q[k]).max() < 1e-11 and np.abs(state.v - traj.v[k]).max() < 1e-9
         state, _ = plant.advance(state, traj.tau[k], k * PERIOD, PERIOD)
     assert traj.q[-1, XF] == pytest.approx(amplitude, abs=1e-15)
+    assert traj.events == []  # the clamped ends: breaks without a velocity jump
+
+
+def test_a_sine_starting_at_a_crest_is_no_impulsive_start() -> None:
+    keys = motion("x", "sine", amplitude=0.01, frequency=1.0, phase_deg=90.0, start=0.1013)
+    result = run("rotating-surface", ["engine=python", "duration=0.2", *keys])
+    assert result.trajectory.events == [] and result.trajectory.q[-1, XF] < -1e-5
 
 
 # --- outputs, sweeps, the compiled engine --------------------------------------------

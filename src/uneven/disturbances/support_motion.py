@@ -49,7 +49,10 @@ Decisions the specification left open (the compiled engine follows them):
   the new piece ``s'(t_b+)`` differs from the state's ``v_P-``, the free
   velocities change by ``dv_F = -H_FF^{-1} H_FP (v_P+ - v_P-)`` (locked ones
   unchanged) and an event ``support_jump`` is logged (mode unchanged; info
-  ``coordinate``, ``dv`` [m/s or rad/s] = ``v_P+ - v_P-``). A break at
+  ``coordinate``, ``dv`` [m/s or rad/s] = ``v_P+ - v_P-``) when
+  ``|v_P+ - v_P-| > 1e-12`` (:data:`JUMP_TOL`); a smaller difference (a
+  csv's ends, a sine starting at a crest, up to rounding) only sets
+  ``v_P = s'(t_b+)``, without an impulse or an event. A break at
   ``t = 0`` is no jump: the initial state already moves with the support
   (``q_P = x_0 + s(0)``, ``v_P = s'(0+)``). A coordinate not prescribed in the
   current mode (a tilt before the heel lands) makes no jump.
@@ -95,6 +98,8 @@ from uneven.supports.base import Event, Mode, Reset
 from uneven.supports.impact import prescribed_impact
 
 COORDINATES = {"x": XF, "tilt": PHI}
+#: a velocity change at a break larger than this [m/s or rad/s] is an impulsive start (``support_jump``)
+JUMP_TOL = 1e-12
 SHAPES = ("sine", "ramp", "csv")
 #: the keys each shape uses (besides coordinate, shape)
 SHAPE_KEYS = {"sine": ("amplitude", "frequency", "phase_deg", "start"), "ramp": ("rate", "start"), "csv": ("file",)}
@@ -306,11 +311,11 @@ class MotionOnSegment:
             if p.index not in mode.locked or not any(abs(b - segment.start) <= self.motion.tol for b in p.breaks):
                 continue
             ds = p.at(segment.start, k)[1]
-            if ds != v[p.index]:
+            target[p.index] = ds
+            if abs(ds - v[p.index]) > JUMP_TOL:
                 jumped.append((p.coordinate, ds - float(v[p.index])))
-                target[p.index] = ds
-        if not jumped:
-            return v, []
+        if not jumped:  # no jump (a csv's ends, a sine starting at a crest): the exact velocity, no impulse
+            return target, []
         locked = sorted(mode.locked)
         result = prescribed_impact(inertia(q), v, locked, target[locked])
         return result.v_plus, jumped
@@ -486,7 +491,8 @@ def make(tables: list[dict[str, Any]], support: Any, step: float) -> SupportMoti
         support: the support object (pinned values, ``phi_flat``, ``heel_length``).
         step: the RK4 step ``control_period / substeps`` [s] (the break-time tolerance).
     """
-    profiles = tuple(profile(d) for d in tables if d["type"] == TYPE.name)
+    # x before tilt, whatever the order of the tables (the timeseries columns follow it)
+    profiles = tuple(sorted((profile(d) for d in tables if d["type"] == TYPE.name), key=lambda p: p.index))
     if not profiles:
         return None
     origin = dict(support.pinned_coordinates())
