@@ -120,6 +120,123 @@ T get(const nb::dict& d, const char* key) {
   return nb::cast<T>(d[key]);
 }
 
+// Pushes as rows (link, along, normal, fx, fz, start, stop).
+std::vector<uneven::PushSpec> to_pushes(const std::vector<std::vector<double>>& rows, int n_links) {
+  std::vector<uneven::PushSpec> out;
+  for (const auto& r : rows) {
+    if (r.size() != 7) throw std::invalid_argument("a push is (link, along, normal, fx, fz, start, stop)");
+    const int link = static_cast<int>(r[0]);
+    if (link < 0 || link >= n_links || static_cast<double>(link) != r[0])
+      throw std::invalid_argument("a push's link is a link index");
+    out.push_back({link, r[1], r[2], r[3], r[4], r[5], r[6]});
+  }
+  return out;
+}
+
+Array link_point_jacobian(const std::vector<std::vector<double>>& table, const InArray& q, int link, double along,
+                          double normal) {
+  uneven::PlanarChain chain(to_links(table));
+  const int nv = chain.nv();
+  if (link < 0 || link >= chain.n_links()) throw std::invalid_argument("link index out of range");
+  Vec qv = to_vec(q, nv, "q"), vv = Vec::Zero(nv);
+  uneven::ChainKinematics k;
+  chain.kinematics(qv.data(), vv.data(), k);
+  uneven::Mat2N J;
+  chain.link_point_jacobian(k, link, along, normal, J);
+  uneven::Mat Jm = J;
+  return from_mat(Jm);
+}
+
+std::vector<std::tuple<double, int, std::vector<int>>> segments(double t0, double duration, int substeps,
+                                                                 const std::vector<std::vector<double>>& pushes) {
+  std::vector<uneven::Segment> segs;
+  uneven::segments(t0, duration, substeps, to_pushes(pushes, uneven::MAX_NV), segs);
+  std::vector<std::tuple<double, int, std::vector<int>>> out;
+  for (const auto& s : segs) out.emplace_back(s.length, s.steps, s.acting);
+  return out;
+}
+
+std::vector<std::tuple<double, double, int, double, std::vector<double>>> split_period(
+    double t0, double duration, int substeps, const std::vector<double>& breaks) {
+  std::vector<uneven::Segment> segs;
+  uneven::split_period(t0, duration, substeps, breaks, segs);
+  std::vector<std::tuple<double, double, int, double, std::vector<double>>> out;
+  for (const auto& s : segs) out.emplace_back(s.start, s.length, s.steps, s.mid, s.at);
+  return out;
+}
+
+// One control period of the engine's integrator (segments, pushes, events) with `locked` held and no support
+// event: the physics checks of tests/test_compiled_kernel.py.
+std::tuple<Array, Array> advance(const std::vector<std::vector<double>>& table, const InArray& q, const InArray& v,
+                                 const InArray& tau, const std::vector<int>& locked, double t0, double duration,
+                                 int substeps, const std::vector<std::vector<double>>& pushes, double gravity) {
+  uneven::RunSpec spec;
+  spec.links = to_links(table);
+  spec.substeps = substeps;
+  spec.gravity = gravity;
+  spec.pushes = to_pushes(pushes, static_cast<int>(spec.links.size()));
+  uneven::Engine engine(spec);
+  const int nv = engine.nv();
+  for (int i : locked)
+    if (i < 0 || i >= nv) throw std::invalid_argument("locked index out of range");
+  engine.set_locked(0, locked);
+  Vec qv = to_vec(q, nv, "q"), vv = to_vec(v, nv, "v"), tv = to_vec(tau, nv, "tau");
+  int mode = 0;
+  std::vector<uneven::EventRecord> events;
+  uneven::Failure f;
+  if (!engine.advance(qv, vv, mode, tv, t0, duration, events, f))
+    throw std::runtime_error("the integration failed (code " + std::to_string(f.code) + ")");
+  return {from_vec(qv), from_vec(vv)};
+}
+
+uneven::SupportMotionSpec to_motion(const nb::dict& m) {
+  uneven::SupportMotionSpec sm;
+  sm.coordinate = get<int>(m, "coordinate");
+  sm.shape = get<int>(m, "shape");
+  if ((sm.coordinate != uneven::XF && sm.coordinate != uneven::PHI) || sm.shape < 0 || sm.shape > 2)
+    throw std::invalid_argument("a support motion has coordinate 0 (x_f) or 1 (phi) and shape 0, 1 or 2");
+  sm.start = get<double>(m, "start");
+  sm.amplitude = get<double>(m, "amplitude");
+  sm.omega = get<double>(m, "omega");
+  sm.phase = get<double>(m, "phase");
+  sm.rate = get<double>(m, "rate");
+  if (sm.shape == 2) {
+    sm.x = get<std::vector<double>>(m, "x");
+    sm.c = get<std::vector<double>>(m, "c");
+    sm.first = get<double>(m, "first");
+    sm.last = get<double>(m, "last");
+    if (sm.x.size() < 2 || sm.c.size() != 4 * (sm.x.size() - 1))
+      throw std::invalid_argument("a csv support motion needs breakpoints x (>= 2) and 4 x (len(x) - 1) c");
+  }
+  return sm;
+}
+
+std::tuple<int, double, double, double> motion_at(const nb::dict& m, double t) {
+  const uneven::SupportMotionSpec sm = to_motion(m);
+  const int k = sm.piece(t);
+  double s, sd, sdd;
+  sm.at(t, k, s, sd, sdd);
+  return {k, s, sd, sdd};
+}
+
+// The engine's accelerations at (q, v, t) with `locked` held and the support motions prescribing the locked
+// coordinates they name (each on its piece at t): the kernel checks of tests/test_compiled_kernel.py.
+Array accel(const std::vector<std::vector<double>>& table, const InArray& q, const InArray& v, const InArray& tau,
+            const std::vector<int>& locked, double t, const nb::list& motions) {
+  uneven::RunSpec spec;
+  spec.links = to_links(table);
+  for (const nb::handle& h : motions) spec.motions.push_back(to_motion(nb::cast<nb::dict>(h)));
+  uneven::Engine engine(spec);
+  const int nv = engine.nv();
+  for (int i : locked)
+    if (i < 0 || i >= nv) throw std::invalid_argument("locked index out of range");
+  engine.set_locked(0, locked);
+  engine.set_pieces(t);
+  Vec qv = to_vec(q, nv, "q"), vv = to_vec(v, nv, "v"), tv = to_vec(tau, nv, "tau"), a;
+  engine.accel(qv, vv, 0, tv, t, a);
+  return from_vec(a);
+}
+
 uneven::RunSpec to_spec(const nb::dict& d) {
   uneven::RunSpec s;
   s.links = to_links(get<std::vector<std::vector<double>>>(d, "links"));
@@ -177,6 +294,14 @@ uneven::RunSpec to_spec(const nb::dict& d) {
     s.max_torque = get<std::vector<double>>(d, "max_torque");
     if (s.max_torque.size() != n) throw std::invalid_argument("max_torque needs one value per joint");
   }
+  if (d.contains("motions")) {
+    for (const nb::handle& h : nb::cast<nb::list>(d["motions"])) s.motions.push_back(to_motion(nb::cast<nb::dict>(h)));
+    s.x_f0 = get<double>(d, "x_f0");
+    s.motion_tol = get<double>(d, "motion_tol");
+    s.floor_frame = get<bool>(d, "floor_frame");
+  }
+  if (d.contains("pushes"))
+    s.pushes = to_pushes(get<std::vector<std::vector<double>>>(d, "pushes"), static_cast<int>(s.links.size()));
   return s;
 }
 
@@ -246,6 +371,18 @@ NB_MODULE(_engine, m) {
   m.def("forward_dynamics", &forward_dynamics, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a,
         "accelerations with the locked coordinates held");
   m.def("com", &com, "links"_a, "q"_a, "v"_a, "CoM (x, z), its velocity and its Jacobian (2 x nv)");
+  m.def("link_point_jacobian", &link_point_jacobian, "links"_a, "q"_a, "link"_a, "along"_a, "normal"_a,
+        "Jacobian (2 x nv) of the world (x, z) velocity of a point of a link, given in the link frame");
+  m.def("split_period", &split_period, "t0"_a, "duration"_a, "substeps"_a, "breaks"_a,
+        "a control period split at break times: (start, length, steps, mid, breaks at its start)");
+  m.def("segments", &segments, "t0"_a, "duration"_a, "substeps"_a, "pushes"_a,
+        "a control period split at the pushes' start and stop: (length, steps, acting push indices)");
+  m.def("advance", &advance, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a, "t0"_a, "duration"_a, "substeps"_a,
+        "pushes"_a, "gravity"_a, "one period of the engine's integrator with `locked` held (no support event)");
+  m.def("motion_at", &motion_at, "motion"_a, "t"_a,
+        "a support-motion profile at t: (piece, s, s', s'') [m or rad, per s, per s^2]");
+  m.def("accel", &accel, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a, "t"_a, "motions"_a,
+        "the engine's accelerations with `locked` held, the support motions prescribing theirs");
   m.def("run", &run, "spec"_a, "q0"_a, "v0"_a, "mode0"_a, "q"_a, "v"_a, "tau"_a, "tau_cmd"_a, "com_x"_a,
         "com_xdot"_a, "mode"_a, "hook"_a.none(), "one whole run; returns (rows, failure, events)");
 }

@@ -9,6 +9,7 @@ from typing import Any
 
 from uneven.cli_options import add_engine_option, engine_overrides
 from uneven.errors import InputError
+from uneven.sweep.backends import AUTO_THREADS
 
 EPILOG = """\
 KEY is any scenario key, as for --set (see `uneven keys`); a per-joint list key
@@ -24,6 +25,9 @@ an interrupted or killed sweep keeps its finished rows; --resume completes it.
 One process writes DIR at a time (it holds DIR/sweep.lock): a second sweep on
 it is refused. A new sweep refuses a DIR that holds files; --overwrite replaces
 an earlier uneven output (never a file no uneven command wrote).
+The table is the same whatever --backend, --workers and --chunk: each row
+depends only on its point. A task is a chunk of points; an interruption keeps
+the rows of every chunk that finished.
 Exit codes: 0 complete (failed runs are rows, not errors), 2 bad input or a
 refused DIR, 3 the file system refused (path and reason printed; the rows
 stored until then are kept), 130 Ctrl-C, 143 SIGTERM (rows kept; --resume
@@ -66,7 +70,24 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--metric", metavar="NAME", help="results column drawn in map.png (default max_abs_x_g_error)")
     p.add_argument(
-        "--workers", type=int, metavar="K", help="local worker processes (default: all cores; 1: in this process)"
+        "--workers",
+        type=int,
+        metavar="K",
+        help="local worker processes or threads (default: all cores; 1: in this process)",
+    )
+    p.add_argument(
+        "--backend",
+        default="auto",
+        metavar="KIND",
+        help="where runs execute: auto (default: threads when the runs are wholly compiled -- the engine "
+        f"releases the GIL -- on at most {AUTO_THREADS} workers, else processes), processes, threads",
+    )
+    p.add_argument(
+        "--chunk",
+        type=int,
+        metavar="N",
+        help="points per task sent to a worker (default: automatic; 1 for in-process backends and the Python "
+        "engine, else up to 75000 control periods of runs per task)",
     )
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
     p.add_argument("--resume", action="store_true", help="complete the sweep in DIR, skipping finished runs")
@@ -97,6 +118,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             ray=args.ray,
+            backend_kind=args.backend,
+            chunk=args.chunk,
             resume=args.resume,
             overwrite=args.overwrite,
             metric=args.metric,
@@ -145,7 +168,11 @@ def register_compare(subparsers: Any) -> None:
     )
     p.add_argument("scenario", help="built-in scenario name (see `uneven list`) or path to a scenario TOML file")
     p.add_argument(
-        "--controllers", required=True, metavar="A,B,...", help="controller types to compare (see `uneven keys`)"
+        "--controllers",
+        required=True,
+        metavar="A,B,...|all",
+        help="controller types to compare (see `uneven keys`), or all: every registered type (one that cannot run "
+        "the scenario is reported, not run)",
     )
     p.add_argument(
         "--param", action="append", required=True, metavar="KEY=START:STOP:COUNT", help="swept key (one or two)"
@@ -153,6 +180,13 @@ def register_compare(subparsers: Any) -> None:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="fixed override for every run")
     p.add_argument("--out", required=True, metavar="DIR", help="comparison directory (new or empty, or with --resume)")
     p.add_argument("--metric", metavar="NAME", help="results column drawn in each runs/T/map.png")
+    p.add_argument(
+        "--criterion",
+        choices=("recovered", "completed"),
+        default="recovered",
+        help="what the basin counts: recovered runs (default) or completed ones (stayed up to the end, for "
+        "disturbances that last the whole run)",
+    )
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead")
     p.add_argument("--resume", action="store_true", help="complete the comparison in DIR")
@@ -186,13 +220,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             ray=args.ray,
+            backend_kind=args.backend,
+            chunk=args.chunk,
             resume=args.resume,
             metric=args.metric,
             progress=not args.quiet,
+            criterion=args.criterion,
         )
     except SweepInterrupted as exc:
         print(f"uneven: compare {exc}; complete it with the same command and --resume", file=sys.stderr)
         return 130
+    for c, why in result.cannot_run.items():
+        print(f"cannot run: {c}: {why}")
     keys = list(result.basin[0])
     print("  ".join(keys))
     for row in result.basin:
@@ -202,7 +241,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 for k in keys
             )
         )
-    print("recovered fraction of the grid: " + ", ".join(f"{c} {f:.3f}" for c, f in result.fractions.items()))
+    print(f"{args.criterion} fraction of the grid: " + ", ".join(f"{c} {f:.3f}" for c, f in result.fractions.items()))
     extra = ""
     if bound is not None:
         from uneven.ocp import reference
