@@ -53,6 +53,9 @@ struct Mode {
 };
 
 enum EventKind : int { HEEL_STRIKE = 0, SUPPORT_JUMP = 1 };
+// a velocity change at a support-motion break larger than this [m/s or rad/s] is an impulsive start
+// (uneven.disturbances.support_motion.JUMP_TOL)
+constexpr double JUMP_TOL = 1e-12;
 
 struct SupportSpec {
   int kind = 0;  // 0 rotating surface, 1 jointed toe
@@ -361,7 +364,8 @@ class Engine {
     impulse = Hw_ * dv;
   }
   // The impulsive start of the motion at the start of `seg` (MotionOnSegment.jump): every coordinate the mode
-  // locks with a break there whose exact velocity differs from v jumps; one support_jump event each.
+  // locks with a break there whose exact velocity differs from v by more than JUMP_TOL jumps; one support_jump
+  // event each. A smaller difference only sets the exact velocity (no impulse, no event).
   void jump(const Vec& q, Vec& v, int mode, const Segment& seg, std::vector<EventRecord>& events) {
     if (seg.at.empty() || seg.start <= spec_.motion_tol) return;
     Vec target = v;
@@ -375,13 +379,16 @@ class Engine {
       if (!modes_[mode].locked[idx] || !here) continue;
       double s, sd, sdd;
       motion_at(int(i), seg.start, s, sd, sdd);
-      if (sd != v[idx]) {
+      target[idx] = sd;
+      if (std::fabs(sd - v[idx]) > JUMP_TOL) {
         jumped[n_jumped] = idx;
         dvs[n_jumped++] = sd - v[idx];
-        target[idx] = sd;
       }
     }
-    if (n_jumped == 0) return;
+    if (n_jumped == 0) {
+      v = target;
+      return;
+    }
     chain_.kinematics(q.data(), v.data(), kin_);
     chain_.mass_matrix(kin_, Hw_);
     Vec v_plus, impulse;
