@@ -356,9 +356,14 @@ def test_a_csv_cubic_is_the_analytic_motion(tmp_path) -> None:
     assert traj.events == []  # the clamped ends: breaks without a velocity jump
 
 
-def test_a_sine_starting_at_a_crest_is_no_impulsive_start() -> None:
+@pytest.mark.parametrize("eng", ["python", "compiled"])
+def test_a_sine_starting_at_a_crest_is_no_impulsive_start(eng) -> None:
+    """cos(90 deg) is 6e-17, not 0: below JUMP_TOL the velocity is set without an impulse, on both engines."""
+    if eng == "compiled" and engine.UNAVAILABLE is not None:
+        pytest.skip(str(engine.UNAVAILABLE))
     keys = motion("x", "sine", amplitude=0.01, frequency=1.0, phase_deg=90.0, start=0.1013)
-    result = run("rotating-surface", ["engine=python", "duration=0.2", *keys])
+    result = run("rotating-surface", [f"engine={eng}", "duration=0.2", *keys])
+    assert result.scenario.resolved["engine"] == eng
     assert result.trajectory.events == [] and result.trajectory.q[-1, XF] < -1e-5
 
 
