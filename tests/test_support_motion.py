@@ -108,13 +108,36 @@ def test_pinocchio_and_mujoco_plants_agree_on_a_tilting_deck(controller, start) 
     assert np.ptp(tr.q[flat, PHI]) > math.radians(1.0)
 
 
+def test_pinocchio_and_mujoco_plants_agree_with_a_moving_and_tilting_deck_under_the_toe() -> None:
+    """The floor jumps into a sine under the toe; the heel lands on a deck tilting at a constant rate."""
+    keys = [*motion("x", "sine", amplitude=0.005, frequency=1.0, start=0.2013), *motion("tilt", "ramp", 1, rate=2.0)]
+    a, b = both_plants("jointed-toe", ["duration=1.0", *keys])
+    assert_states_agree(a, b, 1e-8)
+    jump, strike = a.trajectory.events
+    assert jump.name == "support_jump" and strike.name == "heel_strike"
+    assert strike.v_after[PHI] == math.radians(2.0)  # the foot locks onto the turning deck
+    sx = a.setup.support_motion.profiles[0]
+    assert strike.v_after[XF] == sx.at(strike.time, 1)[1]
+    assert strike.q_after[PHI] == pytest.approx(math.radians(120.0 + 2.0 * strike.time), abs=1e-15)
+    for key in ("toe_x", "heel_z"):
+        assert strike.info["impulse"][key] == pytest.approx(b.trajectory.events[1].info["impulse"][key], rel=1e-9)
+
+
 # --- physics ------------------------------------------------------------------------
-@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
-def test_galilean_a_floor_at_constant_velocity_leaves_the_relative_motion_unchanged(plant) -> None:
-    base = ["engine=python", "duration=0.4", f"plant={plant}"]
+@pytest.mark.parametrize(
+    ("name", "plant", "duration"),
+    [("rotating-surface", "pinocchio", 0.4), ("rotating-surface", "mujoco", 0.4), ("jointed-toe", "pinocchio", 1.0)],
+)
+def test_galilean_a_floor_at_constant_velocity_leaves_the_relative_motion_unchanged(name, plant, duration) -> None:
+    base = ["engine=python", f"duration={duration}", f"plant={plant}"]
     rate = 0.7
-    static = run("rotating-surface", base).trajectory
-    moving = run("rotating-surface", [*base, *motion("x", "ramp", rate=rate)]).trajectory
+    static = run(name, base).trajectory
+    moving = run(name, [*base, *motion("x", "ramp", rate=rate)]).trajectory
+    assert [e.name for e in moving.events] == [e.name for e in static.events]
+    for a, b in zip(moving.events, static.events, strict=True):  # the heel lands as on a still floor
+        assert abs(a.time - b.time) < 1e-10
+        for key in a.info.get("impulse", {}):
+            assert a.info["impulse"][key] == pytest.approx(b.info["impulse"][key], rel=1e-9)
     assert np.abs(moving.q[:, 1:] - static.q[:, 1:]).max() < 1e-10
     assert np.abs(moving.v[:, 1:] - static.v[:, 1:]).max() < 1e-10
     assert np.abs(moving.tau - static.tau).max() < 1e-10
@@ -139,6 +162,44 @@ def test_a_support_at_rest_reproduces_the_undisturbed_run_bit_for_bit(keys) -> N
     for field in ("q", "v", "tau", "tau_command", "com_x", "com_xdot"):
         assert np.array_equal(getattr(plain, field), getattr(still, field)), field
     assert [e.time for e in plain.events] == [e.time for e in still.events]
+
+
+class Parabola(Profile):
+    """``s = a t^2 / 2`` from ``t = 0`` (the floor at constant acceleration ``a = amplitude``)."""
+
+    def at(self, t: float, piece: int) -> tuple[float, float, float]:
+        a = self.amplitude
+        return (0.5 * a * t * t, a * t, a) if piece == 1 else (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("plant_name", ["pinocchio", "mujoco"])
+def test_a_floor_at_constant_acceleration_is_gravity_tilted_the_other_way(plant_name) -> None:
+    """Equivalence principle: relative to a floor accelerating at ``a``, the chain moves as on a still floor
+    under gravity ``(-a, -g)``; the rheonomic term ``H_FP a_P`` against the plant's own gravity terms."""
+    accel = 0.8
+    scenario = load_scenario("rotating-surface")
+    setup = build(scenario)
+    tol = 1e-9 * PERIOD / SUBSTEPS
+    floor = SupportMotion((Parabola("x", XF, "ramp", (0.0,), amplitude=accel),), {XF: 0.0}, None, tol)
+    still = SupportMotion((Parabola("x", XF, "ramp", (0.0,), amplitude=0.0),), {XF: 0.0}, None, tol)
+    tilted = PlanarModel(scenario.robot)
+    tilted.model.gravity = pin.Motion(np.array([-accel, 0.0, -9.81]), np.zeros(3))
+    if plant_name == "pinocchio":
+        moving = PinocchioPlant(setup.model, SUBSTEPS, None, floor)
+        static = PinocchioPlant(tilted, SUBSTEPS, None, still)  # a zero motion: the full model, its gravity
+    else:
+        moving = MujocoPlant(setup.model, scenario.resolved["support"], SUBSTEPS, PERIOD, None, floor)
+        static = MujocoPlant(setup.model, scenario.resolved["support"], SUBSTEPS, PERIOD, None, still)
+        static.mj.opt.gravity[:] = [-accel, 0.0, -9.81]
+    tau = np.array([0.3, -0.2, 0.1])
+    a = b = PlantState(setup.q0, setup.v0, setup.mode0)
+    for k in range(100):
+        a, _ = moving.advance(a, tau, k * PERIOD, PERIOD)
+        b, _ = static.advance(b, tau, k * PERIOD, PERIOD)
+        t = (k + 1) * PERIOD
+        assert np.abs(a.q[1:] - b.q[1:]).max() < 1e-12 and np.abs(a.v[1:] - b.v[1:]).max() < 1e-11
+        assert a.q[XF] == pytest.approx(0.5 * accel * t * t, abs=1e-15) and a.v[XF] == pytest.approx(accel * t)
+    assert np.abs(a.q[1:] - setup.q0[1:]).max() > 0.01  # it moved
 
 
 def test_the_moving_heel_impact_is_todays_impact_when_the_deck_is_still() -> None:
@@ -208,6 +269,16 @@ def test_an_impulsive_start_conserves_the_free_rows_momentum(plant_name) -> None
 def test_the_initial_state_moves_with_the_support() -> None:
     setup = build(load_scenario("rotating-surface", motion("x", "sine", amplitude=0.02, frequency=1.0, phase_deg=30.0)))
     assert setup.q0[XF] == 0.0 and setup.v0[XF] == pytest.approx(0.02 * 2 * math.pi * math.cos(math.radians(30)))
+
+
+@pytest.mark.parametrize("other", [["disturbance[1].type=delay", "disturbance[1].periods=2"], []])
+def test_the_floor_frame_comes_before_the_other_stages(other) -> None:
+    """A delayed controller on a floor at constant velocity: the same run as the delayed one on a still floor."""
+    base = ["engine=python", "duration=0.3", "controller.type=inertial-coupling-qp"]
+    static = run("rotating-surface", [*base, *[o.replace("[1]", "[0]") for o in other]]).trajectory
+    moving = run("rotating-surface", [*base, *motion("x", "ramp", rate=0.5), *other]).trajectory
+    assert np.abs(moving.q[:, 1:] - static.q[:, 1:]).max() < 1e-10
+    assert np.abs(moving.tau - static.tau).max() < 1e-10
 
 
 def test_the_controller_sees_the_state_relative_to_the_floor() -> None:
@@ -357,6 +428,12 @@ BAD = [
         motion("x", "sine", amplitude=1.0, frequency=1.0, rate=2.0),
         "--set disturbance[0].rate=2.0: key 'disturbance[0].rate': value 2.0 is invalid: not given with shape "
         "'sine' (it uses: amplitude, frequency, phase_deg, start)",
+    ),
+    (
+        "rotating-surface",
+        motion("x", "ramp", rate=1.0, phase_deg=30.0),
+        "--set disturbance[0].phase_deg=30.0: key 'disturbance[0].phase_deg': value 30.0 is invalid: 0 (not given) "
+        "with shape 'ramp' (it uses: rate, start)",
     ),
     (
         "rotating-surface",
