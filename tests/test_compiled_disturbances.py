@@ -177,13 +177,19 @@ def test_profiles_are_evaluated_as_the_python_profile(keys):
         assert np.abs(np.array(mine) - profile.at(float(t), piece)).max() <= 1e-14
 
 
-def test_galilean_a_floor_at_constant_velocity_on_the_compiled_engine():
-    """A ramp from t = 0: the motion relative to the floor is the static run's (1e-10)."""
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_galilean_a_floor_at_constant_velocity_on_the_compiled_engine(name):
+    """A ramp from t = 0: the motion relative to the floor is the static run's (1e-10); the heel lands alike."""
     rate = 0.7
-    static = run("rotating-surface", ["engine=compiled", "duration=1.0"]).trajectory
-    moving = run("rotating-surface", ["engine=compiled", "duration=1.0", *motion(0, "x", "ramp", rate=rate)])
+    static = run(name, ["engine=compiled", "duration=1.0"]).trajectory
+    moving = run(name, ["engine=compiled", "duration=1.0", *motion(0, "x", "ramp", rate=rate)])
     assert moving.scenario.resolved["engine"] == "compiled"
     tr = moving.trajectory
+    assert [e.name for e in tr.events] == [e.name for e in static.events]
+    for a, b in zip(tr.events, static.events, strict=True):
+        assert abs(a.time - b.time) < 1e-10
+        for key in b.info["impulse"]:
+            assert a.info["impulse"][key] == pytest.approx(b.info["impulse"][key], rel=1e-9)
     assert np.abs(tr.q[:, 1:] - static.q[:, 1:]).max() < 1e-10
     assert np.abs(tr.v[:, 1:] - static.v[:, 1:]).max() < 1e-10
     assert np.abs(tr.tau - static.tau).max() < 1e-10
