@@ -229,3 +229,17 @@ def test_the_disturbed_builtin_scenarios_run_natively_and_equal_over_the_whole_r
     assert engine.setup_unsupported(cc.setup) is None
     assert len(py.trajectory.t) == round(py.scenario.duration / py.scenario.control_period) + 1
     assert_equal_runs(py, cc)
+
+
+def test_native_runs_with_disturbances_release_the_gil_for_the_whole_run():
+    """engine.native (the threads backend's choice): pushes and the floor frame keep A and B native."""
+    from uneven.scenario import build, load_scenario
+
+    def native(name, overrides):
+        return engine.native(build(load_scenario(name, ["engine=compiled", *overrides])))
+
+    assert native("rotating-surface", BODY_MID_PERIOD) and native("rotating-surface", FLOOR)
+    assert native("jointed-toe", DECK)
+    assert not native("rotating-surface", [*QP, *FLOOR]) and not native("rotating-surface", [*QP, *BODY_MID_PERIOD])
+    noisy = ["disturbance[1].type=sensor-noise", "disturbance[1].std_phi_deg=0.002"]
+    assert not native("rotating-surface", [*FLOOR, *noisy])

@@ -137,7 +137,9 @@ NATIVE_CONTROLLERS = (InertialCouplingController, ComKneeController)
 
 def native(setup: Any) -> bool:
     """Whether the compiled engine runs a built setup without calling Python (the GIL released the whole run)."""
-    return _engine is not None and setup_unsupported(setup) is None and type(setup.controller) in NATIVE_CONTROLLERS
+    if _engine is None or setup_unsupported(setup) is not None:
+        return False
+    return type(setup.controller) in NATIVE_CONTROLLERS or _floor_only(setup.controller, setup)
 
 
 # --- running on the compiled engine ---------------------------------------------
@@ -249,7 +251,7 @@ def _floor_only(c: Any, setup: Any) -> bool:
         and not c.stages
         and not c.logs_errors
         and c.model.robot == setup.model.robot
-        and type(c.inner) in (InertialCouplingController, ComKneeController)
+        and type(c.inner) in NATIVE_CONTROLLERS
     )
 
 
