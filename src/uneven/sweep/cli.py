@@ -188,6 +188,13 @@ def register_compare(subparsers: Any) -> None:
         "disturbances that last the whole run)",
     )
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
+    p.add_argument(
+        "--backend",
+        default="auto",
+        metavar="KIND",
+        help="where runs execute, as for `uneven sweep`: auto (default), processes, threads",
+    )
+    p.add_argument("--chunk", type=int, metavar="N", help="points per task sent to a worker, as for `uneven sweep`")
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead")
     p.add_argument("--resume", action="store_true", help="complete the comparison in DIR")
     p.add_argument(

@@ -125,6 +125,8 @@ def run_compare(
     *,
     workers: int | None = None,
     ray: str | None = None,
+    backend_kind: str | None = None,
+    chunk: int | None = None,
     resume: bool = False,
     metric: str | None = None,
     progress: bool = True,
@@ -162,7 +164,17 @@ def run_compare(
     for c, spec in specs.items():
         sub = out / "runs" / c
         again = resume and (sub / "sweep.json").exists()
-        sweeps[c] = run_sweep(spec, sub, workers=workers, ray=ray, resume=again, metric=metric, progress=progress)
+        sweeps[c] = run_sweep(
+            spec,
+            sub,
+            workers=workers,
+            ray=ray,
+            backend_kind=backend_kind,
+            chunk=chunk,
+            resume=again,
+            metric=metric,
+            progress=progress,
+        )
     tables = []
     for c, result in sweeps.items():
         t = result.table
