@@ -68,7 +68,12 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--out", required=True, metavar="DIR", help="sweep directory (new or empty; the earlier one with --resume)"
     )
-    p.add_argument("--metric", metavar="NAME", help="results column drawn in map.png (default max_abs_x_g_error)")
+    p.add_argument(
+        "--metric",
+        metavar="NAME",
+        help="results column drawn in map.png (default max_abs_x_g_error), or status: the outcome "
+        "(recovered, not recovered, fell, other failures)",
+    )
     p.add_argument(
         "--workers",
         type=int,
