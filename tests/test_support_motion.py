@@ -406,6 +406,24 @@ def test_timeseries_and_run_json_have_the_support_motion(tmp_path) -> None:
     assert [e["type"] for e in info["events"]] == ["support_jump", "heel_strike", "support_jump"]
 
 
+def test_the_amplitude_sweeps_and_each_row_is_its_run(tmp_path) -> None:
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "sweep"
+    keys = motion("x", "sine", amplitude=0.0, frequency=1.0, phase_deg=90.0)
+    argv = ["sweep", "rotating-surface", "--param", "disturbance[0].amplitude=0:0.02:3", "--workers", "1"]
+    argv += [*(f"--set={k}" for k in ["duration=0.2", "engine=python", *keys]), "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert [r["disturbance[0].amplitude"] for r in rows] == [0.0, 0.01, 0.02]
+    for r in rows:
+        amplitude = f"disturbance[0].amplitude={r['disturbance[0].amplitude']!r}"
+        one = run("rotating-surface", ["duration=0.2", "engine=python", *keys, amplitude], raise_on_failure=False)
+        assert r["final_x_g_error"] == one.summary["final"]["x_g_error"]  # scored relative to the floor
+    plain = run("rotating-surface", ["duration=0.2", "engine=python"])
+    assert rows[0]["final_x_g_error"] == plain.summary["final"]["x_g_error"]
+
+
 def test_uneven_keys_lists_the_support_motion_keys(capsys) -> None:
     assert main(["keys"]) == 0
     text = capsys.readouterr().out
