@@ -182,9 +182,10 @@ def test_bad_metric_and_busy_directory_are_rejected_before_any_run(tmp_path) -> 
         run_sweep(spec(["initial.phi_deg=90:91:2"]), tmp_path / "a", metric="nope", workers=1, progress=False)
     assert exc.value.source == "--metric"
     assert exc.value.expected.startswith(
-        "a numeric result column: recovered, failure_time, failure_value, failure_bound, duration_simulated, "
+        "status or a numeric result column: recovered, failure_time, failure_value, failure_bound, duration_simulated, "
     )
-    assert "status" not in exc.value.expected and "initial.phi_deg" not in exc.value.expected
+    columns = exc.value.expected.split(": ", 1)[1]  # the numeric columns listed (status is the outcome map)
+    assert "status" not in columns and "initial.phi_deg" not in columns
     assert "max_abs_x_g_error" in exc.value.expected and "saturation_time_hip" in exc.value.expected
     busy = tmp_path / "busy"
     busy.mkdir()
