@@ -59,6 +59,9 @@ else:
     except ImportError as exc:  # built, but cannot be loaded here
         _engine = None
         UNAVAILABLE = f"the compiled engine cannot be loaded ({exc})"
+    if _engine is not None and not hasattr(_engine, "motion_at"):  # an extension older than these sources
+        _engine = None  # (it would ignore pushes and support motion in its spec)
+        UNAVAILABLE = "the compiled engine was built from older sources; reinstall uneven (pip install .) to rebuild it"
 
 #: event names by the compiled engine's event index
 EVENT_NAMES = ("heel_strike", "support_jump")
