@@ -177,13 +177,19 @@ def test_profiles_are_evaluated_as_the_python_profile(keys):
         assert np.abs(np.array(mine) - profile.at(float(t), piece)).max() <= 1e-14
 
 
-def test_galilean_a_floor_at_constant_velocity_on_the_compiled_engine():
-    """A ramp from t = 0: the motion relative to the floor is the static run's (1e-10)."""
+@pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
+def test_galilean_a_floor_at_constant_velocity_on_the_compiled_engine(name):
+    """A ramp from t = 0: the motion relative to the floor is the static run's (1e-10); the heel lands alike."""
     rate = 0.7
-    static = run("rotating-surface", ["engine=compiled", "duration=1.0"]).trajectory
-    moving = run("rotating-surface", ["engine=compiled", "duration=1.0", *motion(0, "x", "ramp", rate=rate)])
+    static = run(name, ["engine=compiled", "duration=1.0"]).trajectory
+    moving = run(name, ["engine=compiled", "duration=1.0", *motion(0, "x", "ramp", rate=rate)])
     assert moving.scenario.resolved["engine"] == "compiled"
     tr = moving.trajectory
+    assert [e.name for e in tr.events] == [e.name for e in static.events]
+    for a, b in zip(tr.events, static.events, strict=True):
+        assert abs(a.time - b.time) < 1e-10
+        for key in b.info["impulse"]:
+            assert a.info["impulse"][key] == pytest.approx(b.info["impulse"][key], rel=1e-9)
     assert np.abs(tr.q[:, 1:] - static.q[:, 1:]).max() < 1e-10
     assert np.abs(tr.v[:, 1:] - static.v[:, 1:]).max() < 1e-10
     assert np.abs(tr.tau - static.tau).max() < 1e-10
@@ -223,3 +229,17 @@ def test_the_disturbed_builtin_scenarios_run_natively_and_equal_over_the_whole_r
     assert engine.setup_unsupported(cc.setup) is None
     assert len(py.trajectory.t) == round(py.scenario.duration / py.scenario.control_period) + 1
     assert_equal_runs(py, cc)
+
+
+def test_native_runs_with_disturbances_release_the_gil_for_the_whole_run():
+    """engine.native (the threads backend's choice): pushes and the floor frame keep A and B native."""
+    from uneven.scenario import build, load_scenario
+
+    def native(name, overrides):
+        return engine.native(build(load_scenario(name, ["engine=compiled", *overrides])))
+
+    assert native("rotating-surface", BODY_MID_PERIOD) and native("rotating-surface", FLOOR)
+    assert native("jointed-toe", DECK)
+    assert not native("rotating-surface", [*QP, *FLOOR]) and not native("rotating-surface", [*QP, *BODY_MID_PERIOD])
+    noisy = ["disturbance[1].type=sensor-noise", "disturbance[1].std_phi_deg=0.002"]
+    assert not native("rotating-surface", [*FLOOR, *noisy])

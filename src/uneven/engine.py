@@ -59,6 +59,9 @@ else:
     except ImportError as exc:  # built, but cannot be loaded here
         _engine = None
         UNAVAILABLE = f"the compiled engine cannot be loaded ({exc})"
+    if _engine is not None and not hasattr(_engine, "motion_at"):  # an extension older than these sources
+        _engine = None  # (it would ignore pushes and support motion in its spec)
+        UNAVAILABLE = "the compiled engine was built from older sources; reinstall uneven (pip install .) to rebuild it"
 
 #: event names by the compiled engine's event index
 EVENT_NAMES = ("heel_strike", "support_jump")
@@ -137,7 +140,9 @@ NATIVE_CONTROLLERS = (InertialCouplingController, ComKneeController)
 
 def native(setup: Any) -> bool:
     """Whether the compiled engine runs a built setup without calling Python (the GIL released the whole run)."""
-    return _engine is not None and setup_unsupported(setup) is None and type(setup.controller) in NATIVE_CONTROLLERS
+    if _engine is None or setup_unsupported(setup) is not None:
+        return False
+    return type(setup.controller) in NATIVE_CONTROLLERS or _floor_only(setup.controller, setup)
 
 
 # --- running on the compiled engine ---------------------------------------------
@@ -249,7 +254,7 @@ def _floor_only(c: Any, setup: Any) -> bool:
         and not c.stages
         and not c.logs_errors
         and c.model.robot == setup.model.robot
-        and type(c.inner) in (InertialCouplingController, ComKneeController)
+        and type(c.inner) in NATIVE_CONTROLLERS
     )
 
 
