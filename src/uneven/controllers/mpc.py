@@ -21,6 +21,15 @@ Riccati feedback of the problem linearised about it
 first sample in a contact mode is a cold start (the measured state held with
 its gravity torques, gaps allowed, ``first_iterations``); a change of contact mode (e.g. a heel strike)
 rebuilds the problem for the new mode.
+
+A locked coordinate that moves (the foot on a tilting deck: the controller
+sees the measured foot angle and takes it to be at rest, as every controller
+does) is followed at every solve without a cold start: its fixed placement in
+the Crocoddyl model is set in place to the measured value (exactly the model
+built at that value), and once it has moved more than :data:`LOCK_REBUILD`
+from the value the problem's goal (balanced posture, terminal LQR value) was
+built at, the problem is rebuilt at the measured value and warm-started from
+the previous solution, replacing the old one (one problem per mode: memory stays flat).
 """
 
 from __future__ import annotations
@@ -32,9 +41,13 @@ from typing import Any
 import numpy as np
 
 from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput
-from uneven.dynamics import NB, PlanarModel
+from uneven.dynamics import NB, PlanarModel, build_pinocchio_model
 from uneven.errors import DivergenceError
-from uneven.fields import POSITIVE, Field, FieldProblem
+from uneven.fields import POSITIVE, Field
+
+#: how far a locked coordinate may move from the value its problem's goal was built at before the problem is
+#: rebuilt (warm) at the measured value [m or rad]; below it only the model's fixed placement follows
+LOCK_REBUILD = math.radians(0.5)
 
 
 @dataclass(frozen=True)
@@ -100,10 +113,34 @@ class _ModeProblem:
             self.chain, x0, goal, weights, limits, settings.control_period, self.knots, value
         )
         self.solver = crocoddyl.SolverBoxFDDP(self.problem)
+        #: the lock values the goal was built at [m, rad]
+        self.built = dict(self.chain.lock_values)
         self.t_solved: float | None = None
         self.xs: np.ndarray | None = None
         self.us: np.ndarray | None = None
         self.K: np.ndarray | None = None
+
+    def drift(self, q: np.ndarray) -> float:
+        """How far ``q``'s locked entries are from the values the goal was built at [m or rad]."""
+        return max((abs(float(q[i]) - v) for i, v in self.built.items()), default=0.0)
+
+    def move_locks(self, q: np.ndarray) -> None:
+        """Set the model's fixed placements to ``q``'s locked entries, in place (no-op when unchanged).
+
+        The placements are copied from the Pinocchio model built at those values, so the Crocoddyl model
+        is exactly the one a fresh build would give (the same joints, bodies and inertias).
+        """
+        values = {i: float(q[i]) for i in self.chain.lock_values}
+        if values == self.chain.lock_values:
+            return
+        fresh = build_pinocchio_model(self.chain.model.robot, fixed=values)
+        for j in range(fresh.njoints):
+            self.chain.pin_model.jointPlacements[j] = fresh.jointPlacements[j]
+        self.chain.lock_values.update(values)
+
+    def take_solution(self, other: _ModeProblem) -> None:
+        """Continue ``other``'s solution (same mode, so the same state and control spaces): a warm start."""
+        self.t_solved, self.xs, self.us, self.K = other.t_solved, other.xs, other.us, other.K
 
     def closed_loop_rollout(self, x: np.ndarray, shift: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """The previous solution's policy, shifted by ``shift`` knots, rolled out from ``x``: a feasible warm start.
@@ -159,13 +196,25 @@ class MpcController:
         self.iterations_run: list[int] = []
 
     def _problem(self, inp: ControlInput) -> _ModeProblem:
-        key = tuple((i, float(inp.q[i])) for i in sorted(inp.mode.locked))
+        """The problem of this sample's mode (its locked coordinates), built at the measured lock values."""
+        key = tuple(sorted(inp.mode.locked))
         p = self._problems.get(key)
-        if p is None:
-            p = self._problems[key] = _ModeProblem(
-                self.model, inp.mode, inp.q, self.settings, self.limits, self.weights
-            )
+        if p is None or (p is not self._active and (p.drift(inp.q) > 0.0 or p.chain.lock_values != p.built)):
+            p = self._problems[key] = self._build(inp)
         return p
+
+    def _build(self, inp: ControlInput) -> _ModeProblem:
+        return _ModeProblem(self.model, inp.mode, inp.q, self.settings, self.limits, self.weights)
+
+    def _follow_locks(self, p: _ModeProblem, inp: ControlInput) -> _ModeProblem:
+        """The active problem at the measured lock values: moved in place, or rebuilt warm past LOCK_REBUILD."""
+        if p.drift(inp.q) <= LOCK_REBUILD:
+            p.move_locks(inp.q)
+            return p
+        fresh = self._build(inp)
+        fresh.take_solution(p)
+        self._problems[tuple(sorted(inp.mode.locked))] = self._active = fresh
+        return fresh
 
     def _solve(self, p: _ModeProblem, inp: ControlInput, x: np.ndarray) -> None:
         from uneven.ocp.solve import riccati_gains
@@ -197,6 +246,8 @@ class MpcController:
         x = p.chain.to_x(inp.q, inp.v)
         k = 0 if p.t_solved is None else int(round((inp.t - p.t_solved) / self.settings.control_period))
         if p is not self._active or p.us is None or k >= self.every or k >= p.knots:
+            if p is self._active:
+                p = self._follow_locks(p, inp)
             self._solve(p, inp, x)
             k = 0
         u = p.us[k] - p.K[k] @ (x - p.xs[k])
@@ -264,24 +315,9 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> MpcController:
 
 
 def resolve(c: dict[str, Any], ctx: ControllerContext) -> dict[str, Any]:
-    """Fill the foot-angle target from the support, as the other balance controllers do.
-
-    Raises:
-        FieldProblem: a support-motion ``tilt`` table: the problem holds a locked coordinate at a fixed
-            value (a fixed placement in its Crocoddyl model), so a deck tilting under the locked foot
-            would need a new problem, built cold, at every control period.
-    """
+    """Fill the foot-angle target from the support, as the other balance controllers do."""
     from uneven.controllers.gains import foot_target_deg
 
-    for i, d in enumerate(ctx.disturbances):
-        if d.get("type") == "support-motion" and d.get("coordinate") == "tilt":
-            raise FieldProblem(
-                "type",
-                "mpc",
-                f"a controller that runs on a tilting deck (disturbance[{i}] tilts the floor under the locked "
-                "foot; mpc's problem holds locked coordinates fixed and would be rebuilt cold every period): "
-                "another controller type, or no tilt table",
-            )
     out = dict(c)
     if out["phi_d_deg"] is None:
         out["phi_d_deg"] = foot_target_deg(ctx.support)
