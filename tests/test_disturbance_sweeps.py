@@ -185,11 +185,3 @@ def test_compare_counting_completed_runs_gives_the_stayed_up_region(tmp_path, ca
     ]
     assert "--criterion completed" in info["command"]
     assert "completed fraction of the grid: com-knee 0.500" in printed
-
-
-def test_mpc_refuses_a_tilting_deck_naming_why(capsys):
-    """mpc holds locked coordinates fixed in its problem: on a tilting deck it says so instead of rebuilding."""
-    assert main(["run", "tilting-deck", "--set", "controller.type=mpc", "--out", "never-written"]) == 2
-    err = capsys.readouterr().err
-    assert "key 'controller.type': value 'mpc' is invalid: a controller that runs on a tilting deck" in err
-    assert "disturbance[0]" in err

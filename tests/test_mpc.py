@@ -69,3 +69,108 @@ def test_every_point_a_controller_recovers_is_recoverable():
         row = bound_point(load_scenario("rotating-surface", over))
         assert any(recovered.values()), (phi, recovered)  # the check is not vacuous
         assert row["recoverable"], (phi, recovered, row)
+
+
+def _rss_mb() -> float:
+    """This process's resident set size [MB] (Linux /proc)."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    pytest.skip("no VmRSS in /proc/self/status")
+
+
+#: the deck tilting toe side down (A = -10 deg) meets mpc's raised heel at 1.50 s; 0.4 s on the tilting deck after
+DECK = ["controller.type=mpc", "disturbance[0].amplitude=-10", "duration=1.9"]
+
+
+@pytest.mark.slow
+def test_mpc_runs_on_a_tilting_deck_following_the_locked_foot_with_flat_memory(monkeypatch):
+    """The locked foot angle moves every period: mpc follows it with one problem per mode, memory flat.
+
+    Before, each new foot angle built a new problem (about 38 MB) kept for good: 1.7 GB within 90 ms
+    of the heel strike. The bound here, 10 MB between the two halves of the flat-foot phase, is what
+    a quarter of one such problem would exceed.
+    """
+    from uneven.controllers import mpc
+
+    seen, last = [], []
+    compute = mpc.MpcController.compute
+
+    def recording(self, inp):
+        out = compute(self, inp)
+        if 1 in inp.mode.locked:
+            # the foot angle the active problem's goal was built at, not the problem: holding it would keep
+            # every rebuilt problem alive
+            seen.append((inp.t, float(inp.q[1]), _rss_mb(), self._active.built[1], len(self._problems)))
+            last[:] = [self._active]
+        return out
+
+    monkeypatch.setattr(mpc.MpcController, "compute", recording)
+    result = uneven.run("tilting-deck", overrides=DECK, raise_on_failure=False)
+    assert result.error is None
+    assert result.summary["completed"]
+    assert len(seen) > 150, "the heel did not land on the deck: the test would not exercise a moving lock"
+    phis = np.array([s[1] for s in seen])
+    assert np.ptp(phis) > np.radians(5.0)  # the locked foot angle moved
+    # the model sits at the measured foot angle of its last solve; the goal was rebuilt (warm) a few times
+    assert len({s[3] for s in seen}) >= 5
+    assert max(s[4] for s in seen) <= 2  # toe and flat: one problem per mode
+    p = last[0]
+    assert abs(p.chain.lock_values[1] - p.built[1]) <= mpc.LOCK_REBUILD
+    rss = [s[2] for s in seen]
+    half = len(rss) // 2
+    assert rss[-1] - rss[half] < 10.0, (rss[0], rss[half], rss[-1])
+
+
+def test_move_locks_gives_the_model_built_at_the_new_value():
+    """Setting the fixed placement in place equals a fresh build at that value, to the last bit."""
+    import crocoddyl
+
+    from uneven.controllers import mpc
+    from uneven.dynamics import PlanarModel, build_pinocchio_model
+    from uneven.robot import load_robot
+
+    model = PlanarModel(load_robot("tamegaya-table2"))
+    q = np.array([0.0, np.radians(120.0), -0.3, 0.2, 0.1])
+    fresh_q = q.copy()
+    fresh_q[1] += np.radians(3.0)
+
+    class Mode:
+        locked = frozenset({0, 1})
+
+    from uneven.ocp.chain import ModeChain
+
+    chain = ModeChain(model, Mode(), q)
+    p = mpc._ModeProblem.__new__(mpc._ModeProblem)
+    p.chain = chain
+    p.move_locks(fresh_q)
+    ref = build_pinocchio_model(model.robot, fixed={0: 0.0, 1: float(fresh_q[1])})
+    for j in range(ref.njoints):
+        assert np.array_equal(chain.pin_model.jointPlacements[j].homogeneous, ref.jointPlacements[j].homogeneous)
+    assert chain.lock_values == {0: 0.0, 1: float(fresh_q[1])}
+    data, ref_data = chain.pin_model.createData(), ref.createData()
+    import pinocchio as pin
+
+    x = np.array([-0.3, 0.2, 0.1])
+    assert np.array_equal(pin.centerOfMass(chain.pin_model, data, x), pin.centerOfMass(ref, ref_data, x))
+    assert isinstance(chain.state, crocoddyl.StateMultibody)
+    assert chain.state.pinocchio.jointPlacements[1] == ref.jointPlacements[1]
+
+
+@pytest.mark.slow
+def test_mpc_untilted_deck_is_unchanged_by_following_the_locks(monkeypatch):
+    """On the level deck nothing moves: following the locks is a no-op, the run is the same bit for bit.
+
+    A foot target beyond flat (125 deg) puts the heel down at about 0.1 s, so most of the run is in the
+    mode that locks the foot angle.
+    """
+    from uneven.controllers import mpc
+
+    over = ["controller.type=mpc", "disturbance[0].amplitude=0", "controller.phi_d_deg=125", "duration=1.0"]
+    followed = uneven.run("tilting-deck", overrides=over, raise_on_failure=False)
+    monkeypatch.setattr(mpc.MpcController, "_follow_locks", lambda self, p, inp: p)
+    held = uneven.run("tilting-deck", overrides=over, raise_on_failure=False)
+    assert followed.error is None and held.error is None
+    assert np.mean(followed.trajectory.foot_locked) > 0.5
+    assert np.array_equal(followed.trajectory.q, held.trajectory.q)
+    assert np.array_equal(followed.trajectory.tau, held.trajectory.tau)
