@@ -109,7 +109,7 @@ class ControllerContext(NamedTuple):
         falls: the run's fall criteria (:class:`uneven.falls.FallCriteria`; ``None``: disabled or not
             known yet, e.g. at parse time), for controllers that keep within them (``mpc``).
         disturbances: the resolved ``[[disturbance]]`` tables, for a controller that cannot run under
-            some of them and says so (``mpc`` under a tilting deck).
+            some of them and says so.
     """
 
     robot: Robot
