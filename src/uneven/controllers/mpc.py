@@ -204,6 +204,7 @@ class MpcController:
         return p
 
     def _build(self, inp: ControlInput) -> _ModeProblem:
+        """A new problem for this sample's mode, its locks and goal at the measured values."""
         return _ModeProblem(self.model, inp.mode, inp.q, self.settings, self.limits, self.weights)
 
     def _follow_locks(self, p: _ModeProblem, inp: ControlInput) -> _ModeProblem:
