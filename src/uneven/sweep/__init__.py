@@ -6,7 +6,8 @@ One concept per module:
 - :mod:`~uneven.sweep.spec`: the sweep, its deterministic run order, validation of every point;
 - :mod:`~uneven.sweep.row`: one run -> one flat table row (columns and units);
 - :mod:`~uneven.sweep.store`: the sweep directory, written as runs finish (resumable);
-- :mod:`~uneven.sweep.backends`: where runs execute (this process, local processes, Ray);
+- :mod:`~uneven.sweep.batch`: many runs per task (chunks of points, the base scenario loaded once per worker);
+- :mod:`~uneven.sweep.backends`: where runs execute (this process, local threads or processes, Ray);
 - :mod:`~uneven.sweep.runner`: the loop; :mod:`~uneven.sweep.plot`: ``map.png``;
 - :mod:`~uneven.sweep.cli`: ``uneven sweep``.
 

@@ -3,7 +3,10 @@
 Ray is an optional extra (``pip install 'uneven[ray]'``) imported only here.
 ``auto`` connects to the cluster in ``RAY_ADDRESS`` or the one started on this
 machine with ``ray start --head``; ``ADDRESS`` is ``HOST:PORT`` of a head node
-(or a ``ray://`` client address). Workers rebuild each run from its task
+(or a ``ray://`` client address). A task is a chunk of points
+(:mod:`uneven.sweep.batch`); each Ray worker process loads the base scenario
+once and runs every point on the same engine as a local worker (the compiled
+one where it is built on that node), rebuilding each run from its task
 (scenario name or path, overrides), so ``uneven`` must be importable on every
 node and a scenario given as a file must be readable there at the same path.
 """
