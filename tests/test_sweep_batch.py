@@ -260,3 +260,13 @@ def test_signal_halfway_then_resume_completes_an_identical_table(tmp_path, sig, 
     resumed = run_sweep(spec, out, workers=2, resume=True, progress=False)
     assert resumed.ran == 300 - finished
     assert_identical(resumed, whole)
+
+
+def test_progress_lines_count_chunks(tmp_path, capsys) -> None:
+    run_sweep(grid_spec(), tmp_path / "s", workers=2, backend_kind="processes", chunk=5, progress=True)
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("sweep rotating-surface")]
+    assert lines, "no progress lines"
+    assert all(line.startswith("sweep rotating-surface [local pool (2 processes)]: ") for line in lines)
+    counts = [int(line.split(": ")[1].split("/")[0]) for line in lines]
+    assert counts == sorted(counts) and set(counts) <= {5, 10, 12}  # whole chunks of 5, then the last 2
+    assert lines[-1].split(": ")[1].startswith("12/12 runs (100%)")
