@@ -9,6 +9,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -51,7 +52,7 @@ struct Mode {
   int event = -1;  // index of this mode's event, -1: none
 };
 
-enum EventKind : int { HEEL_STRIKE = 0 };
+enum EventKind : int { HEEL_STRIKE = 0, SUPPORT_JUMP = 1 };
 
 struct SupportSpec {
   int kind = 0;  // 0 rotating surface, 1 jointed toe
@@ -83,6 +84,157 @@ struct ControllerB {
   double x_gd_landed = 0.0;
 };
 
+// --- disturbances -----------------------------------------------------------------
+// A constant world force (fx, fz) [N] on the point (along, normal) [m] of link `link` over [start, stop) [s]
+// (uneven.disturbances.push.Push).
+struct PushSpec {
+  int link;
+  double along, normal, fx, fz, start, stop;
+  bool active(double t) const { return start <= t && t < stop; }
+};
+
+// A prescribed support coordinate (uneven.disturbances.support_motion.Profile): the floor's horizontal
+// displacement (coordinate XF) [m] or the deck's tilt (coordinate PHI) [rad], in pieces between its break
+// times: a sine's or ramp's start (piece 0: at rest), a csv's first and last times (pieces 0 and 2: at rest at
+// its first and last values).
+struct SupportMotionSpec {
+  int coordinate = XF;
+  int shape = 0;  // 0 sine A [sin(omega (t - start) + phase) - sin(phase)], 1 ramp rate (t - start), 2 csv
+  double start = 0.0, amplitude = 0.0, omega = 0.0, phase = 0.0, rate = 0.0;
+  // csv: scipy's CubicSpline as its piecewise polynomial (.x, .c): on [x_i, x_{i+1}) the cubic with
+  // coefficients c[k][i] of d^(3-k), d = t - x_i (row-major 4 x m); `first`, `last`: its values at the ends.
+  std::vector<double> x, c;
+  double first = 0.0, last = 0.0;
+
+  std::vector<double> breaks() const {
+    if (shape == 2) return {x.front(), x.back()};
+    return {start};
+  }
+  // The piece at t (the number of breaks at or before t).
+  int piece(double t) const {
+    int n = 0;
+    for (double b : breaks()) n += b <= t;
+    return n;
+  }
+  // Displacement, velocity and acceleration at t [s] on piece `k` (Profile.at).
+  void at(double t, int k, double& s, double& sd, double& sdd) const {
+    if (shape == 2) {
+      if (k != 1) {
+        s = k == 0 ? first : last;
+        sd = sdd = 0.0;
+        return;
+      }
+      spline(t, s, sd, sdd);
+      return;
+    }
+    if (k == 0) {
+      s = sd = sdd = 0.0;
+      return;
+    }
+    const double tau = t - start;
+    if (shape == 1) {
+      s = rate * tau;
+      sd = rate;
+      sdd = 0.0;
+      return;
+    }
+    const double arg = omega * tau + phase;
+    const double a = amplitude, w = omega;
+    s = a * (std::sin(arg) - std::sin(phase));
+    sd = a * w * std::cos(arg);
+    sdd = -a * w * w * std::sin(arg);
+  }
+  // scipy.interpolate.PPoly evaluation (its interval search, extrapolating from the end intervals, and its
+  // power sums: derivative nu sums c[3-p] z prefactor over the powers p >= nu).
+  void spline(double t, double& s, double& sd, double& sdd) const {
+    const int m = static_cast<int>(x.size()) - 1;
+    int i;
+    if (t < x[0]) i = 0;
+    else if (t >= x[m]) i = m - 1;
+    else i = static_cast<int>(std::upper_bound(x.begin(), x.end(), t) - x.begin()) - 1;
+    const double d = t - x[i];
+    const double c0 = c[i], c1 = c[m + i], c2 = c[2 * m + i], c3 = c[3 * m + i];
+    // nu = 0: c3 + c2 d + c1 d^2 + c0 d^3
+    double z = 1.0, r = 0.0;
+    r = r + c3 * z * 1.0;
+    z *= d;
+    r = r + c2 * z * 1.0;
+    z *= d;
+    r = r + c1 * z * 1.0;
+    z *= d;
+    r = r + c0 * z * 1.0;
+    s = r;
+    // nu = 1: c2 + 2 c1 d + 3 c0 d^2
+    z = 1.0;
+    r = 0.0;
+    r = r + c2 * z * 1.0;
+    z *= d;
+    r = r + c1 * z * 2.0;
+    z *= d;
+    r = r + c0 * z * 3.0;
+    sd = r;
+    // nu = 2: 2 c1 + 6 c0 d
+    z = 1.0;
+    r = 0.0;
+    r = r + c1 * z * 2.0;
+    z *= d;
+    r = r + c0 * z * 6.0;
+    sdd = r;
+  }
+};
+
+// One piece of a control period between break times (uneven.integrate.Segment).
+struct Segment {
+  double start, length;
+  int steps;
+  double mid;
+  std::vector<double> at;   // the break times at its start (within the tolerance)
+  std::vector<int> acting;  // indices of the pushes acting (at its midpoint)
+};
+
+// The period [t0, t0 + duration) split at the break times inside it, as uneven.integrate.split_period: the
+// same cuts (a break within 1e-9 h of an end is not one), lengths b - a and step counts.
+inline void split_period(double t0, double duration, int substeps, const std::vector<double>& breaks,
+                         std::vector<Segment>& out) {
+  const double h = duration / substeps;
+  const double end = t0 + duration;
+  const double eps = 1e-9 * h;
+  std::vector<double> bounds{t0};
+  for (double t : breaks)
+    if (t0 + eps < t && t < end - eps) bounds.push_back(t);
+  std::sort(bounds.begin() + 1, bounds.end());
+  bounds.erase(std::unique(bounds.begin() + 1, bounds.end()), bounds.end());
+  bounds.push_back(end);
+  out.clear();
+  for (size_t i = 0; i + 1 < bounds.size(); ++i) {
+    const double a = bounds[i], b = bounds[i + 1];
+    Segment seg;
+    seg.start = a;
+    seg.length = b - a;
+    seg.steps = bounds.size() == 2 ? substeps : std::max(1, static_cast<int>(std::ceil((b - a) / h - 1e-9)));
+    seg.mid = 0.5 * (a + b);
+    for (double t : breaks)
+      if (std::fabs(t - a) <= eps) seg.at.push_back(t);
+    std::sort(seg.at.begin(), seg.at.end());
+    seg.at.erase(std::unique(seg.at.begin(), seg.at.end()), seg.at.end());
+    out.push_back(std::move(seg));
+  }
+}
+
+// The period split at the pushes' start and stop times (uneven.disturbances.push.segments).
+inline void segments(double t0, double duration, int substeps, const std::vector<PushSpec>& pushes,
+                     std::vector<Segment>& out) {
+  std::vector<double> breaks;
+  for (const PushSpec& p : pushes) {
+    breaks.push_back(p.start);
+    breaks.push_back(p.stop);
+  }
+  split_period(t0, duration, substeps, breaks, out);
+  for (Segment& seg : out)
+    for (size_t j = 0; j < pushes.size(); ++j)
+      if (pushes[j].active(seg.mid)) seg.acting.push_back(static_cast<int>(j));
+}
+
 // What a controller sees at a sample (ControlInput).
 struct Sample {
   int k;
@@ -113,6 +265,12 @@ struct RunSpec {
   bool falls = false;
   double phi_min = 0.0, phi_max = 0.0, com_height_fraction = 0.0, max_joint_speed = 0.0;
   std::vector<double> max_torque;  // per joint; inf on a joint with a torque limit
+  std::vector<PushSpec> pushes;    // forces on link points (J^T f)
+  bool floor_frame = false;        // a native controller sees the state in the moving floor's frame
+  std::vector<SupportMotionSpec> motions;  // at most one per coordinate (XF, PHI)
+  double x_f0 = 0.0;               // the support's pinned contact [m]
+  double motion_tol = 0.0;         // break-time tolerance [s] (SupportMotion.tol)
+  double gravity = GRAVITY;        // [m/s^2] along -z
 };
 
 // Output rows (row-major arrays owned by the caller, n_periods + 1 rows).
@@ -131,7 +289,7 @@ struct RunOutput {
 
 class Engine {
  public:
-  explicit Engine(const RunSpec& spec) : spec_(spec), chain_(spec.links) {
+  explicit Engine(const RunSpec& spec) : spec_(spec), chain_(spec.links, spec.gravity) {
     nv_ = chain_.nv();
     n_ = nv_ - NB;
     Mode first;
@@ -145,39 +303,168 @@ class Engine {
     } else {
       modes_ = {first};
     }
+    pieces_.assign(spec.motions.size(), 0);
   }
 
   int nv() const { return nv_; }
   const PlanarChain& chain() const { return chain_; }
 
+  // Replace mode `mode`'s locked coordinates (tests: a chain with nothing locked).
+  void set_locked(int mode, const std::vector<int>& locked) {
+    for (int i = 0; i < MAX_NV; ++i) modes_[mode].locked[i] = false;
+    for (int i : locked) modes_[mode].locked[i] = true;
+  }
+
+  // --- support motion (rheonomic constraints; uneven.disturbances.support_motion) -------------------
+  bool moving() const { return !spec_.motions.empty(); }
+  // The reference of a prescribed coordinate (SupportMotion.origin): x_f0, or phi_flat for the foot lock.
+  double origin(int coord) const { return coord == XF ? spec_.x_f0 : spec_.support.phi_flat; }
+  // Profile i's (s, s', s'') at t on the current segment's piece (MotionOnSegment).
+  void motion_at(int i, double t, double& s, double& sd, double& sdd) const {
+    spec_.motions[i].at(t, pieces_[i], s, sd, sdd);
+  }
+  // Every profile on its piece at t (tests; advance() sets the pieces of each segment's midpoint).
+  void set_pieces(double t) {
+    for (size_t i = 0; i < spec_.motions.size(); ++i) pieces_[i] = spec_.motions[i].piece(t);
+  }
+  // The prescribed entries of (q, v) at their exact values at t (MotionOnSegment.exact).
+  void exact(Vec& q, Vec& v, int mode, double t) const {
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const int idx = spec_.motions[i].coordinate;
+      if (!modes_[mode].locked[idx]) continue;
+      double s, sd, sdd;
+      motion_at(int(i), t, s, sd, sdd);
+      q[idx] = origin(idx) + s;
+      v[idx] = sd;
+    }
+  }
+  // v+ = v- + dv with dv_C = target_C - v_C, dv_F = -H_FF^-1 H_FC dv_C (C: the locked coordinates);
+  // impulse = (H dv) (supports.impact.prescribed_impact). H is Hw_ at the configuration.
+  void prescribed_impact(const bool* locked, const Vec& v, const Vec& target, Vec& v_plus, Vec& impulse) {
+    Vec dv = Vec::Zero(nv_);
+    for (int i = 0; i < nv_; ++i)
+      if (locked[i]) dv[i] = target[i] - v[i];
+    Vec rhs = Vec::Zero(nv_);
+    for (int i = 0; i < nv_; ++i) {
+      if (locked[i]) continue;
+      double sum = 0.0;
+      for (int j = 0; j < nv_; ++j)
+        if (locked[j]) sum += Hw_(i, j) * dv[j];
+      rhs[i] = sum;
+    }
+    solve_free(Hw_, rhs, locked, nv_);
+    for (int i = 0; i < nv_; ++i)
+      if (!locked[i]) dv[i] = -rhs[i];
+    v_plus = v + dv;
+    for (int i = 0; i < nv_; ++i)
+      if (locked[i]) v_plus[i] = target[i];
+    impulse = Hw_ * dv;
+  }
+  // The impulsive start of the motion at the start of `seg` (MotionOnSegment.jump): every coordinate the mode
+  // locks with a break there whose exact velocity differs from v jumps; one support_jump event each.
+  void jump(const Vec& q, Vec& v, int mode, const Segment& seg, std::vector<EventRecord>& events) {
+    if (seg.at.empty() || seg.start <= spec_.motion_tol) return;
+    Vec target = v;
+    int jumped[NB], n_jumped = 0;
+    double dvs[NB];
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const SupportMotionSpec& m = spec_.motions[i];
+      const int idx = m.coordinate;
+      bool here = false;
+      for (double b : m.breaks()) here = here || std::fabs(b - seg.start) <= spec_.motion_tol;
+      if (!modes_[mode].locked[idx] || !here) continue;
+      double s, sd, sdd;
+      motion_at(int(i), seg.start, s, sd, sdd);
+      if (sd != v[idx]) {
+        jumped[n_jumped] = idx;
+        dvs[n_jumped++] = sd - v[idx];
+        target[idx] = sd;
+      }
+    }
+    if (n_jumped == 0) return;
+    chain_.kinematics(q.data(), v.data(), kin_);
+    chain_.mass_matrix(kin_, Hw_);
+    Vec v_plus, impulse;
+    prescribed_impact(modes_[mode].locked, v, target, v_plus, impulse);
+    for (int j = 0; j < n_jumped; ++j) {
+      EventRecord rec;
+      rec.time = seg.start;
+      rec.event = SUPPORT_JUMP;
+      rec.mode_before = rec.mode_after = mode;
+      rec.q_before = rec.q_after = q;
+      rec.v_before = v;
+      rec.v_after = v_plus;
+      rec.info[0] = jumped[j];
+      rec.info[1] = dvs[j];
+      events.push_back(rec);
+    }
+    v = v_plus;
+  }
+
   // --- dynamics -----------------------------------------------------------------
-  void accel(const Vec& q, const Vec& v, int mode, const Vec& tau_full, Vec& a) {
+  // Accelerations at (q, v) and time t: H_FF a_F = tau_F - nle_F - H_FP a_P, a_P = s''(t), a_L = 0.
+  void accel(const Vec& q, const Vec& v, int mode, const Vec& tau_full, double t, Vec& a) {
     chain_.kinematics(q.data(), v.data(), kin_);
     chain_.mass_matrix(kin_, Hw_);
     chain_.bias(kin_, nle_w_, nullptr);
-    a = tau_full - nle_w_;
+    if (acting_.empty()) {
+      a = tau_full - nle_w_;
+    } else {  // pushes: tau + sum J^T f (PinocchioPlant.advance)
+      fw_ = tau_full;
+      for (int j : acting_) {
+        const PushSpec& p = spec_.pushes[j];
+        chain_.add_point_force(kin_, p.link, p.along, p.normal, p.fx, p.fz, fw_);
+      }
+      a = fw_ - nle_w_;
+    }
+    if (!moving()) {
+      solve_free(Hw_, a, modes_[mode].locked, nv_);
+      return;
+    }
+    double ap[NB] = {0.0, 0.0};
+    bool has[NB] = {false, false};
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const int idx = spec_.motions[i].coordinate;
+      if (!modes_[mode].locked[idx]) continue;
+      double s, sd;
+      motion_at(int(i), t, s, sd, ap[idx]);
+      has[idx] = true;
+    }
+    for (int idx : {XF, PHI})
+      if (has[idx]) a -= Hw_.col(idx) * ap[idx];
     solve_free(Hw_, a, modes_[mode].locked, nv_);
+    for (int idx : {XF, PHI})
+      if (has[idx]) a[idx] = ap[idx];
   }
 
-  void rk4_step(const Vec& q, const Vec& v, int mode, const Vec& tau, double h, Vec& qn, Vec& vn) {
-    accel(q, v, mode, tau, a1_);
+  // One RK4 step of length h from time t (stage times t, t + h/2, t + h/2, t + h).
+  void rk4_step(const Vec& q, const Vec& v, int mode, const Vec& tau, double h, double t, Vec& qn, Vec& vn) {
+    accel(q, v, mode, tau, t, a1_);
     q2_ = q + 0.5 * h * v;
     v2_ = v + 0.5 * h * a1_;
-    accel(q2_, v2_, mode, tau, a2_);
+    accel(q2_, v2_, mode, tau, t + 0.5 * h, a2_);
     q3_ = q + 0.5 * h * v2_;
     v3_ = v + 0.5 * h * a2_;
-    accel(q3_, v3_, mode, tau, a3_);
+    accel(q3_, v3_, mode, tau, t + 0.5 * h, a3_);
     q4_ = q + h * v3_;
     v4_ = v + h * a3_;
-    accel(q4_, v4_, mode, tau, a4_);
+    accel(q4_, v4_, mode, tau, t + h, a4_);
     qn = q + (h / 6.0) * (v + 2.0 * v2_ + 2.0 * v3_ + v4_);
     vn = v + (h / 6.0) * (a1_ + 2.0 * a2_ + 2.0 * a3_ + a4_);
   }
 
   // --- the support's event --------------------------------------------------------
-  double guard(int event, const Vec& q, const Vec&) const {
+  // The heel-strike guard at time t, in the floor's frame on a moving support: (q[phi] - s_tilt(t)) - phi_flat.
+  double guard(int event, const Vec& q, const Vec&, double t) const {
     (void)event;  // HEEL_STRIKE
-    return q[PHI] - spec_.support.phi_flat;
+    double phi = q[PHI];
+    for (size_t i = 0; i < spec_.motions.size(); ++i)
+      if (spec_.motions[i].coordinate == PHI) {
+        double s, sd, sdd;
+        motion_at(int(i), t, s, sd, sdd);
+        phi -= s;
+      }
+    return phi - spec_.support.phi_flat;
   }
   static bool crossed(int direction, double before, double after) {
     if (direction >= 0 && before < 0.0 && 0.0 <= after) return true;
@@ -186,8 +473,10 @@ class Engine {
   static int direction(int event) { return (void)event, +1; }
 
   // Inelastic heel impact with the toe pin holding (rows x_f and heel z); the foot locks.
-  void reset(int event, const Vec& q, const Vec& v, Vec& q_after, Vec& v_after, int& mode_after, double* info) {
+  void reset(int event, const Vec& q, const Vec& v, double t, Vec& q_after, Vec& v_after, int& mode_after,
+             double* info) {
     (void)event;
+    if (moving()) return moving_impact(q, v, t, q_after, v_after, mode_after, info);
     q_after = q;
     q_after[PHI] = spec_.support.phi_flat;
     const double ang = M_PI - spec_.support.phi_flat;
@@ -214,6 +503,26 @@ class Engine {
     mode_after = 1;
   }
 
+  // Heel strike on a moving support (MotionOnSegment._event's reset): the flat mode's locks at their values
+  // (phi_flat; the prescribed ones exact at t) and their exact velocities (s'(t) if prescribed, else 0), the
+  // free ones by prescribed_impact at the new configuration; impulses p = H dv: toe_x = p[x_f],
+  // heel_z = -p[phi] / heel_length (normal to the deck).
+  void moving_impact(const Vec& q, const Vec& v, double t, Vec& q_after, Vec& v_after, int& mode_after,
+                     double* info) {
+    mode_after = 1;
+    q_after = q;
+    q_after[PHI] = spec_.support.phi_flat;
+    Vec target = Vec::Zero(nv_);
+    exact(q_after, target, mode_after, t);
+    chain_.kinematics(q_after.data(), v.data(), kin_);
+    chain_.mass_matrix(kin_, Hw_);
+    Vec impulse;
+    prescribed_impact(modes_[mode_after].locked, v, target, v_after, impulse);
+    info[0] = impulse[XF];
+    info[1] = spec_.support.heel_length != 0.0 ? -impulse[PHI] / spec_.support.heel_length
+                                               : std::numeric_limits<double>::quiet_NaN();
+  }
+
   // --- integrate_period ---------------------------------------------------------------
   bool check_finite(double t, const Vec& q, const Vec& v, Failure& f) const {
     for (int which = 0; which < 2; ++which) {
@@ -232,12 +541,12 @@ class Engine {
                       double& s_out, int& event_out, Failure& f, double t) {
     const int ev = modes_[mode].event;
     if (ev < 0) return false;
-    const double g0 = guard(ev, q, v), g1 = guard(ev, q1, v1);
+    const double g0 = guard(ev, q, v, t), g1 = guard(ev, q1, v1, t + h);
     const int dir = direction(ev);
     if (!crossed(dir, g0, g1)) return false;
     auto g = [&](double s) {
-      rk4_step(q, v, mode, tau, s, gq_, gv_);
-      return guard(ev, gq_, gv_);
+      rk4_step(q, v, mode, tau, s, t, gq_, gv_);
+      return guard(ev, gq_, gv_, t + s);
     };
     double s = h;
     if (g1 != 0.0) {
@@ -255,9 +564,8 @@ class Engine {
   }
 
   // Returns false on failure (f set).
-  bool integrate_period(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration,
+  bool integrate_period(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration, int substeps,
                         std::vector<EventRecord>& events, Failure& f) {
-    const int substeps = spec_.substeps;
     const double h = duration / substeps;
     double t = t0;
     int n_records = 0;
@@ -265,7 +573,7 @@ class Engine {
       const double t_end = t0 + (k + 1) * h;
       double remaining = t_end - t;
       while (remaining > 0.0) {
-        rk4_step(q, v, mode, tau, remaining, q1_, v1_);
+        rk4_step(q, v, mode, tau, remaining, t, q1_, v1_);
         double s = 0.0;
         int ev = -1;
         f.code = OK;
@@ -280,7 +588,7 @@ class Engine {
           f = {CHATTERING, t + s, ev, 0.0, 0.0};
           return false;
         }
-        rk4_step(q, v, mode, tau, s, qc_, vc_);
+        rk4_step(q, v, mode, tau, s, t, qc_, vc_);
         if (!check_finite(t + s, qc_, vc_, f)) return false;
         EventRecord rec;
         rec.time = t + s;
@@ -289,9 +597,10 @@ class Engine {
         rec.q_before = qc_;
         rec.v_before = vc_;
         int mode_after = mode;
-        reset(ev, qc_, vc_, rec.q_after, rec.v_after, mode_after, rec.info);
+        reset(ev, qc_, vc_, t + s, rec.q_after, rec.v_after, mode_after, rec.info);
         for (int i = 0; i < nv_; ++i)
           if (modes_[mode_after].locked[i]) rec.v_after[i] = 0.0;
+        if (moving()) exact(rec.q_after, rec.v_after, mode_after, t + s);
         rec.mode_after = mode_after;
         q = rec.q_after;
         v = rec.v_after;
@@ -302,7 +611,38 @@ class Engine {
         remaining = t_end - t;
       }
       t = t_end;
+      if (moving()) exact(q, v, mode, t);
       if (!check_finite(t, q, v, f)) return false;
+    }
+    return true;
+  }
+
+  // One control period (PinocchioPlant.advance): in one piece without pushes or support motion, else split at
+  // their break times (split_period), with the pushes acting at each segment's midpoint and every support
+  // profile on the piece of the midpoint, after the impulsive start of any motion at the segment's start.
+  bool advance(Vec& q, Vec& v, int& mode, const Vec& tau, double t0, double duration,
+               std::vector<EventRecord>& events, Failure& f) {
+    if (spec_.pushes.empty() && !moving())
+      return integrate_period(q, v, mode, tau, t0, duration, spec_.substeps, events, f);
+    breaks_.clear();
+    for (const PushSpec& p : spec_.pushes) {
+      breaks_.push_back(p.start);
+      breaks_.push_back(p.stop);
+    }
+    for (const SupportMotionSpec& m : spec_.motions)
+      for (double b : m.breaks()) breaks_.push_back(b);
+    split_period(t0, duration, spec_.substeps, breaks_, segs_);
+    double t = t0;
+    for (const Segment& seg : segs_) {
+      acting_.clear();
+      for (size_t j = 0; j < spec_.pushes.size(); ++j)
+        if (spec_.pushes[j].active(seg.mid)) acting_.push_back(static_cast<int>(j));
+      for (size_t i = 0; i < spec_.motions.size(); ++i) pieces_[i] = spec_.motions[i].piece(seg.mid);
+      if (moving()) jump(q, v, mode, seg, events);
+      const bool ok = integrate_period(q, v, mode, tau, t, seg.length, seg.steps, events, f);
+      acting_.clear();
+      if (!ok) return false;
+      t += seg.length;
     }
     return true;
   }
@@ -427,6 +767,27 @@ class Engine {
     return -1;
   }
 
+  // The sample in the moving floor's frame (MeasuredController.floor_frame): x_f at its pinned value and at rest
+  // where it is locked, else minus s_x and s_x' on the sample's piece (the left limit at a break, the right one
+  // at t = 0); the foot angle stays absolute. The controller's terms and CoM are then those at this state.
+  void floor_frame(double t, const Vec& q, const Vec& v, int mode, Vec& qm, Vec& vm) const {
+    qm = q;
+    vm = v;
+    if (modes_[mode].locked[XF]) {
+      qm[XF] = spec_.x_f0;
+      vm[XF] = 0.0;
+      return;
+    }
+    for (const SupportMotionSpec& m : spec_.motions) {
+      if (m.coordinate != XF) continue;
+      const int piece = t <= spec_.motion_tol ? m.piece(t + spec_.motion_tol) : m.piece(t - spec_.motion_tol);
+      double s, sd, sdd;
+      m.at(t, piece, s, sd, sdd);
+      qm[XF] -= s;
+      vm[XF] -= sd;
+    }
+  }
+
   // --- the loop (uneven.simulate.simulate) -------------------------------------------------
   void run(const Vec& q0, const Vec& v0, int mode0, RunOutput& out, const ControllerHook* hook) {
     Vec q = q0, v = v0, tau(n_), tau_full = Vec::Zero(nv_), grav;
@@ -477,6 +838,15 @@ class Engine {
         }
       }
       Sample s{k, t, &q, &v, mode, &H, &nle, &grav, c[0], vc[0]};
+      if (spec_.floor_frame) {  // a native controller on a moving support sees the floor's frame
+        floor_frame(t, q, v, mode, qm_, vm_);
+        chain_.kinematics(qm_.data(), vm_.data(), kin_);
+        chain_.mass_matrix(kin_, Hm_);
+        chain_.bias(kin_, nlem_, &gravm_);
+        double cm[2], vcm[2];
+        chain_.com(kin_, cm, vcm, nullptr);
+        s = Sample{k, t, &qm_, &vm_, mode, &Hm_, &nlem_, &gravm_, cm[0], vcm[0]};
+      }
       bool ok;
       if (spec_.controller == 0) {
         ok = control_a(s, tau, out.failure);
@@ -509,7 +879,7 @@ class Engine {
         }
       }
       if (k < N) {
-        if (!integrate_period(q, v, mode, tau_full, t, spec_.period, out.events, out.failure)) return;
+        if (!advance(q, v, mode, tau_full, t, spec_.period, out.events, out.failure)) return;
       }
     }
   }
@@ -521,7 +891,13 @@ class Engine {
   std::vector<Mode> modes_;
   ChainKinematics kin_;
   Mat Hw_;
-  Vec nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;
+  Vec qm_, vm_, nlem_, gravm_;
+  Mat Hm_;
+  std::vector<int> pieces_;   // the piece of each support-motion profile in the segment being integrated
+  std::vector<double> breaks_;
+  std::vector<int> acting_;  // pushes acting in the segment being integrated
+  std::vector<Segment> segs_;
+  Vec fw_, nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;
 };
 
 }  // namespace uneven
