@@ -29,13 +29,14 @@ machinery (validation, storage, map), over the same tilt range:
   loaded once per worker); the batched path on threads (``--backend threads``,
   the automatic choice for compiled runs);
 
-each with its ratio to the baseline, and the worker memory (RSS) over the
-first and the second half of each compiled sweep.
+each the median of ``--sweep-repeats`` interleaved repeats, with its ratio to
+the baseline, and the worker memory (RSS) over the first and the second half
+of each compiled sweep.
 
 Usage::
 
-    python benchmarks/bench_engine.py [--accuracy] [--per-run-only] [--repeats 3] [--sweep-runs 1000]
-        [--python-runs 40] [--workers K]
+    python benchmarks/bench_engine.py [--accuracy] [--per-run-only | --sweeps-only] [--repeats 3]
+        [--sweep-runs 1000] [--sweep-repeats 3] [--python-runs 40] [--workers K]
 """
 
 from __future__ import annotations
@@ -187,18 +188,23 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None, help="sweep processes (default: every core)")
     parser.add_argument("--accuracy", action="store_true", help="first print the error of 4..16 substeps vs 64")
     parser.add_argument("--per-run-only", action="store_true", help="stop after the per-run table (no sweeps)")
+    parser.add_argument("--sweeps-only", action="store_true", help="only the sweeps (no per-run table)")
+    parser.add_argument("--sweep-repeats", type=int, default=3, help="interleaved repeats of each compiled sweep")
     args = parser.parse_args()
     periods = 1500
     if args.accuracy:
         accuracy()
 
-    times = per_run(args.repeats)
-    base = statistics.median(times[next(iter(CASES))])
-    print(f"per run: rotating surface, 3 s = {periods} control periods; median of {args.repeats} interleaved repeats")
-    print(f"{'case':56s} {'us/period':>10s} {'ms/run':>9s} {'x baseline':>11s}")
-    for label in CASES:
-        t = statistics.median(times[label])
-        print(f"{label:56s} {t / periods * 1e6:10.1f} {t * 1e3:9.1f} {base / t:11.1f}")
+    if not args.sweeps_only:
+        times = per_run(args.repeats)
+        base = statistics.median(times[next(iter(CASES))])
+        print(
+            f"per run: rotating surface, 3 s = {periods} control periods; median of {args.repeats} interleaved repeats"
+        )
+        print(f"{'case':56s} {'us/period':>10s} {'ms/run':>9s} {'x baseline':>11s}")
+        for label in CASES:
+            t = statistics.median(times[label])
+            print(f"{label:56s} {t / periods * 1e6:10.1f} {t * 1e3:9.1f} {base / t:11.1f}")
     if args.per_run_only:
         return
 
@@ -215,14 +221,21 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         py_rate, _, name = sweep_rate(["engine=python", "substeps=16"], args.python_runs, workers, Path(tmp) / "py")
         print(f"  {'python engine, 16 substeps (baseline)':56s} {args.python_runs:5d} {py_rate:8.2f} {1:9.1f}  {name}")
-        memories = {}
-        for i, (label, (kind, options)) in enumerate(compiled.items()):
-            rate, outcomes, name = sweep_rate(
-                ["engine=compiled"], args.sweep_runs, workers, Path(tmp) / f"cc{i}", kind, **options
-            )
-            print(f"  {label:56s} {args.sweep_runs:5d} {rate:8.1f} {rate / py_rate:9.1f}  {name}", flush=True)
-            memories[label] = memory(outcomes)
-    print("worker memory over the compiled sweeps:")
+        rates: dict[str, list[float]] = defaultdict(list)
+        memories, names = {}, {}
+        for r in range(args.sweep_repeats):  # interleaved: a change of the machine's load hits every path alike
+            for i, (label, (kind, options)) in enumerate(compiled.items()):
+                rate, outcomes, names[label] = sweep_rate(
+                    ["engine=compiled"], args.sweep_runs, workers, Path(tmp) / f"cc{i}-{r}", kind, **options
+                )
+                rates[label].append(rate)
+                memories.setdefault(label, memory(outcomes))
+        for label in compiled:
+            rate = statistics.median(rates[label])
+            each = ", ".join(f"{x:.1f}" for x in rates[label])
+            print(f"  {label:56s} {args.sweep_runs:5d} {rate:8.1f} {rate / py_rate:9.1f}  {names[label]} ({each})")
+    print(f"(compiled: median of {args.sweep_repeats} interleaved repeats, each in brackets)")
+    print("worker memory over the first compiled sweep of each path:")
     for label, text in memories.items():
         print(f"  {label}:\n{text}")
 
