@@ -37,6 +37,7 @@ Usage::
 
     python benchmarks/bench_engine.py [--accuracy] [--per-run-only | --sweeps-only] [--repeats 3]
         [--sweep-runs 1000] [--sweep-repeats 3] [--python-runs 40] [--workers K]
+    python benchmarks/bench_engine.py --gil   # the share of a sweep point's time that holds the GIL
 """
 
 from __future__ import annotations
@@ -133,6 +134,48 @@ def thread_rate(threads: int, runs: int) -> float:
     return (runs // threads) * threads / (time.perf_counter() - start)
 
 
+def gil_share(runs: int = 300) -> None:
+    """Print the share of a compiled sweep point's time spent holding the GIL (outside the engine call).
+
+    ``run_task`` over ``runs`` points in this thread, with ``uneven._engine.run``
+    (which releases the GIL for the whole run) timed on its own.
+    """
+    import types
+
+    import uneven.engine as engine
+    from uneven.sweep import plan, run_task
+
+    inside = [0.0]
+    real = engine._engine
+
+    def timed(*args):  # noqa: ANN002, ANN202 - the engine call, as uneven.engine makes it
+        t = time.perf_counter()
+        result = real.run(*args)
+        inside[0] += time.perf_counter() - t
+        return result
+
+    spec = SweepSpec.from_options("rotating-surface", [f"initial.phi_deg=89.5:90.5:{runs + 20}"], ["duration=3.0"])
+    tasks = plan(spec).tasks
+    engine._engine = types.SimpleNamespace(**{k: getattr(real, k) for k in dir(real) if not k.startswith("__")})
+    engine._engine.run = timed
+    try:
+        for task in tasks[:20]:  # warm-up
+            run_task(task)
+        inside[0] = 0.0
+        start = time.perf_counter()
+        for task in tasks[20:]:
+            run_task(task)
+        total = time.perf_counter() - start
+    finally:
+        engine._engine = real
+    held = total - inside[0]
+    print(
+        f"a compiled sweep point (run_task, rotating surface, 3 s, {runs} points in one thread): "
+        f"{total / runs * 1e3:.2f} ms, of which {inside[0] / runs * 1e3:.2f} ms in the engine call (GIL released) "
+        f"and {held / runs * 1e3:.2f} ms holding the GIL ({held / total * 100:.1f}%)"
+    )
+
+
 def unbatched_task(task: Task) -> Outcome:
     """One point as sweeps ran it before batching: read, parse and build the scenario file for this point alone."""
     from uneven.errors import UnevenError
@@ -189,9 +232,13 @@ def main() -> None:
     parser.add_argument("--accuracy", action="store_true", help="first print the error of 4..16 substeps vs 64")
     parser.add_argument("--per-run-only", action="store_true", help="stop after the per-run table (no sweeps)")
     parser.add_argument("--sweeps-only", action="store_true", help="only the sweeps (no per-run table)")
+    parser.add_argument("--gil", action="store_true", help="only the share of a sweep point holding the GIL")
     parser.add_argument("--sweep-repeats", type=int, default=3, help="interleaved repeats of each compiled sweep")
     args = parser.parse_args()
     periods = 1500
+    if args.gil:
+        gil_share()
+        return
     if args.accuracy:
         accuracy()
 

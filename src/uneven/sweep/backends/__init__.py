@@ -9,9 +9,9 @@
 wholly compiled (the engine releases the GIL for a whole run: no worker
 processes to start) and there are at most :data:`AUTO_THREADS` workers, and
 processes otherwise: the Python engine and controllers in Python hold the GIL,
-and even a compiled run holds it for about 13% of its time (scenario, set-up,
-metrics, measured on a 3-s rotating-surface run), so beyond a few threads the
-GIL, not the cores, would set the pace.
+and even a compiled run holds it for 11-13% of its time (scenario, set-up,
+metrics; a 3-s rotating-surface run, ``python benchmarks/bench_engine.py
+--gil``), so beyond a few threads the GIL, not the cores, would set the pace.
 """
 
 from __future__ import annotations
