@@ -353,6 +353,18 @@ def test_a_csv_cubic_is_the_analytic_motion(tmp_path) -> None:
         assert np.abs(state.q - traj.q[k]).max() < 1e-11 and np.abs(state.v - traj.v[k]).max() < 1e-9
         state, _ = plant.advance(state, traj.tau[k], k * PERIOD, PERIOD)
     assert traj.q[-1, XF] == pytest.approx(amplitude, abs=1e-15)
+    assert traj.events == []  # the clamped ends: breaks without a velocity jump
+
+
+@pytest.mark.parametrize("eng", ["python", "compiled"])
+def test_a_sine_starting_at_a_crest_is_no_impulsive_start(eng) -> None:
+    """cos(90 deg) is 6e-17, not 0: below JUMP_TOL the velocity is set without an impulse, on both engines."""
+    if eng == "compiled" and engine.UNAVAILABLE is not None:
+        pytest.skip(str(engine.UNAVAILABLE))
+    keys = motion("x", "sine", amplitude=0.01, frequency=1.0, phase_deg=90.0, start=0.1013)
+    result = run("rotating-surface", [f"engine={eng}", "duration=0.2", *keys])
+    assert result.scenario.resolved["engine"] == eng
+    assert result.trajectory.events == [] and result.trajectory.q[-1, XF] < -1e-5
 
 
 # --- outputs, sweeps, the compiled engine --------------------------------------------
@@ -392,6 +404,24 @@ def test_timeseries_and_run_json_have_the_support_motion(tmp_path) -> None:
     assert info["columns"]["support_x"]["unit"] == "m" and info["columns"]["support_dtilt"]["unit"] == "rad/s"
     assert [d["coordinate"] for d in info["scenario"]["disturbance"]] == ["x", "tilt"]
     assert [e["type"] for e in info["events"]] == ["support_jump", "heel_strike", "support_jump"]
+
+
+def test_the_amplitude_sweeps_and_each_row_is_its_run(tmp_path) -> None:
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "sweep"
+    keys = motion("x", "sine", amplitude=0.0, frequency=1.0, phase_deg=90.0)
+    argv = ["sweep", "rotating-surface", "--param", "disturbance[0].amplitude=0:0.02:3", "--workers", "1"]
+    argv += [*(f"--set={k}" for k in ["duration=0.2", "engine=python", *keys]), "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert [r["disturbance[0].amplitude"] for r in rows] == [0.0, 0.01, 0.02]
+    for r in rows:
+        amplitude = f"disturbance[0].amplitude={r['disturbance[0].amplitude']!r}"
+        one = run("rotating-surface", ["duration=0.2", "engine=python", *keys, amplitude], raise_on_failure=False)
+        assert r["final_x_g_error"] == one.summary["final"]["x_g_error"]  # scored relative to the floor
+    plain = run("rotating-surface", ["duration=0.2", "engine=python"])
+    assert rows[0]["final_x_g_error"] == plain.summary["final"]["x_g_error"]
 
 
 def test_uneven_keys_lists_the_support_motion_keys(capsys) -> None:

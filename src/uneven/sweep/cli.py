@@ -68,7 +68,12 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--out", required=True, metavar="DIR", help="sweep directory (new or empty; the earlier one with --resume)"
     )
-    p.add_argument("--metric", metavar="NAME", help="results column drawn in map.png (default max_abs_x_g_error)")
+    p.add_argument(
+        "--metric",
+        metavar="NAME",
+        help="results column drawn in map.png (default max_abs_x_g_error), or status: the outcome "
+        "(recovered, not recovered, fell, other failures)",
+    )
     p.add_argument(
         "--workers",
         type=int,
@@ -188,6 +193,13 @@ def register_compare(subparsers: Any) -> None:
         "disturbances that last the whole run)",
     )
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
+    p.add_argument(
+        "--backend",
+        default="auto",
+        metavar="KIND",
+        help="where runs execute, as for `uneven sweep`: auto (default), processes, threads",
+    )
+    p.add_argument("--chunk", type=int, metavar="N", help="points per task sent to a worker, as for `uneven sweep`")
     p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead")
     p.add_argument("--resume", action="store_true", help="complete the comparison in DIR")
     p.add_argument(
