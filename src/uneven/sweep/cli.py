@@ -232,6 +232,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             ray=args.ray,
+            backend_kind=args.backend,
+            chunk=args.chunk,
             resume=args.resume,
             metric=args.metric,
             progress=not args.quiet,
