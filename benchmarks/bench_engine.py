@@ -29,13 +29,15 @@ machinery (validation, storage, map), over the same tilt range:
   loaded once per worker); the batched path on threads (``--backend threads``,
   the automatic choice for compiled runs);
 
-each with its ratio to the baseline, and the worker memory (RSS) over the
-first and the second half of each compiled sweep.
+each the median of ``--sweep-repeats`` interleaved repeats, with its ratio to
+the baseline, and the worker memory (RSS) over the first and the second half
+of each compiled sweep.
 
 Usage::
 
-    python benchmarks/bench_engine.py [--accuracy] [--per-run-only] [--repeats 3] [--sweep-runs 1000]
-        [--python-runs 40] [--workers K]
+    python benchmarks/bench_engine.py [--accuracy] [--per-run-only | --sweeps-only] [--repeats 3]
+        [--sweep-runs 1000] [--sweep-repeats 3] [--python-runs 40] [--workers K]
+    python benchmarks/bench_engine.py --gil   # the share of a sweep point's time that holds the GIL
 """
 
 from __future__ import annotations
@@ -132,6 +134,48 @@ def thread_rate(threads: int, runs: int) -> float:
     return (runs // threads) * threads / (time.perf_counter() - start)
 
 
+def gil_share(runs: int = 300) -> None:
+    """Print the share of a compiled sweep point's time spent holding the GIL (outside the engine call).
+
+    ``run_task`` over ``runs`` points in this thread, with ``uneven._engine.run``
+    (which releases the GIL for the whole run) timed on its own.
+    """
+    import types
+
+    import uneven.engine as engine
+    from uneven.sweep import plan, run_task
+
+    inside = [0.0]
+    real = engine._engine
+
+    def timed(*args):  # noqa: ANN002, ANN202 - the engine call, as uneven.engine makes it
+        t = time.perf_counter()
+        result = real.run(*args)
+        inside[0] += time.perf_counter() - t
+        return result
+
+    spec = SweepSpec.from_options("rotating-surface", [f"initial.phi_deg=89.5:90.5:{runs + 20}"], ["duration=3.0"])
+    tasks = plan(spec).tasks
+    engine._engine = types.SimpleNamespace(**{k: getattr(real, k) for k in dir(real) if not k.startswith("__")})
+    engine._engine.run = timed
+    try:
+        for task in tasks[:20]:  # warm-up
+            run_task(task)
+        inside[0] = 0.0
+        start = time.perf_counter()
+        for task in tasks[20:]:
+            run_task(task)
+        total = time.perf_counter() - start
+    finally:
+        engine._engine = real
+    held = total - inside[0]
+    print(
+        f"a compiled sweep point (run_task, rotating surface, 3 s, {runs} points in one thread): "
+        f"{total / runs * 1e3:.2f} ms, of which {inside[0] / runs * 1e3:.2f} ms in the engine call (GIL released) "
+        f"and {held / runs * 1e3:.2f} ms holding the GIL ({held / total * 100:.1f}%)"
+    )
+
+
 def unbatched_task(task: Task) -> Outcome:
     """One point as sweeps ran it before batching: read, parse and build the scenario file for this point alone."""
     from uneven.errors import UnevenError
@@ -187,18 +231,27 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None, help="sweep processes (default: every core)")
     parser.add_argument("--accuracy", action="store_true", help="first print the error of 4..16 substeps vs 64")
     parser.add_argument("--per-run-only", action="store_true", help="stop after the per-run table (no sweeps)")
+    parser.add_argument("--sweeps-only", action="store_true", help="only the sweeps (no per-run table)")
+    parser.add_argument("--gil", action="store_true", help="only the share of a sweep point holding the GIL")
+    parser.add_argument("--sweep-repeats", type=int, default=3, help="interleaved repeats of each compiled sweep")
     args = parser.parse_args()
     periods = 1500
+    if args.gil:
+        gil_share()
+        return
     if args.accuracy:
         accuracy()
 
-    times = per_run(args.repeats)
-    base = statistics.median(times[next(iter(CASES))])
-    print(f"per run: rotating surface, 3 s = {periods} control periods; median of {args.repeats} interleaved repeats")
-    print(f"{'case':56s} {'us/period':>10s} {'ms/run':>9s} {'x baseline':>11s}")
-    for label in CASES:
-        t = statistics.median(times[label])
-        print(f"{label:56s} {t / periods * 1e6:10.1f} {t * 1e3:9.1f} {base / t:11.1f}")
+    if not args.sweeps_only:
+        times = per_run(args.repeats)
+        base = statistics.median(times[next(iter(CASES))])
+        print(
+            f"per run: rotating surface, 3 s = {periods} control periods; median of {args.repeats} interleaved repeats"
+        )
+        print(f"{'case':56s} {'us/period':>10s} {'ms/run':>9s} {'x baseline':>11s}")
+        for label in CASES:
+            t = statistics.median(times[label])
+            print(f"{label:56s} {t / periods * 1e6:10.1f} {t * 1e3:9.1f} {base / t:11.1f}")
     if args.per_run_only:
         return
 
@@ -215,14 +268,21 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         py_rate, _, name = sweep_rate(["engine=python", "substeps=16"], args.python_runs, workers, Path(tmp) / "py")
         print(f"  {'python engine, 16 substeps (baseline)':56s} {args.python_runs:5d} {py_rate:8.2f} {1:9.1f}  {name}")
-        memories = {}
-        for i, (label, (kind, options)) in enumerate(compiled.items()):
-            rate, outcomes, name = sweep_rate(
-                ["engine=compiled"], args.sweep_runs, workers, Path(tmp) / f"cc{i}", kind, **options
-            )
-            print(f"  {label:56s} {args.sweep_runs:5d} {rate:8.1f} {rate / py_rate:9.1f}  {name}", flush=True)
-            memories[label] = memory(outcomes)
-    print("worker memory over the compiled sweeps:")
+        rates: dict[str, list[float]] = defaultdict(list)
+        memories, names = {}, {}
+        for r in range(args.sweep_repeats):  # interleaved: a change of the machine's load hits every path alike
+            for i, (label, (kind, options)) in enumerate(compiled.items()):
+                rate, outcomes, names[label] = sweep_rate(
+                    ["engine=compiled"], args.sweep_runs, workers, Path(tmp) / f"cc{i}-{r}", kind, **options
+                )
+                rates[label].append(rate)
+                memories.setdefault(label, memory(outcomes))
+        for label in compiled:
+            rate = statistics.median(rates[label])
+            each = ", ".join(f"{x:.1f}" for x in rates[label])
+            print(f"  {label:56s} {args.sweep_runs:5d} {rate:8.1f} {rate / py_rate:9.1f}  {names[label]} ({each})")
+    print(f"(compiled: median of {args.sweep_repeats} interleaved repeats, each in brackets)")
+    print("worker memory over the first compiled sweep of each path:")
     for label, text in memories.items():
         print(f"  {label}:\n{text}")
 
