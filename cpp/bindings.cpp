@@ -313,7 +313,7 @@ double* rows_of(OutArray& a, size_t rows, size_t cols, const char* what) {
 }
 
 using EventTuple = std::tuple<double, int, int, int, std::vector<double>, std::vector<double>, std::vector<double>,
-                              std::vector<double>, double, double>;
+                              std::vector<double>, double, double, double>;
 
 std::vector<double> as_list(const Vec& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
 
@@ -357,7 +357,7 @@ std::tuple<int, std::tuple<int, double, int, double, double>, std::vector<EventT
   std::vector<EventTuple> events;
   for (const auto& e : out.events)
     events.emplace_back(e.time, e.event, e.mode_before, e.mode_after, as_list(e.q_before), as_list(e.v_before),
-                        as_list(e.q_after), as_list(e.v_after), e.info[0], e.info[1]);
+                        as_list(e.q_after), as_list(e.v_after), e.info[0], e.info[1], e.info[2]);
   const auto& f = out.failure;
   return {out.rows, {f.code, f.time, f.index, f.a, f.b}, events};
 }

@@ -68,7 +68,7 @@ struct EventRecord {
   int event;
   int mode_before, mode_after;
   Vec q_before, v_before, q_after, v_after;
-  double info[2];
+  double info[3];  // heel strike: toe_x, heel_z, 1 if on a moving support (else 0); support_jump: coordinate, dv
 };
 
 // --- controllers ----------------------------------------------------------------
@@ -109,6 +109,8 @@ struct SupportMotionSpec {
   std::vector<double> x, c;
   double first = 0.0, last = 0.0;
 
+  // Whether s is constant on piece k (before a sine's or ramp's start; outside a csv's times) (Profile.at_rest).
+  bool at_rest(int k) const { return shape == 2 ? k != 1 : k == 0; }
   std::vector<double> breaks() const {
     if (shape == 2) return {x.front(), x.back()};
     return {start};
@@ -196,7 +198,8 @@ struct Segment {
 };
 
 // The period [t0, t0 + duration) split at the break times inside it, as uneven.integrate.split_period: the
-// same cuts (a break within 1e-9 h of an end is not one), lengths b - a and step counts.
+// same cuts (a break within 1e-9 h of an end is not one), lengths b - a (an unsplit period: its duration) and
+// step counts.
 inline void split_period(double t0, double duration, int substeps, const std::vector<double>& breaks,
                          std::vector<Segment>& out) {
   const double h = duration / substeps;
@@ -213,7 +216,7 @@ inline void split_period(double t0, double duration, int substeps, const std::ve
     const double a = bounds[i], b = bounds[i + 1];
     Segment seg;
     seg.start = a;
-    seg.length = b - a;
+    seg.length = bounds.size() == 2 ? duration : b - a;  // unsplit: the period itself, as without breaks
     seg.steps = bounds.size() == 2 ? substeps : std::max(1, static_cast<int>(std::ceil((b - a) / h - 1e-9)));
     seg.mid = 0.5 * (a + b);
     for (double t : breaks)
@@ -330,6 +333,18 @@ class Engine {
   void set_pieces(double t) {
     for (size_t i = 0; i < spec_.motions.size(); ++i) pieces_[i] = spec_.motions[i].piece(t);
   }
+  // Whether every coordinate `mode` prescribes is at rest at displacement 0 at t (MotionOnSegment.still).
+  bool still(int mode, double t) const {
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const int idx = spec_.motions[i].coordinate;
+      if (!modes_[mode].locked[idx]) continue;
+      if (!spec_.motions[i].at_rest(pieces_[i])) return false;
+      double s, sd, sdd;
+      motion_at(int(i), t, s, sd, sdd);
+      if (s != 0.0) return false;
+    }
+    return true;
+  }
   // The prescribed entries of (q, v) at their exact values at t (MotionOnSegment.exact).
   void exact(Vec& q, Vec& v, int mode, double t) const {
     for (size_t i = 0; i < spec_.motions.size(); ++i) {
@@ -403,13 +418,15 @@ class Engine {
       rec.v_after = v_plus;
       rec.info[0] = jumped[j];
       rec.info[1] = dvs[j];
+      rec.info[2] = 0.0;
       events.push_back(rec);
     }
     v = v_plus;
   }
 
   // --- dynamics -----------------------------------------------------------------
-  // Accelerations at (q, v) and time t: H_FF a_F = tau_F - nle_F - H_FP a_P, a_P = s''(t), a_L = 0.
+  // Accelerations at (q, v) and time t: H_FF a_F = tau_F - nle_F - H_FP a_P, a_P = s''(t), a_L = 0. A coordinate
+  // at rest on its piece is an ordinary lock; with none moving, the plain locked dynamics (as without motion).
   void accel(const Vec& q, const Vec& v, int mode, const Vec& tau_full, double t, Vec& a) {
     chain_.kinematics(q.data(), v.data(), kin_);
     chain_.mass_matrix(kin_, Hw_);
@@ -424,18 +441,18 @@ class Engine {
       }
       a = fw_ - nle_w_;
     }
-    if (!moving()) {
-      solve_free(Hw_, a, modes_[mode].locked, nv_);
-      return;
-    }
     double ap[NB] = {0.0, 0.0};
-    bool has[NB] = {false, false};
+    bool has[NB] = {false, false}, any = false;
     for (size_t i = 0; i < spec_.motions.size(); ++i) {
       const int idx = spec_.motions[i].coordinate;
-      if (!modes_[mode].locked[idx]) continue;
+      if (!modes_[mode].locked[idx] || spec_.motions[i].at_rest(pieces_[i])) continue;
       double s, sd;
       motion_at(int(i), t, s, sd, ap[idx]);
-      has[idx] = true;
+      has[idx] = any = true;
+    }
+    if (!any) {
+      solve_free(Hw_, a, modes_[mode].locked, nv_);
+      return;
     }
     for (int idx : {XF, PHI})
       if (has[idx]) a -= Hw_.col(idx) * ap[idx];
@@ -483,7 +500,9 @@ class Engine {
   void reset(int event, const Vec& q, const Vec& v, double t, Vec& q_after, Vec& v_after, int& mode_after,
              double* info) {
     (void)event;
-    if (moving()) return moving_impact(q, v, t, q_after, v_after, mode_after, info);
+    info[2] = 0.0;
+    // on a support that has moved (or moves): locks at the exact velocities; else the support's own impact
+    if (moving() && !still(1, t)) return moving_impact(q, v, t, q_after, v_after, mode_after, info);
     q_after = q;
     q_after[PHI] = spec_.support.phi_flat;
     const double ang = M_PI - spec_.support.phi_flat;
@@ -528,6 +547,7 @@ class Engine {
     info[0] = impulse[XF];
     info[1] = spec_.support.heel_length != 0.0 ? -impulse[PHI] / spec_.support.heel_length
                                                : std::numeric_limits<double>::quiet_NaN();
+    info[2] = 1.0;
   }
 
   // --- integrate_period ---------------------------------------------------------------

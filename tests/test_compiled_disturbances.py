@@ -126,7 +126,8 @@ def test_support_motion_gives_the_same_run_on_both_engines(name, overrides, nati
     assert_equal_runs(py, cc)
     assert (cc.trajectory.q[:, 0] != 0.0).any() or name == "jointed-toe"
     spec = engine._spec(cc.setup, 2.0, 0.002, 10)
-    assert spec["floor_frame"] == native and (spec["controller"] == 2) != native  # A/B natively, else the callback
+    assert spec["floor_frame"]  # the engine takes the sample to the floor's frame, before A/B or the callback
+    assert (spec["controller"] == 2) != native and engine.native(cc.setup) == native  # A/B natively
     plain = run(name, ["duration=2.0", "engine=compiled", *[o for o in overrides if not o.startswith("dist")]])
     k = min(len(plain.trajectory.t), len(cc.trajectory.t))
     assert np.abs(plain.trajectory.q[:k, 1:] - cc.trajectory.q[:k, 1:]).max() > 1e-6  # the support moved the robot

@@ -142,7 +142,8 @@ def native(setup: Any) -> bool:
     """Whether the compiled engine runs a built setup without calling Python (the GIL released the whole run)."""
     if _engine is None or setup_unsupported(setup) is not None:
         return False
-    return type(setup.controller) in NATIVE_CONTROLLERS or _floor_only(setup.controller, setup)
+    c = setup.controller
+    return type(c) in NATIVE_CONTROLLERS or (_floor_only(c, setup) and type(c.inner) in NATIVE_CONTROLLERS)
 
 
 # --- running on the compiled engine ---------------------------------------------
@@ -207,7 +208,7 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
     elif not isinstance(support, RotatingSurface):
         raise TypeError(f"the compiled engine has no support {type(support).__name__}")
     c = setup.controller
-    if _floor_only(c, setup):  # the floor's frame alone: applied natively before controller A or B
+    if _floor_only(c, setup):  # the floor's frame alone: applied natively before A, B or the callback
         spec["floor_frame"] = True
         c = c.inner
     if type(c) is InertialCouplingController:
@@ -247,14 +248,18 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
 
 
 def _floor_only(c: Any, setup: Any) -> bool:
-    """Whether ``c`` is controller A or B seeing only the moving floor's frame (no other measurement stage)."""
+    """Whether ``c`` only takes the sample to the moving floor's frame (no other measurement stage).
+
+    The engine then applies that frame itself, before controller A or B natively or
+    before the callback to any other controller (the inner one), so the controller
+    gets the engine's own terms: a motion that has not started changes nothing.
+    """
     return (
         isinstance(c, MeasuredController)
         and c.floor is not None
         and not c.stages
         and not c.logs_errors
         and c.model.robot == setup.model.robot
-        and type(c.inner) in NATIVE_CONTROLLERS
     )
 
 
@@ -387,7 +392,7 @@ def simulate_compiled(
     raised: list[BaseException] = []
     hook = None
     if spec["controller"] == 2:
-        ctrl = setup.controller
+        ctrl = setup.controller.inner if spec.get("floor_frame") else setup.controller  # the frame applied in C++
 
         def hook(k, t, qk, vk, m, H, nle, g, cx, cxd):  # noqa: ANN001, ANN202 - called from C++
             terms = DynamicsTerms(H=H, c=nle - g, g=g)
@@ -419,7 +424,7 @@ def simulate_compiled(
             v_before=np.array(e[5]),
             q_after=np.array(e[6]),
             v_after=np.array(e[7]),
-            info=_event_info(e[1], e[8], e[9], "motions" in spec),
+            info=_event_info(e[1], e[8], e[9], e[10] != 0.0),
         )
         for e in events
     ]

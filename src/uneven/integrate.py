@@ -97,7 +97,7 @@ def split_period(t0: float, duration: float, substeps: int, breaks: tuple[float,
     start of its first segment; one that close to its end belongs to the next
     period's start. A segment gets as many RK4 steps as it needs for steps of at
     most ``duration / substeps``, so a period without a break inside is one
-    segment of ``substeps`` steps, as without breaks.
+    segment of ``substeps`` steps and length ``duration``, as without breaks.
 
     Args:
         t0: start of the period [s].
@@ -114,7 +114,8 @@ def split_period(t0: float, duration: float, substeps: int, breaks: tuple[float,
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):
         steps = substeps if len(bounds) == 2 else max(1, math.ceil((b - a) / h - 1e-9))
         at = tuple(sorted({t for t in breaks if abs(t - a) <= eps}))
-        out.append(Segment(a, b - a, steps, 0.5 * (a + b), at))
+        length = duration if len(bounds) == 2 else b - a  # unsplit: the period itself, as without breaks
+        out.append(Segment(a, length, steps, 0.5 * (a + b), at))
     return out
 
 

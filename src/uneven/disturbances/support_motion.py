@@ -159,6 +159,10 @@ class Profile:
         """The piece of ``s`` at time ``t`` [s] (the number of breaks at or before it)."""
         return sum(1 for b in self.breaks if b <= t)
 
+    def at_rest(self, piece: int) -> bool:
+        """Whether ``s`` is constant on ``piece`` (before a sine's or ramp's start; outside a csv's times)."""
+        return piece != 1 if self.shape == "csv" else piece == 0
+
     def at(self, t: float, piece: int) -> tuple[float, float, float]:
         """``(s, s', s'')`` [m, m/s, m/s^2 or rad, ...] at ``t`` [s] on ``piece``."""
         if self.shape == "csv":
@@ -265,8 +269,17 @@ class MotionOnSegment:
         return zip(self.motion.profiles, self.pieces, strict=True)
 
     def accelerations(self, mode: Mode, t: float) -> dict[int, float]:
-        """``{index: s''(t)}`` of the coordinates ``mode`` prescribes."""
-        return {p.index: p.at(t, k)[2] for p, k in self._each() if p.index in mode.locked}
+        """``{index: s''(t)}`` of the coordinates ``mode`` prescribes and that move on their piece.
+
+        A coordinate at rest on its piece is an ordinary lock (at its exact value,
+        velocity 0), so with none moving the plant takes its plain locked forward
+        dynamics: a motion that has not started computes what the run without it does.
+        """
+        return {p.index: p.at(t, k)[2] for p, k in self._each() if p.index in mode.locked and not p.at_rest(k)}
+
+    def still(self, mode: Mode, t: float) -> bool:
+        """Whether every coordinate ``mode`` prescribes is at rest at displacement 0 at ``t`` [s] (no motion yet)."""
+        return all(p.at_rest(k) and p.at(t, k)[0] == 0.0 for p, k in self._each() if p.index in mode.locked)
 
     def exact(self, q: np.ndarray, v: np.ndarray, mode: Mode, t: float) -> tuple[np.ndarray, np.ndarray]:
         """``(q, v)`` with the prescribed entries of ``mode`` at their exact values at ``t`` [s]."""
@@ -345,6 +358,8 @@ class MotionOnSegment:
         def reset(q: np.ndarray, v: np.ndarray, t: float) -> Reset:
             base = event.reset(q, v, t) if event.timed else event.reset(q, v)
             new = base.mode
+            if self.still(new, t):  # the support has not moved: the support's own impact, as without the motion
+                return Reset(q=base.q, v=base.v, mode=self.mode(new, inertia), info=base.info)
             q1 = q.copy()
             q1[list(new.locked)] = base.q[list(new.locked)]
             target = np.zeros(len(v))
