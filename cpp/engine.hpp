@@ -37,6 +37,7 @@ enum FailureCode : int {
   EVENT_NOT_LOCATED = 8,  // Brent's method did not converge
   DYNAMICS_TERMS = 10,    // index: 0 H, 1 c, 2 g, 3 CoM, 4 CoM velocity became NaN or infinite
   FELL = 9,               // index: criterion (0 foot angle, 1 CoM height, 2 joint speed, 3 torque), a: CoM z, b: z(0)
+  PLANT_SINGULAR = 11,    // a solve of a moving support's free rows (H_FF) failed, at the period's start
 };
 
 struct Failure {
@@ -370,7 +371,7 @@ class Engine {
         if (locked[j]) sum += Hw_(i, j) * dv[j];
       rhs[i] = sum;
     }
-    solve_free(Hw_, rhs, locked, nv_);
+    if (!solve_free(Hw_, rhs, locked, nv_)) singular_ = true;  // numpy's solve raises: the period fails
     for (int i = 0; i < nv_; ++i)
       if (!locked[i]) dv[i] = -rhs[i];
     v_plus = v + dv;
@@ -456,7 +457,7 @@ class Engine {
     }
     for (int idx : {XF, PHI})
       if (has[idx]) a -= Hw_.col(idx) * ap[idx];
-    solve_free(Hw_, a, modes_[mode].locked, nv_);
+    if (!solve_free(Hw_, a, modes_[mode].locked, nv_)) singular_ = true;  // numpy's solve raises: the period fails
     for (int idx : {XF, PHI})
       if (has[idx]) a[idx] = ap[idx];
   }
@@ -651,6 +652,10 @@ class Engine {
                std::vector<EventRecord>& events, Failure& f) {
     if (spec_.pushes.empty() && !moving())
       return integrate_period(q, v, mode, tau, t0, duration, spec_.substeps, events, f);
+    // A failed solve of a moving support's free rows (the rheonomic accelerations, an impulsive start, the heel
+    // strike on a moving deck) fails the period at its start, as the Python plant's LinAlgError does; its NaN
+    // would otherwise be reported by the state check at the end of the substep.
+    singular_ = false;
     breaks_.clear();
     for (const PushSpec& p : spec_.pushes) {
       breaks_.push_back(p.start);
@@ -666,9 +671,10 @@ class Engine {
         if (spec_.pushes[j].active(seg.mid)) acting_.push_back(static_cast<int>(j));
       for (size_t i = 0; i < spec_.motions.size(); ++i) pieces_[i] = spec_.motions[i].piece(seg.mid);
       if (moving()) jump(q, v, mode, seg, events);
-      const bool ok = integrate_period(q, v, mode, tau, t, seg.length, seg.steps, events, f);
+      const bool ok = !singular_ && integrate_period(q, v, mode, tau, t, seg.length, seg.steps, events, f);
       acting_.clear();
-      if (!ok) return false;
+      if (singular_) f = {PLANT_SINGULAR, t0, 0, 0.0, 0.0};
+      if (!ok || singular_) return false;
       t += seg.length;
     }
     return true;
@@ -920,6 +926,7 @@ class Engine {
   Mat Hw_;
   Vec qm_, vm_, nlem_, gravm_;
   Mat Hm_;
+  bool singular_ = false;    // a solve of a moving support's free rows failed in this period
   std::vector<int> pieces_;   // the piece of each support-motion profile in the segment being integrated
   std::vector<double> breaks_;
   std::vector<int> acting_;  // pushes acting in the segment being integrated

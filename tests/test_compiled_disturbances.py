@@ -244,3 +244,75 @@ def test_native_runs_with_disturbances_release_the_gil_for_the_whole_run():
     assert not native("rotating-surface", [*QP, *FLOOR]) and not native("rotating-surface", [*QP, *BODY_MID_PERIOD])
     noisy = ["disturbance[1].type=sensor-noise", "disturbance[1].std_phi_deg=0.002"]
     assert not native("rotating-surface", [*FLOOR, *noisy])
+
+
+# --- a motion that has not started, and a failed solve on a moving support ---------------------------
+TORQUE_LIMITED = ["controller.type=joint-pd", "robot_options.torque_limits=[3.0,3.0,3.0]"]  # falls at about 0.7 s
+
+
+@pytest.mark.parametrize(
+    "name, base, table, start",
+    [
+        ("rotating-surface", ["duration=0.4"], FLOOR_LATER, 0.3001),  # controller A, natively
+        ("rotating-surface", ["duration=0.4", *QP], FLOOR_LATER, 0.3001),  # through the callback
+        ("rotating-surface", ["duration=0.5"], FLOOR_RAMP, 0.2),  # on a period boundary
+        ("jointed-toe", ["duration=1.1"], DECK_MID, 1.1003),  # B; the heel lands on the deck at rest
+        ("jointed-toe", ["duration=1.1"], motion(0, "x", "sine", amplitude=0.003, frequency=1.0, start=1.0003), 1.0003),
+        (
+            "jointed-toe",
+            ["duration=0.9", *TORQUE_LIMITED],
+            motion(0, "tilt", "sine", amplitude=5.0, frequency=0.5, start=0.7003),
+            0.7003,
+        ),
+        ("tilting-deck", ["duration=1.0", *TORQUE_LIMITED, "disturbance[0].amplitude=5.0"], [], 1.0),
+    ],
+)
+def test_the_rows_before_a_motion_starts_are_the_run_without_it_on_both_engines(name, base, table, start):
+    """Bit for bit: a table that has not started changes no arithmetic (dynamics, segments, impact, floor frame)."""
+    plain_base = base if table else [*base, "disturbance[0].amplitude=0"]  # a built-in table: amplitude 0 is none
+    for eng in ("python", "compiled"):
+        plain = run(name, [*plain_base, f"engine={eng}"], raise_on_failure=False)
+        moved = run(name, [*base, *table, f"engine={eng}"], raise_on_failure=False)
+        assert plain.setup.support_motion is None and moved.setup.support_motion is not None
+        a, b = plain.trajectory, moved.trajectory
+        k = int(np.sum(a.t < start - 1e-12))
+        assert 0 < k <= len(b.t)
+        for x in ("q", "v", "tau", "tau_command", "com_x", "com_xdot"):
+            assert np.array_equal(getattr(a, x)[:k], getattr(b, x)[:k]), (eng, x)
+        before = [(e.time, e.name, e.info) for e in a.events if e.time < start]
+        assert before == [(e.time, e.name, e.info) for e in b.events if e.time < start]
+        if len(b.t) > k + 5:  # the motion then acts
+            n = min(len(a.t), len(b.t))
+            assert np.abs(a.q[k:n, 1:] - b.q[k:n, 1:]).max() > 1e-9
+
+
+def test_a_failed_solve_on_a_moving_support_is_the_same_divergence_on_both_engines():
+    """numpy's LinAlgError in the rheonomic solve and the compiled engine's failed Cholesky: the same failure.
+
+    No valid robot reaches it (every link above the foot has mass and inertia, so H
+    and each H_FF are positive definite; validate_robot refuses a massless link), so
+    the robot's arm is made massless past the validation: its column of H is 0.
+    """
+    import copy
+    import dataclasses
+
+    from uneven.errors import SimulationError
+    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.scenario import build, load_scenario
+    from uneven.simulate import simulate
+
+    sc = load_scenario("rotating-surface", ["duration=0.2", *FLOOR])
+    robot = copy.copy(sc.robot)
+    object.__setattr__(robot, "links", (*robot.links[:-1], dataclasses.replace(robot.links[-1], massless=True)))
+    object.__setattr__(sc, "robot", robot)
+    setup = build(sc)
+    assert (setup.model.mass_matrix(setup.q0)[-1] == 0.0).all()
+    plant = PinocchioPlant(setup.model, 10, support_motion=setup.support_motion)
+    with pytest.raises(SimulationError) as python:
+        simulate(setup.model, setup.controller, plant, setup.q0, setup.v0, setup.mode0, 0.2, 0.002, setup.limits)
+    with pytest.raises(SimulationError) as compiled:
+        engine.simulate_compiled(setup, 0.2, 0.002, 10)
+    expected = {"reason": "diverged", "time": 0.0, "quantity": "plant", "where": "linear algebra"}
+    assert {k: python.value.as_dict()[k] for k in expected} == expected
+    assert compiled.value.as_dict() == python.value.as_dict() and str(compiled.value) == str(python.value)
+    assert len(compiled.value.trajectory.t) == len(python.value.trajectory.t) == 1

@@ -343,6 +343,8 @@ def _failure(
     if code == 10:
         label = ("H", "c", "g", "CoM", "CoM velocity")[index]
         return DivergenceError(t, "dynamics terms", label, "became NaN or infinite")
+    if code == 11:  # numpy's message for the Python plant's failed solve (np.linalg.solve's LinAlgError)
+        return DivergenceError(t, "plant", "linear algebra", "Singular matrix")
     if code == 9:
         fell = check_fall(setup.falls, t, row_q[PHI], a, b, row_v[NB:], row_tau)
         if fell is None:
