@@ -316,3 +316,13 @@ def test_a_failed_solve_on_a_moving_support_is_the_same_divergence_on_both_engin
     assert {k: python.value.as_dict()[k] for k in expected} == expected
     assert compiled.value.as_dict() == python.value.as_dict() and str(compiled.value) == str(python.value)
     assert len(compiled.value.trajectory.t) == len(python.value.trajectory.t) == 1
+
+
+def test_the_rows_before_a_push_are_the_run_without_it_on_both_engines():
+    """An unsplit period keeps its own length (split_period), so a push changes nothing before it starts."""
+    for eng in ("python", "compiled"):
+        a = run("rotating-surface", ["duration=0.4", f"engine={eng}"]).trajectory
+        b = run("rotating-surface", ["duration=0.4", f"engine={eng}", *BODY_MID_PERIOD]).trajectory
+        k = int(np.sum(a.t < 0.1003))
+        assert k == 51 and all(np.array_equal(getattr(a, x)[:k], getattr(b, x)[:k]) for x in ("q", "v", "tau"))
+        assert np.abs(a.q[k:, 1:] - b.q[k:, 1:]).max() > 1e-9
