@@ -26,9 +26,8 @@ import numpy as np
 
 from uneven.errors import SimulationError
 from uneven.metrics import summarize
-from uneven.run import make_plant
+from uneven.run import make_plant, simulate_setup
 from uneven.scenario import build, load_scenario
-from uneven.simulate import simulate
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rotating-surface-mpc.toml"
 
@@ -52,19 +51,7 @@ def timed_run(scenario: str | Path, overrides: list[str]) -> tuple[np.ndarray, n
             return out
 
     try:
-        traj = simulate(
-            setup.model,
-            Timed(),
-            make_plant(sc, setup),
-            setup.q0,
-            setup.v0,
-            setup.mode0,
-            sc.duration,
-            sc.control_period,
-            setup.limits,
-            None,
-            setup.falls,
-        )
+        traj = simulate_setup(sc, setup, make_plant(sc, setup), controller=Timed())
     except SimulationError as exc:
         traj = exc.trajectory
     summary = summarize(

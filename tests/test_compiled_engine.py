@@ -274,24 +274,17 @@ class SingularAfter(WrappedA):
 def test_linalg_error_in_a_controller_is_the_same_divergence_on_both_engines(name):
     """numpy's LinAlgError in a controller is ``diverged`` at that sample on both engines, with the same message."""
     from uneven.plants.pinocchio_plant import PinocchioPlant
-    from uneven.simulate import simulate
+    from uneven.run import simulate_setup
 
     sc = load_scenario(name, ["duration=0.5"])
     setup = build(sc)
     t_singular = 0.1
     with pytest.raises(SimulationError) as python:
-        simulate(
-            setup.model,
-            SingularAfter(setup.controller, t_singular),
+        simulate_setup(
+            sc,
+            setup,
             PinocchioPlant(setup.model, sc.resolved["substeps"]),
-            setup.q0,
-            setup.v0,
-            setup.mode0,
-            sc.duration,
-            sc.control_period,
-            setup.limits,
-            None,
-            setup.falls,
+            controller=SingularAfter(setup.controller, t_singular),
         )
     with pytest.raises(SimulationError) as compiled:
         engine.simulate_compiled(

@@ -14,9 +14,8 @@ from uneven.disturbances.delay import Delay
 from uneven.disturbances.measured import MeasuredController
 from uneven.dynamics import NB, PHI, PlanarModel
 from uneven.errors import InputError
-from uneven.run import make_plant, run
+from uneven.run import make_plant, run, simulate_setup
 from uneven.scenario import build, load_scenario
-from uneven.simulate import simulate
 from uneven.sweep import SweepSpec, plan
 
 SHORT = ["duration=0.3"]
@@ -183,19 +182,7 @@ def test_the_wrapper_with_identity_stages_is_exact(eng) -> None:
 def trajectory(sc, setup, eng):
     if eng == "compiled":
         return engine.simulate_compiled(setup, sc.duration, sc.control_period, sc.resolved["substeps"])
-    return simulate(
-        setup.model,
-        setup.controller,
-        make_plant(sc, setup),
-        setup.q0,
-        setup.v0,
-        setup.mode0,
-        sc.duration,
-        sc.control_period,
-        setup.limits,
-        None,
-        setup.falls,
-    )
+    return simulate_setup(sc, setup, make_plant(sc, setup))
 
 
 @pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))

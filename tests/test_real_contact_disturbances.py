@@ -25,9 +25,8 @@ import pytest
 from uneven.disturbances.push import Push
 from uneven.plants.base import PlantState
 from uneven.plants.mujoco_plant import MujocoContactPlant, step_fraction
-from uneven.run import make_plant, run
+from uneven.run import make_plant, run, simulate_setup
 from uneven.scenario import build, load_scenario
-from uneven.simulate import simulate
 
 REAL = ["plant=mujoco", "contact.model=real"]
 PERIOD = 0.002
@@ -217,19 +216,7 @@ def test_a_delay_on_real_contact_shows_the_controller_the_state_k_periods_old(pe
     setup.controller.inner = recorder
     plant = make_plant(sc, setup)
     assert plant.name == "mujoco-contact"
-    tr = simulate(
-        setup.model,
-        setup.controller,
-        plant,
-        setup.q0,
-        setup.v0,
-        setup.mode0,
-        sc.duration,
-        sc.control_period,
-        setup.limits,
-        None,
-        setup.falls,
-    )
+    tr = simulate_setup(sc, setup, plant)
     seen_q = np.array([inp.q for inp in recorder.seen])
     shifted = np.maximum(np.arange(len(tr.t)) - periods, 0)
     assert len(seen_q) == len(tr.t) and np.array_equal(seen_q, tr.q[shifted])
@@ -294,21 +281,7 @@ def test_the_wrench_at_the_body_com_is_the_points_jacobian_force_in_closed_loop_
     for cls in (MujocoContactPlant, JacobianPushes):
         setup = build(sc)
         plant = cls(setup.model, sc.resolved["support"], sc.resolved["contact"], setup.pushes)
-        runs.append(
-            simulate(
-                setup.model,
-                setup.controller,
-                plant,
-                setup.q0,
-                setup.v0,
-                setup.mode0,
-                sc.duration,
-                sc.control_period,
-                setup.limits,
-                None,
-                setup.falls,
-            )
-        )
+        runs.append(simulate_setup(sc, setup, plant))
     a, b = runs
     assert len(a.t) == len(b.t) == 151
     assert np.abs(a.q - b.q).max() <= 1e-10 and np.abs(a.v - b.v).max() <= 1e-9

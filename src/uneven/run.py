@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from uneven.controllers.base import Controller
 from uneven.dynamics import XF
 from uneven.engine import CompiledPlant, notice, setup_unsupported, simulate_compiled
 from uneven.errors import ArgumentError, SimulationError
@@ -98,6 +99,37 @@ def make_plant(scenario: Scenario, setup: Setup) -> Plant:
     return PinocchioPlant(setup.model, substeps, setup.pushes, setup.support_motion)
 
 
+def simulate_setup(
+    scenario: Scenario,
+    setup: Setup,
+    plant: Plant,
+    controller: Controller | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Trajectory:
+    """The Python engine's closed loop of a built scenario on ``plant``.
+
+    Args:
+        scenario: the scenario (its duration [s] and control period [s]).
+        setup: what :func:`uneven.scenario.build` made of it.
+        plant: the plant to integrate (e.g. :func:`make_plant`'s).
+        controller: the controller to run instead of ``setup.controller``.
+        progress: called as ``progress(k, N)`` after each sample.
+    """
+    return simulate(
+        setup.model,
+        setup.controller if controller is None else controller,
+        plant,
+        setup.q0,
+        setup.v0,
+        setup.mode0,
+        scenario.duration,
+        scenario.control_period,
+        setup.limits,
+        progress,
+        setup.falls,
+    )
+
+
 def run(
     scenario: str | Path | Scenario,
     overrides: list[str] | str | None = None,
@@ -145,19 +177,7 @@ def run(
                 setup, scenario.duration, scenario.control_period, scenario.resolved["substeps"], progress
             )
         else:
-            traj = simulate(
-                setup.model,
-                setup.controller,
-                plant,
-                setup.q0,
-                setup.v0,
-                setup.mode0,
-                scenario.duration,
-                scenario.control_period,
-                setup.limits,
-                progress,
-                setup.falls,
-            )
+            traj = simulate_setup(scenario, setup, plant, progress=progress)
     except SimulationError as exc:
         if raise_on_failure:
             raise
