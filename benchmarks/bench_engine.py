@@ -50,10 +50,10 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from uneven.run import run
-from uneven.scenario import load_scenario
-from uneven.sweep import Outcome, SweepSpec, Task, run_sweep
-from uneven.sweep.backends import default_workers
+from uneven.scenarios.load import load_scenario
+from uneven.studies.run import run
+from uneven.studies.sweep import Outcome, SweepSpec, Task, run_sweep
+from uneven.studies.sweep.backends import default_workers
 
 MIB = 1024 * 1024
 
@@ -118,8 +118,8 @@ def thread_rate(threads: int, runs: int) -> float:
     """Runs/s of compiled runs (already built) in ``threads`` threads: the engine releases the GIL."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from uneven.engine import simulate_compiled
-    from uneven.scenario import build
+    from uneven.scenarios.build import build
+    from uneven.simulation.engine import simulate_compiled
 
     sc = load_scenario("rotating-surface", ["engine=compiled"])
     setups = [build(sc) for _ in range(threads)]
@@ -137,18 +137,18 @@ def thread_rate(threads: int, runs: int) -> float:
 def gil_share(runs: int = 300) -> None:
     """Print the share of a compiled sweep point's time spent holding the GIL (outside the engine call).
 
-    ``run_task`` over ``runs`` points in this thread, with ``uneven._engine.run``
+    ``run_task`` over ``runs`` points in this thread, with ``uneven.simulation._engine.run``
     (which releases the GIL for the whole run) timed on its own.
     """
     import types
 
-    import uneven.engine as engine
-    from uneven.sweep import plan, run_task
+    import uneven.simulation.engine as engine
+    from uneven.studies.sweep import plan, run_task
 
     inside = [0.0]
     real = engine._engine
 
-    def timed(*args):  # noqa: ANN002, ANN202 - the engine call, as uneven.engine makes it
+    def timed(*args):  # noqa: ANN002, ANN202 - the engine call, as uneven.simulation.engine makes it
         t = time.perf_counter()
         result = real.run(*args)
         inside[0] += time.perf_counter() - t
@@ -178,8 +178,8 @@ def gil_share(runs: int = 300) -> None:
 
 def unbatched_task(task: Task) -> Outcome:
     """One point as sweeps ran it before batching: read, parse and build the scenario file for this point alone."""
-    from uneven.errors import UnevenError
-    from uneven.sweep.row import flatten
+    from uneven.core.errors import UnevenError
+    from uneven.studies.sweep.row import flatten
 
     start = time.perf_counter()
     try:

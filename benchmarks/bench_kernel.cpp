@@ -1,5 +1,5 @@
 // Benchmark (not a test): cost of one forward-dynamics evaluation of the planar chain in C++,
-// generic pinocchio::aba (the model uneven.dynamics builds: PX + unaligned revolutes about -y)
+// generic pinocchio::aba (the model uneven.model.planar builds: PX + unaligned revolutes about -y)
 // against the compiled engine's planar kernel (cpp/planar_chain.hpp), on the rotating-surface
 // robot (Table 1) with x_f held. Build and run with `python benchmarks/bench_kernel.py`.
 #include <chrono>

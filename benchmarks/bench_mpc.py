@@ -24,10 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from uneven.errors import SimulationError
-from uneven.metrics import summarize
-from uneven.run import make_plant, simulate_setup
-from uneven.scenario import build, load_scenario
+from uneven.core.errors import SimulationError
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
+from uneven.simulation.metrics import summarize
+from uneven.studies.run import make_plant, simulate_setup
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rotating-surface-mpc.toml"
 

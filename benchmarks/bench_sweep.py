@@ -31,8 +31,8 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
-from uneven.sweep import SweepSpec, plan, run_sweep, run_task
-from uneven.sweep.backends import SerialBackend, default_workers
+from uneven.studies.sweep import SweepSpec, plan, run_sweep, run_task
+from uneven.studies.sweep.backends import SerialBackend, default_workers
 
 MIB = 1024 * 1024
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uneven.dynamics import NB, PlanarModel
-from uneven.robot import load_robot
+from uneven.model.planar import NB, PlanarModel
+from uneven.model.robot import load_robot
 
 ROBOTS = ["tamegaya-table1", "tamegaya-table2"]
 

@@ -7,9 +7,9 @@ import pytest
 from PIL import Image
 
 import uneven
-from uneven import animate
 from uneven.cli import main
-from uneven.outputs import write_run
+from uneven.reports import animate
+from uneven.reports.outputs import write_run
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +87,7 @@ def test_refuses_to_replace_a_file_without_overwrite_or_not_written_by_uneven(ru
 
 def test_the_run_directory_stays_all_uneven(run_dir):
     """The animation is listed in the run's manifest, so --overwrite of the run still works."""
-    from uneven.outdir import foreign_files
+    from uneven.reports.outdir import foreign_files
 
     _, d = run_dir
     assert main(["animate", str(d), "--fps", "5"]) == 0

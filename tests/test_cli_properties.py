@@ -48,7 +48,7 @@ def _builtin(kind: str, name: str) -> dict:
 
 
 SCENARIOS = {name: _builtin("scenarios", name) for name in ("rotating-surface", "jointed-toe")}
-ROBOTS = {name: _builtin("robots", name) for name in ("tamegaya-table1", "tamegaya-table2")}
+ROBOTS = {name: _builtin("model.robots", name) for name in ("tamegaya-table1", "tamegaya-table2")}
 SCENARIO_ROBOT = {"rotating-surface": "tamegaya-table1", "jointed-toe": "tamegaya-table2"}
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from test_compiled_engine import assert_equal_runs, both
-from uneven import engine
-from uneven.run import run
+from uneven.simulation import engine
+from uneven.studies.run import run
 
 pytestmark = pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
 
@@ -234,7 +234,8 @@ def test_the_disturbed_builtin_scenarios_run_natively_and_equal_over_the_whole_r
 
 def test_native_runs_with_disturbances_release_the_gil_for_the_whole_run():
     """engine.native (the threads backend's choice): pushes and the floor frame keep A and B native."""
-    from uneven.scenario import build, load_scenario
+    from uneven.scenarios.build import build
+    from uneven.scenarios.load import load_scenario
 
     def native(name, overrides):
         return engine.native(build(load_scenario(name, ["engine=compiled", *overrides])))
@@ -296,10 +297,11 @@ def test_a_failed_solve_on_a_moving_support_is_the_same_divergence_on_both_engin
     import copy
     import dataclasses
 
-    from uneven.errors import SimulationError
-    from uneven.plants.pinocchio_plant import PinocchioPlant
-    from uneven.scenario import build, load_scenario
-    from uneven.simulate import simulate
+    from uneven.core.errors import SimulationError
+    from uneven.scenarios.build import build
+    from uneven.scenarios.load import load_scenario
+    from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulation.simulate import simulate
 
     sc = load_scenario("rotating-surface", ["duration=0.2", *FLOOR])
     robot = copy.copy(sc.robot)

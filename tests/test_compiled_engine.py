@@ -8,12 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from uneven import engine
 from uneven.controllers import InertialCouplingController
-from uneven.errors import InputError, SimulationError
-from uneven.run import run
-from uneven.scenario import build, builtin_scenarios, load_scenario
-from uneven.sweep.row import flatten
+from uneven.core.errors import InputError, SimulationError
+from uneven.scenarios.build import build
+from uneven.scenarios.files import builtin_scenarios
+from uneven.scenarios.load import load_scenario
+from uneven.simulation import engine
+from uneven.studies.run import run
+from uneven.studies.sweep.row import flatten
 
 pytestmark = pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
 
@@ -222,8 +224,8 @@ class WrappedA:
 
 @pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
 def test_python_controller_on_the_compiled_plant(name):
-    from uneven.plants.pinocchio_plant import PinocchioPlant
-    from uneven.simulate import simulate
+    from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulation.simulate import simulate
 
     sc = load_scenario(name, ["duration=1.0"])
     setup = build(sc)
@@ -273,8 +275,8 @@ class SingularAfter(WrappedA):
 @pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
 def test_linalg_error_in_a_controller_is_the_same_divergence_on_both_engines(name):
     """numpy's LinAlgError in a controller is ``diverged`` at that sample on both engines, with the same message."""
-    from uneven.plants.pinocchio_plant import PinocchioPlant
-    from uneven.run import simulate_setup
+    from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
+    from uneven.studies.run import simulate_setup
 
     sc = load_scenario(name, ["duration=0.5"])
     setup = build(sc)
@@ -405,7 +407,7 @@ def test_200_random_sweep_points():
 
 
 def test_engine_selection_and_run_json(tmp_path, capsys):
-    from uneven import outputs
+    from uneven.reports import outputs
 
     sc = load_scenario("rotating-surface", ["duration=0.02"])
     assert sc.resolved["engine"] == "compiled"
@@ -450,7 +452,7 @@ def test_a_setup_part_the_engine_does_not_know_runs_on_the_python_engine(monkeyp
     import dataclasses
     import sys
 
-    from uneven.scenario import Setup
+    from uneven.scenarios.build import Setup
 
     run_module = sys.modules["uneven.run"]  # the module (uneven.run is also the function)
 

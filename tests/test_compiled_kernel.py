@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import random_state, random_torque
-from uneven import engine
-from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.robot import Joint, Link, Robot
+from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.robot import Joint, Link, Robot
+from uneven.simulation import engine
 
 pytestmark = pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
 
@@ -67,7 +67,7 @@ def test_builtin_robots_match_pinocchio(model, rng):
 
 def test_builtin_robots_aba_to_1e12_in_their_scenarios():
     """At the states the paper's runs go through, aba itself (not only its residual) agrees to 1e-12."""
-    from uneven.run import run
+    from uneven.studies.run import run
 
     for name in ("rotating-surface", "jointed-toe"):
         result = run(name, ["engine=compiled", "duration=0.5"])
@@ -187,7 +187,7 @@ def test_segments_are_the_python_segments(k, period, substeps, intervals, on_gri
 )
 def test_split_period_is_the_python_split_period(k, period, substeps, breaks, on_grid):
     """Any break times (a push, a support motion's start): the same segments, breaks at their start included."""
-    from uneven.integrate import split_period
+    from uneven.core.timeline import split_period
 
     t0 = k * period
     if on_grid:
@@ -200,8 +200,8 @@ def test_split_period_is_the_python_split_period(k, period, substeps, breaks, on
 
 def advance_both(model, q, v, tau, locked, t0, period, substeps, pushes, gravity=9.81):
     """One period with pushes, nothing else acting: the compiled integrator and the Pinocchio plant."""
-    from uneven.plants.base import PlantState
-    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulation.plants.base import PlantState
+    from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
     from uneven.supports.base import Mode
 
     rows = [[float(p.link), *p.point, *p.force, p.start, p.stop] for p in pushes]
@@ -236,7 +236,7 @@ def test_the_compiled_integrator_applies_pushes_as_the_pinocchio_plant(model, rn
 def test_a_push_changes_the_horizontal_momentum_by_its_impulse_on_the_compiled_integrator():
     """Gravity off, zero torques, a massive foot, nothing locked: d(H[x_f] v) = F dt, to 1e-9."""
     from uneven.disturbances.push import Push
-    from uneven.robot import load_robot
+    from uneven.model.robot import load_robot
 
     model = PlanarModel(load_robot("tamegaya-table1").with_foot_massless(False))
     q = np.zeros(model.nv)
@@ -255,8 +255,8 @@ def test_a_push_changes_the_horizontal_momentum_by_its_impulse_on_the_compiled_i
     # and the pushed run is the Pinocchio plant's with gravity off
     ref = PlanarModel(model.robot)
     ref.model.gravity.linear[:] = 0.0
-    from uneven.plants.base import PlantState
-    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulation.plants.base import PlantState
+    from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
     from uneven.supports.base import Mode
 
     state = PlantState(np.array([0.0, 1.6, -0.2, 0.4, 2.9]), np.array([0.0, 0.0, 0.3, -0.5, 1.0]), Mode("free", ()))

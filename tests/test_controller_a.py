@@ -7,9 +7,9 @@ import pytest
 
 from conftest import random_state
 from uneven.controllers import ControlInput, InertialCouplingController, InertialCouplingGains
-from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.errors import SingularCouplingError
-from uneven.robot import Joint, Link, Robot, load_robot
+from uneven.core.errors import SingularCouplingError
+from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.robot import Joint, Link, Robot, load_robot
 from uneven.supports import RotatingSurface
 
 MODE = RotatingSurface().initial_mode()

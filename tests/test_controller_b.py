@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from uneven.controllers import ComKneeController, ComKneeGains, ControlInput
-from uneven.dynamics import NB, PHI, PlanarModel
-from uneven.robot import load_robot
+from uneven.model.planar import NB, PHI, PlanarModel
+from uneven.model.robot import load_robot
 from uneven.supports import JointedToe
 
 
@@ -118,7 +118,7 @@ def test_vanishing_h_gl_raises_singular_coupling(setting, rng):
     """|h_gl| / |h_fl1| <= 1 always, so rank_tol = 2 must trip the check; 1e-6 must not at a normal posture."""
     import dataclasses
 
-    from uneven.errors import SingularCouplingError
+    from uneven.core.errors import SingularCouplingError
 
     model, _, modes = setting
     inp = sample(model, modes["toe"], rng)

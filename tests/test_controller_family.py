@@ -16,10 +16,11 @@ from uneven.controllers.base import MidPeriodPredictor, torque_map, underactuate
 from uneven.controllers.gains import pendulum_scales
 from uneven.controllers.inertial_coupling_qp import InertialCouplingQPController, InertialCouplingQPGains
 from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
-from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.errors import QPError, SingularCouplingError
-from uneven.robot import Joint, Link, Robot, load_robot
-from uneven.scenario import build, load_scenario
+from uneven.core.errors import QPError, SingularCouplingError
+from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.robot import Joint, Link, Robot, load_robot
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
 from uneven.supports import JointedToe, RotatingSurface
 
 PIVOT = RotatingSurface().initial_mode()
@@ -175,8 +176,8 @@ def test_torque_map_is_the_underactuated_inverse_dynamics(rng):
 def test_mid_period_prediction_is_the_state_half_a_period_ahead():
     sc = load_scenario("rotating-surface", ["initial.phi_deg=91", "initial.dtheta_deg_s=[10, -20, 30]"])
     st = build(sc)
-    from uneven.plants.base import PlantState
-    from uneven.plants.pinocchio_plant import PinocchioPlant
+    from uneven.simulation.plants.base import PlantState
+    from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
 
     tau = np.array([0.5, -1.0, 2.0])
     q, v = st.q0, st.v0

@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import random_state
-from uneven.dynamics import NB, PHI, PlanarModel
-from uneven.robot import Joint, Link, Robot
+from uneven.model.planar import NB, PHI, PlanarModel
+from uneven.model.robot import Joint, Link, Robot
 from uneven.supports import JointedToe
 
 SAMPLES = 10

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from uneven.controllers import proxsuite_build
-from uneven.run import run
+from uneven.studies.run import run
 
 CASES = [
     ("rotating-surface", "wbc-qp"),
@@ -124,7 +124,7 @@ def test_proxsuite_imported_before_uneven_keeps_its_build_and_says_so() -> None:
 def test_run_json_names_the_proxsuite_build(tmp_path) -> None:
     import json
 
-    from uneven.outputs import write_run
+    from uneven.reports.outputs import write_run
 
     write_run(run("rotating-surface", ["duration=0.05", "controller.type=wbc-qp"]), tmp_path / "out")
     record = json.loads((tmp_path / "out" / "run.json").read_text())

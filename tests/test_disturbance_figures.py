@@ -10,8 +10,8 @@ import pytest
 from matplotlib.patches import Rectangle
 
 import uneven
-from uneven import plots
-from uneven.outputs import disturbance_columns
+from uneven.reports import plots
+from uneven.reports.outputs import disturbance_columns
 
 # push-recovery pushes at 0.5 s; here 30 N for 10 ms (five 2-ms samples) instead of its impulse over one period
 PUSH = ["duration=0.7", "disturbance[0].impulse_x=0", "disturbance[0].force_x=30", "disturbance[0].duration=0.01"]

@@ -10,9 +10,9 @@ import pytest
 
 from uneven.cli import main
 from uneven.controllers.registry import CONTROLLER_TYPES
-from uneven.errors import InputError
-from uneven.sweep.compare import parse_controllers
-from uneven.sweep.plot import OUTCOMES, outcome_class
+from uneven.core.errors import InputError
+from uneven.studies.compare import parse_controllers
+from uneven.studies.sweep.plot import OUTCOMES, outcome_class
 
 
 def test_outcome_classes_follow_status_and_reason():

@@ -8,15 +8,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from uneven import engine
 from uneven.controllers.base import ControlInput
+from uneven.core.errors import InputError
 from uneven.disturbances.delay import Delay
 from uneven.disturbances.measured import MeasuredController
-from uneven.dynamics import NB, PHI, PlanarModel
-from uneven.errors import InputError
-from uneven.run import make_plant, run, simulate_setup
-from uneven.scenario import build, load_scenario
-from uneven.sweep import SweepSpec, plan
+from uneven.model.planar import NB, PHI, PlanarModel
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
+from uneven.simulation import engine
+from uneven.studies.run import make_plant, run, simulate_setup
+from uneven.studies.sweep import SweepSpec, plan
 
 SHORT = ["duration=0.3"]
 CONTROLLERS = ["inertial-coupling", "inertial-coupling-qp"]  # native on the compiled engine, and called back
@@ -310,7 +311,7 @@ def test_timeseries_and_run_json_carry_the_disturbance_and_measured_minus_true(t
     import csv
     import json
 
-    from uneven.outputs import write_run
+    from uneven.reports.outputs import write_run
 
     k = 2
     result = run(
@@ -343,7 +344,7 @@ def test_timeseries_and_run_json_carry_the_disturbance_and_measured_minus_true(t
 def test_an_undisturbed_run_writes_no_measurement_columns(tmp_path) -> None:
     import json
 
-    from uneven.outputs import write_run
+    from uneven.reports.outputs import write_run
 
     write_run(run("rotating-surface", [*SHORT, *IDENTITY]), tmp_path / "out")
     record = json.loads((tmp_path / "out" / "run.json").read_text())

@@ -7,11 +7,11 @@ import pinocchio as pin
 import pytest
 
 from conftest import random_state, random_torque
-from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.plants.base import PlantState
-from uneven.plants.pinocchio_plant import PinocchioPlant
-from uneven.robot import Joint, Link, Robot
-from uneven.scenario import TOP
+from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.robot import Joint, Link, Robot
+from uneven.scenarios.keys import TOP
+from uneven.simulation.plants.base import PlantState
+from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
 from uneven.supports import RotatingSurface
 
 SAMPLES = 20
@@ -125,7 +125,7 @@ def test_two_link_chain_matches_closed_form_double_pendulum(rng):
 
 def test_passive_chain_keeps_its_energy(rng):
     """tau = 0 on the rotating surface: total energy constant to 1e-6 relative over 2 s at the default substep."""
-    from uneven.robot import load_robot
+    from uneven.model.robot import load_robot
 
     model = PlanarModel(load_robot("tamegaya-table1"))
     plant = PinocchioPlant(model, TOP["substeps"].default)

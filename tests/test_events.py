@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.special import ellipk
 
-from uneven.integrate import EVENT_TIME_TOL, integrate_period
+from uneven.core.timeline import EVENT_TIME_TOL
+from uneven.simulation.integrate import integrate_period
 from uneven.supports.base import Event, Mode, Reset
 
 NAMES = ["x"]
@@ -104,7 +105,7 @@ def test_two_events_in_one_period_are_handled_in_order():
 
 
 def test_nan_state_stops_with_a_structured_error():
-    from uneven.errors import DivergenceError
+    from uneven.core.errors import DivergenceError
 
     mode = Mode("m", locked=())
     with pytest.raises(DivergenceError) as info:

@@ -11,11 +11,11 @@ import pytest
 
 import uneven
 from uneven.cli import main
-from uneven.errors import DivergenceError, InputError
-from uneven.falls import FallCriteria, FellError, check
-from uneven.run import run
-from uneven.scenario import load_scenario
-from uneven.sweep.row import flatten
+from uneven.core.errors import DivergenceError, InputError
+from uneven.scenarios.load import load_scenario
+from uneven.simulation.falls import FallCriteria, FellError, check
+from uneven.studies.run import run
+from uneven.studies.sweep.row import flatten
 
 
 # --- defect 11: falls are detected when they happen -------------------------------------------
@@ -133,7 +133,7 @@ def test_the_paper_scenarios_recover(name):
 
 
 def test_recovered_definition_is_stated():
-    from uneven.metrics import definitions
+    from uneven.simulation.metrics import definitions
 
     text = definitions(load_scenario("rotating-surface", ["recovery.joint_speed=0.02"]).resolved["recovery"])
     assert "max |dtheta| <= 0.02 rad/s" in text["recovered"] and "0.01 N m" in text["recovered"]
@@ -145,7 +145,7 @@ def test_api_still_importable():
 
 # --- defect 2: a sweep table holds the values its runs used --------------------------------------
 def test_overlapping_sweep_keys_are_refused():
-    from uneven.sweep import SweepSpec
+    from uneven.studies.sweep import SweepSpec
 
     with pytest.raises(InputError) as info:
         SweepSpec.from_options(
@@ -163,10 +163,10 @@ def test_overlapping_sweep_keys_are_refused():
 
 
 def test_every_row_holds_the_values_its_run_used(tmp_path):
-    from uneven.sweep import SweepSpec, plan
-    from uneven.sweep.backends.serial import SerialBackend
-    from uneven.sweep.params import lookup
-    from uneven.sweep.runner import run_sweep
+    from uneven.studies.sweep import SweepSpec, plan
+    from uneven.studies.sweep.backends.serial import SerialBackend
+    from uneven.studies.sweep.params import lookup
+    from uneven.studies.sweep.runner import run_sweep
 
     spec = SweepSpec.from_options(
         "rotating-surface",
@@ -382,14 +382,14 @@ def test_a_huge_sweep_is_refused_before_it_is_expanded(tmp_path, capsys):
     )
     assert not (tmp_path / "s").exists()
     with pytest.raises(InputError, match=r"--random 200000\)"):
-        from uneven.sweep import SweepSpec
+        from uneven.studies.sweep import SweepSpec
 
         SweepSpec.from_options("rotating-surface", ["initial.phi_deg=90:91"], random=200000, seed=1)
 
 
 def test_a_large_sweep_is_validated_representatively(monkeypatch):
-    from uneven.sweep import SweepSpec
-    from uneven.sweep import spec as spec_module
+    from uneven.studies.sweep import SweepSpec
+    from uneven.studies.sweep import spec as spec_module
 
     calls = []
     real = spec_module.load_scenario
@@ -412,7 +412,7 @@ def test_a_large_sweep_is_validated_representatively(monkeypatch):
 def _robot_file(tmp_path, foot_name: str):
     from importlib import resources
 
-    text = (resources.files("uneven.robots") / "tamegaya-table2.toml").read_text()
+    text = (resources.files("uneven.model.robots") / "tamegaya-table2.toml").read_text()
     path = tmp_path / "r.toml"
     path.write_text(text.replace('name = "foot"', f"name = {json.dumps(foot_name)}"))
     return path
@@ -444,7 +444,7 @@ def test_allowed_names_give_loadable_mjcf(tmp_path, real_contact):
 def test_robot_sizes_are_bounded(tmp_path):
     from importlib import resources
 
-    text = (resources.files("uneven.robots") / "tamegaya-table1.toml").read_text()
+    text = (resources.files("uneven.model.robots") / "tamegaya-table1.toml").read_text()
     path = tmp_path / "r.toml"
     path.write_text(text.replace("mass = 1.498", "mass = 1e308", 1))
     # before: numpy's SVD did not converge, a traceback
@@ -472,7 +472,7 @@ def test_tiny_masses_mujoco_refuses_are_refused_at_load(tmp_path):
     # found by the property test: MuJoCo's compiler raised ValueError (mass below mjMINVAL) in validate
     from importlib import resources
 
-    text = (resources.files("uneven.robots") / "tamegaya-table1.toml").read_text()
+    text = (resources.files("uneven.model.robots") / "tamegaya-table1.toml").read_text()
     path = tmp_path / "r.toml"
     path.write_text(text.replace("mass = 0.616", "mass = 1e-300", 1))
     with pytest.raises(

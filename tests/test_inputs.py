@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 
 from uneven.cli import main
-from uneven.outdir import write_manifest
-from uneven.robot import load_robot
-from uneven.scenario import load_scenario
+from uneven.model.robot import load_robot
+from uneven.reports.outdir import write_manifest
+from uneven.scenarios.load import load_scenario
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "uneven"
 
@@ -39,7 +39,7 @@ def run_cli(args, out, capsys):
 
 
 def write_robot(tmp_path, old, new, name="robot.toml"):
-    text = (PACKAGE / "robots" / "tamegaya-table1.toml").read_text()
+    text = (PACKAGE / "model" / "robots" / "tamegaya-table1.toml").read_text()
     assert old in text
     path = tmp_path / name
     path.write_text(text.replace(old, new, 1))

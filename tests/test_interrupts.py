@@ -21,9 +21,9 @@ import pytest
 
 from conftest import default_sigint
 from uneven.cli import main
-from uneven.outdir import LOCK, MANIFEST
-from uneven.sweep import SweepSpec, read_results, run_sweep
-from uneven.sweep.backends import SerialBackend
+from uneven.reports.outdir import LOCK, MANIFEST
+from uneven.studies.sweep import SweepSpec, read_results, run_sweep
+from uneven.studies.sweep.backends import SerialBackend
 
 SCENARIO = "rotating-surface"
 GRID = ["initial.phi_deg=90:90.78:40"]
@@ -89,7 +89,7 @@ def test_run_interrupted_while_writing_keeps_the_earlier_output(tmp_path, sig) -
     argv = ["run", SCENARIO, "--set", "duration=0.05", "--out", str(out), "--quiet"]
     assert main(argv) == 0
     before = tree(out)
-    proc = held_process([*argv, "--overwrite"], "uneven.outputs", "write_timeseries")
+    proc = held_process([*argv, "--overwrite"], "uneven.reports.outputs", "write_timeseries")
     wait_for_line(proc, "writing")
     os.kill(proc.pid, sig)
     _, err = proc.communicate(timeout=60)
@@ -111,7 +111,7 @@ def test_run_interrupted_while_writing_keeps_the_earlier_output(tmp_path, sig) -
 def test_validate_interrupted_while_writing_leaves_no_output(tmp_path, sig) -> None:
     out = tmp_path / "v"
     argv = ["validate", SCENARIO, "--set", "duration=0.05", "--out", str(out), "--quiet"]
-    proc = held_process(argv, "uneven.validate", "plot")
+    proc = held_process(argv, "uneven.studies.validate", "plot")
     wait_for_line(proc, "writing")
     os.kill(proc.pid, sig)
     _, err = proc.communicate(timeout=60)

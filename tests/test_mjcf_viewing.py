@@ -8,8 +8,9 @@ import pinocchio as pin
 import pytest
 
 from uneven.cli import main
-from uneven.dynamics import NB
-from uneven.scenario import build, load_scenario
+from uneven.model.planar import NB
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
 
 SCENARIOS = ["rotating-surface", "jointed-toe"]  # a foot with mass, and a massless foot
 
@@ -94,7 +95,7 @@ def test_real_contact_scene_has_the_resting_initial_state_as_keyframe(tmp_path, 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_real_contact_viewing_pose_keeps_qpos_and_dynamics(tmp_path, name, rng):
     """The turned default poses and refs describe the same model as the scene the plant steps."""
-    from uneven.mjcf import contact_mjcf
+    from uneven.model.mjcf import contact_mjcf
 
     view = exported(tmp_path, name, "--real-contact")
     sc = load_scenario(name, ["plant=mujoco", "contact.model=real"])

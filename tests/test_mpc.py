@@ -10,7 +10,8 @@ import pytest
 pytest.importorskip("crocoddyl")
 
 import uneven  # noqa: E402
-from uneven.scenario import SCHEMA, load_scenario  # noqa: E402
+from uneven.scenarios.keys import SCHEMA
+from uneven.scenarios.load import load_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 RS_MPC = EXAMPLES / "rotating-surface-mpc.toml"
@@ -24,7 +25,7 @@ def test_mpc_keys_are_in_the_schema():
 
 
 def test_mpc_bad_key_value_is_one_clear_error():
-    with pytest.raises(uneven.errors.InputError, match="controller.iterations"):
+    with pytest.raises(uneven.core.errors.InputError, match="controller.iterations"):
         load_scenario(RS_MPC, ["controller.iterations=0"])
 
 
@@ -53,7 +54,7 @@ def test_every_point_a_controller_recovers_is_recoverable():
     the QP controllers do, by folding the body: bound needs their runs as certificates).
     """
     from uneven.controllers.registry import CONTROLLER_TYPES
-    from uneven.ocp.bound import bound_point
+    from uneven.studies.bound import bound_point
 
     for phi in (90.4, 93.0):
         over = [f"initial.phi_deg={phi}", "robot_options.torque_limits=[10.0,10.0,inf]"]
@@ -127,8 +128,8 @@ def test_move_locks_gives_the_model_built_at_the_new_value():
     import crocoddyl
 
     from uneven.controllers import mpc
-    from uneven.dynamics import PlanarModel, build_pinocchio_model
-    from uneven.robot import load_robot
+    from uneven.model.planar import PlanarModel, build_pinocchio_model
+    from uneven.model.robot import load_robot
 
     model = PlanarModel(load_robot("tamegaya-table2"))
     q = np.array([0.0, np.radians(120.0), -0.3, 0.2, 0.1])

@@ -12,12 +12,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.mjcf import contact_mjcf, ideal_mjcf
-from uneven.plants.mujoco_plant import MujocoPlant
-from uneven.robot import builtin_robots, load_robot
-from uneven.run import run
-from uneven.scenario import load_scenario
+from uneven.model.mjcf import contact_mjcf, ideal_mjcf
+from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.robot import builtin_robots, load_robot
+from uneven.scenarios.load import load_scenario
+from uneven.simulation.plants.mujoco_plant import MujocoPlant
+from uneven.studies.run import run
 from uneven.supports import JointedToe
 
 REL = 1e-9

@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 from uneven.cli import main
-from uneven.errors import InputError
-from uneven.plants.base import PlantState
-from uneven.run import make_plant
-from uneven.scenario import build, load_scenario
-from uneven.validate import SLIP_LIMIT, report, validate
+from uneven.core.errors import InputError
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
+from uneven.simulation.plants.base import PlantState
+from uneven.studies.run import make_plant
+from uneven.studies.validate import SLIP_LIMIT, report, validate
 
 REAL = ["plant=mujoco", "contact.model=real"]
 
@@ -133,7 +134,7 @@ def test_step_edge_heel_stays_down_only_with_the_landed_com_target() -> None:
     is off the ground for most of the time after landing; moving the CoM target
     1 cm behind the toe once the foot is locked keeps it down most of the time.
     """
-    from uneven.validate import validate
+    from uneven.studies.validate import validate
 
     paper = validate("jointed-toe")["real_contact"].metrics
     landed = validate("jointed-toe", ["controller.x_gd_landed=-0.01"])["real_contact"].metrics

@@ -10,12 +10,13 @@ import pytest
 
 pytest.importorskip("crocoddyl")
 
-from uneven.dynamics import NB, PHI, PlanarModel  # noqa: E402
-from uneven.ocp.bound import Planner, goal_of, verify  # noqa: E402
+from uneven.model.planar import NB, PHI, PlanarModel  # noqa: E402
 from uneven.ocp.chain import ModeChain  # noqa: E402
 from uneven.ocp.problem import Goal, Limits, Weights, action_models, shooting_problem  # noqa: E402
 from uneven.ocp.solve import hold_guess, solve  # noqa: E402
-from uneven.scenario import build, load_scenario  # noqa: E402
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
+from uneven.studies.bound import Planner, goal_of, verify  # noqa: E402
 from uneven.supports import JointedToe, RotatingSurface  # noqa: E402
 
 
@@ -111,7 +112,7 @@ def test_compare_with_a_bound_reports_each_controllers_share_of_the_recoverable_
     import json
 
     from uneven.cli import main
-    from uneven.sweep import read_results
+    from uneven.studies.sweep import read_results
 
     grid = ["--param", "initial.phi_deg=90.4:90.8:2", "--set", "duration=1.0", "--quiet"]
     assert main(["bound", "rotating-surface", *grid, "--out", str(tmp_path / "b")]) == 0

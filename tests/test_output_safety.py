@@ -15,9 +15,9 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-import uneven.outdir as outdir
-import uneven.outputs as outputs
-import uneven.sweep.store as store
+import uneven.reports.outdir as outdir
+import uneven.reports.outputs as outputs
+import uneven.studies.sweep.store as store
 from uneven.cli import main
 
 QUICK = ["--set", "duration=0.05"]

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import uneven
-from uneven import plots
+from uneven.reports import plots
 
 
 @pytest.fixture(scope="module")

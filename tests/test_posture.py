@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uneven.dynamics import NB, PHI, PlanarModel
-from uneven.errors import PostureError
-from uneven.posture import POSTURE_TOL, solve_posture
-from uneven.robot import load_robot
+from uneven.core.errors import PostureError
+from uneven.model.planar import NB, PHI, PlanarModel
+from uneven.model.posture import POSTURE_TOL, solve_posture
+from uneven.model.robot import load_robot
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ import pytest
 from tqdm import tqdm
 
 from uneven.cli import main
-from uneven.progress import LINE_EVERY, LineProgress, progress
+from uneven.core.progress import LINE_EVERY, LineProgress, progress
 
 
 class Clock:

@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uneven import engine
+from uneven.core.errors import InputError
 from uneven.disturbances.push import Push, segments
-from uneven.dynamics import NB, XF, PlanarModel
-from uneven.errors import InputError
-from uneven.plants.base import PlantState
-from uneven.plants.mujoco_plant import MujocoPlant
-from uneven.plants.pinocchio_plant import PinocchioPlant
-from uneven.robot import load_robot
-from uneven.run import run
-from uneven.scenario import load_scenario
+from uneven.model.planar import NB, XF, PlanarModel
+from uneven.model.robot import load_robot
+from uneven.scenarios.load import load_scenario
+from uneven.simulation import engine
+from uneven.simulation.plants.base import PlantState
+from uneven.simulation.plants.mujoco_plant import MujocoPlant
+from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
+from uneven.studies.run import run
 from uneven.supports.base import Mode
 
 PERIOD, SUBSTEPS = 0.002, 10
@@ -138,7 +138,7 @@ def test_timeseries_has_the_push_force(tmp_path) -> None:
     import csv
     import json
 
-    from uneven.outputs import write_run
+    from uneven.reports.outputs import write_run
 
     result = run("rotating-surface", ["duration=0.1", *push("body", 2.5, -1.0, 0.1, 0.0, 0.0203, 0.03)])
     write_run(result, tmp_path / "out")

@@ -33,22 +33,29 @@ def test_readme_figures_exist():
         assert command in script
 
 
+def layout_rows() -> dict[str, str]:
+    """The README layout table's rows by package: ``uneven.X`` -> the row's text."""
+    layout = README.split("## Layout", 1)[1].split("\n## ", 1)[0]
+    rows = re.findall(r"^\| \d+ \| `(uneven\.\w+)` \| (.*) \|$", layout, flags=re.M)
+    return dict(rows)
+
+
 def test_layout_section_names_existing_paths():
-    layout = README.split("## Layout", 1)[1]
-    paths = re.findall(r"`((?:src/uneven|tests|benchmarks|scripts)[^`]*)`", layout)
-    assert len(paths) > 10
-    for path in paths:
-        for part in path.split(", "):
-            part = part.strip()
-            if part.endswith("*.toml"):
-                assert list((ROOT / Path(part).parent).glob("*.toml")), part
-            elif "/" in part or part.endswith(".py"):
-                base = (
-                    ROOT / part
-                    if part.startswith(("src", "tests", "benchmarks", "scripts"))
-                    else ROOT / "src/uneven" / part
-                )
-                assert base.exists(), part
+    rows = layout_rows()
+    assert len(rows) >= 10
+    for package, text in rows.items():
+        root = ROOT / "src" / package.replace(".", "/")
+        assert (root / "__init__.py").is_file(), package
+        for name in re.findall(r"`([\w-]+\.py|[\w-]+/|\*\.toml|[\w-]+/\*\.toml)`", text):
+            if name.endswith("*.toml"):
+                assert list(root.rglob("*.toml")), f"{package}: no {name}"
+            elif name.endswith("/"):
+                assert any(p.is_dir() for p in root.rglob(name.rstrip("/"))), f"{package}: no {name}"
+            else:
+                assert list(root.rglob(name)), f"{package}: no {name}"
+    other = README.split("## Layout", 1)[1]
+    for path in re.findall(r"`((?:cpp|tests|benchmarks|scripts|examples|docs)/[^`]*)`", other):
+        assert (ROOT / path).exists(), path
 
 
 def test_python_api_example_runs():
@@ -71,11 +78,16 @@ def test_reproduce_prints_the_table_shown_in_the_readme(tmp_path, capsys):
 
 
 def test_layout_section_covers_every_module():
-    layout = README.split("## Layout", 1)[1]
-    named = set(re.findall(r"([\w-]+\.py|[\w-]+/)`?", layout))
+    rows = layout_rows()
     package = ROOT / "src" / "uneven"
-    for path in sorted(package.iterdir()):
-        if path.name.startswith("__") or path.suffix not in (".py", ""):
+    for path in sorted(package.rglob("*.py")):
+        if path.name == "__init__.py" and path.parent != package:
             continue
-        label = path.name if path.suffix == ".py" else f"{path.name}/"
-        assert label in named or f"{path.name}/*.toml" in layout, f"{label} is not in the README's layout section"
+        rel = path.relative_to(package)
+        if len(rel.parts) == 1:
+            assert rel.name == "__init__.py", f"{rel}: a module outside the layer packages"
+            continue
+        row = rows.get(f"uneven.{rel.parts[0]}")
+        assert row is not None, f"uneven.{rel.parts[0]} has no row in the README's layout section"
+        named = path.name if len(rel.parts) == 2 else f"{rel.parts[1]}/"
+        assert f"`{named}`" in row or f"`{path.name}`" in row, f"{rel} is not in the README's layout section"

@@ -23,10 +23,11 @@ import numpy as np
 import pytest
 
 from uneven.disturbances.push import Push
-from uneven.plants.base import PlantState
-from uneven.plants.mujoco_plant import MujocoContactPlant, step_fraction
-from uneven.run import make_plant, run, simulate_setup
-from uneven.scenario import build, load_scenario
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
+from uneven.simulation.plants.base import PlantState
+from uneven.simulation.plants.mujoco_plant import MujocoContactPlant, step_fraction
+from uneven.studies.run import make_plant, run, simulate_setup
 
 REAL = ["plant=mujoco", "contact.model=real"]
 PERIOD = 0.002
@@ -114,7 +115,7 @@ def test_a_push_changes_the_free_robots_momentum_by_its_impulse(timestep: float)
 
 def test_rounding_the_pushs_ends_to_whole_steps_would_miss_the_impulse(monkeypatch) -> None:
     """Why the covered fraction: a push switched on or off for whole steps is off by up to F h per end."""
-    import uneven.plants.mujoco_plant as mujoco_plant
+    import uneven.simulation.plants.mujoco_plant as mujoco_plant
 
     monkeypatch.setattr(mujoco_plant, "step_fraction", lambda p, t, h: float(p.start <= t + 0.5 * h < p.stop))
     error = np.abs(momentum_change(PUSHES, 2e-4, "RK4") - IMPULSE).max()

@@ -15,11 +15,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from uneven.dynamics import NB, PlanarModel
-from uneven.errors import InputError
-from uneven.mjcf import ideal_mjcf
-from uneven.plants.mujoco_plant import MujocoPlant
-from uneven.robot import load_robot
+from uneven.core.errors import InputError
+from uneven.model.mjcf import ideal_mjcf
+from uneven.model.planar import NB, PlanarModel
+from uneven.model.robot import load_robot
+from uneven.simulation.plants.mujoco_plant import MujocoPlant
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "uneven"
 

@@ -9,18 +9,19 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uneven import engine
 from uneven.cli import main
+from uneven.core.errors import InputError
+from uneven.core.timeline import split_period
 from uneven.disturbances import support_motion
 from uneven.disturbances.support_motion import Profile, SupportMotion
-from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.errors import InputError
-from uneven.integrate import split_period
-from uneven.plants.base import PlantState
-from uneven.plants.mujoco_plant import MujocoPlant
-from uneven.plants.pinocchio_plant import PinocchioPlant
-from uneven.run import run
-from uneven.scenario import build, load_scenario
+from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.scenarios.build import build
+from uneven.scenarios.load import load_scenario
+from uneven.simulation import engine
+from uneven.simulation.plants.base import PlantState
+from uneven.simulation.plants.mujoco_plant import MujocoPlant
+from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
+from uneven.studies.run import run
 from uneven.supports.base import Event, Mode
 
 PERIOD, SUBSTEPS = 0.002, 10

@@ -15,11 +15,11 @@ import pytest
 
 from conftest import default_sigint
 from uneven.cli import main
-from uneven.errors import InputError
-from uneven.scenario import load_scenario
-from uneven.sweep import SweepInterrupted, SweepSpec, plan, read_results, run_sweep
-from uneven.sweep.backends import AUTO_THREADS, SerialBackend, ThreadBackend, choose, make_backend
-from uneven.sweep.batch import MAX_CHUNK_PERIODS, chunk_size, point_scenario, runs_natively
+from uneven.core.errors import InputError
+from uneven.scenarios.load import load_scenario
+from uneven.studies.sweep import SweepInterrupted, SweepSpec, plan, read_results, run_sweep
+from uneven.studies.sweep.backends import AUTO_THREADS, SerialBackend, ThreadBackend, choose, make_backend
+from uneven.studies.sweep.batch import MAX_CHUNK_PERIODS, chunk_size, point_scenario, runs_natively
 
 SCENARIO = "rotating-surface"
 #: 12 runs with every status (as tests/test_sweep_run.py), on the default (compiled) engine

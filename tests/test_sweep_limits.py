@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import uneven
-from uneven.errors import InputError, LimitViolationError
-from uneven.plants.base import PlantState
-from uneven.run import make_plant
-from uneven.scenario import load_scenario
+from uneven.core.errors import InputError, LimitViolationError
+from uneven.scenarios.load import load_scenario
+from uneven.simulation.plants.base import PlantState
+from uneven.studies.run import make_plant
 
 SHORT = ["duration=0.2"]
 PERIOD = 0.002

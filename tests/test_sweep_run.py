@@ -14,11 +14,11 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-import uneven.sweep.runner as runner
+import uneven.studies.sweep.runner as runner
 from conftest import default_sigint
 from uneven.cli import main
-from uneven.sweep import SweepInterrupted, SweepSpec, read_results, run_sweep
-from uneven.sweep.backends import SerialBackend
+from uneven.studies.sweep import SweepInterrupted, SweepSpec, read_results, run_sweep
+from uneven.studies.sweep.backends import SerialBackend
 
 SCENARIO = "rotating-surface"
 SHORT = ["duration=0.2"]

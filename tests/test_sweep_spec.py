@@ -7,11 +7,11 @@ import itertools
 import numpy as np
 import pytest
 
-from uneven.errors import InputError, OutputExistsError
-from uneven.run import run
-from uneven.scenario import load_scenario
-from uneven.sweep import SweepSpec, columns, flatten, plan, run_sweep
-from uneven.sweep.params import parse_param
+from uneven.core.errors import InputError, OutputExistsError
+from uneven.scenarios.load import load_scenario
+from uneven.studies.run import run
+from uneven.studies.sweep import SweepSpec, columns, flatten, plan, run_sweep
+from uneven.studies.sweep.params import parse_param
 
 BASE = ["duration=0.1"]
 

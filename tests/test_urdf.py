@@ -18,9 +18,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uneven.dynamics import PlanarModel, plane_rotation
-from uneven.robot import Robot, load_robot
-from uneven.urdf import Reduction, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
+from uneven.model.planar import PlanarModel, plane_rotation
+from uneven.model.robot import Robot, load_robot
+from uneven.model.urdf import Reduction, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
 
 REL = 1e-10
 
@@ -276,7 +276,6 @@ def test_unparsable_and_missing_urdf(tmp_path, capsys):
 
 # --- a URDF where a robot is accepted, and the real-robot scenarios ---------------------
 def scenario_text(robot_line: str) -> str:
-    from uneven.scenario import builtin_scenarios  # noqa: F401  (the built-in scenario is the template)
 
     path = Path(__file__).resolve().parents[1] / "src/uneven/scenarios/talos-rotating-surface.toml"
     lines = [robot_line if line.startswith("robot = ") else line for line in path.read_text().splitlines()]
@@ -284,7 +283,7 @@ def scenario_text(robot_line: str) -> str:
 
 
 def test_scenario_robot_table_with_a_relative_urdf_path(tmp_path):
-    from uneven.scenario import load_scenario
+    from uneven.scenarios.load import load_scenario
 
     (tmp_path / "models").mkdir()
     shutil.copy(resolve_urdf(TALOS[0]), tmp_path / "models" / "talos.urdf")
@@ -353,9 +352,9 @@ def test_imported_talos_file_exports_to_mjcf_and_balances(tmp_path, capsys):
     import mujoco
 
     from uneven.cli import main
-    from uneven.dynamics import PlanarModel
-    from uneven.run import run
-    from uneven.scenario import load_scenario
+    from uneven.model.planar import PlanarModel
+    from uneven.scenarios.load import load_scenario
+    from uneven.studies.run import run
 
     robot_file = tmp_path / "talos.toml"
     assert import_urdf([TALOS[0], *TALOS_ARGS], robot_file, capsys)[0] == 0
@@ -384,8 +383,8 @@ def test_imported_talos_file_exports_to_mjcf_and_balances(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_talos_scenario_recovers_on_mujoco():
-    from uneven.run import run
-    from uneven.scenario import load_scenario
+    from uneven.scenarios.load import load_scenario
+    from uneven.studies.run import run
 
     s = run(load_scenario("talos-rotating-surface", ["plant=mujoco"])).summary
     assert s["recovered"] is True
@@ -471,8 +470,8 @@ def test_chain_running_parent_to_child_with_mixed_axes_and_a_lock(tmp_path):
 
 
 def test_urdf_names_become_valid_chain_names(tmp_path):
-    from uneven.robot import NAME_PATTERN
-    from uneven.urdf import chain_name
+    from uneven.model.robot import NAME_PATTERN
+    from uneven.model.urdf import chain_name
 
     for raw, clean in [("leg_left_5_joint", "leg_left_5_joint"), ("l/knee joint", "l_knee_joint"), ("2dof", "_2dof")]:
         assert chain_name(raw) == clean and NAME_PATTERN.match(clean)

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 import uneven
-from uneven import viewer
-from uneven.outputs import write_run
+from uneven.reports import viewer
+from uneven.reports.outputs import write_run
 
 MAX_BYTES = 2_000_000
 

@@ -6,47 +6,54 @@ The main entry points::
     uneven.load_scenario(name_or_path, overrides=None) -> Scenario
     uneven.load_robot(name_or_path) -> Robot
     uneven.plots.figure / snapshots / animation / viewer (result, path)
+    uneven.studies.sweep.run_sweep / read_results ...
 
-``uneven.plots`` (matplotlib) is imported on first use.
+This module is the public facade: every name is imported from its layer on
+first use (PEP 562), so ``import uneven`` (and the ``uneven`` command) loads no
+numerical library until one is needed. The layers, bottom to top: ``core``,
+``model``, ``supports``, ``controllers``, ``disturbances``, ``simulation``,
+``ocp``, ``scenarios``, ``reports``, ``studies``, ``cli``.
 """
+
+from __future__ import annotations
 
 import importlib
 from typing import Any
 
-from uneven.errors import (
-    ArgumentError,
-    InputError,
-    PostureError,
-    SimulationError,
-    UnevenError,
-    UnknownNameError,
-)
-from uneven.robot import Robot, load_robot
-from uneven.run import RunResult, run
-from uneven.scenario import Scenario, load_scenario
+from uneven.core.version import VERSION as __version__
 
-__version__ = "0.1.0"
+#: public name -> (module, attribute or None for the module itself)
+_API = {
+    "ArgumentError": ("uneven.core.errors", "ArgumentError"),
+    "InputError": ("uneven.core.errors", "InputError"),
+    "PostureError": ("uneven.core.errors", "PostureError"),
+    "SimulationError": ("uneven.core.errors", "SimulationError"),
+    "UnevenError": ("uneven.core.errors", "UnevenError"),
+    "UnknownNameError": ("uneven.core.errors", "UnknownNameError"),
+    "Robot": ("uneven.model.robot", "Robot"),
+    "load_robot": ("uneven.model.robot", "load_robot"),
+    "RunResult": ("uneven.studies.run", "RunResult"),
+    "run": ("uneven.studies.run", "run"),
+    "Scenario": ("uneven.scenarios.schema", "Scenario"),
+    "load_scenario": ("uneven.scenarios.load", "load_scenario"),
+    "plots": ("uneven.reports.plots", None),
+    "sweep": ("uneven.studies.sweep", None),
+}
 
-__all__ = [
-    "ArgumentError",
-    "InputError",
-    "PostureError",
-    "Robot",
-    "RunResult",
-    "Scenario",
-    "SimulationError",
-    "UnevenError",
-    "UnknownNameError",
-    "__version__",
-    "load_robot",
-    "load_scenario",
-    "plots",
-    "run",
-]
+__all__ = ["__version__", *_API]
 
 
 def __getattr__(name: str) -> Any:
-    """``uneven.plots`` on first use (it imports matplotlib)."""
-    if name == "plots":
-        return importlib.import_module("uneven.plots")
-    raise AttributeError(f"module 'uneven' has no attribute {name!r}")
+    """The public name ``name``, imported from its layer on first use."""
+    if name not in _API:
+        raise AttributeError(f"module 'uneven' has no attribute {name!r}")
+    module, attribute = _API[name]
+    value = importlib.import_module(module)
+    if attribute is not None:
+        value = getattr(value, attribute)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -8,10 +8,10 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from uneven.dynamics import NB, DynamicsTerms, PlanarModel
-from uneven.errors import SingularCouplingError
-from uneven.fields import Field
-from uneven.robot import Robot
+from uneven.core.errors import SingularCouplingError
+from uneven.core.fields import Field
+from uneven.model.planar import NB, DynamicsTerms, PlanarModel
+from uneven.model.robot import Robot
 from uneven.supports.base import Mode
 
 
@@ -106,7 +106,7 @@ class ControllerContext(NamedTuple):
             the angles as written, before ``[initial.solve]``).
         support: the resolved ``[support]`` table (``type`` and its keys).
         control_period: the control period [s].
-        falls: the run's fall criteria (:class:`uneven.falls.FallCriteria`; ``None``: disabled or not
+        falls: the run's fall criteria (:class:`uneven.simulation.falls.FallCriteria`; ``None``: disabled or not
             known yet, e.g. at parse time), for controllers that keep within them (``mpc``).
         disturbances: the resolved ``[[disturbance]]`` tables, for a controller that cannot run under
             some of them and says so.
@@ -132,7 +132,7 @@ class ControllerType:
         make: builds the controller from the resolved keys.
         resolve: fills the keys whose default is computed (automatic gains,
             targets from the support); the result is what ``run.json`` records.
-            It may raise :class:`~uneven.fields.FieldProblem`.
+            It may raise :class:`~uneven.core.fields.FieldProblem`.
     """
 
     name: str

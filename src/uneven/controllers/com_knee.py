@@ -30,9 +30,9 @@ from uneven.controllers.base import (
     ControlOutput,
     underactuated_torque,
 )
-from uneven.dynamics import NB, PHI
-from uneven.errors import SingularCouplingError
-from uneven.fields import N_JOINTS_MINUS_1, NONNEG, POSITIVE, Field, FieldProblem
+from uneven.core.errors import SingularCouplingError
+from uneven.core.fields import N_JOINTS_MINUS_1, NONNEG, POSITIVE, Field, FieldProblem
+from uneven.model.planar import NB, PHI
 
 
 @dataclass(frozen=True)

@@ -38,8 +38,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from uneven.dynamics import GRAVITY, PHI, PlanarModel
-from uneven.fields import POSITIVE, Field
+from uneven.core.fields import POSITIVE, Field
+from uneven.model.planar import GRAVITY, PHI, PlanarModel
 
 #: default natural frequency, in units of the fall rate lambda [-]
 FREQUENCY_FACTOR = 2.0

@@ -24,8 +24,8 @@ import numpy as np
 
 from uneven.controllers import gains as auto
 from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput, checked_pinv
-from uneven.dynamics import NB, PHI
-from uneven.fields import NONNEG, POSITIVE, Field
+from uneven.core.fields import NONNEG, POSITIVE, Field
+from uneven.model.planar import NB, PHI
 
 
 @dataclass(frozen=True)

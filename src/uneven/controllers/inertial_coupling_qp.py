@@ -66,9 +66,9 @@ from uneven.controllers.base import (
     checked_pinv,
     torque_map,
 )
-from uneven.dynamics import GRAVITY, NB, PHI
-from uneven.errors import QPError
-from uneven.fields import NONNEG, POSITIVE, Field
+from uneven.core.errors import QPError
+from uneven.core.fields import NONNEG, POSITIVE, Field
+from uneven.model.planar import GRAVITY, NB, PHI
 
 
 @dataclass(frozen=True)

@@ -21,8 +21,8 @@ import numpy as np
 
 from uneven.controllers import gains as auto
 from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput
-from uneven.dynamics import NB
-from uneven.fields import NONNEG, Field
+from uneven.core.fields import NONNEG, Field
+from uneven.model.planar import NB
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The QP solve shared by the QP controllers: ProxQP through qpsolvers, failures as :class:`~uneven.errors.QPError`.
+"""The QP solve of the QP controllers: ProxQP through qpsolvers, failures as :class:`~uneven.core.errors.QPError`.
 
 Problems are ``min 1/2 x^T P x + q^T x`` subject to ``A x = b``, ``G x <= h``
 and ``lb <= x <= ub`` (qpsolvers' convention). Tolerances are tight
@@ -13,17 +13,21 @@ from __future__ import annotations
 import numpy as np
 
 from uneven.controllers import proxsuite_build
-from uneven.errors import QPError
-
-proxsuite_build.load()  # before qpsolvers imports ProxSuite with its AVX build
-
-from qpsolvers import Problem, solve_problem  # noqa: E402
+from uneven.core.errors import QPError
 
 #: ProxQP's absolute stopping tolerances, tried in turn while it reports MAX_ITER_REACHED
 #: [units of the problem's residuals]: tight for the small robots, looser for heavy ones
 EPS_ABS = (1e-12, 1e-9)
 #: ProxQP's outer-iteration limit [-]
 MAX_ITER = 10_000
+
+
+def _qpsolvers():  # noqa: ANN202
+    """The qpsolvers module, once ProxSuite's plain build is loaded (before qpsolvers would import the AVX one)."""
+    proxsuite_build.load()
+    import qpsolvers
+
+    return qpsolvers
 
 
 def solve(
@@ -47,11 +51,12 @@ def solve(
     arrays = [x for x in (P, q, A, b, G, h) if x is not None]
     if not all(np.all(np.isfinite(x)) for x in arrays):
         raise QPError(t, "QP", what, "the problem has non-finite entries (state or model diverged)")
-    problem = Problem(P, q, G, h, A, b, lb, ub)
+    qpsolvers = _qpsolvers()
+    problem = qpsolvers.Problem(P, q, G, h, A, b, lb, ub)
     if initvals is not None and not np.all(np.isfinite(initvals)):
         initvals = None
     for eps in EPS_ABS:
-        solution = solve_problem(
+        solution = qpsolvers.solve_problem(
             problem, solver="proxqp", initvals=initvals, eps_abs=eps, eps_rel=0.0, max_iter=MAX_ITER
         )
         info = solution.extras.get("info")

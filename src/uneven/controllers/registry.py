@@ -3,7 +3,7 @@
 A new controller is one module in this package that defines ``TYPE`` (its
 keys with units and defaults, a factory, optionally a ``resolve`` for computed
 defaults) and one line in :data:`MODULES`. ``uneven keys`` lists every type's
-keys; :func:`uneven.scenario.make_controller` builds from here.
+keys; :func:`uneven.scenarios.build.make_controller` builds from here.
 """
 
 from __future__ import annotations
@@ -12,14 +12,15 @@ from importlib import import_module
 
 from uneven.controllers.base import ControllerType
 
-#: every controller's module in this package, in the order ``uneven keys`` lists them
+#: every controller's module, in the order ``uneven keys`` lists them; a member may live in a higher layer
+#: (``mpc`` solves an optimal-control problem, so it is in :mod:`uneven.ocp`): the registry loads it by name
 MODULES = (
-    "inertial_coupling",
-    "com_knee",
-    "inertial_coupling_qp",
-    "joint_pd",
-    "wbc_qp",
-    "mpc",
+    "uneven.controllers.inertial_coupling",
+    "uneven.controllers.com_knee",
+    "uneven.controllers.inertial_coupling_qp",
+    "uneven.controllers.joint_pd",
+    "uneven.controllers.wbc_qp",
+    "uneven.ocp.mpc",
 )
 
 #: the type a scenario gets when its ``[controller]`` table is empty or absent
@@ -27,7 +28,7 @@ DEFAULT_TYPE = "inertial-coupling-qp"
 
 
 def _load() -> dict[str, ControllerType]:
-    types = [import_module(f"uneven.controllers.{name}").TYPE for name in MODULES]
+    types = [import_module(name).TYPE for name in MODULES]
     return {t.name: t for t in types}
 
 

@@ -22,7 +22,7 @@ ranges as acceleration bounds: with horizon ``T``,
 :math:`\bar a = 2(\theta_{max} - \theta - \dot\theta T)/T^2` (likewise
 :math:`\underline a`), so that a joint braking at the bound stops inside its
 range. An infeasible problem (range and torque bounds in conflict) is a
-:class:`~uneven.errors.QPError`. Without active bounds the answer is the
+:class:`~uneven.core.errors.QPError`. Without active bounds the answer is the
 equality-constrained least-squares solution (:meth:`WbcQPController.closed_form`).
 Like ``inertial-coupling-qp`` it computes at the predicted mid-period state.
 """
@@ -40,8 +40,8 @@ from uneven.controllers import qp
 from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput, MidPeriodPredictor
 from uneven.controllers.inertial_coupling_qp import KEYS as IC_KEYS
 from uneven.controllers.inertial_coupling_qp import RULES as IC_RULES
-from uneven.dynamics import GRAVITY, NB, PHI
-from uneven.fields import POSITIVE, Field
+from uneven.core.fields import POSITIVE, Field
+from uneven.model.planar import GRAVITY, NB, PHI
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from uneven.fields import Field
-from uneven.robot import Robot
+from uneven.core.fields import Field
+from uneven.model.robot import Robot
 from uneven.supports.base import Mode
 
 
@@ -52,7 +52,7 @@ class DisturbanceType:
         keys: its scenario keys (units and defaults in each field's doc).
         identity: whether resolved keys leave the run unchanged (zero noise, zero delay, unit scales).
         resolve: fills computed defaults (per-link lists) given the robot and the control period [s]; may raise
-            :class:`~uneven.fields.FieldProblem`.
+            :class:`~uneven.core.fields.FieldProblem`.
         stage: builds the measurement stage from the resolved keys, the number of joints and the
             control period [s] (measurement-side types), else ``None``.
         controller_robot: the robot the controller's model is built from, given the plant's

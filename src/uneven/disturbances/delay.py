@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from collections import deque
 
+from uneven.core.fields import Field
 from uneven.disturbances.base import DisturbanceType, Measurement
-from uneven.fields import Field
 
 KEYS = {
     "periods": Field("measurement delay, in whole control periods [-]", "integer", low=0),

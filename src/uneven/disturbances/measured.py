@@ -24,8 +24,8 @@ import numpy as np
 from uneven.controllers.base import ControlInput, Controller, ControlOutput
 from uneven.disturbances.base import Measurement, Stage
 from uneven.disturbances.registry import DISTURBANCE_TYPES
-from uneven.dynamics import NB, PHI, XF, PlanarModel
-from uneven.robot import Robot
+from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.robot import Robot
 
 
 def active(resolved: list[dict[str, Any]]) -> list[dict[str, Any]]:

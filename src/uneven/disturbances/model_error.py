@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
+from uneven.core.fields import N_LINKS, POSITIVE, Field, FieldProblem
 from uneven.disturbances.base import DisturbanceType
-from uneven.fields import N_LINKS, POSITIVE, Field, FieldProblem
-from uneven.robot import BOUNDS, MINIMA, Robot
+from uneven.model.robot import BOUNDS, MINIMA, Robot
 
 KEYS = {
     "mass_scale": Field(

@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
+from uneven.core.fields import NONNEG, POSITIVE, REQUIRED, Field, FieldProblem
+from uneven.core.timeline import split_period
 from uneven.disturbances.base import DisturbanceType
-from uneven.fields import NONNEG, POSITIVE, REQUIRED, Field, FieldProblem
-from uneven.integrate import split_period
-from uneven.robot import Robot
+from uneven.model.robot import Robot
 
 KEYS = {
     "link": Field("name of the pushed link (not a massless foot)", "string", default=REQUIRED),
@@ -72,7 +72,7 @@ def segments(t0: float, duration: float, substeps: int, pushes: tuple[Push, ...]
 
     Returns:
         ``(length [s], RK4 steps, pushes acting)`` per segment, in time order
-        (:func:`uneven.integrate.split_period` at the pushes' :func:`break_times`).
+        (:func:`uneven.core.timeline.split_period` at the pushes' :func:`break_times`).
     """
     parts = split_period(t0, duration, substeps, break_times(pushes))
     return [(s.length, s.steps, tuple(p for p in pushes if p.active(s.mid))) for s in parts]

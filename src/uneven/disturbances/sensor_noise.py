@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from uneven.core.fields import NONNEG, Field
 from uneven.disturbances.base import DisturbanceType, Measurement
-from uneven.dynamics import NB, PHI
-from uneven.fields import NONNEG, Field
+from uneven.model.planar import NB, PHI
 
 STD_KEYS = ("std_phi_deg", "std_theta_deg", "std_dphi_deg_s", "std_dtheta_deg_s", "std_com_x", "std_com_xdot")
 

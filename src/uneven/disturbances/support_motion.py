@@ -42,7 +42,7 @@ Decisions the specification left open (the compiled engine follows them):
 - *Break times* (:meth:`SupportMotion.break_times`): a sine's or ramp's
   ``start``; a csv's first and last times (where ``s''`` jumps; its velocity
   is continuous there). A control period is split at them
-  (:func:`uneven.integrate.split_period`); a segment uses the piece of ``s``
+  (:func:`uneven.core.timeline.split_period`); a segment uses the piece of ``s``
   its midpoint lies in, at every time inside it, its ends included.
 - *Impulsive start*: at a break time ``t_b > 0`` at the start of a segment,
   for every coordinate prescribed in the current mode whose exact velocity on
@@ -86,14 +86,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
+from uneven.core.errors import InputError
+from uneven.core.fields import NONNEG, REQUIRED, Field, FieldProblem
+from uneven.core.timeline import Segment
 from uneven.disturbances.base import DisturbanceType
-from uneven.dynamics import PHI, XF
-from uneven.errors import InputError
-from uneven.fields import NONNEG, REQUIRED, Field, FieldProblem
-from uneven.integrate import Segment
-from uneven.robot import Robot
+from uneven.model.planar import PHI, XF
+from uneven.model.robot import Robot
 from uneven.supports.base import Event, Mode, Reset
 from uneven.supports.impact import prescribed_impact
 
@@ -153,7 +152,7 @@ class Profile:
     omega: float = 0.0
     phase: float = 0.0
     rate: float = 0.0
-    spline: CubicSpline | None = None
+    spline: Any = None  # scipy.interpolate.CubicSpline
 
     def piece(self, t: float) -> int:
         """The piece of ``s`` at time ``t`` [s] (the number of breaks at or before it)."""
@@ -189,7 +188,7 @@ class SupportMotion:
         profiles: the profiles, at most one per coordinate.
         origin: the support's pinned values ``{index: value}`` [m, rad] (``x_f0``; ``phi_flat`` for a foot lock).
         heel_length: the support's toe-to-heel distance [m] (impulse report), or None.
-        tol: break-time tolerance [s] (``1e-9 x`` the RK4 step, as :func:`uneven.integrate.split_period`).
+        tol: break-time tolerance [s] (``1e-9 x`` the RK4 step, as :func:`uneven.core.timeline.split_period`).
     """
 
     profiles: tuple[Profile, ...]
@@ -446,6 +445,8 @@ def profile(d: dict[str, Any]) -> Profile:
     index = COORDINATES[d["coordinate"]]
     if d["shape"] == "csv":
         t, value = _read_csv(Path(d["file"]))
+        from scipy.interpolate import CubicSpline
+
         spline = CubicSpline(t, value * unit, bc_type="clamped")
         return Profile(d["coordinate"], index, "csv", (float(t[0]), float(t[-1])), spline=spline)
     if d["shape"] == "ramp":

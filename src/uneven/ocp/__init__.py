@@ -8,8 +8,8 @@ One concept per module:
   Crocoddyl shooting problem at the control period;
 - :mod:`~uneven.ocp.solve`: box-FDDP over several initial guesses;
 - :mod:`~uneven.ocp.policy`: a solution as an ``uneven`` controller (feed-forward plus feedback gains);
-- :mod:`~uneven.ocp.bound`: one point of ``uneven bound`` (solve, then verify in uneven's simulator);
-- :mod:`~uneven.ocp.cli`: ``uneven bound``.
+- :mod:`~uneven.studies.bound`: one point of ``uneven bound`` (solve, then verify in uneven's simulator);
+- :mod:`~uneven.cli.bound`: ``uneven bound``.
 
 Crocoddyl is the optional extra ``ocp`` (``pip install 'uneven[ocp]'``);
 :func:`require_crocoddyl` says so in one line when it is missing.
@@ -17,7 +17,7 @@ Crocoddyl is the optional extra ``ocp`` (``pip install 'uneven[ocp]'``);
 
 from __future__ import annotations
 
-from uneven.errors import UnevenError
+from uneven.core.errors import UnevenError
 
 INSTALL_HINT = "optimal control needs Crocoddyl: pip install 'uneven[ocp]' (the `ocp` extra)"
 

@@ -2,8 +2,8 @@
 
 Locked base coordinates are not coordinates of the Crocoddyl model at all:
 they are built as fixed placements at their values
-(:func:`uneven.dynamics.build_pinocchio_model` with ``fixed``), exactly the
-model :meth:`uneven.dynamics.PlanarModel.forward_dynamics` integrates in that
+(:func:`uneven.model.planar.build_pinocchio_model` with ``fixed``), exactly the
+model :meth:`uneven.model.planar.PlanarModel.forward_dynamics` integrates in that
 mode. Its state is ``x = [q_free, v_free]`` with ``q_free`` the free entries
 of ``uneven``'s ``q = [x_f, phi, theta]``.
 
@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from uneven.dynamics import NB, PlanarModel, build_pinocchio_model
+from uneven.model.planar import NB, PlanarModel, build_pinocchio_model
 from uneven.ocp import require_crocoddyl
 from uneven.supports.base import Mode
 

@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 
 from uneven.controllers.base import ControlInput, ControlOutput, underactuated_torque
-from uneven.errors import SimulationError
+from uneven.core.errors import SimulationError
 from uneven.ocp.chain import ModeChain
 from uneven.ocp.solve import Solution
 

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from uneven.dynamics import NB, PHI, PlanarModel
+from uneven.model.planar import NB, PHI, PlanarModel
 from uneven.ocp import require_crocoddyl
 from uneven.ocp.chain import ModeChain
 
@@ -108,7 +108,7 @@ class Limits:
 
     @staticmethod
     def of(joint_limits: Any, falls: Any = None) -> Limits:
-        """The limits of a run: its :class:`~uneven.simulate.JointLimits` and its fall criteria.
+        """The limits of a run: its :class:`~uneven.simulation.simulate.JointLimits` and its fall criteria.
 
         A run that exceeds a fall criterion fails, so the problem keeps within
         :data:`FALL_MARGIN` of them: the joint speed bound, and the torque bound of

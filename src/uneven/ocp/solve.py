@@ -16,7 +16,7 @@ import numpy as np
 
 from uneven.ocp import require_crocoddyl
 from uneven.ocp.chain import ModeChain
-from uneven.simulate import Trajectory
+from uneven.simulation.simulate import Trajectory
 
 
 @dataclass(frozen=True)

@@ -9,14 +9,16 @@ functions of the state whose sign change, in a given direction, triggers a
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
+from uneven.core.fields import Field
+
 if TYPE_CHECKING:
-    from uneven.dynamics import PlanarModel
+    from uneven.model.planar import PlanarModel
 
 
 @dataclass(frozen=True)
@@ -95,3 +97,22 @@ class Support(Protocol):
     def pinned_coordinates(self) -> dict[int, float]:
         """Locked coordinates with the value they are held at, at the start."""
         ...
+
+
+@dataclass(frozen=True)
+class SupportType:
+    """One member of the support family, as the registry knows it.
+
+    Attributes:
+        name: the ``support.type`` string.
+        summary: one line for ``uneven keys``.
+        keys: its scenario keys (units and defaults in each field's doc).
+        make: the support object of a resolved ``[support]`` table.
+        model: the kind of model it carries (``"planar"`` or ``"spatial"``).
+    """
+
+    name: str
+    summary: str
+    keys: Mapping[str, Field]
+    make: Callable[[dict[str, Any]], Support]
+    model: str = "planar"

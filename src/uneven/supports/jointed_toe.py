@@ -16,8 +16,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from uneven.dynamics import PHI, XF, PlanarModel
-from uneven.supports.base import Event, Mode, Reset
+from uneven.core.fields import POSITIVE, Field
+from uneven.model.planar import PHI, XF, PlanarModel
+from uneven.supports.base import Event, Mode, Reset, SupportType
 from uneven.supports.impact import inelastic_impact
 
 
@@ -78,3 +79,19 @@ class JointedToe:
             "impulse_unit": "N s",
         }
         return Reset(q=q, v=result.v_plus, mode=self.flat_mode(), info=info)
+
+
+def _make(resolved: dict) -> JointedToe:
+    return JointedToe(phi_flat=math.radians(resolved["phi_flat_deg"]), heel_length=resolved["heel_length"])
+
+
+#: the registry entry (:mod:`uneven.supports.registry`)
+TYPE = SupportType(
+    name="jointed-toe",
+    summary="the paper's jointed toe: a passive toe pivot until the heel lands, then the foot flat",
+    keys={
+        "phi_flat_deg": Field("foot angle with the heel down [deg]", default=120.0),
+        "heel_length": Field("toe-to-heel distance along the sole [m]", default=0.1, **POSITIVE),
+    },
+    make=_make,
+)

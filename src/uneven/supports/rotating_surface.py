@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from uneven.dynamics import XF
-from uneven.supports.base import Mode
+from uneven.model.planar import XF
+from uneven.supports.base import Mode, SupportType
 
 
 @dataclass(frozen=True)
@@ -24,3 +24,16 @@ class RotatingSurface:
     def pinned_coordinates(self) -> dict[int, float]:
         """The contact sits at ``x_f = 0`` [m]."""
         return {XF: 0.0}
+
+
+def _make(resolved: dict) -> RotatingSurface:
+    return RotatingSurface()
+
+
+#: the registry entry (:mod:`uneven.supports.registry`)
+TYPE = SupportType(
+    name="rotating-surface",
+    summary="the paper's rotating surface: the contact pinned, the foot turning freely about it",
+    keys={},
+    make=_make,
+)

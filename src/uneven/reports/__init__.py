@@ -1,0 +1,1 @@
+"""Layer 8, reports: the output rule (manifest), run files, figures, the browser viewer, animations."""

@@ -1,0 +1,217 @@
+"""The scenario key registry: every section's keys with units, defaults and ranges.
+
+Keys in SI units are bare; angle keys for people carry ``_deg`` (or ``_deg_s``
+for angular velocities). Every key, its unit and its default is listed in
+:data:`SCHEMA` (``uneven keys`` prints it).
+"""
+
+from __future__ import annotations
+
+from uneven.controllers.registry import CONTROLLER_TYPES
+from uneven.core.fields import N_JOINTS, N_JOINTS_MINUS_1, NONNEG, POSITIVE, REQUIRED, Field, FieldProblem  # noqa: F401
+from uneven.disturbances.registry import DISTURBANCE_TYPES
+from uneven.simulation.engine import ENGINES
+from uneven.simulation.metrics import RECOVERY_DEFAULTS
+from uneven.supports.registry import SUPPORT_TYPES
+
+#: defaults of the size guards max_samples and max_steps [-]
+MAX_SAMPLES = 250_000
+
+
+MAX_STEPS = 10_000_000
+
+
+PLANTS = ["pinocchio", "mujoco"]
+
+
+TOP = {
+    "name": Field("scenario name", "text"),
+    "description": Field("one line on what the scenario shows", "string", default=""),
+    "robot": Field(
+        "built-in robot name, path to a robot TOML file, or a URDF table "
+        "{ urdf = PATH or 'example-robot-data:NAME', contact = FRAME, joints = [J1, ...], lock = { J = rad }, "
+        "name = NAME } (paths relative to the scenario file)",
+        "robot",
+    ),
+    "duration": Field("simulated time [s]; a whole number of control periods", **POSITIVE),
+    "control_period": Field("control period; the torque is held over it [s]", default=0.002, **POSITIVE),
+    "substeps": Field(
+        "RK4 steps per control period [-] (10: states within 3e-10 of 64 steps on the built-in scenarios)",
+        "integer",
+        default=10,
+        low=1,
+    ),
+    "plant": Field("engine that integrates the robot", "choice", default="pinocchio", options=tuple(PLANTS)),
+    "engine": Field(
+        "closed loop of the pinocchio plant: compiled (C++) or python (reference) "
+        "(default: compiled where it is built and can run the scenario)",
+        "choice",
+        default=None,
+        options=ENGINES,
+    ),
+    "max_samples": Field(
+        "size guard: most control samples a run may have, duration / control_period + 1 [-] "
+        "(each takes about 1 kB of memory and 0.3 kB of timeseries.csv)",
+        "integer",
+        default=MAX_SAMPLES,
+        low=1,
+    ),
+    "max_steps": Field(
+        "size guard: most integration steps a run may take, periods x substeps "
+        "(x control_period / contact.timestep on MuJoCo's real contact) [-] (about 1e5 per second of wall time)",
+        "integer",
+        default=MAX_STEPS,
+        low=1,
+    ),
+}
+
+
+ROBOT_OPTIONS = {
+    "foot_massless": Field("neglect the foot's mass and inertia (default: the robot file's)", "bool", default=None),
+    "torque_limits": Field(
+        "per-joint torque limit [N m]; inf = unlimited (default: the robot file's)",
+        "joints",
+        default=None,
+        allow_inf=True,
+        **POSITIVE,
+    ),
+    "angle_lower_deg": Field(
+        "per-joint lower angle limit [deg]; -inf = none (default: the robot file's)",
+        "joints",
+        default=None,
+        allow_inf=True,
+    ),
+    "angle_upper_deg": Field(
+        "per-joint upper angle limit [deg]; inf = none (default: the robot file's)",
+        "joints",
+        default=None,
+        allow_inf=True,
+    ),
+}
+
+
+SUPPORTS: dict[str, dict[str, Field]] = {name: t.keys for name, t in SUPPORT_TYPES.items()}
+
+
+CONTROLLERS: dict[str, dict[str, Field]] = {name: t.keys for name, t in CONTROLLER_TYPES.items()}
+
+
+#: [[disturbance]] tables (any number), by type
+DISTURBANCES: dict[str, dict[str, Field]] = {name: t.keys for name, t in DISTURBANCE_TYPES.items()}
+
+
+INITIAL = {
+    "phi_deg": Field("initial foot angle phi [deg]"),
+    "theta_deg": Field("initial joint angles (guesses for the solved ones) [deg]", "joints"),
+    "dphi_deg_s": Field("initial foot angular velocity [deg/s]", default=0.0),
+    "dtheta_deg_s": Field("initial joint velocities [deg/s] (default: zeros)", "joints", default=None),
+}
+
+
+SOLVE_KEYS = {"free", "com_x", "link_angles_deg"}
+
+
+#: [contact]: MuJoCo's real-contact scene (plant = "mujoco", model = "real"); ignored by the ideal supports
+CONTACT = {
+    "model": Field(
+        "support on the mujoco plant: ideal joints/locks, or real contact",
+        "choice",
+        default="ideal",
+        options=("ideal", "real"),
+    ),
+    "friction": Field("Coulomb friction coefficient of every contact pair [-]", default=0.8, **POSITIVE),
+    "solref_timeconst": Field(
+        "contact softness: MuJoCo solref time constant [s]; >= 2 timestep", default=0.005, **POSITIVE
+    ),
+    "solref_dampratio": Field("contact damping: MuJoCo solref damping ratio [-]", default=1.0, **POSITIVE),
+    "timestep": Field("mj_step time step [s]; a whole fraction of control_period", default=0.0002, **POSITIVE),
+    "integrator": Field(
+        "MuJoCo integrator of the real-contact scene",
+        "choice",
+        default="implicitfast",
+        options=("implicitfast", "Euler", "RK4"),
+    ),
+    "sole_thickness": Field("rigid sole thickness [m]", default=0.005, **POSITIVE),
+    "sole_length": Field("rocking board: sole length, centred on the contact [m]", default=0.1, **POSITIVE),
+    "board_length": Field("rocking board: board length, hinged at its top-face centre [m]", default=0.4, **POSITIVE),
+    "board_thickness": Field("rocking board: board thickness [m]", default=0.02, **POSITIVE),
+    "board_mass": Field("rocking board: board mass [kg]", default=0.2, **POSITIVE),
+    "step_height": Field(
+        "step edge: ground under the heel below the step top, = heel block height [m]", default=0.02, **NONNEG
+    ),
+    "toe_to_edge": Field("step edge: step top behind the toe, toe to the step's edge [m]", default=0.01, **NONNEG),
+    "heel_block_length": Field("step edge: length of the heel block along the sole [m]", default=0.02, **POSITIVE),
+}
+
+
+#: [failure]: physical failure criteria checked at every control sample (uneven.simulation.falls)
+FAILURE = {
+    "enabled": Field("check the failure criteria below at every control sample", "bool", default=True),
+    "phi_min_deg": Field(
+        "fell when the foot angle phi < this [deg] (0: the ankle at the contact's level); -inf: never",
+        default=0.0,
+        allow_inf=True,
+    ),
+    "phi_max_deg": Field("fell when the foot angle phi > this [deg]; inf: never", default=180.0, allow_inf=True),
+    "com_height_fraction": Field(
+        "fell when the CoM height above the contact < this x its initial height [-] (0: only below the contact)",
+        default=0.5,
+        low=0.0,
+        high=1.0,
+    ),
+    "max_joint_speed": Field(
+        "fell when some |joint velocity| > this [rad/s]; inf: never", default=50.0, allow_inf=True, **POSITIVE
+    ),
+    "max_torque": Field(
+        "fell when |torque| > this on a joint with no torque limit [N m]; inf: never "
+        "(default: 10 M g L, M the robot's mass, L its links' lengths summed, g = 9.81 m/s^2)",
+        default=None,
+        allow_inf=True,
+        **POSITIVE,
+    ),
+}
+
+
+#: [recovery]: what "recovered" requires of a completed run (uneven.simulation.metrics)
+RECOVERY = {
+    "x_g_tolerance": Field(
+        "final |x_g - x_gd| at most this [m]", default=RECOVERY_DEFAULTS["x_g_tolerance"], allow_inf=True, **NONNEG
+    ),
+    "phi_tolerance_deg": Field(
+        "final |phi - phi_d| at most this, if the controller has a foot-angle target [deg]",
+        default=RECOVERY_DEFAULTS["phi_tolerance_deg"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "joint_speed": Field(
+        "final max |joint velocity| at most this [rad/s]",
+        default=RECOVERY_DEFAULTS["joint_speed"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "torque_change": Field(
+        "max over joints of (max - min applied torque over the last window) at most this [N m]",
+        default=RECOVERY_DEFAULTS["torque_change"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "window": Field(
+        "the end of the run over which torque_change (and steady torques) are taken [s]",
+        default=RECOVERY_DEFAULTS["window"],
+        **POSITIVE,
+    ),
+}
+
+
+#: every section: (dotted prefix, fields); the per-type sections are listed by type
+SCHEMA: dict[str, dict[str, Field]] = {
+    "": TOP,
+    "robot_options": ROBOT_OPTIONS,
+    **{f"support (type = {k!r})": v for k, v in SUPPORTS.items()},
+    **{f"controller (type = {k!r})": v for k, v in CONTROLLERS.items()},
+    **{f"disturbance (type = {k!r})": v for k, v in DISTURBANCES.items()},
+    "initial": INITIAL,
+    "contact": CONTACT,
+    "failure": FAILURE,
+    "recovery": RECOVERY,
+}

@@ -1,0 +1,101 @@
+"""``--set KEY=VALUE`` overrides: parsed as TOML (a bare word as a string) and applied to a scenario table."""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from typing import Any
+
+from uneven.controllers.registry import DEFAULT_TYPE
+from uneven.core import config as cfg
+from uneven.core.errors import ArgumentError, InputError
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split ``KEY=VALUE``; the value is read as TOML, else kept as a string."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key or any(not part for part in key.split(".")):
+        raise InputError(f"--set {text}", "<option>", text, "KEY=VALUE with a dotted KEY, e.g. controller.kpx=1000")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return key, value
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str]:
+    """Apply ``--set`` overrides in place; return which key came from which option."""
+    origin: dict[str, str] = {}
+    for text in overrides:
+        key, value = parse_override(text)
+        parts = key.split(".")
+        node = data
+        for i, part in enumerate(parts[:-1]):
+            if (entry := _ARRAY_ENTRY.match(part)) is not None:  # disturbance[0].KEY: an entry of [[disturbance]]
+                node = _array_entry(node, entry["name"], int(entry["index"]), text, ".".join(parts[:i]))
+                continue
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise InputError(
+                    f"--set {text}", ".".join(parts[: i + 1]), child, "a table (it is a value, not a section)"
+                )
+            node = child
+        node[parts[-1]] = value
+        origin[key] = f"--set {text}"
+    return origin
+
+
+_ARRAY_ENTRY = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)\[(?P<index>[0-9]+)\]$")
+
+
+def _array_entry(node: dict[str, Any], name: str, index: int, text: str, above: str) -> dict[str, Any]:
+    """Entry ``index`` of the array of tables ``name`` for ``--set name[i].KEY`` (``i`` = its length appends one)."""
+    array = node.setdefault(name, [])
+    key = cfg.join(above, name)
+    if not isinstance(array, list) or not all(isinstance(t, dict) for t in array):
+        raise InputError(f"--set {text}", key, array, "an array of tables (e.g. [[disturbance]])")
+    if index > len(array):
+        raise InputError(
+            f"--set {text}",
+            f"{key}[{index}]",
+            index,
+            f"an index within 0..{len(array)} ({len(array)} tables; {len(array)} adds one)",
+        )
+    if index == len(array):
+        array.append({})
+    return array[index]
+
+
+def new_controller_type(data: dict[str, Any], overrides: list[str]) -> None:
+    """``--set controller.type=T`` naming another type than the file's starts a fresh ``[controller]`` table.
+
+    The file's gains belong to its own type; the new type gets its defaults
+    (automatic gains), and any ``--set controller.KEY`` applies on top.
+    """
+    for text in overrides:
+        key, value = parse_override(text)
+        table = data.get("controller")
+        if key == "controller.type" and isinstance(table, dict) and table.get("type", DEFAULT_TYPE) != value:
+            data["controller"] = {}
+
+
+OVERRIDES_ACCEPTED = "None, one 'KEY=VALUE' string, or a list or tuple of 'KEY=VALUE' strings (as --set)"
+
+
+def check_overrides(function: str, overrides: Any) -> list[str]:
+    """The ``overrides`` argument of an API function as a list of strings.
+
+    Raises:
+        ArgumentError: it is not None, a string or a list/tuple of strings.
+    """
+    if overrides is None:
+        return []
+    if isinstance(overrides, str):
+        return [overrides]
+    if not isinstance(overrides, (list, tuple)):
+        raise ArgumentError(function, "overrides", overrides, OVERRIDES_ACCEPTED)
+    for i, text in enumerate(overrides):
+        if not isinstance(text, str):
+            raise ArgumentError(function, f"overrides[{i}]", text, "a 'KEY=VALUE' string, e.g. 'controller.kpx=1000'")
+    return list(overrides)

@@ -1,0 +1,218 @@
+"""One run of a sweep: rebuild the scenario, simulate, flatten the outcome into one table row.
+
+Columns (units in brackets; also in the parquet schema metadata and ``sweep.json``):
+
+- ``run_index`` [-], then one column per swept parameter [unit of its key];
+- ``status``: ``recovered`` | ``not recovered`` | ``failed`` (see
+  :data:`uneven.simulation.metrics.DEFINITIONS`); ``recovered`` [bool];
+- ``failure_reason`` (``fell``: a physical failure criterion of ``[failure]``;
+  ``diverged``: a number became NaN or infinite; ``singular_coupling``,
+  ``joint_limit``, ``qp_failed``, ``posture``, ``error``), ``failure_time`` [s],
+  ``failure_quantity``, ``failure_where``, ``failure_detail``; for ``fell`` also
+  ``failure_criterion`` (``foot_angle``, ``com_height``, ``joint_speed``,
+  ``torque``), ``failure_value`` and ``failure_bound`` [rad, m, rad/s or N m];
+  null when the run completed;
+- ``duration_simulated`` [s], ``max_abs_x_g_error`` [m],
+  ``settling_time_<signal>`` [s] (null: never settled),
+  ``final_<error>`` [m or rad], ``final_max_abs_joint_velocity`` [rad/s];
+- per joint: ``peak_abs_tau_<joint>``, ``steady_torque_<joint>``,
+  ``torque_change_last_<joint>`` [N m], ``saturation_time_<joint>`` [s].
+
+A failed run's metrics are over the part simulated before it stopped. Wall
+time is not in the table (it differs between machines and backends); workers
+report it, with their memory, beside the row.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import resource
+import time
+from typing import Any, NamedTuple
+
+from uneven.core.errors import PostureError, SimulationError, UnevenError
+from uneven.scenarios.schema import Scenario
+from uneven.simulation.metrics import DEFINITIONS, definitions, targets
+from uneven.studies.sweep.spec import Task
+
+#: per-joint metrics: name -> (unit, meaning)
+JOINT_METRICS = {
+    "peak_abs_tau": ("N m", "peak |applied torque|"),
+    "steady_torque": ("N m", DEFINITIONS["steady_torque"]),
+    "torque_change_last": ("N m", DEFINITIONS["torque_change_last"]),
+    "saturation_time": ("s", DEFINITIONS["saturation_time"]),
+}
+
+
+class Column(NamedTuple):
+    """A column of the results table.
+
+    Attributes:
+        name: column name.
+        kind: ``int``, ``float``, ``bool`` or ``str``.
+        unit: unit, ``-`` if none.
+        meaning: one line on what it holds.
+    """
+
+    name: str
+    kind: str
+    unit: str
+    meaning: str
+
+
+class Outcome(NamedTuple):
+    """What a worker returns: the table row and facts about the worker (not in the table).
+
+    Attributes:
+        row: column name -> value.
+        pid: worker process id.
+        wall_time: time to build and run the scenario [s].
+        rss: resident memory of the worker after the run [bytes] (None if unknown).
+        peak_rss: peak resident memory of the worker so far [bytes].
+    """
+
+    row: dict[str, Any]
+    pid: int
+    wall_time: float
+    rss: int | None
+    peak_rss: int
+
+
+def columns(base: Scenario, params: list[str]) -> list[Column]:
+    """Every column of a sweep's table, in order, for runs of ``base`` (units from the scenario keys)."""
+    joint_names = [j.name for j in base.robot.joints]
+    tg = targets(base.resolved["controller"], joint_names)
+    recovered = definitions(base.resolved["recovery"])["recovered"]
+    cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
+    cols += [Column(p, "float", _key_unit(p), "swept scenario key (as --set)") for p in params]
+    cols += [
+        Column("status", "str", "-", "recovered | not recovered | failed (stopped early); recovered: " + recovered),
+        Column("recovered", "bool", "-", recovered),
+        Column(
+            "failure_reason",
+            "str",
+            "-",
+            "fell | diverged | singular_coupling | joint_limit | qp_failed | posture | error; null: completed",
+        ),
+        Column("failure_time", "float", "s", "simulated time at which the run stopped"),
+        Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
+        Column("failure_where", "str", "-", "coordinate or joint concerned"),
+        Column("failure_detail", "str", "-", "one sentence on the failure"),
+        Column("failure_criterion", "str", "-", "fell: foot_angle | com_height | joint_speed | torque"),
+        Column("failure_value", "float", "rad, m, rad/s or N m", "fell: the value that broke the bound (SI)"),
+        Column("failure_bound", "float", "rad, m, rad/s or N m", "fell: the bound it broke (SI)"),
+        Column("duration_simulated", "float", "s", "simulated time reached"),
+        Column("max_abs_x_g_error", "float", "m", "max |x_g - x_gd| over the run"),
+        Column("settling_time_x_g", "float", "s", DEFINITIONS["settling_time"] + " for x_g"),
+    ]
+    if tg["phi_d"] is not None:
+        cols.append(Column("settling_time_phi", "float", "s", DEFINITIONS["settling_time"] + " for phi"))
+    if tg["knee"] is not None:
+        cols.append(Column("settling_time_knee", "float", "s", DEFINITIONS["settling_time"] + " for the knee"))
+    cols.append(Column("final_x_g_error", "float", "m", "x_g - x_gd at the end"))
+    if tg["phi_d"] is not None:
+        cols.append(Column("final_phi_error", "float", "rad", "phi - phi_d at the end"))
+    else:
+        cols.append(Column("final_phi_change", "float", "rad", "phi(end) - phi(0)"))
+    if tg["knee"] is not None:
+        cols.append(Column("final_knee_error", "float", "rad", "knee angle minus its target at the end"))
+    cols.append(Column("final_max_abs_joint_velocity", "float", "rad/s", "max |joint velocity| at the end"))
+    for metric, (unit, meaning) in JOINT_METRICS.items():
+        cols += [Column(f"{metric}_{name}", "float", unit, f"{meaning} ({name})") for name in joint_names]
+    return cols
+
+
+def _key_unit(column: str) -> str:
+    from uneven.scenarios.keys import SCHEMA
+
+    key = re.sub(r"\[[0-9, ]+\]", "", column)  # disturbance[0].std_phi_deg, torque_limits[0]
+    section, _, leaf = key.rpartition(".")
+    for prefix, fields in SCHEMA.items():
+        if prefix.split(" ")[0] == section and leaf in fields:
+            doc = fields[leaf].doc
+            if "[" in doc:
+                return doc[doc.rindex("[") + 1 : doc.rindex("]")]
+    if key.endswith("_deg"):
+        return "deg"
+    return "see `uneven keys`"
+
+
+def flatten(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str, Any]:
+    """The metric columns of one run, from :func:`uneven.simulation.metrics.summarize` and the failure."""
+    failure = failure or {}
+    if failure:
+        status = "failed"
+    else:
+        status = "recovered" if summary.get("recovered") else "not recovered"
+    row: dict[str, Any] = {
+        "status": status,
+        "recovered": bool(summary.get("recovered", False)),
+        "failure_reason": failure.get("reason"),
+        "failure_time": failure.get("time"),
+        "failure_quantity": failure.get("quantity"),
+        "failure_where": failure.get("where"),
+        "failure_detail": failure.get("detail"),
+        "failure_criterion": failure.get("criterion"),
+        "failure_value": failure.get("value"),
+        "failure_bound": failure.get("bound"),
+        "duration_simulated": summary.get("duration_simulated", 0.0),
+        "max_abs_x_g_error": summary.get("max_abs_x_g_error"),
+    }
+    for signal, value in summary.get("settling_time", {}).items():
+        row[f"settling_time_{signal}"] = value
+    for name, value in summary.get("final", {}).items():
+        row[f"final_{name}"] = value
+    for joint, metrics in summary.get("joints", {}).items():
+        for metric, value in metrics.items():
+            row[f"{metric}_{joint}"] = value
+    return row
+
+
+def run_task(task: Task) -> Outcome:
+    """Run one point: ``uneven.run(load_scenario(scenario, overrides), raise_on_failure=False)``.
+
+    The scenario comes from the worker's base scenario plus the point's own
+    overrides (:func:`uneven.studies.sweep.batch.point_scenario`): the same scenario,
+    without reading the file again.
+
+    A run that stops (a fall, divergence, singular coupling, joint limit) or whose
+    initial posture cannot be solved is a ``failed`` row with its reason; it
+    does not raise. Any other error (a bug) propagates and stops the sweep.
+    """
+    from uneven.studies.run import run
+    from uneven.studies.sweep.batch import point_scenario
+
+    start = time.perf_counter()
+    try:
+        result = run(point_scenario(task), raise_on_failure=False)
+        failure = result.error.as_dict() if result.error is not None else None
+        metrics = flatten(result.summary, failure)
+    except PostureError as exc:
+        metrics = flatten(
+            {},
+            {
+                "reason": "posture",
+                "time": 0.0,
+                "quantity": "initial posture",
+                "where": "initial.solve",
+                "detail": str(exc),
+            },
+        )
+    except SimulationError as exc:  # raised while building, before the loop
+        metrics = flatten({}, exc.as_dict())
+    except UnevenError as exc:
+        metrics = flatten(
+            {}, {"reason": "error", "time": 0.0, "quantity": type(exc).__name__, "where": "", "detail": str(exc)}
+        )
+    wall = time.perf_counter() - start
+    row = {"run_index": task.index, **task.values, **metrics}
+    return Outcome(row, os.getpid(), wall, _rss(), resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+
+
+def _rss() -> int | None:
+    try:
+        with open("/proc/self/statm", encoding="ascii") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError):
+        return None
