@@ -23,9 +23,9 @@ import time
 COMMANDS = {
     "python -c pass (baseline)": ["-c", "pass"],
     "python -c 'import numpy' (baseline)": ["-c", "import numpy"],
-    "uneven --version": ["-m", "uneven.cli.main", "--version"],
-    "uneven --help": ["-m", "uneven.cli.main", "--help"],
-    "uneven keys": ["-m", "uneven.cli.main", "keys"],
+    "uneven --version": ["-m", "uneven.cli", "--version"],
+    "uneven --help": ["-m", "uneven.cli", "--help"],
+    "uneven keys": ["-m", "uneven.cli", "keys"],
 }
 
 

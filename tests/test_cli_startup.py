@@ -70,6 +70,6 @@ def test_the_version_is_the_one_in_pyproject():
 
     pyproject = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
     assert VERSION == pyproject["project"]["version"]
-    out = subprocess.run([sys.executable, "-m", "uneven.cli.main", "--version"], capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-m", "uneven.cli", "--version"], capture_output=True, text=True)
     assert out.stdout.strip() == f"uneven {VERSION}"
     assert callable(main)

@@ -454,7 +454,7 @@ def test_a_setup_part_the_engine_does_not_know_runs_on_the_python_engine(monkeyp
 
     from uneven.scenarios.build import Setup
 
-    run_module = sys.modules["uneven.run"]  # the module (uneven.run is also the function)
+    run_module = sys.modules["uneven.studies.run"]  # the module (uneven.run is the function)
 
     @dataclasses.dataclass(frozen=True)
     class Extended(Setup):

@@ -95,7 +95,7 @@ def test_real_contact_scene_has_the_resting_initial_state_as_keyframe(tmp_path, 
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_real_contact_viewing_pose_keeps_qpos_and_dynamics(tmp_path, name, rng):
     """The turned default poses and refs describe the same model as the scene the plant steps."""
-    from uneven.model.mjcf import contact_mjcf
+    from uneven.model.planar_mjcf import contact_mjcf
 
     view = exported(tmp_path, name, "--real-contact")
     sc = load_scenario(name, ["plant=mujoco", "contact.model=real"])

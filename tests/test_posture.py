@@ -7,7 +7,7 @@ import pytest
 
 from uneven.core.errors import PostureError
 from uneven.model.planar import NB, PHI, PlanarModel
-from uneven.model.posture import POSTURE_TOL, solve_posture
+from uneven.model.planar_posture import POSTURE_TOL, solve_posture
 from uneven.model.robot import load_robot
 
 

@@ -69,7 +69,3 @@ def main(argv: list[str] | None = None) -> int:
         name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
         print(f"uneven: interrupted ({name}); no output was written", file=sys.stderr)
         return 128 + signum
-
-
-if __name__ == "__main__":  # python -m uneven.cli.main (the benchmark runs the command this way)
-    raise SystemExit(main())

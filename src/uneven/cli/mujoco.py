@@ -64,7 +64,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     """Write a scenario's MJCF (idealised support, or the real-contact scene)."""
-    from uneven.model.mjcf import contact_mjcf, ideal_mjcf, viewing_extras
+    from uneven.model.planar_mjcf import contact_mjcf, ideal_mjcf, viewing_extras
     from uneven.reports import outdir
     from uneven.scenarios.build import build
     from uneven.scenarios.load import load_scenario

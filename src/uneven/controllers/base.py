@@ -133,6 +133,8 @@ class ControllerType:
         resolve: fills the keys whose default is computed (automatic gains,
             targets from the support); the result is what ``run.json`` records.
             It may raise :class:`~uneven.core.fields.FieldProblem`.
+        models: the kinds of model it serves (:data:`uneven.model.protocol.KINDS`); a scenario whose model is
+            of another kind is refused with one line naming ``controller.type``.
     """
 
     name: str
@@ -140,6 +142,7 @@ class ControllerType:
     keys: Mapping[str, Field]
     make: Callable[[dict[str, Any], ControllerContext], Controller]
     resolve: Callable[[dict[str, Any], ControllerContext], dict[str, Any]] = field(default=lambda c, ctx: c)
+    models: tuple[str, ...] = ("planar",)
 
 
 def torque_map(terms: DynamicsTerms, mode: Mode) -> tuple[np.ndarray, np.ndarray]:

@@ -2,7 +2,7 @@
 
 Ideal supports (Pinocchio or MuJoCo with ``contact.model = "ideal"``) have a
 flat ground at ``z = 0`` with the contact on it. The real-contact MuJoCo
-scenes add their support bodies (:func:`uneven.model.mjcf.contact_mjcf`):
+scenes add their support bodies (:func:`uneven.model.planar_mjcf.contact_mjcf`):
 
 - rotating surface: a rocking board of ``board_length`` x ``board_thickness``
   [m] hinged at the origin on its top face, turned by the board angle MuJoCo

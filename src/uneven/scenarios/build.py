@@ -10,6 +10,7 @@ import numpy as np
 
 from uneven.controllers.base import Controller, ControllerContext
 from uneven.controllers.registry import CONTROLLER_TYPES
+from uneven.core.errors import InputError
 from uneven.disturbances import support_motion
 from uneven.disturbances.measured import active, controller_robot, pushes, wrap
 from uneven.disturbances.push import Push
@@ -40,13 +41,23 @@ class Setup:
 
 
 def make_controller(resolved: dict[str, Any], context: ControllerContext) -> Controller:
-    """The controller object of a resolved ``[controller]`` table (through the registry)."""
-    return CONTROLLER_TYPES[resolved["type"]].make(resolved, context)
+    """The controller object of a resolved ``[controller]`` table (through the registry).
+
+    Raises:
+        InputError: the controller type does not serve the kind of model the scenario has.
+    """
+    kind = CONTROLLER_TYPES[resolved["type"]]
+    model_kind = getattr(context.model, "kind", "planar")
+    if model_kind not in kind.models:
+        raise InputError(
+            "controller.type", "controller.type", resolved["type"], f"a controller for {model_kind} models"
+        )
+    return kind.make(resolved, context)
 
 
 def build(scenario: Scenario) -> Setup:
     """Model, support, controller and initial state of a scenario."""
-    from uneven.model.posture import solve_posture
+    from uneven.model.planar_posture import solve_posture
 
     model = PlanarModel(scenario.robot)
     support = make_support(scenario.resolved["support"])

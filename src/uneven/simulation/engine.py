@@ -126,6 +126,8 @@ def setup_unsupported(setup: Any) -> str | None:
     """Why the compiled engine cannot run a built setup (a part it does not know), or ``None``."""
     import dataclasses
 
+    if getattr(setup.model, "kind", "planar") != "planar":
+        return f"the compiled engine runs planar models (this one is {setup.model.kind})"
     for f in dataclasses.fields(setup):
         if f.name not in KNOWN_SETUP and getattr(setup, f.name) is not None:
             return f"the compiled engine does not run Setup.{f.name}"

@@ -1,7 +1,7 @@
 r"""MuJoCo plants: the same robot, integrated by an engine written by other people.
 
 :class:`MujocoPlant` (idealised support) uses the scene of
-:func:`uneven.model.mjcf.ideal_mjcf` and the same hybrid integrator as the default
+:func:`uneven.model.planar_mjcf.ideal_mjcf` and the same hybrid integrator as the default
 plant (:func:`uneven.simulation.integrate.integrate_period`: RK4, event location); only
 the accelerations come from MuJoCo. At each evaluation ``mj_forward`` is called
 with ``qpos = q``, ``qvel = v`` and ``qfrc_applied = [0, 0, tau]``:
@@ -34,7 +34,7 @@ Pinocchio plant's rheonomic dynamics. The real-contact scene refuses it.
 
 :class:`MujocoContactPlant` (real contact) steps MuJoCo itself (``mj_step``, an
 integer number of steps per control period) on the scene of
-:func:`uneven.model.mjcf.contact_mjcf`, where the foot is free in the plane, and maps
+:func:`uneven.model.planar_mjcf.contact_mjcf`, where the foot is free in the plane, and maps
 MuJoCo's state back to ``uneven``'s: ``x_f`` is the x of the foot's contact
 point (sole centre on the board, toe on the step), ``phi`` the foot vector's
 angle, ``theta`` the joint angles; the foot's height is not part of it. It
@@ -59,8 +59,8 @@ from scipy.optimize import brentq
 from uneven.core.errors import DivergenceError, InputError
 from uneven.core.timeline import EventRecord, split_period
 from uneven.disturbances.push import Push, break_times, segments
-from uneven.model.mjcf import BOARD, GROUND, HEEL, SOLE, STEP, contact_mjcf, ideal_mjcf
 from uneven.model.planar import NB, PHI, XF, PlanarModel, constrained_accelerations, plane_rotation
+from uneven.model.planar_mjcf import BOARD, GROUND, HEEL, SOLE, STEP, contact_mjcf, ideal_mjcf
 from uneven.simulation.integrate import integrate_period
 from uneven.simulation.plants.base import PlantState
 from uneven.supports.base import Event, Mode, Reset

@@ -18,6 +18,7 @@ from scipy.optimize import least_squares
 
 from uneven.core.errors import PostureError
 from uneven.model.planar import NB, PlanarModel
+from uneven.model.protocol import require_kind
 
 #: a constraint counts as met below this residual [m or rad]
 POSTURE_TOL = 1e-10
@@ -38,6 +39,7 @@ def solve_posture(
     Raises:
         PostureError: when the constraints cannot all be met.
     """
+    require_kind(model, "planar", "the planar posture solve")
     joint_names = [j.name for j in model.robot.joints]
     link_names = [link.name for link in model.robot.links]
     free = [NB + joint_names.index(name) for name in request["free"]]
