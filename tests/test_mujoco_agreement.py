@@ -12,8 +12,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from uneven.model.planar_mjcf import contact_mjcf, ideal_mjcf
 from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.planar_mjcf import contact_mjcf, ideal_mjcf
 from uneven.model.robot import builtin_robots, load_robot
 from uneven.scenarios.load import load_scenario
 from uneven.simulation.plants.mujoco_plant import MujocoPlant

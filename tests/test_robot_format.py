@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from uneven.core.errors import InputError
-from uneven.model.planar_mjcf import ideal_mjcf
 from uneven.model.planar import NB, PlanarModel
+from uneven.model.planar_mjcf import ideal_mjcf
 from uneven.model.robot import load_robot
 from uneven.simulation.plants.mujoco_plant import MujocoPlant
 
