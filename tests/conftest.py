@@ -50,3 +50,13 @@ def default_sigint() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def page():
+    """A headless Chromium page (tests/browser.py), closed after the test."""
+    from browser import Page
+
+    p = Page()
+    yield p
+    p.close()

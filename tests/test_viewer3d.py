@@ -1,0 +1,167 @@
+"""The 3D replay page: true to Pinocchio's kinematics, small, self-contained, and working offline in Chromium."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import numpy as np
+import pytest
+
+from browser import browser, open_offline
+from uneven.reports.viewer3d import document, geometry_with_fallback, scene_from_pinocchio, write_viewer3d
+from uneven.reports.viewer3d.scene import collada_y_up, frame_rows
+
+pin = pytest.importorskip("pinocchio")
+erd = pytest.importorskip("example_robot_data", reason="the robots extra")
+
+#: the page of a whole humanoid stays below this [bytes]
+MAX_BYTES = 3_000_000
+
+
+def swaying(robot, duration: float = 1.0, samples: int = 101) -> tuple[np.ndarray, np.ndarray]:
+    """Configurations of the robot swaying its joints about its reference posture."""
+    t = np.linspace(0.0, duration, samples)
+    qs = np.tile(robot.q0, (samples, 1))
+    qs[:, 7:] += 0.4 * np.sin(2 * np.pi * t)[:, None]
+    qs[:, 0] += 0.1 * t  # and drifting forward
+    return t, qs
+
+
+@pytest.fixture(scope="module")
+def talos():
+    robot = erd.load("talos")
+    t, qs = swaying(robot)
+    geometry, source = geometry_with_fallback(robot.model, robot.visual_model, robot.collision_model)
+    return robot, t, qs, scene_from_pinocchio(robot.model, geometry, qs, t, source)
+
+
+def test_poses_are_pinocchios_geometry_placements(talos):
+    robot, t, qs, scene = talos
+    assert scene.geometry_source == "visual meshes"
+    data, gdata = robot.model.createData(), robot.visual_model.createData()
+    for k in (0, 50, 100):
+        pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata, qs[k])
+        for n, name in enumerate(scene.names):
+            expected = pin.SE3ToXYZQUAT(gdata.oMg[robot.visual_model.getGeometryId(name)])
+            assert np.allclose(scene.poses[k, n], expected, atol=1e-12)
+    assert np.array_equal(scene.t, t)
+
+
+def test_meshes_are_decimated_to_the_budget_and_the_page_is_small(tmp_path, talos):
+    *_, scene = talos
+    faces = sum(s.get("faces_count", 0) for s in scene.shapes)
+    assert 0 < faces <= 24_000 + 60 * len(scene.shapes)
+    size = write_viewer3d(scene, tmp_path / "v.html", "talos")
+    assert size < MAX_BYTES
+
+
+def test_the_page_is_self_contained_and_escapes_the_title(tmp_path, talos):
+    *_, scene = talos
+    nasty = "x</script><!--<script>alert(1)</script>\"'$\\n\u2028"
+    text = document(scene, nasty)
+    # the only addresses are XML namespace names (three.js creates its canvas in the XHTML namespace);
+    # that nothing is fetched at run time is checked in the browser
+    assert {u for u in re.findall(r"https?://[^\"' )]+", text) if not u.startswith("http://www.w3.org/")} == set()
+    assert not re.search(r"//cdn|@import|url\(", text)
+    assert not re.search(r"<(script|img|iframe|link)[^>]*\s(src|href)=", text, flags=re.I)
+    assert text.count("</script>") == 2  # the data's and the bundle's elements: nothing from the title closes one
+    assert "<!--<script>" not in text
+    data = re.search(r'<script type="application/json" id="uneven-data">(.*?)</script>', text, flags=re.S).group(1)
+    import json
+
+    assert json.loads(data)["title"] == nasty
+
+
+def test_frames_are_subsampled_keeping_the_last():
+    rows = frame_rows(10_001, max_frames=400)
+    assert rows[0] == 0 and rows[-1] == 10_000 and len(rows) <= 401
+    assert np.array_equal(frame_rows(50), np.arange(50))
+
+
+def test_icub_collada_meshes_are_placed_along_their_links():
+    """iCub's Collada meshes declare Y up; drawn as the URDF means them, the thigh spans hip to knee."""
+    robot = erd.load("icub")
+    gm = robot.visual_model
+    i = gm.getGeometryId("l_upper_leg_0")
+    assert collada_y_up(gm.geometryObjects[i].meshPath)
+    q = pin.neutral(robot.model)
+    scene = scene_from_pinocchio(robot.model, gm, q[None, :], np.zeros(1), "visual meshes")
+    n = scene.names.index("l_upper_leg_0")
+    data = robot.model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    hip = data.oMi[robot.model.getJointId("l_hip_pitch")].translation
+    knee = data.oMi[robot.model.getJointId("l_knee")].translation
+    import base64
+
+    vertices = np.frombuffer(base64.b64decode(scene.shapes[n]["vertices"]), dtype="<f4").reshape(-1, 3)
+    pose = pin.XYZQUATToSE3(scene.poses[0, n])
+    world = vertices @ pose.rotation.T + pose.translation
+    assert world[:, 2].max() == pytest.approx(hip[2], abs=0.02)  # the top of the thigh at the hip
+    assert world[:, 2].min() < knee[2]  # reaching the knee
+    assert np.ptp(world[:, 0]) < 0.15  # not lying along x
+
+
+def test_a_robot_without_geometry_is_drawn_as_capsules_from_its_inertias():
+    robot = erd.load("talos")
+    empty = pin.GeometryModel()
+    geometry, source = geometry_with_fallback(robot.model, empty, empty)
+    assert source.startswith("capsules from the link inertias")
+    assert geometry.ngeoms >= 20
+    geometry, source = geometry_with_fallback(robot.model, empty, robot.collision_model)
+    assert source == "collision geometry"
+
+
+# --- in a real browser ---------------------------------------------------------
+def canvas(page) -> np.ndarray:
+    return page.screenshot("scene")
+
+
+@browser
+def test_browser_renders_offline_plays_scrubs_and_orbits(tmp_path, talos, page):
+    *_, scene = talos
+    path = tmp_path / "viewer3d.html"
+    write_viewer3d(scene, path, "talos swaying")
+    open_offline(page, path)
+    state = page.js("window.unevenViewer3d.state()")
+    assert state["frames"] == len(scene.t) and state["frame"] == 0 and not state["playing"]
+    first = canvas(page)
+    assert first.std() > 5  # something is drawn
+    page.js("window.unevenViewer3d.setTime(0.25)")
+    moved = canvas(page)
+    assert (np.abs(moved - first).sum(axis=2) > 0).sum() > 500  # the robot moved between 0 and 0.25 s
+    page.js("window.unevenViewer3d.setTime(0.0)")
+    assert np.array_equal(canvas(page), first)  # the same time renders the same
+    # the speed menu sets the rate; play at 0.1x for a moment, then pause
+    page.js(
+        "(() => { const s = document.getElementById('speed'); s.value = '0.1'; "
+        "s.dispatchEvent(new Event('change')); })()"
+    )
+    assert page.js("window.unevenViewer3d.state()")["speed"] == 0.1
+    page.js("document.getElementById('play').click()")
+    started = time.monotonic()
+    while (state := page.js("window.unevenViewer3d.state()"))["time"] == 0.0 and time.monotonic() - started < 20:
+        time.sleep(0.1)  # software WebGL on a busy machine: frames may take a while
+    elapsed = time.monotonic() - started
+    assert state["playing"] and 0.0 < state["time"] <= 0.1 * elapsed + 0.02  # 0.1x real time, not faster
+    page.js("document.getElementById('play').click()")
+    paused = page.js("window.unevenViewer3d.state()")
+    assert not paused["playing"]
+    time.sleep(0.3)
+    assert page.js("window.unevenViewer3d.state()")["frame"] == paused["frame"]  # paused means still
+    # the slider sets the frame
+    page.js(
+        "(() => { const s = document.getElementById('slider'); s.value = '60'; "
+        "s.dispatchEvent(new Event('input')); })()"
+    )
+    assert page.js("window.unevenViewer3d.state()")["frame"] == 60
+    assert page.js("document.getElementById('time').textContent").startswith("0.600 / 1.000 s")
+    # orbiting the camera redraws the scene from another side
+    before = canvas(page)
+    page.js("window.unevenViewer3d.orbit(1.0)")
+    assert (np.abs(canvas(page) - before).sum(axis=2) > 0).sum() > 500
+    # SwiftShader notes that the test's screenshots read the GPU buffer back ("GPU stall due to
+    # ReadPixels"): a performance message of the software driver, caused by the test, not the page
+    readback = "GL Driver Message (OpenGL, Performance, GL_CLOSE_PATH_NV, High): GPU stall due to ReadPixels"
+    assert [e for e in page.errors() if readback not in e] == []
+    assert all(url.startswith(("file:", "data:", "about:")) for url in page.requests()), page.requests()
