@@ -33,6 +33,8 @@ LAYERS = (
 )
 #: the facade ``uneven/__init__.py`` sits above every layer (it names the public API)
 FACADE = "uneven"
+#: the facade's aliases: the public module names of the API (each module replaces itself by the real one)
+ALIASES = {"uneven.plots": "uneven.reports.plots", "uneven.sweep": "uneven.studies.sweep"}
 #: documented exceptions (importer, imported): none
 ALLOWED: set[tuple[str, str]] = set()
 
@@ -74,7 +76,7 @@ def imports_of(name: str, path: Path, known: set[str]) -> set[str]:
 
 
 def layer_of(name: str) -> int:
-    if name == FACADE:
+    if name == FACADE or name in ALIASES:
         return len(LAYERS)
     top = name.split(".")[1]
     assert top in LAYERS, f"{name}: not in a layer package (one of {', '.join(LAYERS)})"
@@ -88,23 +90,33 @@ def graph() -> dict[str, set[str]]:
 
 
 def test_every_module_is_in_a_layer_package():
-    stray = [n for n in modules() if n != FACADE and n.split(".")[1] not in LAYERS]
+    stray = [n for n in modules() if n != FACADE and n not in ALIASES and n.split(".")[1] not in LAYERS]
     assert not stray, f"modules outside the layer packages: {stray}"
+
+
+def test_the_aliases_are_the_real_modules():
+    import importlib
+
+    for alias, real in ALIASES.items():
+        assert importlib.import_module(alias) is importlib.import_module(real)
+        text = (PACKAGE / f"{alias.split('.')[1]}.py").read_text()
+        assert f'sys.modules[__name__] = importlib.import_module("{real}")' in text
 
 
 def test_no_module_imports_a_higher_layer():
     upward = [
-        f"{a} (layer {LAYERS[layer_of(a)] if a != FACADE else FACADE}) imports {b} (layer {LAYERS[layer_of(b)]})"
+        f"{a} (layer {LAYERS[layer_of(a)] if layer_of(a) < len(LAYERS) else FACADE}) imports {b} "
+        f"(layer {LAYERS[layer_of(b)] if layer_of(b) < len(LAYERS) else FACADE})"
         for a, deps in graph().items()
         for b in deps
-        if b != FACADE and layer_of(b) > layer_of(a) and (a, b) not in ALLOWED
+        if layer_of(b) > layer_of(a) and (a, b) not in ALLOWED
     ]
     assert not upward, "upward imports:\n" + "\n".join(sorted(upward))
 
 
 def test_no_module_imports_the_facade():
     # the facade imports every layer lazily; a layer importing it would import everything above itself
-    users = sorted(a for a, deps in graph().items() if FACADE in deps)
+    users = sorted(a for a, deps in graph().items() if deps & ({FACADE} | set(ALIASES)))
     assert not users, f"modules importing the facade `uneven`: {users}"
 
 

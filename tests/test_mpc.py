@@ -92,7 +92,7 @@ def test_mpc_runs_on_a_tilting_deck_following_the_locked_foot_with_flat_memory(m
     of the heel strike. The bound here, 10 MB between the two halves of the flat-foot phase, is what
     a quarter of one such problem would exceed.
     """
-    from uneven.controllers import mpc
+    from uneven.ocp import mpc
 
     seen, last = [], []
     compute = mpc.MpcController.compute
@@ -127,7 +127,7 @@ def test_move_locks_gives_the_model_built_at_the_new_value():
     """Setting the fixed placement in place equals a fresh build at that value, to the last bit."""
     import crocoddyl
 
-    from uneven.controllers import mpc
+    from uneven.ocp import mpc
     from uneven.model.planar import PlanarModel, build_pinocchio_model
     from uneven.model.robot import load_robot
 
@@ -165,7 +165,7 @@ def test_mpc_untilted_deck_is_unchanged_by_following_the_locks(monkeypatch):
     A foot target beyond flat (125 deg) puts the heel down at about 0.1 s, so most of the run is in the
     mode that locks the foot angle.
     """
-    from uneven.controllers import mpc
+    from uneven.ocp import mpc
 
     over = ["controller.type=mpc", "disturbance[0].amplitude=0", "controller.phi_d_deg=125", "duration=1.0"]
     followed = uneven.run("tilting-deck", overrides=over, raise_on_failure=False)

@@ -85,7 +85,9 @@ def test_layout_section_covers_every_module():
             continue
         rel = path.relative_to(package)
         if len(rel.parts) == 1:
-            assert rel.name == "__init__.py", f"{rel}: a module outside the layer packages"
+            assert rel.name == "__init__.py" or f"`{rel.name}`" in README.split("## Layout", 1)[1], (
+                f"{rel}: a module outside the layer packages, not named in the layout section"
+            )
             continue
         row = rows.get(f"uneven.{rel.parts[0]}")
         assert row is not None, f"uneven.{rel.parts[0]} has no row in the README's layout section"
