@@ -493,10 +493,11 @@ class CoordinateMap:
         for s in self.slots:
             qs = q[s.idx_q : s.idx_q + s.nq]
             if s.kind == "free":
-                pose = pin.XYZQUATToSE3(qs)
-                if s.top_level:
-                    pose = s.placement * pose
-                qpos[s.qposadr : s.qposadr + 7] = np.concatenate([pose.translation, _wxyz(pose.rotation)])
+                x, y, z, w = qs[3:7]
+                p, quat = qs[:3], pin.Quaternion(w, x, y, z)
+                if s.top_level:  # the world pose placement * M(q), its quaternion's sign kept
+                    p, quat = s.placement.act(p), pin.Quaternion(s.placement.rotation) * quat
+                qpos[s.qposadr : s.qposadr + 7] = [*p, quat.w, quat.x, quat.y, quat.z]
             elif s.kind == "ball":
                 qpos[s.qposadr : s.qposadr + 4] = [qs[3], qs[0], qs[1], qs[2]]
             elif s.kind == "hinge-unbounded":
@@ -515,10 +516,11 @@ class CoordinateMap:
             qm = qpos[s.qposadr : s.qposadr + (7 if s.kind == "free" else 4 if s.kind == "ball" else 1)]
             if s.kind == "free":
                 w, x, y, z = qm[3:7]
-                pose = pin.XYZQUATToSE3(np.array([*qm[:3], x, y, z, w]))
+                p, quat = qm[:3], pin.Quaternion(w, x, y, z)
                 if s.top_level:
-                    pose = s.placement.inverse() * pose
-                q[s.idx_q : s.idx_q + 7] = pin.SE3ToXYZQUAT(pose)
+                    p = s.placement.actInv(p)
+                    quat = pin.Quaternion(s.placement.rotation).conjugate() * quat
+                q[s.idx_q : s.idx_q + 7] = [*p, quat.x, quat.y, quat.z, quat.w]
             elif s.kind == "ball":
                 q[s.idx_q : s.idx_q + 4] = [qm[1], qm[2], qm[3], qm[0]]
             elif s.kind == "hinge-unbounded":

@@ -1,0 +1,287 @@
+"""MuJoCo as the independent engine of the spatial model: the exported MJCF has Pinocchio's dynamics.
+
+Each check maps MuJoCo's quantities into Pinocchio's coordinates with
+:class:`~uneven.model.spatial.mjcf.CoordinateMap` and compares, per state:
+
+- mass matrix (``mj_fullM`` vs ``pin.crba``): ``max|M_mj - M_pin| / max|M_pin|`` <= 1e-10;
+- bias forces (``qfrc_bias`` vs ``pin.nonLinearEffects``): ``max|b_mj - b_pin| / max|b_pin|`` <= 1e-10;
+- frame Jacobians (``mj_jacSite`` vs ``pin.getFrameJacobian``, LOCAL_WORLD_ALIGNED) and their drift
+  ``J'v`` (``mj_jacDot`` vs Pinocchio's classical frame acceleration at zero ``a``), relative the same way;
+
+over 50 random states per case (seeded): configurations uniform within the URDF's joint limits (else
+[-pi, pi]), base within 1 m and any orientation, board tilts within 0.5 rad, velocities N(0, 2) per entry.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from uneven.errors import InputError
+from uneven.model.spatial.mjcf import (
+    Box,
+    CoordinateMap,
+    JointSpring,
+    mujoco_terms,
+    pinocchio_terms,
+    spatial_mjcf,
+)
+from uneven.urdf import resolve_urdf
+
+TOL = 1e-10
+STATES = 50
+ROBOTS = ("talos", "g1", "icub")
+#: per robot, its sole frames (G1's URDF has none: its ankle-roll links)
+SOLES = {
+    "talos": ("left_sole_link", "right_sole_link"),
+    "g1": ("left_ankle_roll_link", "right_ankle_roll_link"),
+    "icub": ("l_sole", "r_sole"),
+}
+BOARD_MASS, BOARD_COM = 6.0, np.array([0.01, -0.02, -0.03])
+BOARD_INERTIA = np.array([[0.30, 0.01, -0.02], [0.01, 0.45, 0.03], [-0.02, 0.03, 0.70]])
+
+
+def robot_model(name: str) -> pin.Model:
+    return pin.buildModelFromUrdf(str(resolve_urdf(f"example-robot-data:{name}")), pin.JointModelFreeFlyer())
+
+
+def with_board(model: pin.Model, joint: str = "hinge", axis_deg: float = 30.0, name: str = "board") -> pin.Model:
+    """The model with a board appended: on a hinge (horizontal axis at ``axis_deg`` from x) or a ball, 0.2 m down."""
+    model = pin.Model(model)
+    if joint == "hinge":
+        a = np.radians(axis_deg)
+        jm = pin.JointModelRevoluteUnaligned(np.array([np.cos(a), np.sin(a), 0.0]))
+    else:
+        jm = pin.JointModelSpherical()
+    placement = pin.SE3(pin.rpy.rpyToMatrix(0.1, -0.2, 0.3), np.array([0.05, -0.02, -0.2]))
+    j = model.addJoint(0, jm, placement, name)
+    model.appendBodyToJoint(j, pin.Inertia(BOARD_MASS, BOARD_COM, BOARD_INERTIA), pin.SE3.Identity())
+    model.addFrame(pin.Frame(f"{name}_top", j, 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.05])), pin.FrameType.OP_FRAME))
+    return model
+
+
+def robot_on_board(name: str) -> pin.Model:
+    """The robot's free-flyer below the board's hinge (robot and board coupled in the tree)."""
+    robot = robot_model(name)
+    board = with_board(pin.Model(), "hinge", 90.0)
+    return pin.appendModel(board, robot, board.getFrameId("board_top"), pin.SE3.Identity())
+
+
+def random_state(model: pin.Model, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    q = pin.neutral(model)
+    for j in range(1, model.njoints):
+        joint, i = model.joints[j], model.joints[j].idx_q
+        if joint.shortname() == "JointModelFreeFlyer":
+            x = rng.normal(size=4)
+            q[i : i + 7] = np.concatenate([rng.uniform(-1.0, 1.0, 3), x / np.linalg.norm(x)])
+        elif joint.shortname() == "JointModelSpherical":
+            x = np.concatenate([0.5 * rng.uniform(-1.0, 1.0, 3) / np.sqrt(3), [1.0]])
+            q[i : i + 4] = x / np.linalg.norm(x)
+        elif model.names[j].startswith("board"):
+            q[i] = rng.uniform(-0.5, 0.5)
+        else:
+            lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+            if not (-10.0 < lo < hi < 10.0):
+                lo, hi = -np.pi, np.pi
+            q[i] = rng.uniform(lo, hi)
+    return q, rng.normal(scale=2.0, size=model.nv)
+
+
+def rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+def exported(model: pin.Model, cmap_type: type[CoordinateMap] = CoordinateMap, **kwargs):
+    scene = spatial_mjcf(model, **kwargs)
+    mj_model = mujoco.MjModel.from_xml_string(scene.xml)
+    return scene, mj_model, mujoco.MjData(mj_model), cmap_type.between(model, mj_model)
+
+
+def worst_disagreement(model: pin.Model, cmap_type: type[CoordinateMap] = CoordinateMap, seed: int = 21):
+    """Largest relative disagreement of M and of b over STATES random states."""
+    _, mj_model, mj_data, cmap = exported(model, cmap_type)
+    data, rng = model.createData(), np.random.default_rng(seed)
+    worst_m = worst_b = 0.0
+    for _ in range(STATES):
+        q, v = random_state(model, rng)
+        ours, theirs = pinocchio_terms(model, data, q, v), mujoco_terms(mj_model, mj_data, cmap, q, v)
+        worst_m = max(worst_m, rel(theirs.mass_matrix, ours.mass_matrix))
+        worst_b = max(worst_b, rel(theirs.bias, ours.bias))
+    return worst_m, worst_b
+
+
+CASES = {
+    **{f"{name}-hinge": (lambda name=name: with_board(robot_model(name), "hinge", 30.0)) for name in ROBOTS},
+    "talos-ball": lambda: with_board(robot_model("talos"), "ball"),
+    "talos-on-board-hinge": lambda: robot_on_board("talos"),
+    "g1-reduced-arms-locked-pitch-hinge": lambda: with_board(
+        pin.buildReducedModel(
+            robot_model("g1"),
+            [robot_model("g1").getJointId(n) for n in robot_model("g1").names if "shoulder" in n or "wrist" in n],
+            pin.neutral(robot_model("g1")),
+        ),
+        "hinge",
+        0.0,
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_mass_matrix_and_bias_agree(case: str) -> None:
+    worst_m, worst_b = worst_disagreement(CASES[case]())
+    print(f"{case}: max rel. disagreement M {worst_m:.2e}, b {worst_b:.2e}")
+    assert worst_m <= TOL
+    assert worst_b <= TOL
+
+
+class WorldLinearVelocity(CoordinateMap):
+    """A wrong map: it takes Pinocchio's free-flyer linear velocity to be in the world frame (T = I)."""
+
+    def _rotation(self, s, q):  # noqa: D102
+        return np.eye(3)
+
+    def velocity_matrix_rate(self, q, v):  # noqa: D102
+        return np.zeros(self.mj_nv)
+
+
+class XyzwQuaternion(CoordinateMap):
+    """A wrong map: it copies Pinocchio's (x, y, z, w) quaternion into MuJoCo's (w, x, y, z) slots unchanged."""
+
+    def to_qpos(self, q):  # noqa: D102
+        qpos = super().to_qpos(q)
+        for s in self.slots:
+            if s.kind in ("free", "ball"):
+                k = s.qposadr + (3 if s.kind == "free" else 0)
+                qpos[k : k + 4] = q[s.idx_q + (3 if s.kind == "free" else 0) :][:4]
+        return qpos
+
+
+@pytest.mark.parametrize("wrong", [WorldLinearVelocity, XyzwQuaternion])
+def test_a_wrong_map_fails_the_check(wrong: type[CoordinateMap]) -> None:
+    worst_m, worst_b = worst_disagreement(with_board(robot_model("talos"), "ball"), wrong)
+    assert max(worst_m, worst_b) > 1e-3
+
+
+def test_mjcf_has_the_exact_inertias_and_no_passive_forces() -> None:
+    model = with_board(robot_model("icub"), "hinge", 30.0)
+    scene, mj_model, _, _ = exported(model)
+    body = {mj_model.body(i).name: i for i in range(mj_model.nbody)}
+    assert mj_model.nbody == model.njoints and mj_model.nv == model.nv and mj_model.nq == model.nq
+    for j in range(1, model.njoints):
+        i = body[scene.bodies[j]]
+        inertia = model.inertias[j]
+        assert mj_model.body_mass[i] == inertia.mass
+        np.testing.assert_allclose(mj_model.body_ipos[i], inertia.lever, rtol=0, atol=1e-15)
+        # MuJoCo stores the principal moments and axes; rebuild the tensor
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, mj_model.body_iquat[i])
+        R = R.reshape(3, 3)
+        tensor = R @ np.diag(mj_model.body_inertia[i]) @ R.T
+        pad = scene.padded.get(scene.bodies[j], 0.0)
+        scale = max(np.abs(inertia.inertia).max(), pad)  # MuJoCo's eigen-decomposition: ~10 eps relative
+        np.testing.assert_allclose(tensor, inertia.inertia + pad * np.eye(3), rtol=0, atol=1e-13 * scale)
+    # iCub's point-mass links are the only padded ones, by MIN_INERTIA
+    assert scene.padded and set(scene.padded.values()) == {1e-12}
+    joint_of = {body: j for j, body in scene.bodies.items()}
+    assert all(np.linalg.eigvalsh(model.inertias[joint_of[b]].inertia)[0] < 1e-15 for b in scene.padded)
+    assert np.all(mj_model.dof_damping == 0) and np.all(mj_model.dof_armature == 0)
+    assert np.all(mj_model.jnt_stiffness == 0) and np.all(mj_model.dof_frictionloss == 0)
+    np.testing.assert_array_equal(mj_model.opt.gravity, model.gravity.linear)
+
+
+def test_coordinate_maps_round_trip_and_keep_power() -> None:
+    model = with_board(robot_on_board("talos"), "ball", name="board_2")
+    _, _, _, cmap = exported(model)
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q, v = random_state(model, rng)
+        np.testing.assert_allclose(cmap.to_q(cmap.to_qpos(q)), q, atol=1e-14)
+        np.testing.assert_allclose(cmap.to_v(q, cmap.to_qvel(q, v)), v, atol=1e-13)
+        tau = rng.normal(size=model.nv)
+        assert cmap.force_to_mujoco(q, tau) @ cmap.to_qvel(q, v) == pytest.approx(tau @ v, rel=1e-13)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_frame_jacobians_and_their_drift_agree(name: str) -> None:
+    model = with_board(robot_model(name), "hinge", 30.0)
+    frames = [*SOLES[name], "board_top"]
+    _, mj_model, mj_data, cmap = exported(model, sites=frames)
+    data, rng = model.createData(), np.random.default_rng(5)
+    worst = 0.0
+    for _ in range(STATES):
+        q, v = random_state(model, rng)
+        mujoco_terms(mj_model, mj_data, cmap, q, v)  # runs mj_forward at (q, v)
+        T, Tdot_v, qvel = cmap.velocity_matrix(q), cmap.velocity_matrix_rate(q, v), cmap.to_qvel(q, v)
+        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        for frame in frames:
+            fid, sid = model.getFrameId(frame), mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame)
+            jp, jr = np.zeros((3, mj_model.nv)), np.zeros((3, mj_model.nv))
+            mujoco.mj_jacSite(mj_model, mj_data, jp, jr, sid)
+            theirs = np.vstack([jp, jr]) @ T
+            ours = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            worst = max(worst, rel(theirs, ours))
+            dp, dr = np.zeros((3, mj_model.nv)), np.zeros((3, mj_model.nv))
+            mujoco.mj_jacDot(mj_model, mj_data, dp, dr, mj_data.site_xpos[sid], mj_model.site_bodyid[sid])
+            theirs_drift = np.vstack([dp, dr]) @ qvel + np.vstack([jp, jr]) @ Tdot_v
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            worst = max(worst, rel(theirs_drift, np.concatenate([acc.linear, acc.angular])))
+            np.testing.assert_allclose(mj_data.site_xpos[sid], data.oMf[fid].translation, rtol=0, atol=1e-12)
+    print(f"{name}: max rel. disagreement of J and J'v {worst:.2e}")
+    assert worst <= TOL
+
+
+def test_welded_soles_are_the_same_constraint() -> None:
+    """Soles welded to board frames placed where the soles stand: zero residual; MuJoCo's rows span Pinocchio's."""
+    model = with_board(robot_model("talos"), "hinge", 0.0)
+    data = model.createData()
+    q0 = pin.neutral(model)
+    pin.framesForwardKinematics(model, data, q0)
+    board = model.getJointId("board")
+    welds = []
+    for sole in SOLES["talos"]:
+        on_board = data.oMi[board].inverse() * data.oMf[model.getFrameId(sole)]
+        model.addFrame(pin.Frame(f"board_{sole}", board, 0, on_board, pin.FrameType.OP_FRAME))
+        welds.append((sole, f"board_{sole}"))
+    data = model.createData()
+    _, mj_model, mj_data, cmap = exported(model, welds=welds)
+    assert mj_model.neq == 2
+    rng = np.random.default_rng(8)
+    for tilt in (0.0, 0.2):
+        q = q0.copy()
+        q[model.joints[board].idx_q] = tilt
+        mujoco_terms(mj_model, mj_data, cmap, q, rng.normal(size=model.nv))
+        residual = np.abs(mj_data.efc_pos[: mj_data.nefc]).max()
+        if tilt == 0.0:
+            assert residual < 1e-12
+        else:  # the board tilted without the robot: both welds are violated
+            assert residual > 0.1
+    J_mj = mj_data.efc_J.reshape(mj_data.nefc, mj_model.nv) @ cmap.velocity_matrix(q)
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    for k, (sole, target) in enumerate(welds):
+        J = pin.getFrameJacobian(model, data, model.getFrameId(sole), pin.LOCAL_WORLD_ALIGNED) - pin.getFrameJacobian(
+            model, data, model.getFrameId(target), pin.LOCAL_WORLD_ALIGNED
+        )
+        rows = J_mj[6 * k : 6 * k + 6]
+        # every MuJoCo weld row is a combination of Pinocchio's relative-Jacobian rows, and back
+        for a, b in ((rows, J), (J, rows)):
+            coef, *_ = np.linalg.lstsq(b.T, a.T, rcond=None)
+            assert np.abs(b.T @ coef - a.T).max() <= TOL * np.abs(a).max()
+
+
+def test_bad_models_get_one_clear_line() -> None:
+    model = pin.Model()
+    model.addJoint(0, pin.JointModelPlanar(), pin.SE3.Identity(), "slider")
+    with pytest.raises(InputError, match=r"^pinocchio model: key 'joints\[slider\]': value 'JointModelPlanar'"):
+        spatial_mjcf(model)
+    talos = robot_model("talos")
+    with pytest.raises(InputError, match=r"^pinocchio model: key 'sites': value 'no_such_frame' is invalid"):
+        spatial_mjcf(talos, sites=["no_such_frame"])
+    with pytest.raises(InputError, match=r"^pinocchio model: key 'springs': value 'root_joint' is invalid"):
+        spatial_mjcf(talos, springs={"root_joint": JointSpring(1.0)})
+    with pytest.raises(InputError, match=r"^box s: key 'half_size': value \(0.1, 0.0, 0.1\) is invalid"):
+        Box("s", "left_sole_link", (0.1, 0.0, 0.1))
