@@ -14,6 +14,8 @@ over 50 random states per case (seeded): configurations uniform within the URDF'
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 import pinocchio as pin
@@ -27,6 +29,14 @@ from uneven.model.spatial.mjcf import (
     mujoco_terms,
     pinocchio_terms,
     spatial_mjcf,
+)
+from uneven.simulation.spatial_contact import (
+    ContactScene,
+    JointPD,
+    Sole,
+    append_board,
+    run_contact_scene,
+    stand_on_board,
 )
 from uneven.urdf import resolve_urdf
 
@@ -58,7 +68,8 @@ def with_board(model: pin.Model, joint: str = "hinge", axis_deg: float = 30.0, n
     placement = pin.SE3(pin.rpy.rpyToMatrix(0.1, -0.2, 0.3), np.array([0.05, -0.02, -0.2]))
     j = model.addJoint(0, jm, placement, name)
     model.appendBodyToJoint(j, pin.Inertia(BOARD_MASS, BOARD_COM, BOARD_INERTIA), pin.SE3.Identity())
-    model.addFrame(pin.Frame(f"{name}_top", j, 0, pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.05])), pin.FrameType.OP_FRAME))
+    top = pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.05]))
+    model.addFrame(pin.Frame(f"{name}_top", j, 0, top, pin.FrameType.OP_FRAME))
     return model
 
 
@@ -285,3 +296,85 @@ def test_bad_models_get_one_clear_line() -> None:
         spatial_mjcf(talos, springs={"root_joint": JointSpring(1.0)})
     with pytest.raises(InputError, match=r"^box s: key 'half_size': value \(0.1, 0.0, 0.1\) is invalid"):
         Box("s", "left_sole_link", (0.1, 0.0, 0.1))
+
+
+# -- the real-contact scene ----------------------------------------------------------------------------------
+TALOS_SOLES = tuple(Sole(f, 0.21, 0.138, (-0.005, 0.0)) for f in SOLES["talos"])  # TSID's Talos sole rectangle
+
+
+def talos_half_sitting(model: pin.Model) -> np.ndarray:
+    from example_robot_data.robots_loader import ROBOTS, getModelPath
+
+    loader = ROBOTS["talos"]
+    sub = os.path.join(loader.path, loader.srdf_subpath, loader.srdf_filename)
+    pin.loadReferenceConfigurations(model, os.path.join(getModelPath(sub), sub), False)
+    return model.referenceConfigurations[loader.ref_posture]
+
+
+def talos_scene(joint: str = "hinge", **kwargs) -> tuple[ContactScene, np.ndarray]:
+    robot = robot_model("talos")
+    posture = talos_half_sitting(robot)
+    model, board = append_board(robot, joint, 0.0, mass=5.0, size=(0.6, 0.5, 0.04), top_height=0.05)
+    q = np.concatenate([posture, pin.neutral(model)[robot.nq :]])
+    kwargs.setdefault("spring", JointSpring(2000.0, 50.0))
+    scene = ContactScene(model, TALOS_SOLES, board, **kwargs)
+    return scene, stand_on_board(model, q, TALOS_SOLES, board)
+
+
+def robot_weight(model: pin.Model, board: str) -> float:
+    return sum(model.inertias[j].mass for j in range(1, model.njoints) if model.names[j] != board) * 9.81
+
+
+@pytest.mark.parametrize("joint", ["hinge", "ball"])
+def test_talos_stands_on_the_board_under_a_joint_pd(joint: str) -> None:
+    scene, q0 = talos_scene(joint)
+    pd = JointPD.standing(scene.model, q0, scene.actuated(), [s.frame for s in scene.soles], kp=1000.0, omega_max=40.0)
+    traj = run_contact_scene(scene, q0, np.zeros(scene.model.nv), pd, duration=1.0)
+    assert len(traj.t) == 501 and traj.steps == 500 * 4 and traj.t[-1] == pytest.approx(1.0)
+    assert traj.q.shape == (501, scene.model.nq) and traj.tau.shape == (501, len(scene.actuated()))
+    # the soles carry the robot's weight, both of them (after the first 0.1 s of settling)
+    weight = robot_weight(scene.model, "board")
+    np.testing.assert_allclose(traj.normal_force[50:].sum(axis=1), weight, rtol=0.01)
+    assert traj.normal_force[50:].min() > 0.4 * weight / 2
+    if joint == "hinge":  # sprung (2000 N m/rad > m g h = 820 N m/rad): the CoM stays within 1 mm, the board level
+        np.testing.assert_allclose(traj.com, np.broadcast_to(traj.com[0], traj.com.shape), atol=1e-3)
+        assert np.abs(traj.board_tilt).max() < 0.01
+    else:  # the free ball is a seesaw in two directions: it tips, with both soles on it
+        assert np.abs(traj.board_tilt[-1]) > 0.02 and np.all(np.diff(np.abs(traj.board_tilt[250:])) > 0)
+    # base pose and CoM are MuJoCo's; the base pose equals the free-flyer's Pinocchio coordinates
+    np.testing.assert_allclose(traj.base_position, traj.q[:, :3], atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.sum(traj.base_orientation * traj.q[:, 3:7], axis=1)), 1.0, atol=1e-12)
+
+
+def test_without_torques_talos_falls_off_the_board() -> None:
+    scene, q0 = talos_scene()
+    n = len(scene.actuated())
+    traj = run_contact_scene(scene, q0, np.zeros(scene.model.nv), lambda t, q, v: np.zeros(n), duration=1.0)
+    assert traj.com[-1, 2] < traj.com[0, 2] - 0.2
+
+
+def test_the_board_tilts_on_a_free_hinge_and_soles_slip_without_friction() -> None:
+    scene, q0 = talos_scene(spring=JointSpring(0.0, 0.0))
+    pd = JointPD.standing(scene.model, q0, scene.actuated(), [s.frame for s in scene.soles], kp=1000.0, omega_max=40.0)
+    v0 = np.zeros(scene.model.nv)
+    v0[scene.model.joints[scene.model.getJointId("board")].idx_v] = 0.2  # the board starts turning
+    free = run_contact_scene(scene, q0, v0, pd, duration=0.5)
+    held = run_contact_scene(talos_scene()[0], q0, v0, pd, duration=0.5)
+    assert np.abs(free.board_tilt).max() > 2.0 * np.abs(held.board_tilt).max()
+    assert np.sign(free.board_tilt[-1]) == np.sign(free.q[-1, -1])
+
+
+def test_bad_scene_inputs_get_one_clear_line() -> None:
+    scene, _ = talos_scene()
+    with pytest.raises(InputError, match=r"^ContactScene: key 'friction': value 0.0 is invalid: a Coulomb"):
+        ContactScene(scene.model, scene.soles, scene.board, friction=0.0)
+    with pytest.raises(InputError, match=r"^sole left_sole_link: key 'width': value -0.1 is invalid"):
+        Sole("left_sole_link", 0.2, -0.1)
+    with pytest.raises(InputError, match=r"^ContactScene: key 'timestep': value 0.0003 is invalid: a whole fraction"):
+        run_contact_scene(
+            ContactScene(scene.model, scene.soles, scene.board, timestep=3e-4),
+            pin.neutral(scene.model),
+            np.zeros(scene.model.nv),
+            lambda t, q, v: 0.0,
+            0.1,
+        )

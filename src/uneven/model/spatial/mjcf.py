@@ -360,9 +360,8 @@ def spatial_mjcf(
         for line in _joint_lines(model, j, nested):
             spring = springs.get(model.names[j])
             if spring is not None:
-                line = line[:-2] + (
-                    f' stiffness="{_f(spring.stiffness)}" damping="{_f(spring.damping)}" springref="{_f(spring.rest)}"/>'
-                )
+                k, c, rest = (_f(x) for x in (spring.stiffness, spring.damping, spring.rest))
+                line = line[:-2] + f' stiffness="{k}" damping="{c}" springref="{rest}"/>'
             lines.append(pad + "  " + line)
         line, amount = _inertial(model, j, min_inertia, min_mass)
         if amount:

@@ -1,0 +1,442 @@
+r"""The real-contact MuJoCo scene of a spatial model: soles as boxes on a board on its hinge, MuJoCo stepping.
+
+The ideal model holds each sole on the board by a holonomic constraint. Here
+the same Pinocchio model (robot + board, exported by
+:func:`uneven.model.spatial.mjcf.spatial_mjcf`, exact inertias) gets a rigid
+box under each sole and a box for the board; MuJoCo resolves their soft,
+frictional contact (``solref``/``solimp``, a pyramid friction cone of
+coefficient ``friction``) and steps on its own. The controller is called once
+per control period with the state in Pinocchio's coordinates and its torques
+are held over the period (zero-order hold, as on the ideal path), applied
+through ``qfrc_applied``. :func:`run_contact_scene` returns the trajectory a
+comparison with the ideal run needs: board tilt, the robot's CoM, the base
+pose, each sole's normal force.
+
+:func:`append_board` is a minimal board (a box on a hinge or ball at the world
+origin) for checks and benchmarks; the spatial model's own board builder
+produces the same kind of model.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from uneven.errors import InputError
+from uneven.model.spatial.mjcf import Box, ContactOptions, CoordinateMap, JointSpring, spatial_mjcf
+
+#: the controller: (t [s], q, v) in Pinocchio's coordinates -> torques of the actuated joints [N m]
+Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Sole:
+    """A foot's sole rectangle, as a rigid box whose bottom face is the sole plane.
+
+    Attributes:
+        frame: Pinocchio sole frame (``z`` out of the foot, origin on the sole plane).
+        length: along the frame's ``x`` [m].
+        width: along the frame's ``y`` [m].
+        centre: rectangle centre in the frame's ``x, y`` [m].
+        thickness: box height above the sole plane [m] (inside the foot; it sets no dynamics).
+    """
+
+    frame: str
+    length: float
+    width: float
+    centre: tuple[float, float] = (0.0, 0.0)
+    thickness: float = 0.01
+
+    def __post_init__(self) -> None:
+        for key in ("length", "width", "thickness"):
+            value = getattr(self, key)
+            if not (math.isfinite(value) and value > 0.0):
+                raise InputError(f"sole {self.frame}", key, value, "a length > 0 [m]")
+
+    def box(self, friction: float) -> Box:
+        """The sole's contact box (geom named after the frame)."""
+        half = (0.5 * self.length, 0.5 * self.width, 0.5 * self.thickness)
+        return Box(self.frame, self.frame, half, (*self.centre, 0.5 * self.thickness), (friction, 0.005, 0.0001))
+
+
+@dataclass(frozen=True)
+class Board:
+    """The board's contact box.
+
+    Attributes:
+        joint: Pinocchio joint of the board (hinge or ball).
+        frame: Pinocchio frame at the centre of the board's top face (``z`` normal to it).
+        length: along the frame's ``x`` [m].
+        width: along the frame's ``y`` [m].
+        thickness: below the top face [m].
+    """
+
+    joint: str
+    frame: str
+    length: float
+    width: float
+    thickness: float
+
+    def box(self, friction: float) -> Box:
+        """The board's contact box (geom ``board``)."""
+        half = (0.5 * self.length, 0.5 * self.width, 0.5 * self.thickness)
+        return Box("board", self.frame, half, (0.0, 0.0, -0.5 * self.thickness), (friction, 0.005, 0.0001))
+
+
+@dataclass(frozen=True)
+class ContactScene:
+    """Everything the real-contact scene needs besides the controller.
+
+    Attributes:
+        model: Pinocchio model of robot + board (a free-flyer robot, a board joint).
+        soles: the soles standing on the board.
+        board: the board's joint, top frame and box.
+        friction: Coulomb coefficient of sole-board contact [-].
+        spring: MuJoCo spring-damper on the board hinge (not in the ideal model unless it has one too).
+        contact: soft-contact settings.
+        timestep: MuJoCo's time step [s] (a whole fraction of the control period).
+        integrator: MuJoCo's integrator.
+    """
+
+    model: Any
+    soles: tuple[Sole, ...]
+    board: Board
+    friction: float = 1.0
+    spring: JointSpring = field(default_factory=JointSpring)
+    contact: ContactOptions = field(default_factory=ContactOptions)
+    timestep: float = 5e-4
+    integrator: str = "implicitfast"
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.friction) and self.friction > 0.0):
+            raise InputError("ContactScene", "friction", self.friction, "a Coulomb coefficient > 0")
+        if not (math.isfinite(self.timestep) and self.timestep > 0.0):
+            raise InputError("ContactScene", "timestep", self.timestep, "a time step > 0 [s]")
+        if self.board.joint not in list(self.model.names):
+            raise InputError("ContactScene", "board.joint", self.board.joint, "a joint of the model")
+
+    def actuated(self) -> list[str]:
+        """The actuated joints: every 1-DoF joint but the board's, in Pinocchio's order."""
+        m = self.model
+        return [m.names[j] for j in range(1, m.njoints) if m.joints[j].nv == 1 and m.names[j] != self.board.joint]
+
+    def mjcf(self) -> str:
+        """The scene's MJCF (robot + board, the boxes, contacts on)."""
+        boxes = [s.box(self.friction) for s in self.soles] + [self.board.box(self.friction)]
+        springs = {self.board.joint: self.spring} if self.model.joints[self._board_id()].nv == 1 else {}
+        return spatial_mjcf(
+            self.model,
+            name="uneven-spatial-contact",
+            timestep=self.timestep,
+            integrator=self.integrator,
+            sites=[s.frame for s in self.soles] + [self.board.frame],
+            boxes=boxes,
+            springs=springs,
+            contact=self.contact,
+        ).xml
+
+    def _board_id(self) -> int:
+        return self.model.getJointId(self.board.joint)
+
+
+class ContactTrajectory(NamedTuple):
+    """Samples once per control period, the first at ``t = 0``.
+
+    Attributes:
+        t: time [s] (N).
+        q: configuration in Pinocchio's coordinates (N, nq).
+        v: velocity in Pinocchio's coordinates (N, nv).
+        tau: torques of the actuated joints held over the period from each sample [N m] (N, n_actuated).
+        board_tilt: angle between the board's top normal and the world's ``z`` [rad] (N); on a hinge, signed
+            like the hinge angle.
+        com: the robot's centre of mass in the world (MuJoCo's subtree CoM of the base body) [m] (N, 3).
+        base_position: base body origin in the world [m] (N, 3).
+        base_orientation: base orientation in the world, Pinocchio's quaternion order (x, y, z, w) (N, 4).
+        normal_force: total normal contact force on each sole (order of ``scene.soles``) [N] (N, n_soles).
+        steps: MuJoCo steps taken.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    board_tilt: np.ndarray
+    com: np.ndarray
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    normal_force: np.ndarray
+    steps: int
+
+
+class SceneSim:
+    """The compiled scene: MuJoCo model and data, the coordinate map, and one-period stepping."""
+
+    def __init__(self, scene: ContactScene, period: float) -> None:
+        import mujoco
+
+        self.scene = scene
+        self.mj_model = mujoco.MjModel.from_xml_string(scene.mjcf())
+        self.mj_data = mujoco.MjData(self.mj_model)
+        self.cmap = CoordinateMap.between(scene.model, self.mj_model)
+        substeps = period / scene.timestep
+        if abs(substeps - round(substeps)) > 1e-9 * substeps or round(substeps) < 1:
+            raise InputError("ContactScene", "timestep", scene.timestep, f"a whole fraction of the period {period} s")
+        self.substeps = round(substeps)
+        m = scene.model
+        self.actuated_v = np.array([m.joints[m.getJointId(n)].idx_v for n in scene.actuated()], dtype=int)
+        free = [j for j in range(1, m.njoints) if m.joints[j].shortname() == "JointModelFreeFlyer"]
+        if len(free) != 1:
+            raise InputError("ContactScene", "model", f"{len(free)} free-flyers", "a model with one free-flyer")
+        self.base_body = self._body_of(m.names[free[0]] + ("" if m.parents[free[0]] == 0 else "_x"))
+        self.board_body = self._body_of(scene.board.joint)
+        self.board_frame_site = mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_SITE, scene.board.frame)
+        self.sole_geoms = [mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_GEOM, s.frame) for s in scene.soles]
+        self.board_idx_q = m.joints[scene._board_id()].idx_q
+        self.board_is_hinge = m.joints[scene._board_id()].nv == 1
+
+    def _body_of(self, joint: str) -> int:
+        import mujoco
+
+        return int(self.mj_model.jnt_bodyid[mujoco.mj_name2id(self.mj_model, mujoco.mjtObj.mjOBJ_JOINT, joint)])
+
+    def set_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """MuJoCo's state at Pinocchio's ``(q, v)``, kinematics computed."""
+        import mujoco
+
+        self.mj_data.qpos[:] = self.cmap.to_qpos(q)
+        self.mj_data.qvel[:] = self.cmap.to_qvel(q, v)
+        self.mj_data.qfrc_applied[:] = 0.0
+        mujoco.mj_forward(self.mj_model, self.mj_data)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio's ``(q, v)`` of MuJoCo's state."""
+        q = self.cmap.to_q(self.mj_data.qpos)
+        return q, self.cmap.to_v(q, self.mj_data.qvel)
+
+    def step_period(self, q: np.ndarray, tau: np.ndarray) -> None:
+        """Hold the actuated torques ``tau`` [N m] over one control period (``substeps`` MuJoCo steps)."""
+        import mujoco
+
+        generalised = np.zeros(self.scene.model.nv)
+        generalised[self.actuated_v] = tau
+        self.mj_data.qfrc_applied[:] = self.cmap.force_to_mujoco(q, generalised)
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.mj_model, self.mj_data)
+
+    def board_tilt(self, q: np.ndarray) -> float:
+        """Tilt of the board's top normal from the world's ``z`` [rad]; signed as the hinge angle on a hinge."""
+        z = self.mj_data.site_xmat[self.board_frame_site].reshape(3, 3)[:, 2]
+        angle = math.acos(max(-1.0, min(1.0, float(z[2]))))
+        if self.board_is_hinge:
+            return math.copysign(angle, q[self.board_idx_q]) if q[self.board_idx_q] != 0.0 else 0.0
+        return angle
+
+    def normal_forces(self) -> np.ndarray:
+        """Total normal contact force on each sole box [N]."""
+        import mujoco
+
+        out = np.zeros(len(self.sole_geoms))
+        wrench = np.zeros(6)
+        d = self.mj_data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for k, g in enumerate(self.sole_geoms):
+                if g in (c.geom1, c.geom2):
+                    mujoco.mj_contactForce(self.mj_model, d, i, wrench)
+                    out[k] += wrench[0]
+        return out
+
+
+def run_contact_scene(
+    scene: ContactScene,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    controller: Controller,
+    duration: float,
+    period: float = 0.002,
+) -> ContactTrajectory:
+    """Run the real-contact scene for ``duration`` [s] from ``(q0, v0)`` (Pinocchio's coordinates).
+
+    Args:
+        scene: the scene.
+        q0: initial configuration (the soles on the board: :func:`stand_on_board`).
+        v0: initial velocity [m/s, rad/s].
+        controller: torques of ``scene.actuated()`` from ``(t, q, v)``, once per period.
+        duration: simulated time [s].
+        period: control period [s] (torques held over it).
+    """
+    import mujoco
+
+    if not (math.isfinite(duration) and duration >= 0.0):
+        raise InputError("run_contact_scene", "duration", duration, "a time >= 0 [s]")
+    sim = SceneSim(scene, period)
+    sim.set_state(np.asarray(q0, dtype=float), np.asarray(v0, dtype=float))
+    n = int(round(duration / period)) + 1
+    rows: dict[str, list[Any]] = {k: [] for k in ContactTrajectory._fields if k != "steps"}
+    d = sim.mj_data
+    for i in range(n):
+        t = i * period
+        q, v = sim.state()
+        tau = np.asarray(controller(t, q, v), dtype=float) if i < n - 1 else np.zeros(len(sim.actuated_v))
+        xyzw = d.xquat[sim.base_body][[1, 2, 3, 0]]
+        for key, value in (
+            ("t", t),
+            ("q", q),
+            ("v", v),
+            ("tau", tau),
+            ("board_tilt", sim.board_tilt(q)),
+            ("com", d.subtree_com[sim.base_body].copy()),
+            ("base_position", d.xpos[sim.base_body].copy()),
+            ("base_orientation", xyzw),
+            ("normal_force", sim.normal_forces()),
+        ):
+            rows[key].append(value)
+        if i < n - 1:
+            sim.step_period(q, tau)
+            mujoco.mj_forward(sim.mj_model, d)  # subtree CoM, contacts and site poses at the new state
+    return ContactTrajectory(**{k: np.array(v) for k, v in rows.items()}, steps=(n - 1) * sim.substeps)
+
+
+@dataclass(frozen=True)
+class JointPD:
+    r"""Joint PD about a posture plus a constant feedforward: the simplest law that holds a standing robot.
+
+    .. math::
+
+        \tau = \tau_{ff} + K_p (q_{ref} - q_a) - K_d \dot q_a
+
+    on the actuated joints ``a``. :meth:`standing` sets ``tau_ff`` to the joint torques of static
+    equilibrium in the posture with the soles held (the least-norm sole wrenches that carry the base's
+    gravity, by Pinocchio's Jacobians), and the gains to ``K_{p,i} = \min(k_p, \omega_{max}^2 M_{ii})``,
+    ``K_{d,i} = 2 \zeta \sqrt{K_{p,i} M_{ii}}`` (``M`` the free-floating mass matrix at the posture), so a
+    light distal joint stays stable under a held torque over the period.
+
+    Attributes:
+        idx_q: configuration index of each actuated joint.
+        idx_v: velocity index of each actuated joint.
+        q_ref: posture held [rad].
+        kp: stiffness per joint [N m/rad].
+        kd: damping per joint [N m s/rad].
+        tau_ff: feedforward torque per joint [N m].
+    """
+
+    idx_q: np.ndarray
+    idx_v: np.ndarray
+    q_ref: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    tau_ff: np.ndarray
+
+    @classmethod
+    def standing(
+        cls,
+        model: Any,
+        q_ref: np.ndarray,
+        joints: Sequence[str],
+        soles: Sequence[str],
+        kp: float = 3000.0,
+        omega_max: float = 60.0,
+        zeta: float = 1.0,
+    ) -> JointPD:
+        """The PD about ``q_ref`` with the static torques of standing on the ``soles`` frames.
+
+        Args:
+            model: Pinocchio model.
+            q_ref: the posture (its actuated joints are held) [rad].
+            joints: the actuated joints.
+            soles: sole frames carrying the robot in the posture.
+            kp: joint stiffness [N m/rad] (capped by ``omega_max``).
+            omega_max: largest natural frequency of a joint alone [rad/s].
+            zeta: damping ratio [-].
+        """
+        import pinocchio as pin
+
+        q_ref = np.asarray(q_ref, dtype=float)
+        data = model.createData()
+        idx_q = np.array([model.joints[model.getJointId(n)].idx_q for n in joints], dtype=int)
+        idx_v = np.array([model.joints[model.getJointId(n)].idx_v for n in joints], dtype=int)
+        M = pin.crba(model, data, q_ref)
+        M = np.triu(M) + np.triu(M, 1).T
+        apparent = 1.0 / np.diag(np.linalg.inv(M))[idx_v]  # joint i's inertia with every other coordinate free
+        g = pin.computeGeneralizedGravity(model, data, q_ref)
+        pin.computeJointJacobians(model, data, q_ref)
+        pin.updateFramePlacements(model, data)
+        J = np.vstack([pin.getFrameJacobian(model, data, model.getFrameId(f), pin.LOCAL) for f in soles])
+        free = next(j for j in range(1, model.njoints) if model.joints[j].shortname() == "JointModelFreeFlyer")
+        base = np.arange(model.joints[free].idx_v, model.joints[free].idx_v + 6)
+        wrenches = np.linalg.lstsq(J[:, base].T, g[base], rcond=None)[0]
+        tau_ff = g[idx_v] - J[:, idx_v].T @ wrenches
+        k = np.minimum(kp, omega_max**2 * apparent)
+        return cls(idx_q, idx_v, q_ref[idx_q], k, 2.0 * zeta * np.sqrt(k * apparent), tau_ff)
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Torques of the actuated joints [N m]."""
+        return self.tau_ff + self.kp * (self.q_ref - q[self.idx_q]) - self.kd * v[self.idx_v]
+
+
+def append_board(
+    model: Any,
+    joint: str = "hinge",
+    axis_deg: float = 0.0,
+    mass: float = 5.0,
+    size: tuple[float, float, float] = (0.6, 0.5, 0.04),
+    top_height: float = 0.0,
+    name: str = "board",
+) -> tuple[Any, Board]:
+    """The model with a level box board appended at the world origin, and its :class:`Board`.
+
+    Args:
+        model: the robot's Pinocchio model (free-flyer on the world).
+        joint: ``hinge`` or ``ball``.
+        axis_deg: direction of a hinge's horizontal axis from ``x`` [deg] (0 rolls the robot sideways
+            when it faces ``x``... see the spatial model's ``axis_deg`` for its convention).
+        mass: board mass [kg] (a uniform box).
+        size: length (``x``), width (``y``), thickness [m].
+        top_height: height of the top face above the axis [m].
+        name: board joint name; its top frame is ``NAME_top``.
+    """
+    import pinocchio as pin
+
+    if joint not in ("hinge", "ball"):
+        raise InputError("append_board", "joint", joint, "hinge or ball")
+    model = pin.Model(model)
+    if joint == "hinge":
+        a = math.radians(axis_deg)
+        jm = pin.JointModelRevoluteUnaligned(np.array([math.cos(a), math.sin(a), 0.0]))
+    else:
+        jm = pin.JointModelSpherical()
+    j = model.addJoint(0, jm, pin.SE3.Identity(), name)
+    length, width, thick = size
+    inertia = pin.Inertia.FromBox(mass, length, width, thick)
+    model.appendBodyToJoint(j, inertia, pin.SE3(np.eye(3), np.array([0.0, 0.0, top_height - 0.5 * thick])))
+    top = pin.SE3(np.eye(3), np.array([0.0, 0.0, top_height]))
+    model.addFrame(pin.Frame(f"{name}_top", j, 0, top, pin.FrameType.OP_FRAME))
+    return model, Board(name, f"{name}_top", length, width, thick)
+
+
+def stand_on_board(model: Any, q: np.ndarray, soles: Sequence[Sole], board: Board) -> np.ndarray:
+    """``q`` with the base moved (not turned) so the robot's CoM is over the board centre and the soles on it.
+
+    The board is level (its coordinate set to zero); the lowest sole origin touches the board's top face.
+    """
+    import pinocchio as pin
+
+    q = np.array(q, dtype=float)
+    bj = model.getJointId(board.joint)
+    q[model.joints[bj].idx_q : model.joints[bj].idx_q + model.joints[bj].nq] = pin.neutral(model)[
+        model.joints[bj].idx_q : model.joints[bj].idx_q + model.joints[bj].nq
+    ]
+    free = next(j for j in range(1, model.njoints) if model.joints[j].shortname() == "JointModelFreeFlyer")
+    data = model.createData()
+    pin.centerOfMass(model, data, q, True)
+    pin.framesForwardKinematics(model, data, q)
+    top = data.oMf[model.getFrameId(board.frame)].translation
+    lowest = min(data.oMf[model.getFrameId(s.frame)].translation[2] for s in soles)
+    i = model.joints[free].idx_q
+    q[i : i + 2] += top[:2] - data.com[free][:2]
+    q[i + 2] += top[2] - lowest
+    return q
