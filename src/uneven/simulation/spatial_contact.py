@@ -175,13 +175,14 @@ class ContactTrajectory(NamedTuple):
 class SceneSim:
     """The compiled scene: MuJoCo model and data, the coordinate map, and one-period stepping."""
 
-    def __init__(self, scene: ContactScene, period: float) -> None:
+    def __init__(self, scene: ContactScene, period: float, xml: str | None = None, model: Any = None) -> None:
+        """Compile ``scene.mjcf()``, or another ``xml`` exported from ``model`` (default ``scene.model``)."""
         import mujoco
 
         self.scene = scene
-        self.mj_model = mujoco.MjModel.from_xml_string(scene.mjcf())
+        self.mj_model = mujoco.MjModel.from_xml_string(scene.mjcf() if xml is None else xml)
         self.mj_data = mujoco.MjData(self.mj_model)
-        self.cmap = CoordinateMap.between(scene.model, self.mj_model)
+        self.cmap = CoordinateMap.between(scene.model if model is None else model, self.mj_model)
         substeps = period / scene.timestep
         if abs(substeps - round(substeps)) > 1e-9 * substeps or round(substeps) < 1:
             raise InputError("ContactScene", "timestep", scene.timestep, f"a whole fraction of the period {period} s")

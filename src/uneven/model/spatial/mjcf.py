@@ -303,7 +303,8 @@ def spatial_mjcf(
             two frames' poses coincide); both frames become sites.
         springs: per Pinocchio joint name, a MuJoCo spring-damper (1-DoF joints only).
         floor_height: height of a floor plane [m] (contact scene), or none.
-        contact: soft-contact settings of every box and the floor (default :class:`ContactOptions`).
+        contact: soft-constraint settings of every box, the floor and every weld (default
+            :class:`ContactOptions`).
         min_inertia: padding of a body MuJoCo would refuse [kg m^2] (module docstring).
         min_mass: mass of a moving body that has none [kg].
 
@@ -398,7 +399,7 @@ def spatial_mjcf(
     if welds:
         lines.append("  <equality>")
         for a, b in welds:
-            lines.append(f"    <weld site1={quoteattr(a)} site2={quoteattr(b)}/>")
+            lines.append(f"    <weld site1={quoteattr(a)} site2={quoteattr(b)} {solref}/>")
         lines.append("  </equality>")
     lines += ["</mujoco>", ""]
     return SpatialMjcf("\n".join(lines), padded, bodies)
@@ -441,6 +442,20 @@ class CoordinateMap:
     nv: int
     mj_nq: int
     mj_nv: int
+
+    def __post_init__(self) -> None:
+        # vectorised paths: coordinates copied as they are (hinge, slide), velocities too (all but free-flyers)
+        same_q = [s for s in self.slots if s.kind in ("hinge", "slide")]
+        same_v = [s for s in self.slots if s.kind != "free"]
+        for key, value in (
+            ("_q_same", [i for s in same_q for i in range(s.idx_q, s.idx_q + s.nq)]),
+            ("_qpos_same", [i for s in same_q for i in range(s.qposadr, s.qposadr + s.nq)]),
+            ("_v_same", [i for s in same_v for i in range(s.idx_v, s.idx_v + s.nv)]),
+            ("_dof_same", [i for s in same_v for i in range(s.dofadr, s.dofadr + s.nv)]),
+        ):
+            object.__setattr__(self, key, np.array(value, dtype=int))
+        object.__setattr__(self, "_other_q", tuple(s for s in self.slots if s.kind not in ("hinge", "slide")))
+        object.__setattr__(self, "_free", tuple(s for s in self.slots if s.kind == "free"))
 
     @classmethod
     def between(cls, model: Any, mj_model: Any) -> CoordinateMap:
@@ -489,7 +504,8 @@ class CoordinateMap:
 
         q = np.asarray(q, dtype=float)
         qpos = np.zeros(self.mj_nq)
-        for s in self.slots:
+        qpos[self._qpos_same] = q[self._q_same]
+        for s in self._other_q:
             qs = q[s.idx_q : s.idx_q + s.nq]
             if s.kind == "free":
                 x, y, z, w = qs[3:7]
@@ -511,7 +527,8 @@ class CoordinateMap:
 
         qpos = np.asarray(qpos, dtype=float)
         q = np.zeros(self.nq)
-        for s in self.slots:
+        q[self._q_same] = qpos[self._qpos_same]
+        for s in self._other_q:
             qm = qpos[s.qposadr : s.qposadr + (7 if s.kind == "free" else 4 if s.kind == "ball" else 1)]
             if s.kind == "free":
                 w, x, y, z = qm[3:7]
@@ -533,8 +550,22 @@ class CoordinateMap:
         """Rotation taking a free-flyer's body-frame linear velocity to MuJoCo's translational ``qvel``."""
         import pinocchio as pin
 
-        pose = pin.XYZQUATToSE3(q[s.idx_q : s.idx_q + 7])
-        return (s.placement.rotation @ pose.rotation) if s.top_level else pose.rotation
+        x, y, z, w = q[s.idx_q + 3 : s.idx_q + 7]
+        rotation = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+        return (s.placement.rotation @ rotation) if s.top_level else rotation
+
+    def _apply(self, q: np.ndarray, x: np.ndarray, transpose: bool) -> np.ndarray:
+        """``T x`` (Pinocchio's ``nv`` -> MuJoCo's), or ``T^T x`` (back) with ``transpose``."""
+        q, x = np.asarray(q, dtype=float), np.asarray(x, dtype=float)
+        out = np.zeros(self.nv if transpose else self.mj_nv)
+        src, dst = (self._dof_same, self._v_same) if transpose else (self._v_same, self._dof_same)
+        out[dst] = x[src]
+        for s in self._free:
+            R = self._rotation(s, q)
+            i, d = (s.dofadr, s.idx_v) if transpose else (s.idx_v, s.dofadr)
+            out[d : d + 3] = (R.T if transpose else R) @ x[i : i + 3]
+            out[d + 3 : d + 6] = x[i + 3 : i + 6]
+        return out
 
     def velocity_matrix(self, q: np.ndarray) -> np.ndarray:
         """``T(q)`` with ``qvel = T v`` (MuJoCo's ``nv`` rows, Pinocchio's ``nv`` columns)."""
@@ -559,24 +590,24 @@ class CoordinateMap:
 
     def to_qvel(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """MuJoCo ``qvel`` of Pinocchio's ``v`` at ``q``."""
-        return self.velocity_matrix(q) @ np.asarray(v, dtype=float)
+        return self._apply(q, v, transpose=False)
 
     def to_v(self, q: np.ndarray, qvel: np.ndarray) -> np.ndarray:
         """Pinocchio's ``v`` of MuJoCo's ``qvel`` at ``q`` (``T`` is orthogonal)."""
-        return self.velocity_matrix(q).T @ np.asarray(qvel, dtype=float)
+        return self._apply(q, qvel, transpose=True)
 
     def to_qacc(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         r"""MuJoCo ``qacc`` of Pinocchio's ``\dot v``: ``T a + \dot T v``."""
-        return self.velocity_matrix(q) @ np.asarray(a, dtype=float) + self.velocity_matrix_rate(q, v)
+        return self._apply(q, a, transpose=False) + self.velocity_matrix_rate(q, v)
 
     # -- forces and dynamics terms -------------------------------------------------------------------------
     def force_to_pinocchio(self, q: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
         """Pinocchio's generalised force of a MuJoCo ``qfrc`` [N, N m]: ``T^T f``."""
-        return self.velocity_matrix(q).T @ np.asarray(qfrc, dtype=float)
+        return self._apply(q, qfrc, transpose=True)
 
     def force_to_mujoco(self, q: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """MuJoCo ``qfrc`` of a Pinocchio generalised force [N, N m]: ``T^{-T} tau = T tau``."""
-        return self.velocity_matrix(q) @ np.asarray(tau, dtype=float)
+        return self._apply(q, tau, transpose=False)
 
     def mass_matrix_to_pinocchio(self, q: np.ndarray, mass_matrix: np.ndarray) -> np.ndarray:
         """Pinocchio's mass matrix of MuJoCo's (``mj_fullM``): ``T^T M_mj T``."""
