@@ -34,8 +34,8 @@ import numpy as np
 import pinocchio as pin
 
 from uneven.model.spatial.mjcf import JointSpring, spatial_mjcf
+from uneven.model.urdf import resolve_urdf
 from uneven.simulation.spatial_contact import ContactScene, JointPD, SceneSim, Sole, append_board, stand_on_board
-from uneven.urdf import resolve_urdf
 
 PERIOD = 0.002
 SOLES = tuple(Sole(f, 0.21, 0.138, (-0.005, 0.0)) for f in ("left_sole_link", "right_sole_link"))

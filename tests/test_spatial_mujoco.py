@@ -1,7 +1,7 @@
 """MuJoCo as the independent engine of the spatial model: the exported MJCF has Pinocchio's dynamics.
 
 Each check maps MuJoCo's quantities into Pinocchio's coordinates with
-:class:`~uneven.model.spatial.mjcf.CoordinateMap` and compares, per state:
+:class:`~uneven.model.spatial.coordinates.CoordinateMap` and compares, per state:
 
 - mass matrix (``mj_fullM`` vs ``pin.crba``): ``max|M_mj - M_pin| / max|M_pin|`` <= 1e-10;
 - bias forces (``qfrc_bias`` vs ``pin.nonLinearEffects``): ``max|b_mj - b_pin| / max|b_pin|`` <= 1e-10;
@@ -21,15 +21,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uneven.errors import InputError
-from uneven.model.spatial.mjcf import (
-    Box,
-    CoordinateMap,
-    JointSpring,
-    mujoco_terms,
-    pinocchio_terms,
-    spatial_mjcf,
-)
+from uneven.core.errors import InputError
+from uneven.model.spatial.coordinates import CoordinateMap, mujoco_terms, pinocchio_terms
+from uneven.model.spatial.mjcf import Box, JointSpring, spatial_mjcf
+from uneven.model.urdf import resolve_urdf
 from uneven.simulation.spatial_contact import (
     ContactScene,
     JointPD,
@@ -38,7 +33,6 @@ from uneven.simulation.spatial_contact import (
     run_contact_scene,
     stand_on_board,
 )
-from uneven.urdf import resolve_urdf
 
 TOL = 1e-10
 STATES = 50

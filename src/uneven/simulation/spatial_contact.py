@@ -26,8 +26,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from uneven.errors import InputError
-from uneven.model.spatial.mjcf import Box, ContactOptions, CoordinateMap, JointSpring, spatial_mjcf
+from uneven.core.errors import InputError
+from uneven.model.spatial.coordinates import CoordinateMap
+from uneven.model.spatial.mjcf import Box, ContactOptions, JointSpring, spatial_mjcf
 
 #: the controller: (t [s], q, v) in Pinocchio's coordinates -> torques of the actuated joints [N m]
 Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
