@@ -33,9 +33,17 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from uneven.model.spatial.mjcf import JointSpring, spatial_mjcf
+from uneven.model.spatial.mjcf import JointSpring
 from uneven.model.urdf import resolve_urdf
-from uneven.simulation.spatial_contact import ContactScene, JointPD, SceneSim, Sole, append_board, stand_on_board
+from uneven.simulation.spatial_contact import (
+    ContactScene,
+    JointPD,
+    SceneSim,
+    Sole,
+    append_board,
+    stand_on_board,
+    welded_sim,
+)
 
 PERIOD = 0.002
 SOLES = tuple(Sole(f, 0.21, 0.138, (-0.005, 0.0)) for f in ("left_sole_link", "right_sole_link"))
@@ -53,31 +61,6 @@ def talos_on_board(timestep: float) -> tuple[ContactScene, np.ndarray]:
     q = np.concatenate([posture, pin.neutral(model)[robot.nq :]])
     scene = ContactScene(model, SOLES, board, spring=JointSpring(2000.0, 50.0), timestep=timestep)
     return scene, stand_on_board(model, q, SOLES, board)
-
-
-class WeldedSim(SceneSim):
-    """The same model with each sole welded to a board frame where it stands at ``q0``; contacts off."""
-
-    def __init__(self, scene: ContactScene, q0: np.ndarray, period: float) -> None:
-        model = pin.Model(scene.model)
-        data = model.createData()
-        pin.framesForwardKinematics(model, data, q0)
-        board = model.getJointId(scene.board.joint)
-        welds = []
-        for sole in scene.soles:
-            on_board = data.oMi[board].inverse() * data.oMf[model.getFrameId(sole.frame)]
-            model.addFrame(pin.Frame(f"board_{sole.frame}", board, 0, on_board, pin.FrameType.OP_FRAME))
-            welds.append((sole.frame, f"board_{sole.frame}"))
-        xml = spatial_mjcf(
-            model,
-            timestep=scene.timestep,
-            integrator=scene.integrator,
-            welds=welds,
-            sites=[scene.board.frame],
-            contact=scene.contact,
-            springs={scene.board.joint: scene.spring},
-        ).xml
-        super().__init__(scene, period, xml, model)
 
 
 def timed(sim: SceneSim, q0: np.ndarray, pd: JointPD, duration: float) -> dict[str, float]:
@@ -118,7 +101,7 @@ def main() -> None:
     args = parser.parse_args()
     scene, q0 = talos_on_board(args.timestep)
     pd = JointPD.standing(scene.model, q0, scene.actuated(), [s.frame for s in scene.soles], kp=1000.0, omega_max=40.0)
-    sims = {"contact": SceneSim(scene, PERIOD), "welded": WeldedSim(scene, q0, PERIOD)}
+    sims = {"contact": SceneSim(scene, PERIOD), "welded": welded_sim(scene, q0, PERIOD)}
     print(
         f"Talos + board: nq={scene.model.nq}, nv={scene.model.nv}; period {PERIOD * 1e3:g} ms, "
         f"MuJoCo timestep {args.timestep:g} s ({sims['contact'].substeps} steps per period), "

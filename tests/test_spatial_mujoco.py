@@ -27,9 +27,11 @@ from uneven.model.spatial.mjcf import Box, JointSpring, spatial_mjcf
 from uneven.model.urdf import resolve_urdf
 from uneven.simulation.spatial_contact import (
     ContactScene,
+    Departure,
     JointPD,
     Sole,
     append_board,
+    departure,
     run_contact_scene,
     stand_on_board,
 )
@@ -372,3 +374,19 @@ def test_bad_scene_inputs_get_one_clear_line() -> None:
             lambda t, q, v: 0.0,
             0.1,
         )
+
+
+def test_departure_of_soft_contact_from_welded_soles() -> None:
+    scene, q0 = talos_scene()
+    pd = JointPD.standing(scene.model, q0, scene.actuated(), [s.frame for s in scene.soles], kp=1000.0, omega_max=40.0)
+    v0 = np.zeros(scene.model.nv)
+    contact = run_contact_scene(scene, q0, v0, pd, duration=0.5)
+    welded = run_contact_scene(scene, q0, v0, pd, duration=0.5, welded=True)
+    assert departure(contact, contact) == Departure(0.0, 0.0, 0.0, 0.0)
+    d = departure(contact, welded)
+    print(f"soft contact vs welded soles over 0.5 s: {d}")
+    # the two soft models differ (the contact settles by millimetres) but stay within 5 mm and 0.01 rad
+    assert 1e-5 < d.com < 5e-3 and d.base_position < 5e-3 and d.board_tilt < 0.01 and d.base_orientation < 0.01
+    np.testing.assert_array_equal(welded.normal_force, 0.0)
+    with pytest.raises(InputError, match=r"^departure: key 't': value '251 vs 126 samples' is invalid"):
+        departure(contact, run_contact_scene(scene, q0, v0, pd, duration=0.25))

@@ -260,6 +260,7 @@ def run_contact_scene(
     controller: Controller,
     duration: float,
     period: float = 0.002,
+    welded: bool = False,
 ) -> ContactTrajectory:
     """Run the real-contact scene for ``duration`` [s] from ``(q0, v0)`` (Pinocchio's coordinates).
 
@@ -270,12 +271,14 @@ def run_contact_scene(
         controller: torques of ``scene.actuated()`` from ``(t, q, v)``, once per period.
         duration: simulated time [s].
         period: control period [s] (torques held over it).
+        welded: instead of contact, each sole welded to the board where it stands at ``q0``
+            (:func:`welded_sim`; the normal forces are then zero).
     """
     import mujoco
 
     if not (math.isfinite(duration) and duration >= 0.0):
         raise InputError("run_contact_scene", "duration", duration, "a time >= 0 [s]")
-    sim = SceneSim(scene, period)
+    sim = welded_sim(scene, q0, period) if welded else SceneSim(scene, period)
     sim.set_state(np.asarray(q0, dtype=float), np.asarray(v0, dtype=float))
     n = int(round(duration / period)) + 1
     rows: dict[str, list[Any]] = {k: [] for k in ContactTrajectory._fields if k != "steps"}
@@ -301,6 +304,76 @@ def run_contact_scene(
             sim.step_period(q, tau)
             mujoco.mj_forward(sim.mj_model, d)  # subtree CoM, contacts and site poses at the new state
     return ContactTrajectory(**{k: np.array(v) for k, v in rows.items()}, steps=(n - 1) * sim.substeps)
+
+
+def welded_sim(scene: ContactScene, q0: np.ndarray, period: float) -> SceneSim:
+    """The scene without contacts, each sole welded (MuJoCo ``weld``, the scene's ``solref``) to the board.
+
+    The weld's board frame is the sole's pose at ``q0`` in the board's joint frame (frame
+    ``board_SOLE``, added to a copy of the model), so the welds hold at ``q0``.
+    """
+    import pinocchio as pin
+
+    model = pin.Model(scene.model)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(q0, dtype=float))
+    board = model.getJointId(scene.board.joint)
+    welds = []
+    for sole in scene.soles:
+        on_board = data.oMi[board].inverse() * data.oMf[model.getFrameId(sole.frame)]
+        model.addFrame(pin.Frame(f"board_{sole.frame}", board, 0, on_board, pin.FrameType.OP_FRAME))
+        welds.append((sole.frame, f"board_{sole.frame}"))
+    springs = {scene.board.joint: scene.spring} if model.joints[board].nv == 1 else {}
+    xml = spatial_mjcf(
+        model,
+        name="uneven-spatial-welded",
+        timestep=scene.timestep,
+        integrator=scene.integrator,
+        sites=[scene.board.frame],
+        welds=welds,
+        springs=springs,
+        contact=scene.contact,
+    ).xml
+    return SceneSim(scene, period, xml, model)
+
+
+class Departure(NamedTuple):
+    """How far one run departs from another sampled at the same times (largest over the samples).
+
+    Attributes:
+        board_tilt: largest ``|tilt_a - tilt_b|`` [rad].
+        com: largest distance between the CoMs [m].
+        base_position: largest distance between the base origins [m].
+        base_orientation: largest angle between the base orientations [rad].
+    """
+
+    board_tilt: float
+    com: float
+    base_position: float
+    base_orientation: float
+
+
+def departure(run: Any, reference: Any) -> Departure:
+    """:class:`Departure` of ``run`` from ``reference``, e.g. the real-contact scene from the ideal run.
+
+    Both are any objects with the sample arrays of a :class:`ContactTrajectory` (``t``, ``board_tilt``,
+    ``com``, ``base_position``, ``base_orientation`` as x, y, z, w quaternions).
+
+    Raises:
+        InputError: the two runs are not sampled at the same times.
+    """
+    t_a, t_b = np.asarray(run.t), np.asarray(reference.t)
+    if t_a.shape != t_b.shape or np.abs(t_a - t_b).max(initial=0.0) > 1e-9:
+        raise InputError("departure", "t", f"{len(t_a)} vs {len(t_b)} samples", "two runs on the same sample times")
+    qa, qb = np.asarray(run.base_orientation), np.asarray(reference.base_orientation)
+    # angle between unit quaternions, exact at zero: 4 asin(|qa -+ qb| / 2), the sign that is nearer
+    chord = np.minimum(np.linalg.norm(qa - qb, axis=1), np.linalg.norm(qa + qb, axis=1))
+    return Departure(
+        float(np.abs(np.asarray(run.board_tilt) - reference.board_tilt).max(initial=0.0)),
+        float(np.linalg.norm(np.asarray(run.com) - reference.com, axis=1).max(initial=0.0)),
+        float(np.linalg.norm(np.asarray(run.base_position) - reference.base_position, axis=1).max(initial=0.0)),
+        float((4.0 * np.arcsin(np.clip(0.5 * chord, 0.0, 1.0))).max(initial=0.0)),
+    )
 
 
 @dataclass(frozen=True)
