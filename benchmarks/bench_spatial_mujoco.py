@@ -37,13 +37,11 @@ from uneven.model.spatial.mjcf import JointSpring
 from uneven.model.urdf import resolve_urdf
 from uneven.simulation.spatial_contact import (
     ContactScene,
-    JointPD,
     SceneSim,
     Sole,
-    append_board,
-    stand_on_board,
     welded_sim,
 )
+from uneven.simulation.spatial_standing import JointPD, append_board, stand_on_board
 
 PERIOD = 0.002
 SOLES = tuple(Sole(f, 0.21, 0.138, (-0.005, 0.0)) for f in ("left_sole_link", "right_sole_link"))

@@ -28,13 +28,11 @@ from uneven.model.urdf import resolve_urdf
 from uneven.simulation.spatial_contact import (
     ContactScene,
     Departure,
-    JointPD,
     Sole,
-    append_board,
     departure,
     run_contact_scene,
-    stand_on_board,
 )
+from uneven.simulation.spatial_standing import JointPD, append_board, stand_on_board
 
 TOL = 1e-10
 STATES = 50

@@ -12,15 +12,14 @@ through ``qfrc_applied``. :func:`run_contact_scene` returns the trajectory a
 comparison with the ideal run needs: board tilt, the robot's CoM, the base
 pose, each sole's normal force.
 
-:func:`append_board` is a minimal board (a box on a hinge or ball at the world
-origin) for checks and benchmarks; the spatial model's own board builder
-produces the same kind of model.
+:mod:`uneven.simulation.spatial_standing` has a joint PD that holds the robot
+standing and a minimal board to stand on, for checks and benchmarks.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -374,144 +373,3 @@ def departure(run: Any, reference: Any) -> Departure:
         float(np.linalg.norm(np.asarray(run.base_position) - reference.base_position, axis=1).max(initial=0.0)),
         float((4.0 * np.arcsin(np.clip(0.5 * chord, 0.0, 1.0))).max(initial=0.0)),
     )
-
-
-@dataclass(frozen=True)
-class JointPD:
-    r"""Joint PD about a posture plus a constant feedforward: the simplest law that holds a standing robot.
-
-    .. math::
-
-        \tau = \tau_{ff} + K_p (q_{ref} - q_a) - K_d \dot q_a
-
-    on the actuated joints ``a``. :meth:`standing` sets ``tau_ff`` to the joint torques of static
-    equilibrium in the posture with the soles held (the least-norm sole wrenches that carry the base's
-    gravity, by Pinocchio's Jacobians), and the gains to ``K_{p,i} = \min(k_p, \omega_{max}^2 M_{ii})``,
-    ``K_{d,i} = 2 \zeta \sqrt{K_{p,i} M_{ii}}`` (``M`` the free-floating mass matrix at the posture), so a
-    light distal joint stays stable under a held torque over the period.
-
-    Attributes:
-        idx_q: configuration index of each actuated joint.
-        idx_v: velocity index of each actuated joint.
-        q_ref: posture held [rad].
-        kp: stiffness per joint [N m/rad].
-        kd: damping per joint [N m s/rad].
-        tau_ff: feedforward torque per joint [N m].
-    """
-
-    idx_q: np.ndarray
-    idx_v: np.ndarray
-    q_ref: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-    tau_ff: np.ndarray
-
-    @classmethod
-    def standing(
-        cls,
-        model: Any,
-        q_ref: np.ndarray,
-        joints: Sequence[str],
-        soles: Sequence[str],
-        kp: float = 3000.0,
-        omega_max: float = 60.0,
-        zeta: float = 1.0,
-    ) -> JointPD:
-        """The PD about ``q_ref`` with the static torques of standing on the ``soles`` frames.
-
-        Args:
-            model: Pinocchio model.
-            q_ref: the posture (its actuated joints are held) [rad].
-            joints: the actuated joints.
-            soles: sole frames carrying the robot in the posture.
-            kp: joint stiffness [N m/rad] (capped by ``omega_max``).
-            omega_max: largest natural frequency of a joint alone [rad/s].
-            zeta: damping ratio [-].
-        """
-        import pinocchio as pin
-
-        q_ref = np.asarray(q_ref, dtype=float)
-        data = model.createData()
-        idx_q = np.array([model.joints[model.getJointId(n)].idx_q for n in joints], dtype=int)
-        idx_v = np.array([model.joints[model.getJointId(n)].idx_v for n in joints], dtype=int)
-        M = pin.crba(model, data, q_ref)
-        M = np.triu(M) + np.triu(M, 1).T
-        apparent = 1.0 / np.diag(np.linalg.inv(M))[idx_v]  # joint i's inertia with every other coordinate free
-        g = pin.computeGeneralizedGravity(model, data, q_ref)
-        pin.computeJointJacobians(model, data, q_ref)
-        pin.updateFramePlacements(model, data)
-        J = np.vstack([pin.getFrameJacobian(model, data, model.getFrameId(f), pin.LOCAL) for f in soles])
-        free = next(j for j in range(1, model.njoints) if model.joints[j].shortname() == "JointModelFreeFlyer")
-        base = np.arange(model.joints[free].idx_v, model.joints[free].idx_v + 6)
-        wrenches = np.linalg.lstsq(J[:, base].T, g[base], rcond=None)[0]
-        tau_ff = g[idx_v] - J[:, idx_v].T @ wrenches
-        k = np.minimum(kp, omega_max**2 * apparent)
-        return cls(idx_q, idx_v, q_ref[idx_q], k, 2.0 * zeta * np.sqrt(k * apparent), tau_ff)
-
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Torques of the actuated joints [N m]."""
-        return self.tau_ff + self.kp * (self.q_ref - q[self.idx_q]) - self.kd * v[self.idx_v]
-
-
-def append_board(
-    model: Any,
-    joint: str = "hinge",
-    axis_deg: float = 0.0,
-    mass: float = 5.0,
-    size: tuple[float, float, float] = (0.6, 0.5, 0.04),
-    top_height: float = 0.0,
-    name: str = "board",
-) -> tuple[Any, Board]:
-    """The model with a level box board appended at the world origin, and its :class:`Board`.
-
-    Args:
-        model: the robot's Pinocchio model (free-flyer on the world).
-        joint: ``hinge`` or ``ball``.
-        axis_deg: direction of a hinge's horizontal axis from ``x`` [deg] (0 rolls the robot sideways
-            when it faces ``x``... see the spatial model's ``axis_deg`` for its convention).
-        mass: board mass [kg] (a uniform box).
-        size: length (``x``), width (``y``), thickness [m].
-        top_height: height of the top face above the axis [m].
-        name: board joint name; its top frame is ``NAME_top``.
-    """
-    import pinocchio as pin
-
-    if joint not in ("hinge", "ball"):
-        raise InputError("append_board", "joint", joint, "hinge or ball")
-    model = pin.Model(model)
-    if joint == "hinge":
-        a = math.radians(axis_deg)
-        jm = pin.JointModelRevoluteUnaligned(np.array([math.cos(a), math.sin(a), 0.0]))
-    else:
-        jm = pin.JointModelSpherical()
-    j = model.addJoint(0, jm, pin.SE3.Identity(), name)
-    length, width, thick = size
-    inertia = pin.Inertia.FromBox(mass, length, width, thick)
-    model.appendBodyToJoint(j, inertia, pin.SE3(np.eye(3), np.array([0.0, 0.0, top_height - 0.5 * thick])))
-    top = pin.SE3(np.eye(3), np.array([0.0, 0.0, top_height]))
-    model.addFrame(pin.Frame(f"{name}_top", j, 0, top, pin.FrameType.OP_FRAME))
-    return model, Board(name, f"{name}_top", length, width, thick)
-
-
-def stand_on_board(model: Any, q: np.ndarray, soles: Sequence[Sole], board: Board) -> np.ndarray:
-    """``q`` with the base moved (not turned) so the robot's CoM is over the board centre and the soles on it.
-
-    The board is level (its coordinate set to zero); the lowest sole origin touches the board's top face.
-    """
-    import pinocchio as pin
-
-    q = np.array(q, dtype=float)
-    bj = model.getJointId(board.joint)
-    q[model.joints[bj].idx_q : model.joints[bj].idx_q + model.joints[bj].nq] = pin.neutral(model)[
-        model.joints[bj].idx_q : model.joints[bj].idx_q + model.joints[bj].nq
-    ]
-    free = next(j for j in range(1, model.njoints) if model.joints[j].shortname() == "JointModelFreeFlyer")
-    data = model.createData()
-    pin.centerOfMass(model, data, q, True)
-    pin.framesForwardKinematics(model, data, q)
-    top = data.oMf[model.getFrameId(board.frame)].translation
-    lowest = min(data.oMf[model.getFrameId(s.frame)].translation[2] for s in soles)
-    i = model.joints[free].idx_q
-    q[i : i + 2] += top[:2] - data.com[free][:2]
-    q[i + 2] += top[2] - lowest
-    return q
