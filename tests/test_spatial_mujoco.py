@@ -74,6 +74,38 @@ def robot_on_board(name: str) -> pin.Model:
     return pin.appendModel(board, robot, board.getFrameId("board_top"), pin.SE3.Identity())
 
 
+def with_stage(model: pin.Model, joints: list[pin.JointModel], massless: bool = False) -> pin.Model:
+    """The model with a support mechanism appended: ``joints`` chained at one origin, the board on the last."""
+    model = pin.Model(model)
+    parent, placement = 0, pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, 0.4), np.array([0.1, 0.0, -0.3]))
+    for k, joint in enumerate(joints):
+        parent = model.addJoint(parent, joint, placement, f"board_{k}")
+        placement = pin.SE3.Identity()
+    if not massless:
+        model.appendBodyToJoint(parent, pin.Inertia(BOARD_MASS, BOARD_COM, BOARD_INERTIA), pin.SE3.Identity())
+    return model
+
+
+def every_joint_kind() -> pin.Model:
+    """A small tree with every joint kind of JOINT_KINDS: free, ball, (unbounded) revolutes and prismatics."""
+    model, rng = pin.Model(), np.random.default_rng(1)
+    kinds = [
+        pin.JointModelRUBY(),
+        pin.JointModelPrismaticUnaligned(np.array([0.0, -0.6, 0.8])),
+        pin.JointModelSpherical(),
+        pin.JointModelRevoluteUnboundedUnaligned(),  # its axis (x) cannot be set from Python
+        pin.JointModelPZ(),
+        pin.JointModelRX(),
+    ]
+    parent = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Random(), "base")
+    for k, joint in enumerate(kinds):
+        parent = model.addJoint(parent if k != 4 else 1, joint, pin.SE3.Random(), f"j{k}")
+    for j in range(1, model.njoints):  # a box of random size, turned and offset at random
+        box = pin.Inertia.FromBox(rng.uniform(0.5, 2.0), *rng.uniform(0.05, 0.4, 3))
+        model.appendBodyToJoint(j, box, pin.SE3.Random())
+    return model
+
+
 def random_state(model: pin.Model, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     q = pin.neutral(model)
     for j in range(1, model.njoints):
@@ -81,6 +113,9 @@ def random_state(model: pin.Model, rng: np.random.Generator) -> tuple[np.ndarray
         if joint.shortname() == "JointModelFreeFlyer":
             x = rng.normal(size=4)
             q[i : i + 7] = np.concatenate([rng.uniform(-1.0, 1.0, 3), x / np.linalg.norm(x)])
+        elif joint.nq == 2:  # unbounded revolute: (cos, sin)
+            a = rng.uniform(-np.pi, np.pi)
+            q[i : i + 2] = [np.cos(a), np.sin(a)]
         elif joint.shortname() == "JointModelSpherical":
             x = np.concatenate([0.5 * rng.uniform(-1.0, 1.0, 3) / np.sqrt(3), [1.0]])
             q[i : i + 4] = x / np.linalg.norm(x)
@@ -120,6 +155,14 @@ def worst_disagreement(model: pin.Model, cmap_type: type[CoordinateMap] = Coordi
 CASES = {
     **{f"{name}-hinge": (lambda name=name: with_board(robot_model(name), "hinge", 30.0)) for name in ROBOTS},
     "talos-ball": lambda: with_board(robot_model("talos"), "ball"),
+    # supports as chained joints at one origin, the board on the last (one MuJoCo body, joints in order)
+    "g1-ball-as-roll-pitch-hinges": lambda: with_stage(robot_model("g1"), [pin.JointModelRX(), pin.JointModelRY()]),
+    "icub-rolling-slide-hinge": lambda: with_stage(robot_model("icub"), [pin.JointModelPX(), pin.JointModelRY()]),
+    "talos-deck-xy-roll-pitch": lambda: with_stage(
+        robot_model("talos"), [pin.JointModelPX(), pin.JointModelPY(), pin.JointModelRX(), pin.JointModelRY()]
+    ),
+    "talos-massless-hinge": lambda: with_stage(robot_model("talos"), [pin.JointModelRY()], massless=True),
+    "every-joint-kind": every_joint_kind,
     "talos-on-board-hinge": lambda: robot_on_board("talos"),
     "g1-reduced-arms-locked-pitch-hinge": lambda: with_board(
         pin.buildReducedModel(
@@ -288,6 +331,20 @@ def test_bad_models_get_one_clear_line() -> None:
         spatial_mjcf(talos, sites=["no_such_frame"])
     with pytest.raises(InputError, match=r"^pinocchio model: key 'springs': value 'root_joint' is invalid"):
         spatial_mjcf(talos, springs={"root_joint": JointSpring(1.0)})
+    skew = pin.Model()
+    skew.addJoint(0, pin.JointModelPrismaticUnaligned(np.array([0.3, -0.4, 0.866])), pin.SE3.Identity(), "slide")
+    with pytest.raises(InputError, match=r"^pinocchio model: key 'joints\[slide\].axis': value '0.3 -0.4 0.866'"):
+        spatial_mjcf(skew)
+    thin = pin.Model()
+    thin.appendBodyToJoint(
+        thin.addJoint(0, pin.JointModelRX(), pin.SE3.Identity(), "rod"),
+        pin.Inertia(1.0, np.zeros(3), np.diag([0.1, 0.1, 0.3])),
+        pin.SE3.Identity(),
+    )
+    with pytest.raises(InputError, match=r"^pinocchio model: key 'inertias\[rod\]': value .* A \+ B >= C"):
+        spatial_mjcf(thin)
+    with pytest.raises(InputError, match=r"^spatial_mjcf: key 'min_inertia': value 0.0 is invalid: a number > 1e-15"):
+        spatial_mjcf(talos, min_inertia=0.0)
     with pytest.raises(InputError, match=r"^box s: key 'half_size': value \(0.1, 0.0, 0.1\) is invalid"):
         Box("s", "left_sole_link", (0.1, 0.0, 0.1))
 

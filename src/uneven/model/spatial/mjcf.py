@@ -11,6 +11,11 @@ damping, armature, friction loss, springs and limits are off, so the dynamics
 are exactly the rigid-body equations Pinocchio computes. Geometry never sets
 inertia (``inertiafromgeom="false"``); angles are radians.
 
+A joint without a body of its own whose only child joint sits at its origin
+(the chained joints of a ball with its yaw held, or of a rolling or prescribed
+support) shares that child's MuJoCo body: MuJoCo applies a body's joints in
+order, each in the frame the earlier ones moved, which is Pinocchio's chain.
+
 MuJoCo refuses a moving body whose rotational inertia has an eigenvalue at or
 below ``mjMINVAL`` (1e-15), or a zero mass, which Pinocchio accepts (iCub's
 URDF has point-mass links). Such a body gets ``min_inertia`` added to each
@@ -38,6 +43,8 @@ from uneven.core.errors import InputError
 MIN_INERTIA = 1e-12
 #: mass of a moving body that has none [kg]
 MIN_MASS = 1e-12
+#: largest departure of a joint axis' length from 1 [-]
+AXIS_TOL = 1e-12
 #: MuJoCo's smallest admissible mass and principal moment (``mjMINVAL``) [kg, kg m^2]
 MJ_MINVAL = 1e-15
 #: Pinocchio joint kinds and the MuJoCo joint they become
@@ -57,7 +64,6 @@ JOINT_KINDS = {
     "JointModelPZ": "slide",
     "JointModelPrismaticUnaligned": "slide",
 }
-_AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 #: where an error about the exported model comes from
 SOURCE = "pinocchio model"
 #: suffixes of the four MuJoCo joints of a free-flyer below another joint
@@ -90,13 +96,19 @@ def _pose(placement: Any) -> str:
     return out
 
 
-def _axis(joint: Any) -> np.ndarray:
-    """Unit axis of a 1-DoF revolute or prismatic Pinocchio joint, in its frame."""
-    short = joint.shortname()
-    if short.endswith("Unaligned"):
-        a = np.asarray(joint.extract().axis, dtype=float)
-        return a / np.linalg.norm(a)
-    return np.array(_AXES[short[-1]])
+def _axis(model: Any, j: int) -> np.ndarray:
+    """Unit axis of a 1-DoF revolute or prismatic joint in its frame: its motion subspace, by Pinocchio."""
+    import pinocchio as pin
+
+    joint = model.joints[j]
+    jdata = joint.createData()
+    joint.calc(jdata, pin.neutral(model))
+    S = np.asarray(jdata.S, dtype=float).ravel()
+    a = S[3:6] if JOINT_KINDS[joint.shortname()].startswith("hinge") else S[0:3]
+    if abs(np.linalg.norm(a) - 1.0) > AXIS_TOL:
+        # Pinocchio keeps a non-unit axis (the coordinate is then scaled); MuJoCo normalises every axis
+        raise InputError(SOURCE, f"joints[{model.names[j]}].axis", _vec(a), f"a unit axis (to {AXIS_TOL})")
+    return a
 
 
 @dataclass(frozen=True)
@@ -178,7 +190,7 @@ class SpatialMjcf(NamedTuple):
     Attributes:
         xml: the MJCF text.
         padded: per MuJoCo body whose inertia was padded, the amount added to each principal moment [kg m^2].
-        bodies: per Pinocchio joint index (1..njoints-1), its MuJoCo body name.
+        bodies: per Pinocchio joint index (1..njoints-1), its MuJoCo body name (chained joints share one).
     """
 
     xml: str
@@ -222,6 +234,14 @@ def _inertial(model: Any, j: int, min_inertia: float, min_mass: float) -> tuple[
     if eig[0] <= max(MJ_MINVAL, min_inertia):
         pad = min_inertia
         tensor = tensor + pad * np.eye(3)
+    moments = np.linalg.eigvalsh(tensor)
+    if moments[0] + moments[1] < moments[2]:
+        raise InputError(
+            SOURCE,
+            f"inertias[{model.names[j]}]",
+            f"principal moments {_vec(moments)}",
+            "a rigid body's inertia: A + B >= C for its principal moments (MuJoCo refuses others)",
+        )
     mass = mass if mass > MJ_MINVAL else min_mass
     full = (tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2], tensor[1, 2])
     line = f'<inertial pos="{_vec(inertia.lever)}" mass="{_f(mass)}" fullinertia="{_vec(full)}"/>'
@@ -246,7 +266,7 @@ def _joint_lines(model: Any, j: int, nested: bool) -> list[str]:
     if kind in ("free", "ball"):
         return [f"<joint name={quoteattr(name)} type={quoteattr(kind)}/>"]
     mj_type = "slide" if kind == "slide" else "hinge"
-    return [f'<joint name={quoteattr(name)} type="{mj_type}" axis="{_vec(_axis(joint))}"/>']
+    return [f'<joint name={quoteattr(name)} type="{mj_type}" axis="{_vec(_axis(model, j))}"/>']
 
 
 def spatial_mjcf(
@@ -288,6 +308,9 @@ def spatial_mjcf(
     """
     import pinocchio as pin
 
+    for key, value in (("min_inertia", min_inertia), ("min_mass", min_mass)):
+        if not (math.isfinite(value) and value > MJ_MINVAL):
+            raise InputError("spatial_mjcf", key, value, f"a number > {MJ_MINVAL} (MuJoCo's mjMINVAL)")
     springs = dict(springs or {})
     contact = contact or ContactOptions()
     frames = {f.name for f in model.frames}
@@ -328,22 +351,42 @@ def spatial_mjcf(
             )
         return lines
 
+    def merges(j: int) -> bool:
+        """Joint ``j``'s body is empty and its only child sits at its origin: one MuJoCo body takes both."""
+        inertia, kids = model.inertias[j], children[j]
+        return (
+            inertia.mass == 0.0
+            and not np.any(inertia.inertia)
+            and len(kids) == 1
+            and model.jointPlacements[kids[0]].isIdentity()
+            and j not in sites_of
+            and j not in boxes_of
+            and JOINT_KINDS.get(model.joints[j].shortname()) != "free"
+            and JOINT_KINDS.get(model.joints[kids[0]].shortname()) != "free"
+        )
+
     def body(j: int, depth: int) -> list[str]:
         pad = "  " * depth
-        nested = model.parents[j] != 0
-        lines = [f"{pad}<body name={quoteattr(bodies[j])}{_pose(model.jointPlacements[j])}>"]
-        for line in _joint_lines(model, j, nested):
-            spring = springs.get(model.names[j])
-            if spring is not None:
-                k, c, rest = (_f(x) for x in (spring.stiffness, spring.damping, spring.rest))
-                line = line[:-2] + f' stiffness="{k}" damping="{c}" springref="{rest}"/>'
-            lines.append(pad + "  " + line)
-        line, amount = _inertial(model, j, min_inertia, min_mass)
+        chain = [j]
+        while merges(chain[-1]):
+            chain.append(children[chain[-1]][0])
+        last = chain[-1]
+        for k in chain:
+            bodies[k] = bodies[last]
+        lines = [f"{pad}<body name={quoteattr(bodies[last])}{_pose(model.jointPlacements[j])}>"]
+        for k in chain:
+            for line in _joint_lines(model, k, model.parents[k] != 0):
+                spring = springs.get(model.names[k])
+                if spring is not None:
+                    k_, c, rest = (_f(x) for x in (spring.stiffness, spring.damping, spring.rest))
+                    line = line[:-2] + f' stiffness="{k_}" damping="{c}" springref="{rest}"/>'
+                lines.append(pad + "  " + line)
+        line, amount = _inertial(model, last, min_inertia, min_mass)
         if amount:
-            padded[bodies[j]] = amount
+            padded[bodies[last]] = amount
         lines.append(pad + "  " + line)
-        lines += attached(j, pad + "  ")
-        for c in children[j]:
+        lines += attached(last, pad + "  ")
+        for c in children[last]:
             lines += body(c, depth + 1)
         lines.append(f"{pad}</body>")
         return lines
