@@ -28,6 +28,7 @@ from uneven.model.urdf import resolve_urdf
 from uneven.simulation.spatial_contact import (
     ContactScene,
     Departure,
+    SceneSim,
     Sole,
     departure,
     run_contact_scene,
@@ -445,3 +446,36 @@ def test_departure_of_soft_contact_from_welded_soles() -> None:
     np.testing.assert_array_equal(welded.normal_force, 0.0)
     with pytest.raises(InputError, match=r"^departure: key 't': value '251 vs 126 samples' is invalid"):
         departure(contact, run_contact_scene(scene, q0, v0, pd, duration=0.25))
+
+
+def test_talos_stands_on_a_rolling_seesaw() -> None:
+    """The roller (a cylinder about the hinge axis, radius R) carries robot and board on the floor, never the soles."""
+    robot = robot_model("talos")
+    radius = 0.362  # the iCub seesaw's (Nava et al. 2017), top 0.1 m above the floor
+    model, board = append_board(robot, "rolling", 0.0, mass=4.2, size=(0.6, 0.4, 0.04), top_height=0.1 - radius)
+    q = stand_on_board(model, np.concatenate([talos_half_sitting(robot), np.zeros(3)]), TALOS_SOLES, board)
+    scene = ContactScene(model, TALOS_SOLES, board, spring=JointSpring(3000.0, 50.0))
+    assert scene.actuated() == list(robot.names[2:]) and scene.floor_height() == pytest.approx(-radius)
+    assert scene.board.joints == ("board_slide", "board_lift", "board")
+    pd = JointPD.standing(model, q, scene.actuated(), [s.frame for s in scene.soles], kp=1000.0, omega_max=40.0)
+    sim = SceneSim(scene, 0.002)
+    sim.set_state(q, np.zeros(model.nv))
+    roller = mujoco.mj_name2id(sim.mj_model, mujoco.mjtObj.mjOBJ_GEOM, "roller")
+    weight, total = robot_weight(model, "board"), robot_weight(model, "")
+    wrench = np.zeros(6)
+    for i in range(250):
+        q_i, v_i = sim.state()
+        sim.step_period(q_i, pd(i * 0.002, q_i, v_i))
+    mujoco.mj_forward(sim.mj_model, sim.mj_data)
+    on_roller, soles_on_roller = 0.0, 0
+    for k in range(sim.mj_data.ncon):
+        c = sim.mj_data.contact[k]
+        if roller in (c.geom1, c.geom2):
+            mujoco.mj_contactForce(sim.mj_model, sim.mj_data, k, wrench)
+            on_roller += wrench[0]
+            soles_on_roller += int(bool({c.geom1, c.geom2} & set(sim.sole_geoms)))
+    assert soles_on_roller == 0
+    np.testing.assert_allclose(sim.normal_forces().sum(), weight, rtol=0.01)
+    np.testing.assert_allclose(on_roller, total, rtol=0.01)
+    q_end, _ = sim.state()
+    assert abs(q_end[-1]) < 0.01 and abs(q_end[-3] - radius * q_end[-1]) < 1e-4  # level; rolled, if at all

@@ -27,7 +27,7 @@ import numpy as np
 
 from uneven.core.errors import InputError
 from uneven.model.spatial.coordinates import CoordinateMap
-from uneven.model.spatial.mjcf import Box, ContactOptions, JointSpring, spatial_mjcf
+from uneven.model.spatial.mjcf import Box, ContactOptions, Cylinder, JointSpring, spatial_mjcf
 
 #: the controller: (t [s], q, v) in Pinocchio's coordinates -> torques of the actuated joints [N m]
 Controller = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
@@ -65,26 +65,60 @@ class Sole:
 
 @dataclass(frozen=True)
 class Board:
-    """The board's contact box.
+    """The board's contact geometry.
 
     Attributes:
-        joint: Pinocchio joint of the board (hinge or ball).
+        joints: the board's Pinocchio joints, the last carrying the board (a hinge or a ball; a rolling
+            seesaw: a slide, then the hinge at the roller's axis); all passive.
         frame: Pinocchio frame at the centre of the board's top face (``z`` normal to it).
         length: along the frame's ``x`` [m].
         width: along the frame's ``y`` [m].
         thickness: below the top face [m].
+        roller_radius: a rolling seesaw's radius [m]: a cylinder about the last joint's axis, centred on it,
+            rolls on a floor (a plane ``roller_radius`` below the axis at the neutral configuration); none: no
+            roller and no floor.
     """
 
-    joint: str
+    joints: tuple[str, ...]
     frame: str
     length: float
     width: float
     thickness: float
+    roller_radius: float | None = None
 
-    def box(self, friction: float) -> Box:
-        """The board's contact box (geom ``board``)."""
+    @property
+    def joint(self) -> str:
+        """The joint carrying the board."""
+        return self.joints[-1]
+
+    def geoms(self, model: Any, friction: float) -> list[Box | Cylinder]:
+        """The board's box (geom ``board``) and, on a rolling seesaw, its roller (geom ``roller``)."""
         half = (0.5 * self.length, 0.5 * self.width, 0.5 * self.thickness)
-        return Box("board", self.frame, half, (0.0, 0.0, -0.5 * self.thickness), (friction, 0.005, 0.0001))
+        out: list[Box | Cylinder] = [
+            Box("board", self.frame, half, (0.0, 0.0, -0.5 * self.thickness), (friction, 0.005, 0.0001))
+        ]
+        if self.roller_radius is not None:  # centred on the joint's axis, given in the top frame
+            top = model.frames[model.getFrameId(self.frame)].placement
+            axis = top.rotation.T @ np.array(_joint_axis(model, self.joint))
+            centre = top.actInv(np.zeros(3))
+            friction3 = (friction, 0.005, 0.0001)
+            out.append(
+                Cylinder(
+                    "roller", self.frame, self.roller_radius, 0.5 * self.width, tuple(axis), tuple(centre), friction3
+                )
+            )
+        return out
+
+
+def _joint_axis(model: Any, joint: str) -> tuple[float, float, float]:
+    """A revolute joint's axis in its frame (its motion subspace's angular part)."""
+    import pinocchio as pin
+
+    j = model.getJointId(joint)
+    jdata = model.joints[j].createData()
+    model.joints[j].calc(jdata, pin.neutral(model))
+    a = np.asarray(jdata.S, dtype=float).ravel()[3:6]
+    return tuple(float(x) for x in a / np.linalg.norm(a))
 
 
 @dataclass(frozen=True)
@@ -92,7 +126,7 @@ class ContactScene:
     """Everything the real-contact scene needs besides the controller.
 
     Attributes:
-        model: Pinocchio model of robot + board (a free-flyer robot, a board joint).
+        model: Pinocchio model of robot + board (a free-flyer robot, the board's joints).
         soles: the soles standing on the board.
         board: the board's joint, top frame and box.
         friction: Coulomb coefficient of sole-board contact [-].
@@ -116,17 +150,28 @@ class ContactScene:
             raise InputError("ContactScene", "friction", self.friction, "a Coulomb coefficient > 0")
         if not (math.isfinite(self.timestep) and self.timestep > 0.0):
             raise InputError("ContactScene", "timestep", self.timestep, "a time step > 0 [s]")
-        if self.board.joint not in list(self.model.names):
-            raise InputError("ContactScene", "board.joint", self.board.joint, "a joint of the model")
+        for joint in self.board.joints:
+            if joint not in list(self.model.names):
+                raise InputError("ContactScene", "board.joints", joint, "a joint of the model")
 
     def actuated(self) -> list[str]:
         """The actuated joints: every 1-DoF joint but the board's, in Pinocchio's order."""
-        m = self.model
-        return [m.names[j] for j in range(1, m.njoints) if m.joints[j].nv == 1 and m.names[j] != self.board.joint]
+        m, board = self.model, set(self.board.joints)
+        return [m.names[j] for j in range(1, m.njoints) if m.joints[j].nv == 1 and m.names[j] not in board]
+
+    def floor_height(self) -> float | None:
+        """Height of the floor under a rolling seesaw's roller [m] (none without a roller)."""
+        import pinocchio as pin
+
+        if self.board.roller_radius is None:
+            return None
+        data = self.model.createData()
+        pin.forwardKinematics(self.model, data, pin.neutral(self.model))
+        return float(data.oMi[self._board_id()].translation[2]) - self.board.roller_radius
 
     def mjcf(self) -> str:
-        """The scene's MJCF (robot + board, the boxes, contacts on)."""
-        boxes = [s.box(self.friction) for s in self.soles] + [self.board.box(self.friction)]
+        """The scene's MJCF (robot + board, the sole and board geoms, contacts on)."""
+        geoms = [s.box(self.friction) for s in self.soles] + self.board.geoms(self.model, self.friction)
         springs = {self.board.joint: self.spring} if self.model.joints[self._board_id()].nv == 1 else {}
         return spatial_mjcf(
             self.model,
@@ -134,8 +179,9 @@ class ContactScene:
             timestep=self.timestep,
             integrator=self.integrator,
             sites=[s.frame for s in self.soles] + [self.board.frame],
-            boxes=boxes,
+            geoms=geoms,
             springs=springs,
+            floor_height=self.floor_height(),
             contact=self.contact,
         ).xml
 
@@ -306,7 +352,9 @@ def run_contact_scene(
 
 
 def welded_sim(scene: ContactScene, q0: np.ndarray, period: float) -> SceneSim:
-    """The scene without contacts, each sole welded (MuJoCo ``weld``, the scene's ``solref``) to the board.
+    """The scene without sole contacts, each sole welded (MuJoCo ``weld``, the scene's ``solref``) to the board.
+
+    A rolling seesaw keeps its roller on the floor (that contact is the rolling).
 
     The weld's board frame is the sole's pose at ``q0`` in the board's joint frame (frame
     ``board_SOLE``, added to a copy of the model), so the welds hold at ``q0``.
@@ -323,14 +371,17 @@ def welded_sim(scene: ContactScene, q0: np.ndarray, period: float) -> SceneSim:
         model.addFrame(pin.Frame(f"board_{sole.frame}", board, 0, on_board, pin.FrameType.OP_FRAME))
         welds.append((sole.frame, f"board_{sole.frame}"))
     springs = {scene.board.joint: scene.spring} if model.joints[board].nv == 1 else {}
+    roller = [g for g in scene.board.geoms(model, scene.friction) if isinstance(g, Cylinder)]
     xml = spatial_mjcf(
         model,
         name="uneven-spatial-welded",
         timestep=scene.timestep,
         integrator=scene.integrator,
         sites=[scene.board.frame],
+        geoms=roller,
         welds=welds,
         springs=springs,
+        floor_height=scene.floor_height(),
         contact=scene.contact,
     ).xml
     return SceneSim(scene, period, xml, model)

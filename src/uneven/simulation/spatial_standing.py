@@ -105,36 +105,47 @@ def append_board(
     size: tuple[float, float, float] = (0.6, 0.5, 0.04),
     top_height: float = 0.0,
     name: str = "board",
+    radius: float = 0.362,
 ) -> tuple[Any, Board]:
     """The model with a level box board appended at the world origin, and its :class:`Board`.
 
     Args:
         model: the robot's Pinocchio model (free-flyer on the world).
-        joint: ``hinge`` or ``ball``.
-        axis_deg: direction of a hinge's horizontal axis from ``x`` [deg] (0 rolls the robot sideways
-            when it faces ``x``... see the spatial model's ``axis_deg`` for its convention).
+        joint: ``hinge``, ``ball``, or ``rolling``: a slide along ``axis x z`` (``NAME_slide``), a vertical
+            slide (``NAME_lift``), then the hinge at the roller's axis, at the world origin in the neutral
+            configuration; the roller rests on a floor ``radius`` below it, which carries the board (the real
+            contact of a rolling seesaw: friction makes it roll; the ideal model instead holds the rolling
+            by a constraint on slide and hinge alone).
+        axis_deg: direction of a hinge's horizontal axis [deg]: 0 along ``y`` (pitches a robot facing ``x``),
+            90 along ``x`` (rolls it).
         mass: board mass [kg] (a uniform box).
         size: length (``x``), width (``y``), thickness [m].
         top_height: height of the top face above the axis [m].
-        name: board joint name; its top frame is ``NAME_top``.
+        name: the board joint's name; its top frame is ``NAME_top``.
+        radius: a rolling seesaw's radius [m].
     """
     import pinocchio as pin
 
-    if joint not in ("hinge", "ball"):
-        raise InputError("append_board", "joint", joint, "hinge or ball")
+    if joint not in ("hinge", "ball", "rolling"):
+        raise InputError("append_board", "joint", joint, "hinge, ball or rolling")
     model = pin.Model(model)
-    if joint == "hinge":
-        a = math.radians(axis_deg)
-        jm = pin.JointModelRevoluteUnaligned(np.array([math.cos(a), math.sin(a), 0.0]))
-    else:
-        jm = pin.JointModelSpherical()
-    j = model.addJoint(0, jm, pin.SE3.Identity(), name)
+    a = math.radians(axis_deg)
+    axis = np.array([math.sin(a), math.cos(a), 0.0])
+    parent, joints = 0, ()
+    if joint == "rolling":  # free in the vertical plane across the axis: the floor carries it, friction rolls it
+        along = pin.JointModelPrismaticUnaligned(np.cross(axis, [0.0, 0.0, 1.0]))
+        parent = model.addJoint(0, along, pin.SE3.Identity(), f"{name}_slide")
+        parent = model.addJoint(parent, pin.JointModelPZ(), pin.SE3.Identity(), f"{name}_lift")
+        joints = (f"{name}_slide", f"{name}_lift")
+    jm = pin.JointModelSpherical() if joint == "ball" else pin.JointModelRevoluteUnaligned(axis)
+    j = model.addJoint(parent, jm, pin.SE3.Identity(), name)
     length, width, thick = size
     inertia = pin.Inertia.FromBox(mass, length, width, thick)
     model.appendBodyToJoint(j, inertia, pin.SE3(np.eye(3), np.array([0.0, 0.0, top_height - 0.5 * thick])))
     top = pin.SE3(np.eye(3), np.array([0.0, 0.0, top_height]))
     model.addFrame(pin.Frame(f"{name}_top", j, 0, top, pin.FrameType.OP_FRAME))
-    return model, Board(name, f"{name}_top", length, width, thick)
+    roller = radius if joint == "rolling" else None
+    return model, Board((*joints, name), f"{name}_top", length, width, thick, roller)
 
 
 def stand_on_board(model: Any, q: np.ndarray, soles: Sequence[Sole], board: Board) -> np.ndarray:
@@ -144,11 +155,10 @@ def stand_on_board(model: Any, q: np.ndarray, soles: Sequence[Sole], board: Boar
     """
     import pinocchio as pin
 
-    q = np.array(q, dtype=float)
-    bj = model.getJointId(board.joint)
-    q[model.joints[bj].idx_q : model.joints[bj].idx_q + model.joints[bj].nq] = pin.neutral(model)[
-        model.joints[bj].idx_q : model.joints[bj].idx_q + model.joints[bj].nq
-    ]
+    q, neutral = np.array(q, dtype=float), pin.neutral(model)
+    for name in board.joints:
+        joint = model.joints[model.getJointId(name)]
+        q[joint.idx_q : joint.idx_q + joint.nq] = neutral[joint.idx_q : joint.idx_q + joint.nq]
     free = next(j for j in range(1, model.njoints) if model.joints[j].shortname() == "JointModelFreeFlyer")
     data = model.createData()
     pin.centerOfMass(model, data, q, True)

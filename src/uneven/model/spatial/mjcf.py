@@ -143,6 +143,8 @@ class Box:
         centre: box centre in the frame [m].
         friction: MuJoCo's (sliding [-], torsional [m], rolling [m]) coefficients.
         rgba: colour.
+        collides: MuJoCo's ``contype`` and ``conaffinity`` bits: two geoms touch when one's bits meet the
+            other's (the floor has bits 1 and 2, every default geom bit 1).
     """
 
     name: str
@@ -151,12 +153,65 @@ class Box:
     centre: tuple[float, float, float] = (0.0, 0.0, 0.0)
     friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
     rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
+    collides: int = 1
 
     def __post_init__(self) -> None:
         if len(self.half_size) != 3 or not all(math.isfinite(h) and h > 0.0 for h in self.half_size):
             raise InputError(f"box {self.name}", "half_size", self.half_size, "three finite lengths > 0 [m]")
         if len(self.friction) != 3 or not all(math.isfinite(f) and f >= 0.0 for f in self.friction):
             raise InputError(f"box {self.name}", "friction", self.friction, "three finite coefficients >= 0")
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A contact cylinder fixed to a Pinocchio frame (the rolling seesaw's curved underside).
+
+    Attributes:
+        name: MuJoCo geom name.
+        frame: Pinocchio frame the cylinder is fixed to.
+        radius: [m].
+        half_length: half its length along its axis [m].
+        axis: its axis in the frame (unit).
+        centre: its centre in the frame [m].
+        friction: MuJoCo's (sliding [-], torsional [m], rolling [m]) coefficients.
+        rgba: colour.
+        collides: as :attr:`Box.collides`; default 2: the floor only (a full cylinder stands in for the
+            seesaw's curved underside, and must not touch what stands on the board).
+    """
+
+    name: str
+    frame: str
+    radius: float
+    half_length: float
+    axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    rgba: tuple[float, float, float, float] = (0.6, 0.4, 0.2, 1.0)
+    collides: int = 2
+
+    def __post_init__(self) -> None:
+        for key in ("radius", "half_length"):
+            if not (math.isfinite(getattr(self, key)) and getattr(self, key) > 0.0):
+                raise InputError(f"cylinder {self.name}", key, getattr(self, key), "a length > 0 [m]")
+        if abs(float(np.linalg.norm(self.axis)) - 1.0) > AXIS_TOL:
+            raise InputError(f"cylinder {self.name}", "axis", self.axis, "a unit vector")
+
+
+def _geom_line(geom: Box | Cylinder, frame_placement: Any, attrs: str) -> str:
+    """The ``<geom>`` of a box or cylinder at its place in the body of its frame's joint."""
+    import pinocchio as pin
+
+    if isinstance(geom, Box):
+        rotation, kind, size = np.eye(3), "box", geom.half_size
+    else:  # MuJoCo's cylinder lies along its z
+        rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), np.array(geom.axis)).toRotationMatrix()
+        kind, size = "cylinder", (geom.radius, geom.half_length)
+    placement = frame_placement * pin.SE3(rotation, np.array(geom.centre, dtype=float))
+    bits = f'contype="{geom.collides}" conaffinity="{geom.collides}"'
+    return (
+        f'<geom name={quoteattr(geom.name)} type="{kind}"{_pose(placement)} size="{_vec(size)}" {bits} {attrs} '
+        f'friction="{_vec(geom.friction)}" rgba="{_vec(geom.rgba)}"/>'
+    )
 
 
 @dataclass(frozen=True)
@@ -276,7 +331,7 @@ def spatial_mjcf(
     timestep: float = 0.002,
     integrator: str = "RK4",
     sites: Sequence[str] = (),
-    boxes: Sequence[Box] = (),
+    geoms: Sequence[Box | Cylinder] = (),
     welds: Sequence[tuple[str, str]] = (),
     springs: Mapping[str, JointSpring] | None = None,
     floor_height: float | None = None,
@@ -284,7 +339,7 @@ def spatial_mjcf(
     min_inertia: float = MIN_INERTIA,
     min_mass: float = MIN_MASS,
 ) -> SpatialMjcf:
-    """MJCF of a Pinocchio model: its bodies, joints and exact inertias; optional sites, contact boxes and welds.
+    """MJCF of a Pinocchio model: its bodies, joints and exact inertias; optional sites, contact geoms and welds.
 
     Args:
         model: a ``pin.Model`` whose joints are all in :data:`JOINT_KINDS`.
@@ -292,7 +347,8 @@ def spatial_mjcf(
         timestep: MuJoCo's time step [s].
         integrator: MuJoCo's integrator (``Euler``, ``RK4``, ``implicit``, ``implicitfast``).
         sites: Pinocchio frames to write as MuJoCo sites (same name, same placement).
-        boxes: contact boxes fixed to frames; with any, contacts are on (else the contact flag is off).
+        geoms: contact boxes and cylinders fixed to frames; with any (or a floor), contacts are on (else the
+            contact flag is off).
         welds: pairs of Pinocchio frames held together by a MuJoCo ``weld`` equality (site semantics: the
             two frames' poses coincide); both frames become sites.
         springs: per Pinocchio joint name, a MuJoCo spring-damper (1-DoF joints only).
@@ -306,8 +362,6 @@ def spatial_mjcf(
         InputError: a joint kind MuJoCo cannot express, a free-flyer below a joint, an unknown frame or
             spring joint, a non-finite inertia.
     """
-    import pinocchio as pin
-
     for key, value in (("min_inertia", min_inertia), ("min_mass", min_mass)):
         if not (math.isfinite(value) and value > MJ_MINVAL):
             raise InputError("spatial_mjcf", key, value, f"a number > {MJ_MINVAL} (MuJoCo's mjMINVAL)")
@@ -315,7 +369,7 @@ def spatial_mjcf(
     contact = contact or ContactOptions()
     frames = {f.name for f in model.frames}
     welded = [s for pair in welds for s in pair]
-    for key, names in (("sites", list(sites) + welded), ("boxes", [b.frame for b in boxes])):
+    for key, names in (("sites", list(sites) + welded), ("geoms", [g.frame for g in geoms])):
         for frame in names:
             if frame not in frames:
                 raise InputError(SOURCE, key, frame, "a frame of the model")
@@ -331,9 +385,9 @@ def spatial_mjcf(
     sites_of: dict[int, list[str]] = {}
     for s in site_names:
         sites_of.setdefault(model.frames[model.getFrameId(s)].parentJoint, []).append(s)
-    boxes_of: dict[int, list[Box]] = {}
-    for b in boxes:
-        boxes_of.setdefault(model.frames[model.getFrameId(b.frame)].parentJoint, []).append(b)
+    geoms_of: dict[int, list[Box | Cylinder]] = {}
+    for g in geoms:
+        geoms_of.setdefault(model.frames[model.getFrameId(g.frame)].parentJoint, []).append(g)
     solref = f'solref="{_vec((contact.timeconst, contact.dampratio))}" solimp="{_vec(contact.impedance)}"'
     padded: dict[str, float] = {}
 
@@ -342,13 +396,9 @@ def spatial_mjcf(
         for s in sites_of.get(j, []):
             placement = model.frames[model.getFrameId(s)].placement
             lines.append(f'{pad}<site name={quoteattr(s)}{_pose(placement)} size="0.01"/>')
-        for b in boxes_of.get(j, []):
-            placement = model.frames[model.getFrameId(b.frame)].placement * pin.SE3(np.eye(3), np.array(b.centre))
-            lines.append(
-                f'{pad}<geom name={quoteattr(b.name)} type="box"{_pose(placement)} size="{_vec(b.half_size)}" '
-                f'contype="1" conaffinity="1" condim="{contact.condim}" friction="{_vec(b.friction)}" {solref} '
-                f'rgba="{_vec(b.rgba)}"/>'
-            )
+        attrs = f'condim="{contact.condim}" {solref}'
+        for g in geoms_of.get(j, []):
+            lines.append(pad + _geom_line(g, model.frames[model.getFrameId(g.frame)].placement, attrs))
         return lines
 
     def merges(j: int) -> bool:
@@ -360,7 +410,7 @@ def spatial_mjcf(
             and len(kids) == 1
             and model.jointPlacements[kids[0]].isIdentity()
             and j not in sites_of
-            and j not in boxes_of
+            and j not in geoms_of
             and JOINT_KINDS.get(model.joints[j].shortname()) != "free"
             and JOINT_KINDS.get(model.joints[kids[0]].shortname()) != "free"
         )
@@ -392,7 +442,7 @@ def spatial_mjcf(
         return lines
 
     gravity = np.asarray(model.gravity.linear, dtype=float)
-    flag = "" if (boxes or floor_height is not None) else '\n    <flag contact="disable"/>'
+    flag = "" if (geoms or floor_height is not None) else '\n    <flag contact="disable"/>'
     lines = [
         f"<mujoco model={quoteattr(name)}>",
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
@@ -406,8 +456,8 @@ def spatial_mjcf(
     ]
     if floor_height is not None:
         lines.append(
-            f'    <geom name="floor" type="plane" pos="0 0 {_f(floor_height)}" size="0 0 1" contype="1" '
-            f'conaffinity="1" condim="{contact.condim}" {solref} rgba="0.8 0.8 0.8 1"/>'
+            f'    <geom name="floor" type="plane" pos="0 0 {_f(floor_height)}" size="0 0 1" contype="3" '
+            f'conaffinity="3" condim="{contact.condim}" {solref} rgba="0.8 0.8 0.8 1"/>'
         )
     lines += attached(0, "    ")
     for c in children[0]:
