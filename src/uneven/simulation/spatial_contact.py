@@ -1,16 +1,19 @@
-r"""The real-contact MuJoCo scene of a spatial model: soles as boxes on a board on its hinge, MuJoCo stepping.
+r"""The real-contact MuJoCo scene of a spatial model: soles as boxes on a board on its joints, MuJoCo stepping.
 
 The ideal model holds each sole on the board by a holonomic constraint. Here
 the same Pinocchio model (robot + board, exported by
 :func:`uneven.model.spatial.mjcf.spatial_mjcf`, exact inertias) gets a rigid
-box under each sole and a box for the board; MuJoCo resolves their soft,
+box under each sole and a box for the board (a rolling seesaw also a roller
+on a floor, and a vertical slide so that the floor carries it); MuJoCo resolves their soft,
 frictional contact (``solref``/``solimp``, a pyramid friction cone of
 coefficient ``friction``) and steps on its own. The controller is called once
 per control period with the state in Pinocchio's coordinates and its torques
 are held over the period (zero-order hold, as on the ideal path), applied
 through ``qfrc_applied``. :func:`run_contact_scene` returns the trajectory a
 comparison with the ideal run needs: board tilt, the robot's CoM, the base
-pose, each sole's normal force.
+pose, each sole's normal force; :func:`departure` compares two runs. The run
+starts with the soles just touching the board: the first ~0.1 s the soft
+contact settles by about a millimetre under the robot's weight.
 
 :mod:`uneven.simulation.spatial_standing` has a joint PD that holds the robot
 standing and a minimal board to stand on, for checks and benchmarks.

@@ -1,8 +1,9 @@
-r"""MJCF (MuJoCo's XML) of a spatial Pinocchio model, and the maps between the two engines' coordinates.
+r"""MJCF (MuJoCo's XML) of a spatial Pinocchio model: its bodies, joints and exact inertias.
 
 :func:`spatial_mjcf` writes any ``pin.Model`` made of the joints in
 :data:`JOINT_KINDS` (a URDF robot with a free-flyer, a board on a hinge of any
-axis or on a ball, a reduced model with locked joints) as MJCF: one MuJoCo body
+axis or on a ball, a reduced model with locked joints; a free-flyer below
+another joint becomes three slides and a ball) as MJCF: one MuJoCo body
 per Pinocchio joint, placed at the joint's ``jointPlacements`` entry in its
 parent's body, with the joint at the body origin and the body's spatial inertia
 ``model.inertias[i]`` written exactly (mass, CoM, the full rotational inertia
@@ -359,8 +360,8 @@ def spatial_mjcf(
         min_mass: mass of a moving body that has none [kg].
 
     Raises:
-        InputError: a joint kind MuJoCo cannot express, a free-flyer below a joint, an unknown frame or
-            spring joint, a non-finite inertia.
+        InputError: a joint kind MuJoCo cannot express, a joint axis that is not a unit vector, an unknown
+            frame or spring joint, a non-finite inertia or one no rigid body has (A + B < C).
     """
     for key, value in (("min_inertia", min_inertia), ("min_mass", min_mass)):
         if not (math.isfinite(value) and value > MJ_MINVAL):
