@@ -13,7 +13,7 @@ through ``qfrc_applied``. :func:`run_contact_scene` returns the trajectory a
 comparison with the ideal run needs: board tilt, the robot's CoM, the base
 pose, each sole's normal force; :func:`departure` compares two runs. The run
 starts with the soles just touching the board: the first ~0.1 s the soft
-contact settles by about a millimetre under the robot's weight.
+contact settles under the robot's weight (Talos: its CoM by 0.02 mm).
 
 :mod:`uneven.simulation.spatial_standing` has a joint PD that holds the robot
 standing and a minimal board to stand on, for checks and benchmarks.
