@@ -127,9 +127,9 @@ def test_move_locks_gives_the_model_built_at_the_new_value():
     """Setting the fixed placement in place equals a fresh build at that value, to the last bit."""
     import crocoddyl
 
-    from uneven.ocp import mpc
     from uneven.model.planar import PlanarModel, build_pinocchio_model
     from uneven.model.robot import load_robot
+    from uneven.ocp import mpc
 
     model = PlanarModel(load_robot("tamegaya-table2"))
     q = np.array([0.0, np.radians(120.0), -0.3, 0.2, 0.1])
