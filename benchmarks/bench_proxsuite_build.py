@@ -28,7 +28,7 @@ import json, sys, time, hashlib
 import numpy as np
 if sys.argv[1] == "native":
     import proxsuite  # noqa: F401  (before uneven: ProxSuite's own choice of build)
-from uneven.controllers import proxsuite_build, qp
+from uneven.core import proxsuite_build, qp
 from uneven.studies.run import run
 
 scenario, controller, duration, repeats = sys.argv[2], sys.argv[3], float(sys.argv[4]), int(sys.argv[5])

@@ -2,7 +2,7 @@
 
 The QP controllers solve with ProxSuite, whose AVX builds give answers that
 depend in the last bits on where the solver's work arrays fall in memory
-(:mod:`uneven.controllers.proxsuite_build`). Between the runs compared here the
+(:mod:`uneven.core.proxsuite_build`). Between the runs compared here the
 test allocates arrays of random sizes so that the heap layout differs, as it
 does between runs of a real session.
 """
@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from uneven.controllers import proxsuite_build
+from uneven.core import proxsuite_build
 from uneven.studies.run import run
 
 CASES = [
@@ -110,7 +110,8 @@ def test_proxsuite_imported_before_uneven_keeps_its_build_and_says_so() -> None:
     script = (
         "import proxsuite\n"
         "from proxsuite import instructionset\n"
-        "from uneven.controllers import qp, proxsuite_build\n"
+        "from uneven.controllers import qp\n"
+        "from uneven.core import proxsuite_build\n"
         "print(proxsuite_build.BUILD, instructionset.has_AVX2())\n"
     )
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, timeout=120)

@@ -20,7 +20,12 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from uneven.core import proxsuite_build as _proxsuite_build
 from uneven.core.version import VERSION as __version__
+
+# whoever imports ProxSuite first in this process gets its plain build (bit-reproducible QP answers);
+# nothing is imported here
+_proxsuite_build.install()
 
 #: public name -> (module, attribute or None for the module itself)
 _API = {

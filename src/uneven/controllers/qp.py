@@ -4,7 +4,7 @@ Problems are ``min 1/2 x^T P x + q^T x`` subject to ``A x = b``, ``G x <= h``
 and ``lb <= x <= ub`` (qpsolvers' convention). Tolerances are tight
 (:data:`EPS_ABS`, relaxed once if ProxQP cannot reach them) because the problems are tiny (a few variables) and the
 answers are torques held for a whole control period. ProxSuite runs its plain
-build (:mod:`uneven.controllers.proxsuite_build`), so the same problem gives the
+build (:mod:`uneven.core.proxsuite_build`), so the same problem gives the
 same bits in every run.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uneven.controllers import proxsuite_build
+from uneven.core import proxsuite_build
 from uneven.core.errors import QPError
 
 #: ProxQP's absolute stopping tolerances, tried in turn while it reports MAX_ITER_REACHED

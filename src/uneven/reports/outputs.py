@@ -60,7 +60,7 @@ def event_dict(event: EventRecord) -> dict[str, Any]:
 
 def versions(extra: tuple[str, ...] = ()) -> dict[str, str]:
     """Versions of uneven, Python and the numerical dependencies, and ProxSuite's compiled build in use."""
-    from uneven.controllers import proxsuite_build
+    from uneven.core import proxsuite_build
 
     out = {"python": platform.python_version()}
     for dist in ("uneven", "pin", "numpy", "scipy", "matplotlib", "proxsuite", "qpsolvers", *extra):
