@@ -1,0 +1,106 @@
+r"""``joint-pd`` on a whole robot: a joint PD holding the initial posture, gravity compensated through the contacts.
+
+.. math::
+
+    \tau = \tau_g(q) + K_p (q_{j,0} - q_j) - K_d \dot q_j
+
+with the static contact-consistent gravity torque :math:`\tau_g`: the
+constraint forces :math:`\lambda_g` of minimum norm that carry the base's
+gravity rows, :math:`J_b^T \lambda_g = g_b` (``numpy.linalg.lstsq``; ``J`` the
+current mode's constraint rows, ``b`` the base's six columns), then
+:math:`\tau_g = g_j - J_j^T \lambda_g`. A robot at rest in a posture that its
+contacts can carry is then in equilibrium with zero PD error. Automatic gains
+give every joint the same natural frequency :math:`\omega_n` and damping ratio
+:math:`\zeta`: :math:`K_{p,i} = \omega_n^2 H_{ii}(q_0)`,
+:math:`K_{d,i} = 2\zeta\omega_n H_{ii}(q_0)`. The law does nothing for the
+board: on a passive support nothing brings the robot back over the axis
+(that is issue 22's controllers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from uneven.controllers.base import ControlOutput
+from uneven.model.spatial.model import SpatialModel
+from uneven.supports.spatial.base import SpatialMode
+
+#: default natural frequency of every joint [rad/s]
+NATURAL_FREQUENCY = 20.0
+#: default damping ratio [-]
+DAMPING_RATIO = 1.0
+
+
+class SpatialControlInput(NamedTuple):
+    """One sample of a spatial run.
+
+    Attributes:
+        t: sample time [s].
+        q: configuration (stage, base pose, joints) [m, -, rad].
+        v: velocity (stage, base twist, joints) [m/s, rad/s].
+        mode: contact mode.
+        model: the model (terms, CoM, constraint rows at the state).
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    mode: SpatialMode
+    model: SpatialModel
+
+
+@dataclass(frozen=True)
+class SpatialPDGains:
+    """Gains and posture.
+
+    Attributes:
+        kp: per joint [N m/rad].
+        kd: per joint [N m s/rad].
+        q_d: the posture held [rad] (n).
+    """
+
+    kp: tuple[float, ...]
+    kd: tuple[float, ...]
+    q_d: tuple[float, ...]
+
+
+def automatic_gains(
+    model: SpatialModel, q0: np.ndarray, natural_frequency: float = NATURAL_FREQUENCY, damping_ratio: float = DAMPING_RATIO
+) -> SpatialPDGains:
+    """``K_p = wn^2 H_ii``, ``K_d = 2 zeta wn H_ii`` at ``q0``; the posture is ``q0``'s joints."""
+    H = np.diag(model.terms(q0, np.zeros(model.nv)).H)[list(model.actuated)]
+    wn, z = natural_frequency, damping_ratio
+    joints = q0[model.nq - model.n_joints :]
+    return SpatialPDGains(tuple(wn * wn * H), tuple(2 * z * wn * H), tuple(float(x) for x in joints))
+
+
+def gravity_torque(inp: SpatialControlInput) -> np.ndarray:
+    """The contact-consistent static gravity torque ``tau_g`` [N m] (see the module docstring)."""
+    m = inp.model
+    g = m.terms(inp.q, np.zeros(m.nv)).g
+    base = list(range(m.scene.base_v, m.scene.base_v + 6))
+    joints = list(m.actuated)
+    rows = m.constraint_rows(inp.q, inp.v, inp.mode.constraints, inp.t)
+    if rows.J.shape[0] == 0:
+        return g[joints]
+    lam = np.linalg.lstsq(rows.J[:, base].T, g[base], rcond=None)[0]
+    return g[joints] - rows.J[:, joints].T @ lam
+
+
+class SpatialJointPD:
+    """``tau = tau_g + K_p (q_d - q) - K_d dq`` on every joint."""
+
+    name = "joint-pd"
+
+    def __init__(self, gains: SpatialPDGains) -> None:
+        self.kp, self.kd, self.q_d = np.array(gains.kp), np.array(gains.kd), np.array(gains.q_d)
+
+    def compute(self, inp: SpatialControlInput) -> ControlOutput:
+        """Torques [N m]."""
+        n = len(self.q_d)
+        q, dq = inp.q[-n:], inp.v[-n:]
+        tau = gravity_torque(inp) + self.kp * (self.q_d - q) - self.kd * dq
+        return ControlOutput(tau=tau, thdd_ref=np.full(n, np.nan), base_ref=np.full(0, np.nan))
