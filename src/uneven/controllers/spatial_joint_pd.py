@@ -11,20 +11,24 @@ current mode's constraint rows, ``b`` the base's six columns), then
 :math:`\tau_g = g_j - J_j^T \lambda_g`. A robot at rest in a posture that its
 contacts can carry is then in equilibrium with zero PD error. Automatic gains
 give every joint the same natural frequency :math:`\omega_n` and damping ratio
-:math:`\zeta`: :math:`K_{p,i} = \omega_n^2 H_{ii}(q_0)`,
-:math:`K_{d,i} = 2\zeta\omega_n H_{ii}(q_0)`. The law does nothing for the
+:math:`\zeta`: :math:`K_{p,i} = \omega_n^2 I_i(q_0)`,
+:math:`K_{d,i} = 2\zeta\omega_n I_i(q_0)`, with :math:`I_i` the inertia the
+joint's torque meets with the initial contacts holding (:func:`constrained_inertia`).
+On Talos on a board this puts every closed-loop mode of the linearised
+constrained system between 0.25 and 2 :math:`\omega_n`. The law does nothing for the
 board: on a passive support nothing brings the robot back over the axis
 (that is issue 22's controllers).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
 
 from uneven.controllers.base import ControlOutput
+from uneven.model.spatial.constraints import FLAT_ROWS, ConstraintSet, SoleOnSupport
 from uneven.model.spatial.model import SpatialModel
 from uneven.supports.spatial.base import SpatialMode
 
@@ -67,14 +71,35 @@ class SpatialPDGains:
     q_d: tuple[float, ...]
 
 
+def constrained_inertia(model: SpatialModel, q0: np.ndarray, mode: SpatialMode) -> np.ndarray:
+    r"""Per joint, the inertia [kg m^2] its torque meets with the contacts of ``mode`` holding, at ``q0``.
+
+    With ``N`` a basis of the null space of the constraint Jacobian (SciPy), the constrained inverse inertia
+    is :math:`M_c^{-1} = N (N^T M N)^{-1} N^T`; joint ``i`` meets :math:`I_i = 1 / (M_c^{-1})_{ii}`.
+    (The diagonal of the floating-base ``H`` would give an ankle only its foot's inertia, and the inertia
+    of the rigid part a joint moves overstates the legs' closed-chain modes: a 2-ms sampled PD on it diverges.)
+    """
+    import scipy.linalg
+
+    rows = model.constraint_rows(q0, np.zeros(model.nv), mode.constraints)
+    M = model.dynamics.mass_matrix(q0)
+    N = scipy.linalg.null_space(rows.J) if rows.J.shape[0] else np.eye(model.nv)
+    Minv = N @ np.linalg.solve(N.T @ M @ N, N.T)
+    return 1.0 / np.diag(Minv)[list(model.actuated)]
+
+
 def automatic_gains(
-    model: SpatialModel, q0: np.ndarray, natural_frequency: float = NATURAL_FREQUENCY, damping_ratio: float = DAMPING_RATIO
+    model: SpatialModel,
+    q0: np.ndarray,
+    mode: SpatialMode,
+    natural_frequency: float = NATURAL_FREQUENCY,
+    damping_ratio: float = DAMPING_RATIO,
 ) -> SpatialPDGains:
-    """``K_p = wn^2 H_ii``, ``K_d = 2 zeta wn H_ii`` at ``q0``; the posture is ``q0``'s joints."""
-    H = np.diag(model.terms(q0, np.zeros(model.nv)).H)[list(model.actuated)]
+    """``K_p = wn^2 I_i``, ``K_d = 2 zeta wn I_i`` with :func:`constrained_inertia`; the posture is ``q0``'s."""
+    inertia = constrained_inertia(model, q0, mode)
     wn, z = natural_frequency, damping_ratio
     joints = q0[model.nq - model.n_joints :]
-    return SpatialPDGains(tuple(wn * wn * H), tuple(2 * z * wn * H), tuple(float(x) for x in joints))
+    return SpatialPDGains(tuple(wn * wn * inertia), tuple(2 * z * wn * inertia), tuple(float(x) for x in joints))
 
 
 def gravity_torque(inp: SpatialControlInput) -> np.ndarray:
@@ -83,7 +108,8 @@ def gravity_torque(inp: SpatialControlInput) -> np.ndarray:
     g = m.terms(inp.q, np.zeros(m.nv)).g
     base = list(range(m.scene.base_v, m.scene.base_v + 6))
     joints = list(m.actuated)
-    rows = m.constraint_rows(inp.q, inp.v, inp.mode.constraints, inp.t)
+    held = tuple(replace(c, selection=FLAT_ROWS) if isinstance(c, SoleOnSupport) else c for c in inp.mode.constraints.constraints)
+    rows = m.constraint_rows(inp.q, inp.v, ConstraintSet(held), inp.t)
     if rows.J.shape[0] == 0:
         return g[joints]
     lam = np.linalg.lstsq(rows.J[:, base].T, g[base], rcond=None)[0]
