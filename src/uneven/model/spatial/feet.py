@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from uneven.errors import InputError
+from uneven.core.errors import InputError
 
 #: collision points within this of the lowest one [m] lie on the sole plane
 PLANE_TOL = 1e-6

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from uneven.errors import InputError
+from uneven.core.errors import InputError
 from uneven.model.spatial.feet import Sole, sole_from_urdf
 
 #: a package reference ``example-robot-data:NAME``

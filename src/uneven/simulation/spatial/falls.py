@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uneven.falls import FellError
+from uneven.simulation.falls import FellError
 from uneven.model.spatial.feet import Sole
 from uneven.simulation.spatial.wrench import FootWrench
 

@@ -31,8 +31,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import brentq
 
-from uneven.errors import DivergenceError, SimulationError
-from uneven.integrate import EVENT_TIME_TOL, MAX_EVENTS_PER_PERIOD, EventRecord
+from uneven.core.errors import DivergenceError, SimulationError
+from uneven.core.timeline import EVENT_TIME_TOL, MAX_EVENTS_PER_PERIOD, EventRecord
 from uneven.model.spatial.contact import SceneDynamics, normalized
 from uneven.supports.base import Event
 from uneven.supports.spatial.base import SpatialMode

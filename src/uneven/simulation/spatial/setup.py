@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from uneven.errors import InputError
+from uneven.core.errors import InputError
 from uneven.model.spatial.contact import kkt
 from uneven.model.spatial.model import SpatialModel
 from uneven.model.spatial.posture import solve_posture

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uneven.controllers.spatial_joint_pd import SpatialControlInput
-from uneven.errors import DivergenceError, SimulationError
-from uneven.integrate import EventRecord
+from uneven.core.errors import DivergenceError, SimulationError
+from uneven.core.timeline import EventRecord
 from uneven.simulation.spatial.falls import SpatialFallCriteria, check_body, check_feet
 from uneven.simulation.spatial.integrate import PeriodResult, integrate_period
 from uneven.simulation.spatial.setup import SpatialSetup
