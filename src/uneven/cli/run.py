@@ -94,8 +94,14 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.error is not None and len(result.trajectory.t) == 0:
         raise result.error  # stopped at the first sample: nothing to write
     # a run that stopped is written too: its rows up to the stop, and why
-    outputs.write_run(result, out, overwrite=args.overwrite)
-    print(format_summary(result, out))
+    if scenario.resolved.get("model") == "spatial":
+        from uneven.reports import spatial_outputs
+
+        spatial_outputs.write_run(result, out, overwrite=args.overwrite)
+        print(spatial_outputs.format_summary(result, out))
+    else:
+        outputs.write_run(result, out, overwrite=args.overwrite)
+        print(format_summary(result, out))
     if result.error is not None:
         print(f"uneven: simulation stopped ({result.error.reason}): {result.error}", file=sys.stderr)
         return 1

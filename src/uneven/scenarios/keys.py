@@ -8,6 +8,7 @@ for angular velocities). Every key, its unit and its default is listed in
 from __future__ import annotations
 
 from uneven.controllers.registry import CONTROLLER_TYPES
+from uneven.core.list_fields import ListField, TableField
 from uneven.core.fields import N_JOINTS, N_JOINTS_MINUS_1, NONNEG, POSITIVE, REQUIRED, Field, FieldProblem  # noqa: F401
 from uneven.disturbances.registry import DISTURBANCE_TYPES
 from uneven.simulation.engine import ENGINES
@@ -26,6 +27,13 @@ PLANTS = ["pinocchio", "mujoco"]
 
 TOP = {
     "name": Field("scenario name", "text"),
+    "model": Field(
+        "the robot model: planar (a sagittal chain on one contact, the paper's) or spatial (a whole URDF robot "
+        "with a floating base on a board, its toes or a deck)",
+        "choice",
+        default="planar",
+        options=("planar", "spatial"),
+    ),
     "description": Field("one line on what the scenario shows", "string", default=""),
     "robot": Field(
         "built-in robot name, path to a robot TOML file, or a URDF table "
@@ -90,7 +98,11 @@ ROBOT_OPTIONS = {
 }
 
 
-SUPPORTS: dict[str, dict[str, Field]] = {name: t.keys for name, t in SUPPORT_TYPES.items()}
+SUPPORTS: dict[str, dict[str, Field]] = {name: t.keys for name, t in SUPPORT_TYPES.items() if t.model == "planar"}
+#: the spatial supports (model = "spatial")
+SPATIAL_SUPPORTS: dict[str, dict[str, Field]] = {
+    name: t.keys for name, t in SUPPORT_TYPES.items() if t.model == "spatial"
+}
 
 
 CONTROLLERS: dict[str, dict[str, Field]] = {name: t.keys for name, t in CONTROLLER_TYPES.items()}
@@ -203,6 +215,84 @@ RECOVERY = {
 }
 
 
+#: model = "spatial": [robot], a whole URDF with a floating base (uneven.model.spatial)
+SPATIAL_ROBOT = {
+    "urdf": Field(
+        "URDF file (relative to the scenario file) or 'example-robot-data:NAME' (talos, g1, icub, romeo...)", "string"
+    ),
+    "feet": TableField(
+        "the sole frames { left = FRAME, right = FRAME }: z normal out of the sole, origin on it "
+        "(default for talos, g1, icub, romeo)",
+        default=None,
+    ),
+    "soles": TableField(
+        "per sole frame its rectangle [x_min, x_max, y_min, y_max] [m] (default: the URDF's collision boxes "
+        "or spheres under it, or the robot's known footprint)",
+        default=None,
+    ),
+    "lock": TableField(
+        "joints removed from the model: a list (held at the posture's values) or { JOINT = rad }", default=[], lists=True
+    ),
+    "posture": Field(
+        "reference posture: an SRDF group state (default: the robot's, e.g. half_sitting) or { JOINT = rad }",
+        "robot",
+        default=None,
+    ),
+    "name": Field("label for outputs (default: the URDF's robot name)", "string", default=None),
+}
+#: model = "spatial": [controller] types and their keys
+SPATIAL_CONTROLLERS = {
+    "joint-pd": {
+        "natural_frequency": Field(
+            "natural frequency of every joint's PD on the inertia it meets with the contacts holding [rad/s]",
+            default=20.0,
+            **POSITIVE,
+        ),
+        "damping_ratio": Field("damping ratio of every joint's PD [-]", default=1.0, **POSITIVE),
+    },
+}
+#: model = "spatial": [initial]
+SPATIAL_INITIAL = {
+    "com": ListField(
+        "the CoM's x, y in the support's top frame to solve the posture for [m] (default: over the feet's "
+        "midpoint; toes: over the middle of the toe lines)",
+        default=None,
+    ),
+}
+#: model = "spatial": [failure]
+SPATIAL_FAILURE = {
+    "enabled": Field("check the failure criteria below at every control sample", "bool", default=True),
+    "normal_force": Field("fell when a foot's normal force < 0 N (it lifts)", "bool", default=True),
+    "friction": Field("fell when a foot's tangential force > mu x its normal force (it slips)", "bool", default=True),
+    "cop": Field("fell when a foot's centre of pressure leaves its sole (it tips)", "bool", default=True),
+    "com_height_fraction": Field(
+        "fell when the CoM height above the support's top < this x its initial height [-]",
+        default=0.5,
+        low=0.0,
+        high=1.0,
+    ),
+    "max_joint_speed": Field(
+        "fell when some |joint velocity| > this [rad/s]; inf: never", default=50.0, allow_inf=True, **POSITIVE
+    ),
+    "max_torque": Field(
+        "fell when |torque| > this on any joint [N m]; inf: never (default: 10 M g h, M the robot's mass, h its "
+        "initial CoM height above the support's top, g = 9.81 m/s^2)",
+        default=None,
+        allow_inf=True,
+        **POSITIVE,
+    ),
+}
+#: model = "spatial": a deck motion table (support.x, .y, .roll_deg, .pitch_deg)
+DECK_MOTION = {
+    "shape": Field("'sine', 'ramp' or 'csv'", "choice", default=REQUIRED, options=("sine", "ramp", "csv")),
+    "amplitude": Field("sine amplitude [m, or deg for roll_deg / pitch_deg]", default=None),
+    "frequency": Field("sine frequency [Hz]; s(t) = A [sin(2 pi f t + phase) - sin(phase)]", default=None, **NONNEG),
+    "phase_deg": Field("sine phase [deg]", default=0.0),
+    "rate": Field("ramp rate [m/s or deg/s]; s(t) = rate t", default=None),
+    "file": Field("csv: header t,value; t [s] increasing, value [m or deg]; relative to the scenario file", "string",
+                  default=None),
+}
+
 #: every section: (dotted prefix, fields); the per-type sections are listed by type
 SCHEMA: dict[str, dict[str, Field]] = {
     "": TOP,
@@ -214,4 +304,10 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "contact": CONTACT,
     "failure": FAILURE,
     "recovery": RECOVERY,
+    "robot (model = 'spatial')": SPATIAL_ROBOT,
+    **{f"support (model = 'spatial', type = {k!r})": v for k, v in SPATIAL_SUPPORTS.items()},
+    "support.x | .y | .roll_deg | .pitch_deg (type = 'deck')": DECK_MOTION,
+    **{f"controller (model = 'spatial', type = {k!r})": v for k, v in SPATIAL_CONTROLLERS.items()},
+    "initial (model = 'spatial')": SPATIAL_INITIAL,
+    "failure (model = 'spatial')": SPATIAL_FAILURE,
 }

@@ -32,6 +32,7 @@ from uneven.scenarios.keys import (
     RECOVERY,
     ROBOT_OPTIONS,
     SOLVE_KEYS,
+    SPATIAL_SUPPORTS,
     SUPPORTS,
     TOP,
 )
@@ -94,7 +95,18 @@ class Scenario:
 
 
 def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
-    """Validate a scenario table (already carrying any ``--set`` overrides)."""
+    """Validate a scenario table (already carrying any ``--set`` overrides); ``model = "spatial"`` goes to
+    :func:`uneven.scenarios.spatial.parse_spatial`."""
+    if isinstance(data, dict) and data.get("model") == "spatial":
+        from uneven.scenarios.spatial import parse_spatial
+
+        return parse_spatial(data, source)
+    support_type = data.get("support", {}).get("type") if isinstance(data, dict) and isinstance(data.get("support"), dict) else None
+    if support_type in SPATIAL_SUPPORTS:
+        raise cfg.fail(
+            source, "support.type", support_type, f"a planar support ({', '.join(SUPPORTS)}): {support_type} is "
+            "spatial (set model = 'spatial')"
+        )
     sections = {"robot_options", "support", "controller", "initial", "contact", "failure", "recovery", "disturbance"}
     cfg.check_keys(
         source,

@@ -157,6 +157,10 @@ def run(
         raise ArgumentError("uneven.run", "progress", progress, "None or a function progress(k, N)")
     if not isinstance(raise_on_failure, bool):
         raise ArgumentError("uneven.run", "raise_on_failure", raise_on_failure, "True or False")
+    if scenario.resolved.get("model") == "spatial":
+        from uneven.studies.spatial_run import run_spatial
+
+        return run_spatial(scenario, progress, raise_on_failure)  # type: ignore[return-value]
     setup = build(scenario)
     compiled = scenario.resolved.get("engine") == "compiled"
     if compiled and (why := setup_unsupported(setup)) is not None:  # e.g. a part added after this engine

@@ -18,6 +18,9 @@ from uneven.supports.base import Support, SupportType
 MODULES = (
     "rotating_surface",
     "jointed_toe",
+    "spatial.board",
+    "spatial.toes",
+    "spatial.deck",
 )
 
 

@@ -129,7 +129,9 @@ def sole_from_urdf(
     if given is not None:
         values = [float(x) for x in given]
         if len(values) != 4 or not (values[0] < values[1] and values[2] < values[3]):
-            raise InputError(where, "sole", list(given), "[x_min, x_max, y_min, y_max] [m] with min < max")
+            raise InputError(
+                where, f"robot.soles.{frame}", list(given), "[x_min, x_max, y_min, y_max] [m] with min < max"
+            )
         return Sole(side, frame, (0.0, 0.0, 0.0), tuple(values), "given")  # type: ignore[arg-type]
     raw, boxes = _collision_points(urdf, links)
     pts = []
@@ -139,8 +141,8 @@ def sole_from_urdf(
     if len(pts) < 3:
         raise InputError(
             where,
-            "sole",
-            None,
+            f"robot.soles.{frame}",
+            "<missing>",
             f"a rectangle [x_min, x_max, y_min, y_max] [m] in frame {frame}: the URDF has no collision boxes "
             "or spheres on this foot",
         )

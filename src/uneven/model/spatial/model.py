@@ -56,7 +56,8 @@ class SpatialModel:
         self.actuated = scene.actuated
         self.n_joints = len(scene.actuated)
         self.joint_names = list(scene.joint_names)
-        self.contact_frames = scene.sole_frames
+        self.contact_frames = tuple(scene.model.frames[f].name for f in scene.sole_frames)
+        self.contact_frame_ids = scene.sole_frames
         self.total_mass = float(pin.computeTotalMass(scene.model))
         self.robot_mass = scene.robot.mass
 

@@ -52,7 +52,7 @@ class RobotFiles:
     label: str
 
 
-def resolve_files(ref: str, base: Path | None = None, where: str = "robot.urdf") -> RobotFiles:
+def resolve_files(ref: str, base: Path | None = None, where: str = "robot") -> RobotFiles:
     """The URDF (and SRDF) of ``ref``: a path (relative to ``base``) or ``example-robot-data:NAME``.
 
     Raises:
@@ -63,17 +63,19 @@ def resolve_files(ref: str, base: Path | None = None, where: str = "robot.urdf")
         if not path.is_absolute() and base is not None:
             path = base / path
         if not path.is_file():
-            raise InputError(where, "urdf", ref, f"an existing URDF file (looked for {path.resolve()})")
+            raise InputError(where, "robot.urdf", ref, f"an existing URDF file (looked for {path.resolve()})")
         return RobotFiles(path.resolve(), None, None, ref)
     name = ref[len(ERD_PREFIX) :]
     try:
         from example_robot_data.robots_loader import ROBOTS, getModelPath
     except ImportError:
-        raise InputError(where, "urdf", ref, "an installed example-robot-data (pip install 'uneven[robots]')") from None
+        raise InputError(
+            where, "robot.urdf", ref, "an installed example-robot-data (pip install 'uneven[robots]')"
+        ) from None
     loader = ROBOTS.get(name)
     if loader is None or not getattr(loader, "urdf_filename", ""):
         known = ", ".join(sorted(k for k, v in ROBOTS.items() if getattr(v, "urdf_filename", "")))
-        raise InputError(where, "urdf", ref, f"example-robot-data:NAME with NAME one of: {known}")
+        raise InputError(where, "robot.urdf", ref, f"example-robot-data:NAME with NAME one of: {known}")
     sub = os.path.join(loader.path, getattr(loader, "urdf_subpath", ""), loader.urdf_filename)
     root = Path(getModelPath(sub))
     urdf = Path(os.path.normpath(root / sub))
@@ -101,7 +103,7 @@ def _build(files: RobotFiles) -> pin.Model:
             os.dup2(saved, 2)
             os.close(saved)
     if reason is not None:
-        raise InputError(files.label, "urdf", str(files.urdf), f"a URDF that Pinocchio can parse ({reason})")
+        raise InputError(files.label, "robot.urdf", str(files.urdf), f"a URDF that Pinocchio can parse ({reason})")
     model.gravity = pin.Motion(np.array([0.0, 0.0, -GRAVITY]), np.zeros(3))
     return model
 
@@ -145,7 +147,7 @@ def _posture(model: pin.Model, files: RobotFiles, posture: str | Mapping[str, fl
             names = [entry.key() for entry in model.referenceConfigurations]
         if posture not in names:
             raise InputError(
-                where, "posture", posture, f"a posture of {files.srdf or 'the robot (it has no SRDF)'}: "
+                where, "robot.posture", posture, f"a posture of {files.srdf or 'the robot (it has no SRDF)'}: "
                 f"{', '.join(names) or 'none; give joint values { JOINT = rad }'}"
             )
         return np.array(model.referenceConfigurations[posture]).copy()
@@ -159,10 +161,10 @@ def _joint_id(model: pin.Model, joint: str, where: str, key: str) -> int:
     if not model.existJointName(joint) or joint in ("universe", "root_joint"):
         names = [n for n in model.names[2:]]
         shown = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "")
-        raise InputError(where, key, joint, f"a joint of the URDF: {shown}")
+        raise InputError(where, f"robot.{key}", joint, f"a joint of the URDF: {shown}")
     jid = model.getJointId(joint)
     if model.joints[jid].nq != 1:
-        raise InputError(where, key, joint, "a one-degree-of-freedom joint (revolute or prismatic)")
+        raise InputError(where, f"robot.{key}", joint, "a one-degree-of-freedom joint (revolute or prismatic)")
     return jid
 
 
@@ -197,13 +199,16 @@ def load_spatial_robot(
         InputError: the URDF does not load, a foot frame or a locked joint does not exist, a sole has
             no rectangle.
     """
-    files = resolve_files(urdf, base, where=f"{where}.urdf" if where else "urdf")
+    files = resolve_files(urdf, base, where=where)
     full = _build(files)
     for side, frame in zip(("left", "right"), feet, strict=True):
         if not full.existFrame(frame):
             candidates = [f.name for f in full.frames if any(s in f.name.lower() for s in ("sole", "foot", "ankle"))]
             raise InputError(
-                where, f"feet.{side}", frame, f"a frame of {files.label}; frames near the feet: {', '.join(candidates)}"
+                where,
+                f"robot.feet.{side}",
+                frame,
+                f"a frame of {files.label}; frames near the feet: {', '.join(candidates)}",
             )
     q_full = _posture(full, files, posture, where)
     if isinstance(lock, Mapping):
@@ -224,7 +229,7 @@ def load_spatial_robot(
     reference[:7] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     given = dict(soles or {})
     pair = tuple(
-        sole_from_urdf(model, files.urdf, frame, given.get(frame), f"{where}.soles.{frame}", side)
+        sole_from_urdf(model, files.urdf, frame, given.get(frame), where, side)
         for side, frame in zip(("left", "right"), feet, strict=True)
     )
     return SpatialRobot(

@@ -33,6 +33,9 @@ import pinocchio as pin
 from uneven.model.spatial.constraints import ConstraintSet, LinearRows, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage, StageJoint
+from uneven.core.fields import NONNEG, POSITIVE, Field
+from uneven.core.list_fields import ListField, NumberOrListField, TableField
+from uneven.supports.base import SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout, top_placement
 
 KINDS = ("hinge", "ball", "rolling")
@@ -190,3 +193,67 @@ class Board:
         for i in self.tilt_indices:
             out[i] = -self.stiffness * q[i] - self.damping * v[i]
         return out
+
+
+#: keys of ``[support]`` with ``type = "board"`` (:func:`uneven.scenarios.spatial.parse_spatial` reads them)
+KEYS = {
+    "kind": Field("passive mechanism: hinge, ball (two tilts, yaw held) or rolling (semi-cylinder)", "choice",
+                  default="hinge", options=KINDS),
+    "axis_deg": Field("axis direction: world y turned about z by this [deg] (0: pitch, 90: roll)", default=0.0),
+    "mass": Field("board mass [kg] (0: massless)", default=2.0, **NONNEG),
+    "inertia": ListField("principal inertia about the board's CoM along its x, y, z [kg m^2] "
+                     "(default: a uniform box length x width x thickness)", default=None, count=3, low=0.0, low_open=True),
+    "length": Field("board length across the axis [m]", default=0.6, **POSITIVE),
+    "width": Field("board width along the axis [m]", default=0.5, **POSITIVE),
+    "thickness": Field("board thickness [m]", default=0.02, **POSITIVE),
+    "height": Field("top surface above the axis [m] (rolling: above the cylinder's axis, negative below it)",
+                    default=0.02),
+    "com_height": Field("board CoM above the axis [m] (default: height - thickness/2; rolling: the centroid "
+                        "of the circular segment under the top)", default=None),
+    "radius": Field("rolling: radius of the curved bottom [m] (the axis is this high above the floor)",
+                    default=None, **POSITIVE),
+    "stiffness": Field("spring on each tilt [N m/rad]", default=0.0, **NONNEG),
+    "damping": Field("damper on each tilt [N m s/rad]", default=0.0, **NONNEG),
+    "tilt_deg": NumberOrListField("initial tilt [deg] (ball: [about x, about y])", default=0.0),
+    "tilt_rate_deg_s": NumberOrListField("initial tilt rate [deg/s] (ball: two)", default=0.0),
+    "feet": ListField("the feet's midpoint on the top, in the board frame [m]", default=[0.0, 0.0]),
+    "mu": Field("Coulomb friction coefficient of the soles on the board [-]", default=1.0, **POSITIVE),
+}
+
+
+def make(resolved: dict) -> Board:
+    """The board of a resolved ``[support]`` table."""
+    import math as _m
+
+    def tilts(key: str) -> tuple[float, ...]:
+        value = resolved[key]
+        return tuple(_m.radians(x) for x in (value if isinstance(value, list) else [value]))
+
+    return Board(
+        kind=resolved["kind"],
+        axis_deg=resolved["axis_deg"],
+        mass=resolved["mass"],
+        inertia=None if resolved["inertia"] is None else tuple(resolved["inertia"]),
+        length=resolved["length"],
+        width=resolved["width"],
+        thickness=resolved["thickness"],
+        height=resolved["height"],
+        com_height=resolved["com_height"],
+        radius=resolved["radius"] or 0.0,
+        stiffness=resolved["stiffness"],
+        damping=resolved["damping"],
+        tilt=tilts("tilt_deg"),
+        tilt_rate=tilts("tilt_rate_deg_s"),
+        feet=tuple(resolved["feet"]),
+        mu=resolved["mu"],
+    )
+
+
+#: the registry entry (:mod:`uneven.supports.registry`)
+TYPE = SupportType(
+    name="board",
+    summary="a whole robot on a rigid board on a passive hinge, ball or rolling bottom (spatial)",
+    keys=KEYS,
+    make=make,
+    model="spatial",
+)

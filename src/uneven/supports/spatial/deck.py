@@ -26,6 +26,9 @@ from scipy.interpolate import CubicSpline
 from uneven.model.spatial.constraints import ConstraintSet, Prescribed, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage, StageJoint
+from uneven.core.fields import POSITIVE, Field
+from uneven.core.list_fields import ListField, TableField
+from uneven.supports.base import SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout, top_placement
 
 COORDINATES = ("x", "y", "roll", "pitch")
@@ -136,3 +139,54 @@ class Deck:
         ]
         parts += [Prescribed(f"deck_{c}", i, 0.0, self.motion(c)) for i, c in enumerate(COORDINATES)]
         return SpatialMode("deck", ConstraintSet(tuple(parts)))
+
+
+MOTION_DOC = (
+    "motion of the deck's {what}: a table {{ shape = 'sine' | 'ramp' | 'csv', amplitude [{unit}], frequency [Hz], "
+    "phase_deg [deg], rate [{unit}/s], file (csv: header t,value; t [s], value [{unit}]) }} from t = 0 (default: at rest)"
+)
+
+#: keys of ``[support]`` with ``type = "deck"``
+KEYS = {
+    "x": TableField(MOTION_DOC.format(what="x translation", unit="m"), default=None),
+    "y": TableField(MOTION_DOC.format(what="y translation", unit="m"), default=None),
+    "roll_deg": TableField(MOTION_DOC.format(what="roll (about x)", unit="deg"), default=None),
+    "pitch_deg": TableField(MOTION_DOC.format(what="pitch (about the rolled y)", unit="deg"), default=None),
+    "mass": Field("deck mass [kg] (only its reaction depends on it)", default=10.0, **POSITIVE),
+    "feet": ListField("the feet's midpoint on the deck [m]", default=[0.0, 0.0]),
+    "mu": Field("Coulomb friction coefficient of the soles on the deck [-]", default=1.0, **POSITIVE),
+}
+#: deck key -> (coordinate, unit factor to SI)
+MOTION_KEYS = {"x": ("x", 1.0), "y": ("y", 1.0), "roll_deg": ("roll", math.pi / 180.0), "pitch_deg": ("pitch", math.pi / 180.0)}
+
+
+def make(resolved: dict) -> Deck:
+    """The deck of a resolved ``[support]`` table (motion tables already resolved)."""
+    motions = {}
+    for key, (coordinate, unit) in MOTION_KEYS.items():
+        m = resolved[key]
+        if m is None:
+            continue
+        spline = None
+        if m["shape"] == "csv":
+            data = np.loadtxt(m["file"], delimiter=",", skiprows=1, ndmin=2)
+            spline = CubicSpline(data[:, 0], data[:, 1] * unit, bc_type="clamped")
+        motions[coordinate] = Motion(
+            m["shape"],
+            amplitude=(m.get("amplitude") or 0.0) * unit,
+            frequency=m.get("frequency") or 0.0,
+            phase=math.radians(m.get("phase_deg") or 0.0),
+            rate=(m.get("rate") or 0.0) * unit,
+            spline=spline,
+        )
+    return Deck(motions, mass=resolved["mass"], feet=tuple(resolved["feet"]), mu=resolved["mu"])
+
+
+#: the registry entry (:mod:`uneven.supports.registry`)
+TYPE = SupportType(
+    name="deck",
+    summary="a whole robot flat on a floor with a prescribed pose: x, y, roll, pitch (spatial)",
+    keys=KEYS,
+    make=make,
+    model="spatial",
+)

@@ -28,7 +28,9 @@ import pinocchio as pin
 from uneven.model.spatial.constraints import FLAT_ROWS, ROW_NAMES, TOE_ROWS, ConstraintSet, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage
-from uneven.supports.base import Event, Reset
+from uneven.core.fields import POSITIVE, Field
+from uneven.core.list_fields import ListField, TableField
+from uneven.supports.base import Event, Reset, SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout
 
 SIDES = ("left", "right")
@@ -131,3 +133,28 @@ class Toes:
             return Reset(projected.q, result.v_plus, mode, info)
 
         return Event(name=f"heel_strike_{side}", function=height, direction=-1, reset=reset)
+
+
+#: keys of ``[support]`` with ``type = "toes"``
+KEYS = {
+    "heel_deg": ListField("initial heel angle of the left and right foot about its toe line [deg] (0: flat)", default=[10.0, 10.0]),
+    "feet": ListField("the feet's midpoint on the ground [m]", default=[0.0, 0.0]),
+    "mu": Field("Coulomb friction coefficient of the soles on the ground [-]", default=1.0, **POSITIVE),
+}
+
+
+def make(resolved: dict) -> Toes:
+    """The toes support of a resolved ``[support]`` table."""
+    return Toes(
+        heel=tuple(math.radians(x) for x in resolved["heel_deg"]), feet=tuple(resolved["feet"]), mu=resolved["mu"]
+    )
+
+
+#: the registry entry (:mod:`uneven.supports.registry`)
+TYPE = SupportType(
+    name="toes",
+    summary="a whole robot on its toe lines, heels raised; heel strikes lock each foot flat (spatial)",
+    keys=KEYS,
+    make=make,
+    model="spatial",
+)
