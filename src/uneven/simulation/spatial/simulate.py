@@ -18,7 +18,7 @@ import numpy as np
 
 from uneven.controllers.spatial_joint_pd import SpatialControlInput
 from uneven.core.errors import DivergenceError, SimulationError
-from uneven.core.timeline import EventRecord
+from uneven.core.timeline import EventRecord, split_period
 from uneven.simulation.spatial.falls import SpatialFallCriteria, check_body, check_feet
 from uneven.simulation.spatial.integrate import PeriodResult, integrate_period
 from uneven.simulation.spatial.setup import SpatialSetup
@@ -75,6 +75,35 @@ class SpatialTrajectory:
 DRIFT_NAMES = ("left", "right", "rolling")
 
 
+@dataclass(frozen=True)
+class SpatialPush:
+    """An external force on a frame of the robot over ``[start, start + duration)``.
+
+    Attributes:
+        frame: the frame the force acts at (its origin) [name].
+        force: the force in world axes [N] (3).
+        start: when it starts [s].
+        duration: how long it lasts [s].
+    """
+
+    frame: str
+    force: tuple[float, float, float]
+    start: float
+    duration: float
+
+    def active(self, t: float) -> bool:
+        """Whether it acts at time ``t`` [s]."""
+        return self.start <= t < self.start + self.duration
+
+    def generalized(self, model, q: np.ndarray) -> np.ndarray:
+        """``J^T f`` [N, N m] with ``J`` the frame origin's world-aligned linear Jacobian."""
+        import pinocchio as pin
+
+        fid = model.model.getFrameId(self.frame)
+        J = pin.computeFrameJacobian(model.model, model.data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return J[:3].T @ np.asarray(self.force, dtype=float)
+
+
 def simulate_spatial(
     setup: SpatialSetup,
     controller,
@@ -84,8 +113,13 @@ def simulate_spatial(
     torque_limits: np.ndarray | None = None,
     falls: SpatialFallCriteria | None = None,
     progress: Callable[[int, int], None] | None = None,
+    pushes: tuple[SpatialPush, ...] = (),
 ) -> SpatialTrajectory:
     """Run the sampled loop (see the module docstring).
+
+    Pushes (:class:`SpatialPush`) add ``J^T f`` to the generalized forces; a period is split at their
+    start and stop times (:func:`uneven.core.timeline.split_period`), each piece integrated with the pushes
+    active at its midpoint.
 
     Raises:
         SimulationError: divergence or a fall; its ``trajectory`` attribute holds the rows so far.
@@ -103,10 +137,15 @@ def simulate_spatial(
     q, v, mode = setup.q0.copy(), setup.v0.copy(), setup.mode0
     last: PeriodResult | None = None
 
-    def generalized(q_: np.ndarray, v_: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    breaks = sorted({t for p in pushes for t in (p.start, p.start + p.duration)})
+
+    def generalized(q_: np.ndarray, v_: np.ndarray, tau: np.ndarray, at: float) -> np.ndarray:
         out = np.zeros(model.nv)
         out[act] = tau
         out[:ns] += support.stage_force(q_, v_)
+        for p in pushes:
+            if p.active(at):
+                out += p.generalized(model, q_)
         return out
 
     def trajectory(complete: bool, failure: dict | None = None) -> SpatialTrajectory:
@@ -157,7 +196,7 @@ def simulate_spatial(
             if bad.size:
                 raise DivergenceError(t, "torque", model.joint_names[bad[0]], f"controller returned {out.tau[bad[0]]}")
             tau = np.clip(out.tau, -lim, lim)
-            tau_full = generalized(q, v, tau)
+            tau_full = generalized(q, v, tau, t)
             sol = dyn.solve(q, v, tau_full, mode.constraints, t)
             wrenches = foot_wrenches(scene, mode, sol.force)
             rows["f"].append(np.array([w.force for w in wrenches]))
@@ -184,16 +223,17 @@ def simulate_spatial(
                 if fell is not None:
                     raise fell
             if k < n_periods:
-
-                def accel(q_: np.ndarray, v_: np.ndarray, mode_, t_: float, tau=tau) -> np.ndarray:
-                    return dyn.solve(q_, v_, generalized(q_, v_, tau), mode_.constraints, t_).a
-
                 try:
-                    last = integrate_period(dyn, accel, q, v, mode, t, period, substeps)
+                    for seg in split_period(t, period, substeps, breaks):
+
+                        def accel(q_: np.ndarray, v_: np.ndarray, mode_, t_: float, tau=tau, mid=seg.mid) -> np.ndarray:
+                            return dyn.solve(q_, v_, generalized(q_, v_, tau, mid), mode_.constraints, t_).a
+
+                        last = integrate_period(dyn, accel, q, v, mode, seg.start, seg.length, seg.steps)
+                        q, v, mode = last.q, last.v, last.mode
+                        events.extend(last.events)
                 except np.linalg.LinAlgError as exc:
                     raise DivergenceError(t, "plant", "linear algebra", str(exc)) from None
-                q, v, mode = last.q, last.v, last.mode
-                events.extend(last.events)
             if progress is not None:
                 progress(k, n_periods)
     except SimulationError as exc:
