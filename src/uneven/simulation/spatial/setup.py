@@ -65,14 +65,15 @@ def independent(mode: SpatialMode, model: SpatialModel, q: np.ndarray, v: np.nda
 
 
 def prepare(
-    robot: SpatialRobot, support: Any, com: tuple[float, float] | None = None, where: str = "scenario"
+    robot: SpatialRobot, support: Any, com: tuple[float, float] | str | None = None, where: str = "scenario"
 ) -> SpatialSetup:
     """Scene, initial posture, mode and velocity (see the module docstring).
 
     Args:
         robot: the robot.
         support: a spatial support.
-        com: the CoM's ``x, y`` in the support's top frame [m] (default: the support's own).
+        com: the CoM's ``x, y`` in the support's top frame [m] (None: the support's default; ``"free"``: no CoM
+            target, the joints stay as the posture has them).
         where: the scenario, for messages.
 
     Raises:
@@ -97,7 +98,7 @@ def prepare(
     q_guess[scene.base_q : scene.base_q + 7] = pin.SE3ToXYZQUAT(moved)
     if com is None:
         com = support.com_default(scene, q_guess, targets)
-    result = solve_posture(scene, q_guess, targets, (scene.top_frame, com))
+    result = solve_posture(scene, q_guess, targets, None if com == "free" else (scene.top_frame, com))
     if not result.converged:
         worst = max(result.residuals, key=lambda k: result.residuals[k])
         what = "the CoM target" if worst == "com" else f"the {worst} flat on its target"
@@ -115,17 +116,20 @@ def prepare(
 
 
 def initial_velocity(model: SpatialModel, q: np.ndarray, v_stage: np.ndarray, mode: SpatialMode) -> np.ndarray:
-    """Stage rates given; the robot's velocity of least kinetic energy that satisfies the constraints."""
+    """Stage rates given; the robot moving rigidly with its soles (base twist by least squares, joints at rest),
+    then put on the constraints' tangent exactly (:meth:`~uneven.model.spatial.contact.SceneDynamics.project`)."""
     n = len(v_stage)
     v = np.zeros(model.nv)
     v[:n] = v_stage
-    rows = model.dynamics.rows(q, v, mode.constraints, 0.0)
-    if rows.J.shape[0] == 0 or not np.any(v_stage):
+    if not np.any(v_stage):
         return v
+    rows = model.dynamics.rows(q, v, mode.constraints, 0.0)
+    base = list(range(model.scene.base_v, model.scene.base_v + 6))
+    v[base] = np.linalg.lstsq(rows.J[:, base], -rows.velocity, rcond=None)[0]
+    rows = model.dynamics.rows(q, v, mode.constraints, 0.0)
     M = model.dynamics.mass_matrix(q)[n:, n:]
     Jr = rows.J[:, n:]
     keep = np.flatnonzero(np.abs(Jr).sum(axis=1) > 0.0)  # rows on the stage alone (rolling) hold already
-    rhs = -(rows.velocity[keep])
-    x = np.linalg.solve(kkt(M, Jr[keep]), np.concatenate([np.zeros(model.nv - n), rhs]))
-    v[n:] = x[: model.nv - n]
+    x = np.linalg.solve(kkt(M, Jr[keep]), np.concatenate([np.zeros(model.nv - n), -rows.velocity[keep]]))
+    v[n:] += x[: model.nv - n]
     return v
