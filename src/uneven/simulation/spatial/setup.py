@@ -101,13 +101,13 @@ def prepare(
     result = solve_posture(scene, q_guess, targets, None if com == "free" else (scene.top_frame, com))
     if not result.converged:
         worst = max(result.residuals, key=lambda k: result.residuals[k])
-        what = "the CoM target" if worst == "com" else f"the {worst} flat on its target"
+        what = "the CoM not on its target" if worst == "com" else f"the {worst} not flat on the support"
         raise InputError(
             where,
             "initial",
-            f"{worst} residual {result.residuals[worst]:.3g}",
-            f"a posture with {what} after solving (residual below 1e-10 m or rad); "
-            "move the CoM target or the feet, or change the posture",
+            f"{worst} off by {result.residuals[worst]:.3g} m or rad",
+            f"a posture whose soles are flat on the support and whose CoM is on its target after the posture "
+            f"solve (residuals below 1e-10); it leaves {what}: unlock joints, move the CoM target or the feet",
         )
     q0 = result.q
     mode0 = independent(support.initial_mode(scene, q0, model.dynamics), model, q0, np.zeros(scene.model.nv))

@@ -77,7 +77,9 @@ class Toes:
         return out
 
     def com_default(self, scene: Scene, q: np.ndarray, targets: list[FrameTarget]) -> tuple[float, float]:
-        """The CoM over the middle of the two toe lines [m]."""
+        """The CoM over the middle of the two toe lines [m] (both heels down: over the feet's midpoint)."""
+        if not any(self.heel):
+            return self.feet
         model = scene.model
         pts = []
         for side, t in zip(SIDES, targets, strict=True):
