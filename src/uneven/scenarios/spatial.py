@@ -19,7 +19,7 @@ from uneven.core import config as cfg
 from uneven.core.fields import REQUIRED, Field
 from uneven.model.spatial.presets import PRESETS
 from uneven.model.spatial.robot import GRAVITY, SpatialRobot, load_spatial_robot
-from uneven.scenarios.files import input_file, scenario_dir
+from uneven.scenarios.files import input_file
 from uneven.scenarios.keys import (
     DECK_MOTION,
     SPATIAL_CONTROLLERS,
@@ -113,11 +113,10 @@ def _robot(source: cfg.Source, table: dict[str, Any]) -> SpatialRobot:
         raise cfg.fail(source, "robot.urdf", urdf, "a path or 'example-robot-data:NAME'")
     preset = PRESETS.get(urdf)
     feet = table["feet"]
-    if feet is None:
-        if preset is None:
-            raise cfg.fail(source, "robot.feet", "<missing>", "{ left = FRAME, right = FRAME }: the sole frames")
-        feet = {"left": preset.feet[0], "right": preset.feet[1]}
-    cfg.check_keys(source, feet, "robot.feet", {"left", "right"}, {"left", "right"})
+    given = feet if feet is not None else {}
+    cfg.check_keys(source, given, "robot.feet", {"left", "right"}, set() if preset is not None else {"left", "right"})
+    feet = {"left": preset.feet[0], "right": preset.feet[1]} if preset is not None else {}
+    feet.update(given)
     soles = dict(preset.soles) if preset is not None else {}
     for frame, rect in (table["soles"] or {}).items():
         soles[frame] = cfg.number_list(source, f"robot.soles.{frame}", rect, 4, "bound")
@@ -127,7 +126,6 @@ def _robot(source: cfg.Source, table: dict[str, Any]) -> SpatialRobot:
     elif not all(isinstance(j, str) for j in lock):
         raise cfg.fail(source, "robot.lock", lock, "a list of joint names or { JOINT = rad }")
     posture = table["posture"] if table["posture"] is not None else (preset.posture if preset else None)
-    where = cfg.where(source, "robot")
     return load_spatial_robot(
         urdf,
         (feet["left"], feet["right"]),
@@ -135,9 +133,20 @@ def _robot(source: cfg.Source, table: dict[str, Any]) -> SpatialRobot:
         posture=posture,
         soles=soles,
         name=table["name"] or urdf.removeprefix("example-robot-data:"),
-        base=scenario_dir(source),
-        where=where,
+        base=_file_dir(source),
+        where=source,
     )
+
+
+def _file_dir(source: cfg.Source) -> Any:
+    """The scenario file's directory (relative URDF paths start there), None when not read from a file."""
+    from pathlib import Path
+
+    for key in ("robot.urdf", "name"):
+        label = cfg.where(source, key)
+        if not label.startswith("--set ") and Path(label).is_file():
+            return Path(label).parent
+    return None
 
 
 def _check_support(source: cfg.Source, support: dict[str, Any], table: dict[str, Any]) -> None:

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from uneven.core import config as cfg
 from uneven.core.errors import InputError
 
 #: collision points within this of the lowest one [m] lie on the sole plane
@@ -115,7 +116,7 @@ def _collision_points(urdf: Path, links: set[str]) -> tuple[list[tuple[str, np.n
 
 
 def sole_from_urdf(
-    model: pin.Model, urdf: Path, frame: str, given: Sequence[float] | None, where: str, side: str
+    model: pin.Model, urdf: Path, frame: str, given: Sequence[float] | None, where: cfg.Source, side: str
 ) -> Sole:
     """The sole under ``frame``: the given rectangle, or the one the foot's collision boxes or spheres make.
 
@@ -130,7 +131,7 @@ def sole_from_urdf(
         values = [float(x) for x in given]
         if len(values) != 4 or not (values[0] < values[1] and values[2] < values[3]):
             raise InputError(
-                where, f"robot.soles.{frame}", list(given), "[x_min, x_max, y_min, y_max] [m] with min < max"
+                cfg.where(where, f"robot.soles.{frame}"), f"robot.soles.{frame}", list(given), "[x_min, x_max, y_min, y_max] [m] with min < max"
             )
         return Sole(side, frame, (0.0, 0.0, 0.0), tuple(values), "given")  # type: ignore[arg-type]
     raw, boxes = _collision_points(urdf, links)
@@ -140,7 +141,7 @@ def sole_from_urdf(
         pts.append((to_frame * link_in_joint).act(p))
     if len(pts) < 3:
         raise InputError(
-            where,
+            cfg.where(where, f"robot.soles.{frame}"),
             f"robot.soles.{frame}",
             "<missing>",
             f"a rectangle [x_min, x_max, y_min, y_max] [m] in frame {frame}: the URDF has no collision boxes "

@@ -4,11 +4,13 @@ Unknowns: the base pose and every robot joint (the stage's coordinates are
 given). Equations: each sole frame (or toe frame) at its target placement
 (6 rows each: translation [m] and rotation vector [rad] of the error
 :math:`{}^{o}M_{target}^{-1}\, {}^{o}M_{A}`), and, if asked, the CoM's
-``x, y`` in the support's top frame [m]. Steps are damped least squares
+``x, y`` in the support's top frame [m]. Steps are minimum-norm least squares (``numpy.linalg.lstsq``: the
+pseudo-inverse, which also serves redundant rows such as two welded feet on
+rigid legs)
 
 .. math::
 
-    \delta q = -J^T (J J^T + \mu^2 I)^{-1} e
+    \delta q = -J^{+} e
 
 from the reference posture (so the solution is the one nearest to it), with
 ``pinocchio.integrate``; the solve is accepted when every residual is below
@@ -31,8 +33,8 @@ LOCAL = pin.ReferenceFrame.LOCAL
 TOLERANCE = 1e-10
 #: Gauss-Newton iterations at most
 ITERATIONS = 100
-#: damping of the least-squares steps [-]
-DAMPING = 1e-8
+#: singular values below this times the largest are dropped from the least-squares steps [-]
+RCOND = 1e-12
 
 
 class FrameTarget(NamedTuple):
@@ -110,8 +112,7 @@ def solve_posture(
         e, J, named = _residuals(scene, data, q, targets, com)
         if np.abs(e).max() < 1e-13:
             break
-        Jf = J[:, free]
-        step = Jf.T @ np.linalg.solve(Jf @ Jf.T + DAMPING**2 * np.eye(len(e)), -e)
+        step = np.linalg.lstsq(J[:, free], -e, rcond=RCOND)[0]
         dq = np.zeros(model.nv)
         dq[free] = step
         q = normalized(pin.integrate(model, q, dq), scene.base_q)

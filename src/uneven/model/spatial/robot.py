@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from uneven.core import config as cfg
 from uneven.core.errors import InputError
 from uneven.model.spatial.feet import Sole, sole_from_urdf
 
@@ -52,7 +53,7 @@ class RobotFiles:
     label: str
 
 
-def resolve_files(ref: str, base: Path | None = None, where: str = "robot") -> RobotFiles:
+def resolve_files(ref: str, base: Path | None = None, where: cfg.Source = "robot") -> RobotFiles:
     """The URDF (and SRDF) of ``ref``: a path (relative to ``base``) or ``example-robot-data:NAME``.
 
     Raises:
@@ -63,19 +64,19 @@ def resolve_files(ref: str, base: Path | None = None, where: str = "robot") -> R
         if not path.is_absolute() and base is not None:
             path = base / path
         if not path.is_file():
-            raise InputError(where, "robot.urdf", ref, f"an existing URDF file (looked for {path.resolve()})")
+            raise InputError(cfg.where(where, "robot.urdf"), "robot.urdf", ref, f"an existing URDF file (looked for {path.resolve()})")
         return RobotFiles(path.resolve(), None, None, ref)
     name = ref[len(ERD_PREFIX) :]
     try:
         from example_robot_data.robots_loader import ROBOTS, getModelPath
     except ImportError:
         raise InputError(
-            where, "robot.urdf", ref, "an installed example-robot-data (pip install 'uneven[robots]')"
+            cfg.where(where, "robot.urdf"), "robot.urdf", ref, "an installed example-robot-data (pip install 'uneven[robots]')"
         ) from None
     loader = ROBOTS.get(name)
     if loader is None or not getattr(loader, "urdf_filename", ""):
         known = ", ".join(sorted(k for k, v in ROBOTS.items() if getattr(v, "urdf_filename", "")))
-        raise InputError(where, "robot.urdf", ref, f"example-robot-data:NAME with NAME one of: {known}")
+        raise InputError(cfg.where(where, "robot.urdf"), "robot.urdf", ref, f"example-robot-data:NAME with NAME one of: {known}")
     sub = os.path.join(loader.path, getattr(loader, "urdf_subpath", ""), loader.urdf_filename)
     root = Path(getModelPath(sub))
     urdf = Path(os.path.normpath(root / sub))
@@ -135,7 +136,9 @@ class SpatialRobot:
         return float(sum(inertia.mass for inertia in self.model.inertias))
 
 
-def _posture(model: pin.Model, files: RobotFiles, posture: str | Mapping[str, float] | None, where: str) -> np.ndarray:
+def _posture(
+    model: pin.Model, files: RobotFiles, posture: str | Mapping[str, float] | None, where: cfg.Source
+) -> np.ndarray:
     """The full model's reference configuration: a named SRDF posture, or joint values over the neutral one."""
     q = pin.neutral(model)
     if posture is None:
@@ -147,7 +150,7 @@ def _posture(model: pin.Model, files: RobotFiles, posture: str | Mapping[str, fl
             names = [entry.key() for entry in model.referenceConfigurations]
         if posture not in names:
             raise InputError(
-                where, "robot.posture", posture, f"a posture of {files.srdf or 'the robot (it has no SRDF)'}: "
+                cfg.where(where, "robot.posture"), "robot.posture", posture, f"a posture of {files.srdf or 'the robot (it has no SRDF)'}: "
                 f"{', '.join(names) or 'none; give joint values { JOINT = rad }'}"
             )
         return np.array(model.referenceConfigurations[posture]).copy()
@@ -157,14 +160,14 @@ def _posture(model: pin.Model, files: RobotFiles, posture: str | Mapping[str, fl
     return q
 
 
-def _joint_id(model: pin.Model, joint: str, where: str, key: str) -> int:
+def _joint_id(model: pin.Model, joint: str, where: cfg.Source, key: str) -> int:
     if not model.existJointName(joint) or joint in ("universe", "root_joint"):
         names = [n for n in model.names[2:]]
         shown = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "")
-        raise InputError(where, f"robot.{key}", joint, f"a joint of the URDF: {shown}")
+        raise InputError(cfg.where(where, f"robot.{key}"), f"robot.{key}", joint, f"a joint of the URDF: {shown}")
     jid = model.getJointId(joint)
     if model.joints[jid].nq != 1:
-        raise InputError(where, f"robot.{key}", joint, "a one-degree-of-freedom joint (revolute or prismatic)")
+        raise InputError(cfg.where(where, f"robot.{key}"), f"robot.{key}", joint, "a one-degree-of-freedom joint (revolute or prismatic)")
     return jid
 
 
@@ -177,7 +180,7 @@ def load_spatial_robot(
     soles: Mapping[str, Sequence[float]] | None = None,
     name: str | None = None,
     base: Path | None = None,
-    where: str = "robot",
+    where: cfg.Source = "robot",
 ) -> SpatialRobot:
     """Load a URDF with a floating base, lock joints and find the soles.
 
@@ -193,7 +196,7 @@ def load_spatial_robot(
             where the URDF has no collision boxes or spheres under that frame.
         name: a label (default: the URDF's robot name).
         base: the directory relative paths are taken from.
-        where: the scenario file and key, for messages.
+        where: the scenario file (or a function of the key, as :data:`uneven.core.config.Source`), for messages.
 
     Raises:
         InputError: the URDF does not load, a foot frame or a locked joint does not exist, a sole has
@@ -205,8 +208,7 @@ def load_spatial_robot(
         if not full.existFrame(frame):
             candidates = [f.name for f in full.frames if any(s in f.name.lower() for s in ("sole", "foot", "ankle"))]
             raise InputError(
-                where,
-                f"robot.feet.{side}",
+                cfg.where(where, f"robot.feet.{side}"), f"robot.feet.{side}",
                 frame,
                 f"a frame of {files.label}; frames near the feet: {', '.join(candidates)}",
             )

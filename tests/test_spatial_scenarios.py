@@ -1,0 +1,119 @@
+"""Spatial scenarios: keys in the registry, one-line errors on bad input, outputs of ``uneven run``."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import uneven
+from uneven.cli.main import main
+from uneven.core.errors import InputError
+from uneven.scenarios.files import builtin_scenarios
+from uneven.scenarios.load import load_scenario
+
+SPATIAL = ["g1-seesaw", "icub-seesaw", "talos-deck", "talos-seesaw", "talos-seesaw-roll", "talos-toes"]
+
+
+def test_the_spatial_built_ins_are_listed_and_load():
+    assert set(SPATIAL) <= set(builtin_scenarios())
+    for name in SPATIAL:
+        assert load_scenario(name).resolved["model"] == "spatial"
+
+
+def test_a_planar_scenario_still_loads_unchanged_and_says_it_is_planar():
+    sc = load_scenario("rotating-surface")
+    assert sc.resolved["model"] == "planar"
+
+
+def test_uneven_keys_lists_the_spatial_sections_with_units(capsys):
+    assert main(["keys"]) == 0
+    out = capsys.readouterr().out
+    for line in (
+        "[robot (model = 'spatial')]",
+        "[support (model = 'spatial', type = 'board')]",
+        "[support (model = 'spatial', type = 'toes')]",
+        "[support (model = 'spatial', type = 'deck')]",
+        "[failure (model = 'spatial')]",
+    ):
+        assert line in out
+    assert "axis_deg" in out and "[deg]" in out and "stiffness" in out and "[N m/rad]" in out
+
+
+def _message(name: str, *overrides: str) -> str:
+    with pytest.raises(InputError) as info:
+        uneven.run(name, list(overrides))
+    text = str(info.value)
+    assert "\n" not in text
+    return text
+
+
+def test_a_urdf_without_the_named_sole_frame_is_one_line():
+    text = _message("talos-seesaw", "robot.feet.left=left_foot")
+    assert "key 'robot.feet.left': value 'left_foot' is invalid: a frame of example-robot-data:talos" in text
+    assert "left_sole_link" in text
+
+
+def test_a_lock_on_a_joint_that_does_not_exist_is_one_line():
+    text = _message("talos-seesaw", "robot.lock=['knee_joint']")
+    assert "key 'robot.lock': value 'knee_joint' is invalid: a joint of the URDF: leg_left_1_joint" in text
+
+
+def test_a_support_key_that_does_not_apply_is_one_line():
+    text = _message("talos-seesaw", "support.radius=0.3")
+    assert text.endswith(
+        "key 'support.radius': value 0.3 is invalid: no such key for kind = 'hinge': radius applies to kind = "
+        "'rolling' only"
+    )
+    text = _message("talos-seesaw", "support.phi_flat_deg=120")
+    assert "key 'support.phi_flat_deg'" in text and "no such key here; known keys are: axis_deg" in text
+
+
+def test_supports_of_the_other_model_are_refused_in_one_line():
+    text = _message("talos-seesaw", "support.type=rotating-surface")
+    assert "key 'support.type': value 'rotating-surface' is invalid: a spatial support (board, toes, deck)" in text
+    text = _message("rotating-surface", "support.type=board")
+    assert "key 'support.type': value 'board' is invalid: a planar support" in text and "model = 'spatial'" in text
+
+
+def test_a_sole_that_cannot_be_flat_after_the_posture_solve_is_one_line():
+    """Both legs locked in half-sitting, where Talos's soles are rolled by 1.7 mrad: no base pose makes them flat."""
+    legs = [f"leg_{s}_{i}_joint" for s in ("left", "right") for i in range(1, 7)]
+    text = _message("talos-seesaw", f"robot.lock={legs!r}".replace("'", '"'))
+    assert "key 'initial'" in text and "sole not flat on the support after" not in text
+    assert "sole off by" in text and "not flat on the support" in text
+
+
+def test_uneven_run_on_a_spatial_scenario_writes_named_columns_with_units(tmp_path: Path):
+    out = tmp_path / "run"
+    assert main(["run", "talos-seesaw", "--out", str(out), "--set", "duration=0.01", "--quiet"]) == 0
+    with open(out / "timeseries.csv", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    header = rows[0]
+    for name in ("t", "board_tilt", "dboard_tilt", "base_x", "base_qw", "leg_left_4_joint", "tau_leg_left_4_joint",
+                 "com_x", "com_top_z", "left_fz", "right_my", "left_cop_x", "drift_pos_left", "step_drift_vel_right",
+                 "mode"):
+        assert name in header
+    assert len(rows) == 1 + 6
+    record = json.loads((out / "run.json").read_text())
+    assert record["columns"]["left_fz"]["unit"] == "N" and record["columns"]["board_tilt"]["unit"] == "rad"
+    assert record["summary"]["status"] in ("recovered", "not recovered")
+    assert (out / "figure.png").stat().st_size > 10_000
+    fz = np.array([float(r[header.index("left_fz")]) + float(r[header.index("right_fz")]) for r in rows[1:]])
+    weight = 90.272192 * 9.81
+    assert np.all(fz > 0.8 * weight) and abs(fz[-1] - weight) < 0.02 * weight  # the board carries the robot
+
+
+@pytest.mark.slow
+def test_the_constraint_drift_of_a_3_s_talos_seesaw_run_stays_below_1e_9():
+    """At the default settings, over 3 s: every contact's position and velocity drift, logged and before each
+    projection, at most 1e-9 m (or rad, per s)."""
+    result = uneven.run("talos-seesaw")
+    drift = result.summary["max_drift"]
+    print(json.dumps(drift, indent=1))
+    assert set(drift) == {"left", "right"}
+    for d in drift.values():
+        assert max(d.values()) <= 1e-9
