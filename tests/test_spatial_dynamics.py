@@ -201,3 +201,16 @@ def test_with_torques_off_on_level_ground_energy_change_equals_the_work_of_gravi
     print(f"kinetic energy gained {kinetic:.6f} J; total energy change {np.ptp(energy):.3e} J")
     assert kinetic > 1e-2  # it did fall
     assert np.ptp(energy) < 1e-8 * kinetic
+
+
+def test_the_integrator_s_accelerations_equal_the_kkt_solve_on_welded_soles(rng):
+    """``accelerations`` (``pin.constraintDynamics`` for welded soles) equals ``solve`` (the KKT) to 1e-9."""
+    setup = talos_on_board(tilt_deg=2.0)
+    m, dyn = setup.scene.model, setup.model.dynamics
+    v = dyn.project(setup.q0, rng.normal(size=m.nv), setup.mode0.constraints).v
+    tau = np.zeros(m.nv)
+    tau[list(setup.scene.actuated)] = rng.normal(scale=20.0, size=len(setup.scene.actuated))
+    assert dyn._native(setup.mode0.constraints) is not None
+    a = dyn.accelerations(setup.q0, v, tau, setup.mode0.constraints)
+    b = dyn.solve(setup.q0, v, tau, setup.mode0.constraints).a
+    assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max())

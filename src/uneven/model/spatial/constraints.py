@@ -213,7 +213,7 @@ class ConstraintSet:
 
     Attributes:
         constraints: the constraints, in order.
-        keep: the kept rows of the stacked constraints (all of them unless some are redundant,
+        keep: the kept rows of the stacked constraints (None: all; a subset where some are redundant,
             e.g. two welded feet with every leg joint locked); a dropped row carries no force.
     """
 
@@ -250,6 +250,8 @@ class ConstraintSet:
         _, R, piv = scipy.linalg.qr(J.T, mode="economic", pivoting=True)
         d = np.abs(np.diag(R))
         rank = int(np.sum(d > tol * d[0]))
+        if rank == J.shape[0]:
+            return ConstraintSet(self.constraints, None)
         return ConstraintSet(self.constraints, tuple(sorted(int(i) for i in piv[:rank])))
 
 

@@ -11,7 +11,9 @@ accelerations and the constraint forces solve one KKT system
     = \begin{bmatrix} \tau - b \\ -\gamma \end{bmatrix},
     \qquad M \dot v + b = \tau + J^T \lambda
 
-(LU, ``numpy.linalg.solve``). ``M`` need not be invertible (a massless board):
+(LU, ``numpy.linalg.solve``; :meth:`SceneDynamics.accelerations` hands a mode of
+welded soles alone to ``pinocchio.constraintDynamics``, the same system in
+C++). ``M`` need not be invertible (a massless board):
 the system is regular as long as ``J`` has full row rank and ``M`` is
 positive definite on its null space. ``lambda`` on a sole's rows is the
 wrench the support exerts on the foot, in the sole frame, at its origin [N, N m].
@@ -43,8 +45,10 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from uneven.model.spatial.constraints import ConstraintSet, Rows, evaluate_kinematics, select
+from uneven.model.spatial.constraints import FLAT_ROWS, ConstraintSet, Rows, SoleOnSupport, evaluate_kinematics, select
 from uneven.model.spatial.scene import Scene
+
+LOCAL = pin.ReferenceFrame.LOCAL
 
 #: the position projection stops below this error [m or rad]
 PROJECTION_TOL = 1e-13
@@ -124,6 +128,8 @@ class SceneDynamics:
         self.data = scene.model.createData()
         self.nv = scene.model.nv
         self._base_q = scene.base_q
+        self._natives: dict[int, tuple] = {}
+        self._prox = pin.ProximalSettings(1e-12, 0.0, 1)
 
     # --- terms --------------------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -162,6 +168,49 @@ class SceneDynamics:
             return Solution(np.linalg.solve(M, tau - b), np.zeros(0), rows)
         x = np.linalg.solve(kkt(M, rows.J), np.concatenate([tau - b, -rows.gamma]))
         return Solution(x[:nv], self._full(cset, x[nv:]), rows)
+
+    def accelerations(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, cset: ConstraintSet, t: float = 0.0
+    ) -> np.ndarray:
+        """Accelerations only (what the integrator needs): :meth:`solve`'s, or, when every constraint of
+        ``cset`` is a welded sole (6 independent rows each) and the board has mass, ``pinocchio.constraintDynamics`` on the same
+        6D contacts, the same system solved in C++ (the tests hold the two to 1e-9)."""
+        native = self._native(cset)
+        if native is None:
+            return self.solve(q, v, tau, cset, t).a
+        models, datas, data = native
+        return pin.constraintDynamics(self.model, data, q, v, tau, models, datas, self._prox).copy()
+
+    def _native(self, cset: ConstraintSet):
+        key = id(cset)
+        if key in self._natives:
+            return self._natives[key][1]
+        entry = None
+        massive = not self.scene.stage.joints or self.scene.stage.inertia is not None  # M invertible
+        if massive and cset.constraints and cset.keep is None and all(
+            isinstance(c, SoleOnSupport) and c.selection == FLAT_ROWS for c in cset.constraints
+        ):
+            models = pin.StdVec_RigidConstraintModel()
+            for c in cset.constraints:
+                a = self.model.frames[c.frame]
+                if c.support == 0:
+                    joint2, placement2 = 0, c.target
+                else:
+                    b = self.model.frames[c.support]
+                    joint2, placement2 = b.parentJoint, b.placement * c.target
+                models.append(
+                    pin.RigidConstraintModel(
+                        pin.ContactType.CONTACT_6D, self.model, a.parentJoint, a.placement, joint2, placement2, LOCAL
+                    )
+                )
+            datas = pin.StdVec_RigidConstraintData()
+            for m in models:
+                datas.append(m.createData())
+            data = self.model.createData()
+            pin.initConstraintDynamics(self.model, data, models, datas)
+            entry = (models, datas, data)
+        self._natives[key] = (cset, entry)  # the set is kept so that its id is not reused
+        return entry
 
     def impact(self, q: np.ndarray, v_minus: np.ndarray, cset: ConstraintSet, t: float = 0.0) -> ImpactResult:
         """Velocity after a perfectly inelastic impact onto ``cset`` and the impulses."""

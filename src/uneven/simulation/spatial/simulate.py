@@ -227,7 +227,7 @@ def simulate_spatial(
                     for seg in split_period(t, period, substeps, breaks):
 
                         def accel(q_: np.ndarray, v_: np.ndarray, mode_, t_: float, tau=tau, mid=seg.mid) -> np.ndarray:
-                            return dyn.solve(q_, v_, generalized(q_, v_, tau, mid), mode_.constraints, t_).a
+                            return dyn.accelerations(q_, v_, generalized(q_, v_, tau, mid), mode_.constraints, t_)
 
                         last = integrate_period(dyn, accel, q, v, mode, seg.start, seg.length, seg.steps)
                         q, v, mode = last.q, last.v, last.mode
