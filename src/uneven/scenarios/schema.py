@@ -100,7 +100,8 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     if isinstance(data, dict) and data.get("model") == "spatial":
         from uneven.scenarios.spatial import parse_spatial
 
-        return parse_spatial(data, source)
+        resolved, robot = parse_spatial(data, source)
+        return Scenario(resolved=resolved, robot=robot, source=cfg.where(source, "name"))  # type: ignore[arg-type]
     support_type = data.get("support", {}).get("type") if isinstance(data, dict) and isinstance(data.get("support"), dict) else None
     if support_type in SPATIAL_SUPPORTS:
         raise cfg.fail(

@@ -2,9 +2,9 @@
 
 A spatial scenario names a whole URDF robot (``[robot]``, :data:`~uneven.scenarios.keys.SPATIAL_ROBOT`),
 a spatial support (``[support]``: ``board``, ``toes`` or ``deck``), the ``joint-pd`` controller, where the
-CoM starts (``[initial]``) and the failure criteria (``[failure]``). :func:`parse_spatial` validates it into
-a :class:`~uneven.scenarios.schema.Scenario` whose ``robot`` is a
-:class:`~uneven.model.spatial.robot.SpatialRobot`; :func:`build_spatial` makes the scene, the initial
+CoM starts (``[initial]``) and the failure criteria (``[failure]``). :func:`parse_spatial` validates it (the
+schema makes it a :class:`~uneven.scenarios.schema.Scenario` whose ``robot`` is a
+:class:`~uneven.model.spatial.robot.SpatialRobot`); :func:`build_spatial` makes the scene, the initial
 posture, the controller and the fall criteria.
 """
 
@@ -51,15 +51,13 @@ def _fields(source: cfg.Source, table: Any, prefix: str, fields: dict[str, Field
     }
 
 
-def parse_spatial(data: dict[str, Any], source: cfg.Source) -> Any:
-    """Validate a ``model = "spatial"`` scenario table.
+def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, Any], SpatialRobot]:
+    """Validate a ``model = "spatial"`` scenario table: its resolved keys and its robot.
 
     Raises:
         InputError: an unknown or invalid key, a planar key or support on a spatial model, a support key that
             does not apply to its kind, a robot without the named sole frames, a lock on a missing joint.
     """
-    from uneven.scenarios.schema import Scenario
-
     for key in data:
         if key in TOP and key not in SPATIAL_TOP and key not in SECTIONS:
             raise cfg.fail(source, key, data[key], "a key of a planar scenario; model = 'spatial' has none")
@@ -104,7 +102,7 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> Any:
         "engine": "python",
         "plant": "pinocchio",
     }
-    return Scenario(resolved=resolved, robot=robot, source=cfg.where(source, "name"))
+    return resolved, robot
 
 
 def _robot(source: cfg.Source, table: dict[str, Any]) -> SpatialRobot:
