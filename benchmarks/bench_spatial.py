@@ -30,7 +30,10 @@ from uneven.simulation.spatial.setup import prepare  # noqa: E402
 from uneven.supports.spatial.board import Board  # noqa: E402
 
 LOCK = [f"arm_{s}_{i}_joint" for s in ("left", "right") for i in range(1, 8)] + [
-    "gripper_left_joint", "gripper_right_joint", "head_1_joint", "head_2_joint"
+    "gripper_left_joint",
+    "gripper_right_joint",
+    "head_1_joint",
+    "head_2_joint",
 ]
 
 
@@ -46,7 +49,9 @@ def _median_us(f, repeat: int = 7, number: int = 200) -> float:
 
 def bench(lock: list[str]) -> None:
     soles = {"left_sole_link": TALOS_SOLE, "right_sole_link": TALOS_SOLE}
-    robot = load_spatial_robot("example-robot-data:talos", ("left_sole_link", "right_sole_link"), lock=lock, soles=soles)
+    robot = load_spatial_robot(
+        "example-robot-data:talos", ("left_sole_link", "right_sole_link"), lock=lock, soles=soles
+    )
     setup = prepare(robot, Board(tilt=(0.02,)))
     m, dyn, cset = setup.scene.model, setup.model.dynamics, setup.mode0.constraints
     rng = np.random.default_rng(0)
@@ -61,10 +66,17 @@ def bench(lock: list[str]) -> None:
     top = m.frames[setup.scene.top_frame]
     for f in setup.scene.sole_frames:
         fr = m.frames[f]
-        models.append(pin.RigidConstraintModel(
-            pin.ContactType.CONTACT_6D, m, fr.parentJoint, fr.placement, top.parentJoint,
-            data.oMi[top.parentJoint].inverse() * data.oMf[f], pin.LOCAL,
-        ))
+        models.append(
+            pin.RigidConstraintModel(
+                pin.ContactType.CONTACT_6D,
+                m,
+                fr.parentJoint,
+                fr.placement,
+                top.parentJoint,
+                data.oMi[top.parentJoint].inverse() * data.oMf[f],
+                pin.LOCAL,
+            )
+        )
     datas = pin.StdVec_RigidConstraintData()
     for c in models:
         datas.append(c.createData())
@@ -98,8 +110,10 @@ def main() -> None:
         t0 = time.perf_counter()
         result = uneven.run("talos-seesaw", [f"duration={args.run}"])
         wall = time.perf_counter() - t0
-        print(f"talos-seesaw {args.run:g} s on the Python engine: {wall:.1f} s wall ({wall / args.run:.1f} x real "
-              f"time), status {result.summary['status']}")
+        print(
+            f"talos-seesaw {args.run:g} s on the Python engine: {wall:.1f} s wall ({wall / args.run:.1f} x real "
+            f"time), status {result.summary['status']}"
+        )
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ ARMS = [f"arm_{s}_{i}_joint" for s in ("left", "right") for i in range(1, 8)]
 LOCKED = ARMS + ["gripper_left_joint", "gripper_right_joint", "head_1_joint", "head_2_joint"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def talos(lock: tuple[str, ...] = tuple(LOCKED)) -> SpatialRobot:
     """Talos from example-robot-data, the given joints locked at half-sitting."""
     soles = {"left_sole_link": TALOS_SOLE, "right_sole_link": TALOS_SOLE}

@@ -29,10 +29,12 @@ def test_constraint_drift_term_is_the_derivative_of_the_relative_twist(rows, rng
     setup = prepare(talos(), Board(kind="rolling", radius=0.3, height=-0.2))
     m, dyn = setup.scene.model, setup.model.dynamics
     q, v, a = _random_state(setup, rng)
-    cset = ConstraintSet((
-        SoleOnSupport("left", setup.scene.sole_frames[0], setup.scene.top_frame, pin.SE3.Random(), rows),
-        SoleOnSupport("right", m.getFrameId("right_toe"), 0, pin.SE3.Random(), rows),
-    ))
+    cset = ConstraintSet(
+        (
+            SoleOnSupport("left", setup.scene.sole_frames[0], setup.scene.top_frame, pin.SE3.Random(), rows),
+            SoleOnSupport("right", m.getFrameId("right_toe"), 0, pin.SE3.Random(), rows),
+        )
+    )
     r = dyn.rows(q, v, cset, 0.0)
 
     def twist(eps: float) -> np.ndarray:
@@ -59,9 +61,17 @@ def test_constrained_dynamics_equals_pinocchio_constraint_dynamics(rng):
     for f in setup.scene.sole_frames:
         frame = m.frames[f]
         in_top_joint = data.oMi[top.parentJoint].inverse() * data.oMf[f]
-        models.append(pin.RigidConstraintModel(
-            pin.ContactType.CONTACT_6D, m, frame.parentJoint, frame.placement, top.parentJoint, in_top_joint, pin.LOCAL
-        ))
+        models.append(
+            pin.RigidConstraintModel(
+                pin.ContactType.CONTACT_6D,
+                m,
+                frame.parentJoint,
+                frame.placement,
+                top.parentJoint,
+                in_top_joint,
+                pin.LOCAL,
+            )
+        )
     datas = pin.StdVec_RigidConstraintData()
     for c in models:
         datas.append(c.createData())
@@ -108,7 +118,12 @@ def test_heel_strike_velocity_satisfies_the_new_constraints_and_the_impulse_is_t
     placements = {}
     for e in traj.events:
         q, v_minus, v_plus = e.q_after, e.v_before, e.v_after
-        mode = toes._mode(setup.scene, dyn, _placements(setup), tuple("flat" if "flat" in s else "toe" for s in e.mode_after.split("-")))
+        mode = toes._mode(
+            setup.scene,
+            dyn,
+            _placements(setup),
+            tuple("flat" if "flat" in s else "toe" for s in e.mode_after.split("-")),
+        )
         rows = dyn.rows(q, v_plus, mode.constraints, e.time)
         assert np.abs(rows.J @ v_plus).max() < 1e-12
         M = dyn.mass_matrix(q)
@@ -122,15 +137,19 @@ def test_heel_strike_velocity_satisfies_the_new_constraints_and_the_impulse_is_t
     pin.framesForwardKinematics(m, data, e.q_after)
     for f in setup.scene.sole_frames:
         frame = m.frames[f]
-        models.append(pin.RigidConstraintModel(
-            pin.ContactType.CONTACT_6D, m, frame.parentJoint, frame.placement, 0, data.oMf[f], pin.LOCAL
-        ))
+        models.append(
+            pin.RigidConstraintModel(
+                pin.ContactType.CONTACT_6D, m, frame.parentJoint, frame.placement, 0, data.oMf[f], pin.LOCAL
+            )
+        )
     datas = pin.StdVec_RigidConstraintData()
     for c in models:
         datas.append(c.createData())
     pdata = m.createData()
     pin.initConstraintDynamics(m, pdata, models, datas)
-    v_pin = pin.impulseDynamics(m, pdata, e.q_after, e.v_before, models, datas, 0.0, pin.ProximalSettings(1e-14, 0.0, 1))
+    v_pin = pin.impulseDynamics(
+        m, pdata, e.q_after, e.v_before, models, datas, 0.0, pin.ProximalSettings(1e-14, 0.0, 1)
+    )
     assert np.abs(v_pin - e.v_after).max() < 1e-9
 
 
@@ -161,7 +180,9 @@ class _Zero:
 
 def _energy(setup, traj):
     model = setup.model
-    return np.array([model.kinetic_energy(q, v) + model.potential_energy(q) for q, v in zip(traj.q, traj.v, strict=True)])
+    return np.array(
+        [model.kinetic_energy(q, v) + model.potential_energy(q) for q, v in zip(traj.q, traj.v, strict=True)]
+    )
 
 
 def test_without_gravity_and_torques_energy_and_the_axial_angular_momentum_are_conserved(rng):

@@ -44,7 +44,9 @@ def test_talos_on_a_massless_pitch_hinge_moves_as_its_planar_reduction_on_the_ro
     joint = robot.joints[0]
     q0 = np.array([0.0, robot.foot_flat_phi - TILT, joint.sign * TORSO_ANGLE + joint.offset])
     support = RotatingSurface()
-    traj = simulate(model, _Zero(1, NB), PinocchioPlant(model, 10), q0, np.zeros(3), support.initial_mode(model), 0.3, 0.002)
+    traj = simulate(
+        model, _Zero(1, NB), PinocchioPlant(model, 10), q0, np.zeros(3), support.initial_mode(model), 0.3, 0.002
+    )
 
     names = [n for n in _joint_names(urdf) if n != TORSO]
     spatial_robot = load_spatial_robot(
@@ -63,8 +65,10 @@ def test_talos_on_a_massless_pitch_hinge_moves_as_its_planar_reduction_on_the_ro
     torso = spatial.q[:, -1]
     phi_planar = robot.foot_flat_phi - traj.q[:, 1]  # planar angles turn about -y, the board about +y
     torso_planar = (traj.q[:, 2] - joint.offset) / joint.sign
-    print(f"tilt moved {np.ptp(tilt):.4f} rad, torso {np.ptp(torso):.4f} rad; "
-          f"largest difference {np.abs(tilt - phi_planar).max():.2e}, {np.abs(torso - torso_planar).max():.2e} rad")
+    print(
+        f"tilt moved {np.ptp(tilt):.4f} rad, torso {np.ptp(torso):.4f} rad; "
+        f"largest difference {np.abs(tilt - phi_planar).max():.2e}, {np.abs(torso - torso_planar).max():.2e} rad"
+    )
     assert np.ptp(torso) > 0.01 and np.ptp(tilt) > 0.01  # a real motion
     assert np.abs(tilt - phi_planar).max() < 1e-9
     assert np.abs(torso - torso_planar).max() < 1e-9

@@ -93,9 +93,23 @@ def test_uneven_run_on_a_spatial_scenario_writes_named_columns_with_units(tmp_pa
     with open(out / "timeseries.csv", encoding="utf-8") as f:
         rows = list(csv.reader(f))
     header = rows[0]
-    for name in ("t", "board_tilt", "dboard_tilt", "base_x", "base_qw", "leg_left_4_joint", "tau_leg_left_4_joint",
-                 "com_x", "com_top_z", "left_fz", "right_my", "left_cop_x", "drift_pos_left", "step_drift_vel_right",
-                 "mode"):
+    for name in (
+        "t",
+        "board_tilt",
+        "dboard_tilt",
+        "base_x",
+        "base_qw",
+        "leg_left_4_joint",
+        "tau_leg_left_4_joint",
+        "com_x",
+        "com_top_z",
+        "left_fz",
+        "right_my",
+        "left_cop_x",
+        "drift_pos_left",
+        "step_drift_vel_right",
+        "mode",
+    ):
         assert name in header
     assert len(rows) == 1 + 6
     record = json.loads((out / "run.json").read_text())

@@ -108,7 +108,9 @@ def gravity_torque(inp: SpatialControlInput) -> np.ndarray:
     g = m.terms(inp.q, np.zeros(m.nv)).g
     base = list(range(m.scene.base_v, m.scene.base_v + 6))
     joints = list(m.actuated)
-    held = tuple(replace(c, selection=FLAT_ROWS) if isinstance(c, SoleOnSupport) else c for c in inp.mode.constraints.constraints)
+    held = tuple(
+        replace(c, selection=FLAT_ROWS) if isinstance(c, SoleOnSupport) else c for c in inp.mode.constraints.constraints
+    )
     rows = m.constraint_rows(inp.q, inp.v, ConstraintSet(held), inp.t)
     if rows.J.shape[0] == 0:
         return g[joints]

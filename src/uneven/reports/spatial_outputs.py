@@ -38,15 +38,25 @@ def columns(result: Any) -> list[tuple[str, str, str]]:
     cols += [(f"com_top_{a}", "m", f"robot CoM {a} in the support's top frame (relative to the axis)") for a in "xyz"]
     for side in SIDES:
         cols += [(f"{side}_f{a}", "N", f"{side} foot contact force {a}, sole frame") for a in "xyz"]
-        cols += [(f"{side}_m{a}", "N m", f"{side} foot contact moment {a} at the sole origin, sole frame") for a in "xyz"]
+        cols += [
+            (f"{side}_m{a}", "N m", f"{side} foot contact moment {a} at the sole origin, sole frame") for a in "xyz"
+        ]
         cols += [(f"{side}_cop_{a}", "m", f"{side} foot centre of pressure {a}, sole frame") for a in "xy"]
     for name in result.trajectory.drift_position:
         cols += [
             (f"drift_pos_{name}", "m|rad", f"largest position error of the {name} constraint rows (logged state)"),
             (f"drift_vel_{name}", "m/s|rad/s", f"largest velocity error of the {name} constraint rows (logged state)"),
-            (f"step_drift_pos_{name}", "m|rad", f"largest position error of the {name} rows before the projection "
-             "at the end of the period that ends at this row"),
-            (f"step_drift_vel_{name}", "m/s|rad/s", f"largest velocity error of the {name} rows before that projection"),
+            (
+                f"step_drift_pos_{name}",
+                "m|rad",
+                f"largest position error of the {name} rows before the projection "
+                "at the end of the period that ends at this row",
+            ),
+            (
+                f"step_drift_vel_{name}",
+                "m/s|rad/s",
+                f"largest velocity error of the {name} rows before that projection",
+            ),
         ]
     cols.append(("mode", "-", "contact mode during the row"))
     return cols
@@ -95,7 +105,9 @@ def run_record(result: Any) -> dict[str, Any]:
             "urdf": str(robot.files.urdf),
             "mass": robot.mass,
             "locked": dict(robot.locked),
-            "soles": {s.side: {"frame": s.frame, "rectangle": list(s.rectangle), "origin": s.origin} for s in robot.feet},
+            "soles": {
+                s.side: {"frame": s.frame, "rectangle": list(s.rectangle), "origin": s.origin} for s in robot.feet
+            },
             "units": {"mass": "kg", "locked": "rad or m", "rectangle": "m (x_min, x_max, y_min, y_max, sole frame)"},
         },
         "scene": {
@@ -110,8 +122,12 @@ def run_record(result: Any) -> dict[str, Any]:
             "posture_residuals": setup.posture_residuals,
             "mode": setup.mode0.name,
         },
-        "controller": {"type": "joint-pd", "kp": list(result.build.gains.kp), "kd": list(result.build.gains.kd),
-                       "units": {"kp": "N m/rad", "kd": "N m s/rad"}},
+        "controller": {
+            "type": "joint-pd",
+            "kp": list(result.build.gains.kp),
+            "kd": list(result.build.gains.kd),
+            "units": {"kp": "N m/rad", "kd": "N m s/rad"},
+        },
         "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in columns(result)},
         "versions": versions(),
         "engine": "python",
@@ -140,7 +156,11 @@ def figure(result: Any, path: Path) -> None:
     ax.legend(fontsize=8)
     ax = axes[0, 1]
     for k, a in enumerate("xyz"):
-        ax.plot(tr.t, tr.com_in_top[:, k] - (tr.com_in_top[0, k] if a == "z" else 0.0), label=f"CoM {a}" + (" - z(0)" if a == "z" else ""))
+        ax.plot(
+            tr.t,
+            tr.com_in_top[:, k] - (tr.com_in_top[0, k] if a == "z" else 0.0),
+            label=f"CoM {a}" + (" - z(0)" if a == "z" else ""),
+        )
     ax.set_ylabel("CoM in the support's top frame [m]")
     ax.set_title("(b) CoM relative to the axis")
     ax.legend(fontsize=8)
@@ -174,7 +194,8 @@ def figure(result: Any, path: Path) -> None:
     failure = result.summary.get("failure")
     title = f"{result.scenario.name}: {result.scenario.robot.name} on {result.scenario.resolved['support']['type']}"
     if failure:
-        title += f" — stopped: {failure['reason']} at t = {failure['time']:.3f} s ({failure['where']}, {failure['quantity']})"
+        where = f"{failure['where']}, {failure['quantity']}"
+        title += f" — stopped: {failure['reason']} at t = {failure['time']:.3f} s ({where})"
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
 
@@ -198,13 +219,21 @@ def format_summary(result: Any, out: Path | None) -> str:
         f"{r['substeps']} RK4 substeps, python engine, {result.wall_time:.3f} s wall",
     ]
     if "final" in s:
-        stage = ", ".join(f"{k} = {math.degrees(v) if 'tilt' in k or k.startswith('deck_r') or k.startswith('deck_p') else v:+.4g}"
-                          + (" deg" if ("tilt" in k or k in ("deck_roll", "deck_pitch")) else " m") for k, v in s["final"]["stage"].items())
-        lines.append(f"final: {stage or 'fixed ground'}; CoM in top frame {np.round(s['final']['com_in_top'], 5).tolist()} m; "
-                     f"max |dq| = {s['final']['max_abs_joint_velocity']:.2e} rad/s")
+        stage = ", ".join(
+            f"{k} = {math.degrees(v) if 'tilt' in k or k.startswith('deck_r') or k.startswith('deck_p') else v:+.4g}"
+            + (" deg" if ("tilt" in k or k in ("deck_roll", "deck_pitch")) else " m")
+            for k, v in s["final"]["stage"].items()
+        )
+        lines.append(
+            f"final: {stage or 'fixed ground'}; CoM in top frame {np.round(s['final']['com_in_top'], 5).tolist()} m; "
+            f"max |dq| = {s['final']['max_abs_joint_velocity']:.2e} rad/s"
+        )
         for name, d in s["max_drift"].items():
-            lines.append(f"drift {name}: position {d['position']:.2e} (before projection {d['position_before_projection']:.2e}), "
-                         f"velocity {d['velocity']:.2e} (before {d['velocity_before_projection']:.2e}) [m or rad, /s]")
+            lines.append(
+                f"drift {name}: position {d['position']:.2e} "
+                f"(before projection {d['position_before_projection']:.2e}), "
+                f"velocity {d['velocity']:.2e} (before {d['velocity_before_projection']:.2e}) [m or rad, /s]"
+            )
     for e in tr.events:
         lines.append(f"event: {e.name} at t = {e.time:.9f} s ({e.mode_before} -> {e.mode_after})")
     if s.get("failure"):

@@ -8,8 +8,8 @@ for angular velocities). Every key, its unit and its default is listed in
 from __future__ import annotations
 
 from uneven.controllers.registry import CONTROLLER_TYPES
-from uneven.core.list_fields import ListField, TableField
 from uneven.core.fields import N_JOINTS, N_JOINTS_MINUS_1, NONNEG, POSITIVE, REQUIRED, Field, FieldProblem  # noqa: F401
+from uneven.core.list_fields import ListField, TableField
 from uneven.disturbances.registry import DISTURBANCE_TYPES
 from uneven.simulation.engine import ENGINES
 from uneven.simulation.metrics import RECOVERY_DEFAULTS
@@ -231,7 +231,9 @@ SPATIAL_ROBOT = {
         default=None,
     ),
     "lock": TableField(
-        "joints removed from the model: a list (held at the posture's values) or { JOINT = rad }", default=[], lists=True
+        "joints removed from the model: a list (held at the posture's values) or { JOINT = rad }",
+        default=[],
+        lists=True,
     ),
     "posture": Field(
         "reference posture: an SRDF group state (default: the robot's, e.g. half_sitting) or { JOINT = rad }",
@@ -289,8 +291,9 @@ DECK_MOTION = {
     "frequency": Field("sine frequency [Hz]; s(t) = A [sin(2 pi f t + phase) - sin(phase)]", default=None, **NONNEG),
     "phase_deg": Field("sine phase [deg]", default=0.0),
     "rate": Field("ramp rate [m/s or deg/s]; s(t) = rate t", default=None),
-    "file": Field("csv: header t,value; t [s] increasing, value [m or deg]; relative to the scenario file", "string",
-                  default=None),
+    "file": Field(
+        "csv: header t,value; t [s] increasing, value [m or deg]; relative to the scenario file", "string", default=None
+    ),
 }
 
 #: every section: (dotted prefix, fields); the per-type sections are listed by type

@@ -95,18 +95,26 @@ class Scenario:
 
 
 def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
-    """Validate a scenario table (already carrying any ``--set`` overrides); ``model = "spatial"`` goes to
-    :func:`uneven.scenarios.spatial.parse_spatial`."""
+    """Validate a scenario table (already carrying any ``--set`` overrides).
+
+    ``model = "spatial"`` goes to :func:`uneven.scenarios.spatial.parse_spatial`.
+    """
     if isinstance(data, dict) and data.get("model") == "spatial":
         from uneven.scenarios.spatial import parse_spatial
 
         resolved, robot = parse_spatial(data, source)
         return Scenario(resolved=resolved, robot=robot, source=cfg.where(source, "name"))  # type: ignore[arg-type]
-    support_type = data.get("support", {}).get("type") if isinstance(data, dict) and isinstance(data.get("support"), dict) else None
+    support_type = (
+        data.get("support", {}).get("type")
+        if isinstance(data, dict) and isinstance(data.get("support"), dict)
+        else None
+    )
     if support_type in SPATIAL_SUPPORTS:
         raise cfg.fail(
-            source, "support.type", support_type, f"a planar support ({', '.join(SUPPORTS)}): {support_type} is "
-            "spatial (set model = 'spatial')"
+            source,
+            "support.type",
+            support_type,
+            f"a planar support ({', '.join(SUPPORTS)}): {support_type} is spatial (set model = 'spatial')",
         )
     sections = {"robot_options", "support", "controller", "initial", "contact", "failure", "recovery", "disturbance"}
     cfg.check_keys(

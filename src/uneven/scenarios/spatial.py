@@ -46,7 +46,9 @@ def _fields(source: cfg.Source, table: Any, prefix: str, fields: dict[str, Field
     required = {k for k, f in fields.items() if f.default is REQUIRED}
     cfg.check_keys(source, table, prefix, set(fields), required)
     return {
-        k: f.parse(source, cfg.join(prefix, k), table[k], 0) if k in table else (None if f.default is REQUIRED else f.default)
+        k: f.parse(source, cfg.join(prefix, k), table[k], 0)
+        if k in table
+        else (None if f.default is REQUIRED else f.default)
         for k, f in fields.items()
     }
 
@@ -65,7 +67,9 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
     top = _fields(source, {k: v for k, v in data.items() if k in SPATIAL_TOP}, "", {k: TOP[k] for k in SPATIAL_TOP})
     ratio = top["duration"] / top["control_period"]
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio):
-        raise cfg.fail(source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)")
+        raise cfg.fail(
+            source, "duration", top["duration"], f"a whole multiple of control_period ({top['control_period']:g} s)"
+        )
     if not ratio + 1 <= top["max_samples"]:
         raise cfg.fail(source, "duration", top["duration"], f"at most max_samples = {top['max_samples']} samples")
 
@@ -81,8 +85,12 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
             source, "support.type", kind, f"a spatial support ({', '.join(SPATIAL_SUPPORTS)}): {kind} is planar"
         )
     kind = cfg.choice(source, "support.type", kind, list(SPATIAL_SUPPORTS))
-    support = {"type": kind, **_fields(source, {k: v for k, v in support_table.items() if k != "type"}, "support",
-                                        dict(SPATIAL_SUPPORTS[kind]))}
+    support = {
+        "type": kind,
+        **_fields(
+            source, {k: v for k, v in support_table.items() if k != "type"}, "support", dict(SPATIAL_SUPPORTS[kind])
+        ),
+    }
     _check_support(source, support, support_table)
 
     ctrl_table = dict(data.get("controller", {}))
@@ -92,9 +100,12 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
     failure = _fields(source, data.get("failure", {}), "failure", SPATIAL_FAILURE)
     resolved = {
         **top,
-        "robot": {**robot_table, "feet": [s.frame for s in robot.feet],
-                  "soles": {s.frame: list(s.rectangle) for s in robot.feet},
-                  "locked": dict(robot.locked)},
+        "robot": {
+            **robot_table,
+            "feet": [s.frame for s in robot.feet],
+            "soles": {s.frame: list(s.rectangle) for s in robot.feet},
+            "locked": dict(robot.locked),
+        },
         "support": support,
         "controller": controller,
         "initial": initial,
@@ -152,8 +163,12 @@ def _check_support(source: cfg.Source, support: dict[str, Any], table: dict[str,
     if support["type"] == "board":
         for key, only in ONLY_FOR_KIND.items():
             if key in table and support["kind"] != only:
-                raise cfg.fail(source, f"support.{key}", table[key], f"no such key for kind = {support['kind']!r}: "
-                               f"{key} applies to kind = {only!r} only")
+                raise cfg.fail(
+                    source,
+                    f"support.{key}",
+                    table[key],
+                    f"no such key for kind = {support['kind']!r}: {key} applies to kind = {only!r} only",
+                )
         if support["kind"] == "rolling" and support["radius"] is None:
             raise cfg.fail(source, "support.radius", "<missing>", "a radius [m] for kind = 'rolling'")
         n = 2 if support["kind"] == "ball" else 1

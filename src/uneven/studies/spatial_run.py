@@ -104,7 +104,12 @@ def run_spatial(
     error = None
     try:
         traj = simulate_spatial(
-            build.setup, build.controller, r["duration"], r["control_period"], r["substeps"], falls=build.falls,
+            build.setup,
+            build.controller,
+            r["duration"],
+            r["control_period"],
+            r["substeps"],
+            falls=build.falls,
             progress=progress,
         )
     except SimulationError as exc:

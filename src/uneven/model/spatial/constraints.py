@@ -202,9 +202,7 @@ class Prescribed:
         f, df, ddf = self.motion(t)
         J = np.zeros((1, model.nv))
         J[0, self.index] = 1.0
-        return Rows(
-            J, np.array([-ddf]), np.array([q[self.index] - self.reference - f]), np.array([v[self.index] - df])
-        )
+        return Rows(J, np.array([-ddf]), np.array([q[self.index] - self.reference - f]), np.array([v[self.index] - df]))
 
 
 @dataclass(frozen=True)

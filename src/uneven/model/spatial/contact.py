@@ -1,6 +1,7 @@
 r"""Exact constrained dynamics of the scene on Pinocchio: accelerations, contact forces, impacts, projection.
 
-**Constrained dynamics.** With ``M`` (CRBA) and ``b = c + g`` (RNEA, ``nonLinearEffects``) and the stacked constraint rows
+**Constrained dynamics.** With ``M`` (CRBA), ``b = c + g`` (RNEA,
+``nonLinearEffects``) and the stacked constraint rows
 :math:`J \dot v + \gamma = 0` (:mod:`uneven.model.spatial.constraints`), the
 accelerations and the constraint forces solve one KKT system
 
@@ -172,9 +173,12 @@ class SceneDynamics:
     def accelerations(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, cset: ConstraintSet, t: float = 0.0
     ) -> np.ndarray:
-        """Accelerations only (what the integrator needs): :meth:`solve`'s, or, when every constraint of
-        ``cset`` is a welded sole (6 independent rows each) and the board has mass, ``pinocchio.constraintDynamics`` on the same
-        6D contacts, the same system solved in C++ (the tests hold the two to 1e-9)."""
+        """Accelerations only (what the integrator needs).
+
+        :meth:`solve`'s, or, when every constraint of ``cset`` is a welded sole (6 independent rows each) and
+        the board has mass, ``pinocchio.constraintDynamics`` on the same 6D contacts: the same system solved in
+        C++ (the tests hold the two to 1e-9).
+        """
         native = self._native(cset)
         if native is None:
             return self.solve(q, v, tau, cset, t).a
@@ -187,8 +191,11 @@ class SceneDynamics:
             return self._natives[key][1]
         entry = None
         massive = not self.scene.stage.joints or self.scene.stage.inertia is not None  # M invertible
-        if massive and cset.constraints and cset.keep is None and all(
-            isinstance(c, SoleOnSupport) and c.selection == FLAT_ROWS for c in cset.constraints
+        if (
+            massive
+            and cset.constraints
+            and cset.keep is None
+            and all(isinstance(c, SoleOnSupport) and c.selection == FLAT_ROWS for c in cset.constraints)
         ):
             models = pin.StdVec_RigidConstraintModel()
             for c in cset.constraints:
@@ -242,12 +249,17 @@ class SceneDynamics:
     def drift(self, q: np.ndarray, v: np.ndarray, cset: ConstraintSet, t: float = 0.0) -> Drift:
         """Largest position and velocity error of the kept rows."""
         rows = self.rows(q, v, cset, t)
-        return Drift(float(np.max(np.abs(rows.position), initial=0.0)), float(np.max(np.abs(rows.velocity), initial=0.0)))
+        return Drift(
+            float(np.max(np.abs(rows.position), initial=0.0)), float(np.max(np.abs(rows.velocity), initial=0.0))
+        )
 
     # --- kinematics of the state ------------------------------------------
     def qdot(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        r"""Time derivative of ``q`` (nq): ``v`` for 1-DoF joints; for the base :math:`\dot p = R v_{lin}`,
-        :math:`\dot{\mathbf q} = \tfrac12 \mathbf q \otimes (\omega, 0)`."""
+        r"""Time derivative of ``q`` (nq).
+
+        ``v`` for 1-DoF joints; for the base :math:`\dot p = R v_{lin}` and
+        :math:`\dot{\mathbf q} = \tfrac12 \mathbf q \otimes (\omega, 0)`.
+        """
         i, j = self._base_q, self.scene.base_v
         out = np.empty(self.model.nq)
         out[:i] = v[:j]

@@ -131,7 +131,10 @@ def sole_from_urdf(
         values = [float(x) for x in given]
         if len(values) != 4 or not (values[0] < values[1] and values[2] < values[3]):
             raise InputError(
-                cfg.where(where, f"robot.soles.{frame}"), f"robot.soles.{frame}", list(given), "[x_min, x_max, y_min, y_max] [m] with min < max"
+                cfg.where(where, f"robot.soles.{frame}"),
+                f"robot.soles.{frame}",
+                list(given),
+                "[x_min, x_max, y_min, y_max] [m] with min < max",
             )
         return Sole(side, frame, (0.0, 0.0, 0.0), tuple(values), "given")  # type: ignore[arg-type]
     raw, boxes = _collision_points(urdf, links)

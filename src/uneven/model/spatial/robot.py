@@ -64,19 +64,29 @@ def resolve_files(ref: str, base: Path | None = None, where: cfg.Source = "robot
         if not path.is_absolute() and base is not None:
             path = base / path
         if not path.is_file():
-            raise InputError(cfg.where(where, "robot.urdf"), "robot.urdf", ref, f"an existing URDF file (looked for {path.resolve()})")
+            raise InputError(
+                cfg.where(where, "robot.urdf"),
+                "robot.urdf",
+                ref,
+                f"an existing URDF file (looked for {path.resolve()})",
+            )
         return RobotFiles(path.resolve(), None, None, ref)
     name = ref[len(ERD_PREFIX) :]
     try:
         from example_robot_data.robots_loader import ROBOTS, getModelPath
     except ImportError:
         raise InputError(
-            cfg.where(where, "robot.urdf"), "robot.urdf", ref, "an installed example-robot-data (pip install 'uneven[robots]')"
+            cfg.where(where, "robot.urdf"),
+            "robot.urdf",
+            ref,
+            "an installed example-robot-data (pip install 'uneven[robots]')",
         ) from None
     loader = ROBOTS.get(name)
     if loader is None or not getattr(loader, "urdf_filename", ""):
         known = ", ".join(sorted(k for k, v in ROBOTS.items() if getattr(v, "urdf_filename", "")))
-        raise InputError(cfg.where(where, "robot.urdf"), "robot.urdf", ref, f"example-robot-data:NAME with NAME one of: {known}")
+        raise InputError(
+            cfg.where(where, "robot.urdf"), "robot.urdf", ref, f"example-robot-data:NAME with NAME one of: {known}"
+        )
     sub = os.path.join(loader.path, getattr(loader, "urdf_subpath", ""), loader.urdf_filename)
     root = Path(getModelPath(sub))
     urdf = Path(os.path.normpath(root / sub))
@@ -150,8 +160,11 @@ def _posture(
             names = [entry.key() for entry in model.referenceConfigurations]
         if posture not in names:
             raise InputError(
-                cfg.where(where, "robot.posture"), "robot.posture", posture, f"a posture of {files.srdf or 'the robot (it has no SRDF)'}: "
-                f"{', '.join(names) or 'none; give joint values { JOINT = rad }'}"
+                cfg.where(where, "robot.posture"),
+                "robot.posture",
+                posture,
+                f"a posture of {files.srdf or 'the robot (it has no SRDF)'}: "
+                f"{', '.join(names) or 'none; give joint values { JOINT = rad }'}",
             )
         return np.array(model.referenceConfigurations[posture]).copy()
     for joint, value in posture.items():
@@ -167,7 +180,12 @@ def _joint_id(model: pin.Model, joint: str, where: cfg.Source, key: str) -> int:
         raise InputError(cfg.where(where, f"robot.{key}"), f"robot.{key}", joint, f"a joint of the URDF: {shown}")
     jid = model.getJointId(joint)
     if model.joints[jid].nq != 1:
-        raise InputError(cfg.where(where, f"robot.{key}"), f"robot.{key}", joint, "a one-degree-of-freedom joint (revolute or prismatic)")
+        raise InputError(
+            cfg.where(where, f"robot.{key}"),
+            f"robot.{key}",
+            joint,
+            "a one-degree-of-freedom joint (revolute or prismatic)",
+        )
     return jid
 
 
@@ -208,7 +226,8 @@ def load_spatial_robot(
         if not full.existFrame(frame):
             candidates = [f.name for f in full.frames if any(s in f.name.lower() for s in ("sole", "foot", "ankle"))]
             raise InputError(
-                cfg.where(where, f"robot.feet.{side}"), f"robot.feet.{side}",
+                cfg.where(where, f"robot.feet.{side}"),
+                f"robot.feet.{side}",
                 frame,
                 f"a frame of {files.label}; frames near the feet: {', '.join(candidates)}",
             )

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uneven.simulation.falls import FellError
 from uneven.model.spatial.feet import Sole
+from uneven.simulation.falls import FellError
 from uneven.simulation.spatial.wrench import FootWrench
 
 #: criteria in the order they are checked
@@ -119,7 +119,11 @@ def check_body(
     if over.size:
         i = int(over[np.argmax(speed[over])])
         return FellError(
-            t, "joint_speed", c.joint_names[i], speed[i], c.max_joint_speed,
+            t,
+            "joint_speed",
+            c.joint_names[i],
+            speed[i],
+            c.max_joint_speed,
             f"|dq| = {speed[i]:.6g} rad/s above {c.max_joint_speed:g} rad/s",
         )
     mag = np.abs(tau)
@@ -127,7 +131,11 @@ def check_body(
     if over.size:
         i = int(over[np.argmax(mag[over])])
         return FellError(
-            t, "torque", c.joint_names[i], mag[i], c.max_torque[i],
+            t,
+            "torque",
+            c.joint_names[i],
+            mag[i],
+            c.max_torque[i],
             f"|tau| = {mag[i]:.6g} N m above {c.max_torque[i]:g} N m (a joint with no torque limit)",
         )
     return None

@@ -69,8 +69,12 @@ class PeriodResult:
     def note(self, mode: SpatialMode, position: np.ndarray, velocity: np.ndarray) -> None:
         """Keep the largest errors per constraint."""
         for name, rows in mode.constraints.slices().items():
-            self.position_drift[name] = max(self.position_drift.get(name, 0.0), float(np.max(position[rows], initial=0)))
-            self.velocity_drift[name] = max(self.velocity_drift.get(name, 0.0), float(np.max(velocity[rows], initial=0)))
+            self.position_drift[name] = max(
+                self.position_drift.get(name, 0.0), float(np.max(position[rows], initial=0))
+            )
+            self.velocity_drift[name] = max(
+                self.velocity_drift.get(name, 0.0), float(np.max(velocity[rows], initial=0))
+            )
 
 
 def _crossing(
@@ -131,7 +135,9 @@ def integrate_period(
                 break
             s, event = hit
             if len(records) >= MAX_EVENTS_PER_PERIOD:
-                raise SimulationError(t + s, "events", event.name, f"more than {MAX_EVENTS_PER_PERIOD} events in a period")
+                raise SimulationError(
+                    t + s, "events", event.name, f"more than {MAX_EVENTS_PER_PERIOD} events in a period"
+                )
             qc, vc = rk4_step(dyn, accel, q, v, mode, s, t)
             _check_finite(names, t + s, qc, vc)
             reset = event.reset(qc, vc, t + s) if event.timed else event.reset(qc, vc)

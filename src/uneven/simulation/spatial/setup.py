@@ -116,8 +116,11 @@ def prepare(
 
 
 def initial_velocity(model: SpatialModel, q: np.ndarray, v_stage: np.ndarray, mode: SpatialMode) -> np.ndarray:
-    """Stage rates given; the robot moving rigidly with its soles (base twist by least squares, joints at rest),
-    then put on the constraints' tangent exactly (:meth:`~uneven.model.spatial.contact.SceneDynamics.project`)."""
+    """The initial velocity: stage rates given, the robot moving rigidly with its soles.
+
+    The base twist by least squares, the joints at rest, then put on the constraints' tangent exactly (the
+    velocity step of :meth:`~uneven.model.spatial.contact.SceneDynamics.project`).
+    """
     n = len(v_stage)
     v = np.zeros(model.nv)
     v[:n] = v_stage

@@ -30,11 +30,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from uneven.core.fields import NONNEG, POSITIVE, Field
+from uneven.core.list_fields import ListField, NumberOrListField
 from uneven.model.spatial.constraints import ConstraintSet, LinearRows, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage, StageJoint
-from uneven.core.fields import NONNEG, POSITIVE, Field
-from uneven.core.list_fields import ListField, NumberOrListField, TableField
 from uneven.supports.base import SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout, top_placement
 
@@ -163,7 +163,9 @@ class Board:
         top = top_placement(scene, q)
         return [
             FrameTarget(f"{side} sole", frame, top * M)
-            for side, frame, M in zip(("left", "right"), scene.sole_frames, self.sole_targets(scene, reference), strict=True)
+            for side, frame, M in zip(
+                ("left", "right"), scene.sole_frames, self.sole_targets(scene, reference), strict=True
+            )
         ]
 
     def com_default(self, scene: Scene, q: np.ndarray, targets: list[FrameTarget]) -> tuple[float, float]:
@@ -197,21 +199,36 @@ class Board:
 
 #: keys of ``[support]`` with ``type = "board"`` (:func:`uneven.scenarios.spatial.parse_spatial` reads them)
 KEYS = {
-    "kind": Field("passive mechanism: hinge, ball (two tilts, yaw held) or rolling (semi-cylinder)", "choice",
-                  default="hinge", options=KINDS),
+    "kind": Field(
+        "passive mechanism: hinge, ball (two tilts, yaw held) or rolling (semi-cylinder)",
+        "choice",
+        default="hinge",
+        options=KINDS,
+    ),
     "axis_deg": Field("axis direction: world y turned about z by this [deg] (0: pitch, 90: roll)", default=0.0),
     "mass": Field("board mass [kg] (0: massless)", default=2.0, **NONNEG),
-    "inertia": ListField("principal inertia about the board's CoM along its x, y, z [kg m^2] "
-                     "(default: a uniform box length x width x thickness)", default=None, count=3, low=0.0, low_open=True),
+    "inertia": ListField(
+        "principal inertia about the board's CoM along its x, y, z [kg m^2] "
+        "(default: a uniform box length x width x thickness)",
+        default=None,
+        count=3,
+        low=0.0,
+        low_open=True,
+    ),
     "length": Field("board length across the axis [m]", default=0.6, **POSITIVE),
     "width": Field("board width along the axis [m]", default=0.5, **POSITIVE),
     "thickness": Field("board thickness [m]", default=0.02, **POSITIVE),
-    "height": Field("top surface above the axis [m] (rolling: above the cylinder's axis, negative below it)",
-                    default=0.02),
-    "com_height": Field("board CoM above the axis [m] (default: height - thickness/2; rolling: the centroid "
-                        "of the circular segment under the top)", default=None),
-    "radius": Field("rolling: radius of the curved bottom [m] (the axis is this high above the floor)",
-                    default=None, **POSITIVE),
+    "height": Field(
+        "top surface above the axis [m] (rolling: above the cylinder's axis, negative below it)", default=0.02
+    ),
+    "com_height": Field(
+        "board CoM above the axis [m] (default: height - thickness/2; rolling: the centroid "
+        "of the circular segment under the top)",
+        default=None,
+    ),
+    "radius": Field(
+        "rolling: radius of the curved bottom [m] (the axis is this high above the floor)", default=None, **POSITIVE
+    ),
     "stiffness": Field("spring on each tilt [N m/rad]", default=0.0, **NONNEG),
     "damping": Field("damper on each tilt [N m s/rad]", default=0.0, **NONNEG),
     "tilt_deg": NumberOrListField("initial tilt [deg] (ball: [about x, about y])", default=0.0),

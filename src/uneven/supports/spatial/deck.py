@@ -23,11 +23,11 @@ import numpy as np
 import pinocchio as pin
 from scipy.interpolate import CubicSpline
 
+from uneven.core.fields import POSITIVE, Field
+from uneven.core.list_fields import ListField, TableField
 from uneven.model.spatial.constraints import ConstraintSet, Prescribed, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage, StageJoint
-from uneven.core.fields import POSITIVE, Field
-from uneven.core.list_fields import ListField, TableField
 from uneven.supports.base import SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout, top_placement
 
@@ -98,7 +98,9 @@ class Deck:
         )
         a, b, c = 1.0, 1.0, 0.02
         inertia = pin.Inertia(
-            self.mass, np.array([0.0, 0.0, -0.5 * c]), np.diag(self.mass / 12.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b]))
+            self.mass,
+            np.array([0.0, 0.0, -0.5 * c]),
+            np.diag(self.mass / 12.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])),
         )
         return Stage(self.name, joints, pin.SE3.Identity(), inertia, pin.SE3.Identity())
 
@@ -142,8 +144,9 @@ class Deck:
 
 
 MOTION_DOC = (
-    "motion of the deck's {what}: a table {{ shape = 'sine' | 'ramp' | 'csv', amplitude [{unit}], frequency [Hz], "
-    "phase_deg [deg], rate [{unit}/s], file (csv: header t,value; t [s], value [{unit}]) }} from t = 0 (default: at rest)"
+    "motion of the deck's {what}: a table {{ shape = 'sine' | 'ramp' | 'csv', amplitude [{unit}], "
+    "frequency [Hz], phase_deg [deg], rate [{unit}/s], file (csv: header t,value; t [s], value [{unit}]) }} "
+    "from t = 0 (default: at rest)"
 )
 
 #: keys of ``[support]`` with ``type = "deck"``
@@ -157,7 +160,12 @@ KEYS = {
     "mu": Field("Coulomb friction coefficient of the soles on the deck [-]", default=1.0, **POSITIVE),
 }
 #: deck key -> (coordinate, unit factor to SI)
-MOTION_KEYS = {"x": ("x", 1.0), "y": ("y", 1.0), "roll_deg": ("roll", math.pi / 180.0), "pitch_deg": ("pitch", math.pi / 180.0)}
+MOTION_KEYS = {
+    "x": ("x", 1.0),
+    "y": ("y", 1.0),
+    "roll_deg": ("roll", math.pi / 180.0),
+    "pitch_deg": ("pitch", math.pi / 180.0),
+}
 
 
 def make(resolved: dict) -> Deck:

@@ -25,11 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from uneven.core.fields import POSITIVE, Field
+from uneven.core.list_fields import ListField
 from uneven.model.spatial.constraints import FLAT_ROWS, ROW_NAMES, TOE_ROWS, ConstraintSet, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage
-from uneven.core.fields import POSITIVE, Field
-from uneven.core.list_fields import ListField, TableField
 from uneven.supports.base import Event, Reset, SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout
 
@@ -70,7 +70,9 @@ class Toes:
         """Each sole turned about its toe line by its heel angle, the toe line on the ground."""
         out = []
         model = scene.model
-        for side, frame, M, heel in zip(SIDES, scene.sole_frames, feet_layout(scene, reference, self.feet), self.heel, strict=True):
+        for side, frame, M, heel in zip(
+            SIDES, scene.sole_frames, feet_layout(scene, reference, self.feet), self.heel, strict=True
+        ):
             toe_in_sole = model.frames[frame].placement.inverse() * model.frames[self._toe_frame(scene, side)].placement
             toe = M * toe_in_sole * pin.SE3(pin.rpy.rpyToMatrix(0.0, heel, 0.0), np.zeros(3))
             out.append(FrameTarget(f"{side} sole", frame, toe * toe_in_sole.inverse()))
@@ -83,7 +85,9 @@ class Toes:
         model = scene.model
         pts = []
         for side, t in zip(SIDES, targets, strict=True):
-            toe_in_sole = model.frames[t.frame].placement.inverse() * model.frames[self._toe_frame(scene, side)].placement
+            toe_in_sole = (
+                model.frames[t.frame].placement.inverse() * model.frames[self._toe_frame(scene, side)].placement
+            )
             pts.append((t.placement * toe_in_sole).translation)
         mid = 0.5 * (pts[0] + pts[1])
         return float(mid[0]), float(mid[1])
@@ -109,7 +113,9 @@ class Toes:
                 parts.append(SoleOnSupport(side, self._toe_frame(scene, side), 0, toe_target, TOE_ROWS))
             else:
                 parts.append(SoleOnSupport(side, sole, 0, sole_target, FLAT_ROWS))
-        events = tuple(self._strike(scene, dynamics, placements, state, i) for i, how in enumerate(state) if how == "toe")
+        events = tuple(
+            self._strike(scene, dynamics, placements, state, i) for i, how in enumerate(state) if how == "toe"
+        )
         return SpatialMode("-".join(state), ConstraintSet(tuple(parts)), events, state)
 
     def _strike(self, scene: Scene, dynamics, placements: dict, state: tuple[str, str], i: int) -> Event:
@@ -139,7 +145,9 @@ class Toes:
 
 #: keys of ``[support]`` with ``type = "toes"``
 KEYS = {
-    "heel_deg": ListField("initial heel angle of the left and right foot about its toe line [deg] (0: flat)", default=[10.0, 10.0]),
+    "heel_deg": ListField(
+        "initial heel angle of the left and right foot about its toe line [deg] (0: flat)", default=[10.0, 10.0]
+    ),
     "feet": ListField("the feet's midpoint on the ground [m]", default=[0.0, 0.0]),
     "mu": Field("Coulomb friction coefficient of the soles on the ground [-]", default=1.0, **POSITIVE),
 }
