@@ -235,3 +235,53 @@ def test_the_integrator_s_accelerations_equal_the_kkt_solve_on_welded_soles(rng)
     a = dyn.accelerations(setup.q0, v, tau, setup.mode0.constraints)
     b = dyn.solve(setup.q0, v, tau, setup.mode0.constraints).a
     assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max())
+
+
+def _momentum(m, q, v) -> np.ndarray:
+    """Linear and angular (about the world origin) momentum of the whole scene [N s, N m s]."""
+    data = m.createData()
+    h = pin.computeCentroidalMomentum(m, data, q, v)
+    return np.concatenate([h.linear, h.angular + np.cross(data.com[0], h.linear)])
+
+
+def test_a_free_floating_robot_without_gravity_conserves_momentum_and_energy(rng):
+    """No contact, no gravity, no torque: all six components of the momentum and the energy are constant."""
+    from dataclasses import replace
+
+    from uneven.supports.spatial.base import SpatialMode
+
+    setup = prepare(talos(), Toes(heel=(0.0, 0.0)))
+    m = setup.scene.model
+    free = SpatialMode("free", ConstraintSet(()))
+    setup = replace(setup, mode0=free, v0=0.5 * rng.normal(size=m.nv))
+    gravity = m.gravity.copy()
+    m.gravity = pin.Motion.Zero()
+    try:
+        traj = simulate_spatial(setup, _Zero(), 0.2, 0.002, 10)
+        p = np.array([_momentum(m, q, v) for q, v in zip(traj.q, traj.v, strict=True)])
+        energy = np.array([setup.model.kinetic_energy(q, v) for q, v in zip(traj.q, traj.v, strict=True)])
+    finally:
+        m.gravity = gravity
+    print(f"momentum change {np.ptp(p, axis=0).max():.2e}; energy change {np.ptp(energy):.2e} J of {energy[0]:.3f} J")
+    assert np.ptp(p, axis=0).max() < 1e-9 * max(1.0, np.abs(p).max())
+    assert np.ptp(energy) < 1e-8 * energy[0]
+
+
+def test_on_a_ball_board_without_gravity_the_energy_is_constant(rng):
+    """Robot + board on the Cardan ball (two tilts), gravity and torques off: energy constant; both tilts move."""
+    from dataclasses import replace
+
+    setup = prepare(talos(), Board(kind="ball", tilt=(0.02, -0.03), mass=3.0))
+    m = setup.scene.model
+    setup = replace(
+        setup, v0=setup.model.dynamics.project(setup.q0, 0.5 * rng.normal(size=m.nv), setup.mode0.constraints).v
+    )
+    gravity = m.gravity.copy()
+    m.gravity = pin.Motion.Zero()
+    try:
+        traj = simulate_spatial(setup, _Zero(), 0.2, 0.002, 10)
+        energy = np.array([setup.model.kinetic_energy(q, v) for q, v in zip(traj.q, traj.v, strict=True)])
+    finally:
+        m.gravity = gravity
+    assert np.ptp(traj.q[:, 0]) > 1e-3 and np.ptp(traj.q[:, 1]) > 1e-3
+    assert np.ptp(energy) < 1e-8 * energy[0]

@@ -94,6 +94,9 @@ class Board:
         if self.kind not in KINDS:
             raise ValueError(f"board kind {self.kind!r}: one of {KINDS}")
         n = 2 if self.kind == "ball" else 1
+        for name in ("tilt", "tilt_rate"):
+            if getattr(self, name) == (0.0,) and n == 2:
+                object.__setattr__(self, name, (0.0, 0.0))  # the default, for both tilts
         if len(self.tilt) != n or len(self.tilt_rate) != n:
             raise ValueError(f"a {self.kind} board has {n} tilt(s) and tilt rate(s)")
         if self.kind == "rolling" and not self.radius > 0.0:
