@@ -8,7 +8,8 @@ Usage::
 Prints, for Talos whole (32 joints) and with arms, grippers and head locked (14 joints) on a hinge board:
 the median time of ``SceneDynamics.solve`` (CRBA, RNEA, kinematics, both soles' rows, the KKT solve), of
 ``pin.constraintDynamics`` on the same two 6D contacts, of the projection, and of one RK4 period
-(10 substeps); then the run's wall time against the simulated time.
+(10 substeps, 40 evaluations and one projection) with either; then the run's wall time against the
+simulated time. The machine's load average is printed first: the numbers scale with it.
 """
 
 from __future__ import annotations
@@ -86,14 +87,20 @@ def bench(lock: list[str]) -> None:
     native = _median_us(lambda: pin.constraintDynamics(m, pdata, q, v, tau, models, datas, prox))
     from uneven.simulation.spatial.integrate import integrate_period
 
-    def accel(q_, v_, mode_, t_):
+    def kkt(q_, v_, mode_, t_):
         return dyn.solve(q_, v_, tau, mode_.constraints, t_).a
 
-    period = _median_us(lambda: integrate_period(dyn, accel, q, v, setup.mode0, 0.0, 0.002, 10), repeat=5, number=5)
+    def fast(q_, v_, mode_, t_):
+        return dyn.accelerations(q_, v_, tau, mode_.constraints, t_)
+
+    periods = [
+        _median_us(lambda f=f: integrate_period(dyn, f, q, v, setup.mode0, 0.0, 0.002, 10), repeat=5, number=5)
+        for f in (kkt, fast)
+    ]
     print(
         f"talos, {setup.model.n_joints} joints (nv = {m.nv}): constrained dynamics (KKT, Python) {solve:.0f} us; "
         f"pin.constraintDynamics {native:.0f} us; projection {project:.0f} us; one 2-ms period (10 RK4 steps) "
-        f"{period / 1e3:.1f} ms"
+        f"{periods[0] / 1e3:.1f} ms with the KKT, {periods[1] / 1e3:.1f} ms with pin.constraintDynamics"
     )
 
 

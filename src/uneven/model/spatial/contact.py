@@ -263,13 +263,16 @@ class SceneDynamics:
         i, j = self._base_q, self.scene.base_v
         out = np.empty(self.model.nq)
         out[:i] = v[:j]
-        x, y, z, w = q[i + 3 : i + 7]
-        quat = pin.Quaternion(w, x, y, z)
-        out[i : i + 3] = quat.matrix() @ v[j : j + 3]
-        wx, wy, wz = v[j + 3 : j + 6]
-        out[i + 3 : i + 7] = 0.5 * np.array(
-            [w * wx + y * wz - z * wy, w * wy + z * wx - x * wz, w * wz + x * wy - y * wx, -x * wx - y * wy - z * wz]
-        )
+        x, y, z, w = q[i + 3 : i + 7].tolist()
+        vx, vy, vz, wx, wy, wz = v[j : j + 6].tolist()
+        k = 2.0 / (x * x + y * y + z * z + w * w)  # the rotation of the normalised quaternion
+        out[i] = (1.0 - k * (y * y + z * z)) * vx + k * (x * y - z * w) * vy + k * (x * z + y * w) * vz
+        out[i + 1] = k * (x * y + z * w) * vx + (1.0 - k * (x * x + z * z)) * vy + k * (y * z - x * w) * vz
+        out[i + 2] = k * (x * z - y * w) * vx + k * (y * z + x * w) * vy + (1.0 - k * (x * x + y * y)) * vz
+        out[i + 3] = 0.5 * (w * wx + y * wz - z * wy)
+        out[i + 4] = 0.5 * (w * wy + z * wx - x * wz)
+        out[i + 5] = 0.5 * (w * wz + x * wy - y * wx)
+        out[i + 6] = -0.5 * (x * wx + y * wy + z * wz)
         out[i + 7 :] = v[j + 6 :]
         return out
 
