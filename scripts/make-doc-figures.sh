@@ -3,7 +3,7 @@
 # Usage (from the repository root, with uneven installed):
 #   bash scripts/make-doc-figures.sh            # every figure
 #   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep bound eq18 viewer animations
-#                                               #   compare real disturbances
+#                                               #   compare real disturbances spatial
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -157,11 +157,19 @@ disturbances() {
   cp "$out/deck-compare/compare.png" "$fig/compare-deck-tilt.png"
 }
 
+# README, "Whole robots in 3D": the spatial built-ins on the Python engine (a few minutes each)
+spatial() {
+  for s in talos-seesaw talos-toes; do
+    nice uneven run "$s" --out "$out/spatial-$s" --quiet
+    cp "$out/spatial-$s/figure.png" "$fig/$s-figure.png"
+  done
+}
+
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep bound eq18 viewer animations compare real disturbances)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep bound eq18 viewer animations compare real disturbances spatial)
 for g in "${groups[@]}"; do
   case "$g" in
-    paper | validate | sweep | bound | eq18 | viewer | animations | compare | real | disturbances) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep bound eq18 viewer animations compare real disturbances)" >&2; exit 2 ;;
+    paper | validate | sweep | bound | eq18 | viewer | animations | compare | real | disturbances | spatial) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep bound eq18 viewer animations compare real disturbances spatial)" >&2; exit 2 ;;
   esac
 done

@@ -131,3 +131,27 @@ def test_the_constraint_drift_of_a_3_s_talos_seesaw_run_stays_below_1e_9():
     assert set(drift) == {"left", "right"}
     for d in drift.values():
         assert max(d.values()) <= 1e-9
+
+
+def test_romeo_loads_with_given_soles_and_says_what_is_missing_without():
+    from uneven.model.spatial.robot import load_spatial_robot
+
+    with pytest.raises(InputError) as info:
+        load_spatial_robot("example-robot-data:romeo", ("l_sole", "r_sole"), where="scenario.toml")
+    assert str(info.value) == (
+        "scenario.toml: key 'robot.soles.l_sole': value '<missing>' is invalid: a rectangle [x_min, x_max, y_min, "
+        "y_max] [m] in frame l_sole: the URDF has no collision boxes or spheres on this foot"
+    )
+    rect = (-0.08, 0.12, -0.04, 0.04)
+    robot = load_spatial_robot("example-robot-data:romeo", ("l_sole", "r_sole"), soles={"l_sole": rect, "r_sole": rect})
+    assert robot.feet[0].rectangle == rect and robot.reference.shape == (robot.model.nq,)
+
+
+def test_g1_soles_come_from_its_collision_spheres():
+    from uneven.model.spatial.robot import load_spatial_robot
+
+    robot = load_spatial_robot("example-robot-data:g1", ("left_ankle_roll_link", "right_ankle_roll_link"))
+    sole = robot.feet[0]
+    assert sole.origin == "collision spheres"
+    assert sole.offset == pytest.approx((0.0, 0.0, -0.035))
+    assert sole.rectangle == pytest.approx((-0.05, 0.12, -0.03, 0.03))

@@ -153,7 +153,8 @@ def figure(result: Any, path: Path) -> None:
         ax.text(0.5, 0.5, "fixed ground", transform=ax.transAxes, ha="center")
     ax.set_ylabel("support angle [deg]")
     ax.set_title("(a) board / deck angle")
-    ax.legend(fontsize=8)
+    if rotational:
+        ax.legend(fontsize=8)
     ax = axes[0, 1]
     for k, a in enumerate("xyz"):
         ax.plot(
@@ -183,9 +184,10 @@ def figure(result: Any, path: Path) -> None:
     twin.legend(fontsize=7, loc="lower right")
     ax = axes[1, 1]
     for k, name in enumerate(scene.joint_names):
-        ax.plot(tr.t, tr.tau[:, k], lw=0.8, label=name if k < 12 else None)
+        ax.plot(tr.t, tr.tau[:, k], lw=0.8, label=name)
     ax.set_ylabel("joint torque [N m]")
     ax.set_title("(d) joint torques")
+    ax.legend(fontsize=6, ncol=2, loc="best")
     for a in axes[1]:
         a.set_xlabel("t [s]")
     for a in axes.flat:
