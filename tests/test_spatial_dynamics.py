@@ -285,3 +285,39 @@ def test_on_a_ball_board_without_gravity_the_energy_is_constant(rng):
         m.gravity = gravity
     assert np.ptp(traj.q[:, 0]) > 1e-3 and np.ptp(traj.q[:, 1]) > 1e-3
     assert np.ptp(energy) < 1e-8 * energy[0]
+
+
+def test_the_deck_follows_its_prescribed_csv_and_sine_motions(tmp_path):
+    """A csv x motion (through the registry's factory) and a sine pitch: the deck coordinates and rates equal the
+    spline and the sine at every sample to 1e-12."""
+    from uneven.supports.registry import SUPPORT_TYPES
+
+    t = np.linspace(0.0, 0.2, 41)
+    path = tmp_path / "x.csv"
+    path.write_text("t,value\n" + "".join(f"{float(a)!r},{float(0.01 * np.sin(10 * a))!r}\n" for a in t))
+    resolved = {
+        "type": "deck",
+        "x": {"shape": "csv", "file": str(path), "amplitude": None, "frequency": None, "phase_deg": 0.0, "rate": None},
+        "y": None,
+        "roll_deg": None,
+        "pitch_deg": {
+            "shape": "sine",
+            "amplitude": 2.0,
+            "frequency": 1.5,
+            "phase_deg": 30.0,
+            "rate": None,
+            "file": None,
+        },
+        "mass": 10.0,
+        "feet": [0.0, 0.0],
+        "mu": 1.0,
+    }
+    deck = SUPPORT_TYPES["deck"].make(resolved)
+    setup = prepare(talos(), deck)
+    gains = automatic_gains(setup.model, setup.q0, setup.mode0)
+    traj = simulate_spatial(setup, SpatialJointPD(gains), 0.1, 0.002, 10)
+    x = np.array([deck.motion("x")(s) for s in traj.t])
+    pitch = np.array([deck.motion("pitch")(s) for s in traj.t])
+    assert np.abs(traj.q[:, 0] - x[:, 0]).max() < 1e-12 and np.abs(traj.v[:, 0] - x[:, 1]).max() < 1e-12
+    assert np.abs(traj.q[:, 3] - pitch[:, 0]).max() < 1e-12 and np.abs(traj.v[:, 3] - pitch[:, 1]).max() < 1e-12
+    assert np.ptp(traj.q[:, 3]) > 0.01
