@@ -321,3 +321,32 @@ def test_the_deck_follows_its_prescribed_csv_and_sine_motions(tmp_path):
     assert np.abs(traj.q[:, 0] - x[:, 0]).max() < 1e-12 and np.abs(traj.v[:, 0] - x[:, 1]).max() < 1e-12
     assert np.abs(traj.q[:, 3] - pitch[:, 0]).max() < 1e-12 and np.abs(traj.v[:, 3] - pitch[:, 1]).max() < 1e-12
     assert np.ptp(traj.q[:, 3]) > 0.01
+
+
+def test_the_spatial_model_implements_the_model_protocol(rng):
+    """kind, passive/actuated partition, terms, contact frames; the CoM Jacobian is the CoM's derivative."""
+    from uneven.model.protocol import BalanceModel
+
+    setup = talos_on_board()
+    model, m = setup.model, setup.scene.model
+    assert isinstance(model, BalanceModel) and model.kind == "spatial"
+    assert set(model.passive) | set(model.actuated) == set(range(model.nv))
+    assert not set(model.passive) & set(model.actuated) and len(model.passive) == 1 + 6
+    assert model.contact_frames == ("left_sole", "right_sole")
+    q, v, _ = _random_state(setup, rng)
+    terms = model.terms(q, v)
+    assert (
+        np.abs(terms.H @ np.zeros(m.nv) + terms.c + terms.g - pin.nonLinearEffects(m, m.createData(), q, v)).max()
+        < 1e-9
+    )
+    J = model.com_jacobian(q)
+    eps = 1e-6
+    fd = np.column_stack(
+        [
+            (model.com(pin.integrate(m, q, eps * e), v)[0] - model.com(pin.integrate(m, q, -eps * e), v)[0]) / (2 * eps)
+            for e in np.eye(m.nv)
+        ]
+    )
+    assert np.abs(J - fd).max() < 1e-8
+    assert np.abs(model.com(q, v)[1] - J @ v).max() < 1e-12
+    assert J[:, 0].tolist() == [0.0, 0.0, 0.0]  # the board's tilt does not move the robot's CoM
