@@ -155,3 +155,33 @@ def test_g1_soles_come_from_its_collision_spheres():
     assert sole.origin == "collision spheres"
     assert sole.offset == pytest.approx((0.0, 0.0, -0.035))
     assert sole.rectangle == pytest.approx((-0.05, 0.12, -0.03, 0.03))
+
+
+def test_a_push_from_the_scenario_lifts_a_foot_and_the_run_says_so():
+    """``[[disturbance]] type = "push"`` on the left sole of Talos standing flat: fell, normal_force, at its start."""
+    result = uneven.run(
+        "talos-toes",
+        [
+            "support.heel_deg=[0.0, 0.0]",
+            "initial.com=[0.0, 0.0]",
+            "disturbance[0].type=push",
+            "disturbance[0].frame=left_sole",
+            "disturbance[0].force=[0.0, 0.0, 700.0]",
+            "disturbance[0].start=0.004",
+            "disturbance[0].duration=0.1",
+            "duration=0.02",
+        ],
+        raise_on_failure=False,
+    )
+    f = result.summary["failure"]
+    assert (f["reason"], f["criterion"], f["where"]) == ("fell", "normal_force", "left foot")
+    assert f["time"] == pytest.approx(0.004) and f["value"] < 0.0
+    assert result.summary["status"] == "failed"
+    text = _message(
+        "talos-toes",
+        "disturbance[0].type=push",
+        "disturbance[0].frame=nose",
+        "disturbance[0].force=[0,0,1]",
+        "disturbance[0].duration=0.1",
+    )
+    assert "key 'disturbance[0].frame': value 'nose' is invalid: a frame of example-robot-data:talos" in text

@@ -284,6 +284,13 @@ SPATIAL_FAILURE = {
         **POSITIVE,
     ),
 }
+#: model = "spatial": a [[disturbance]] table with type = "push"
+SPATIAL_PUSH = {
+    "frame": Field("the frame of the robot the force acts at (its origin), e.g. base_link or left_sole", "string"),
+    "force": ListField("the force in world axes [N]", count=3),
+    "start": Field("when it starts [s]", default=0.0, **NONNEG),
+    "duration": Field("how long it lasts [s]", **POSITIVE),
+}
 #: model = "spatial": a deck motion table (support.x, .y, .roll_deg, .pitch_deg)
 DECK_MOTION = {
     "shape": Field("'sine', 'ramp' or 'csv'", "choice", default=REQUIRED, options=("sine", "ramp", "csv")),
@@ -311,6 +318,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
     **{f"support (model = 'spatial', type = {k!r})": v for k, v in SPATIAL_SUPPORTS.items()},
     "support.x | .y | .roll_deg | .pitch_deg (type = 'deck')": DECK_MOTION,
     **{f"controller (model = 'spatial', type = {k!r})": v for k, v in SPATIAL_CONTROLLERS.items()},
+    "disturbance (model = 'spatial', type = 'push')": SPATIAL_PUSH,
     "initial (model = 'spatial')": SPATIAL_INITIAL,
     "failure (model = 'spatial')": SPATIAL_FAILURE,
 }

@@ -25,6 +25,7 @@ from uneven.scenarios.keys import (
     SPATIAL_CONTROLLERS,
     SPATIAL_FAILURE,
     SPATIAL_INITIAL,
+    SPATIAL_PUSH,
     SPATIAL_ROBOT,
     SPATIAL_SUPPORTS,
     SUPPORTS,
@@ -32,12 +33,13 @@ from uneven.scenarios.keys import (
 )
 from uneven.simulation.spatial.falls import SpatialFallCriteria
 from uneven.simulation.spatial.setup import SpatialSetup, prepare
+from uneven.simulation.spatial.simulate import SpatialPush
 from uneven.supports.registry import SUPPORT_TYPES
 
 #: the top-level keys a spatial scenario may have (the planar path's plant, engine and max_steps do not apply)
 SPATIAL_TOP = ("name", "description", "model", "duration", "control_period", "substeps", "max_samples")
 #: the sections a spatial scenario may have
-SECTIONS = {"robot", "support", "controller", "initial", "failure"}
+SECTIONS = {"robot", "support", "controller", "initial", "failure", "disturbance"}
 #: keys of a board kind that apply only to that kind
 ONLY_FOR_KIND = {"radius": "rolling"}
 
@@ -98,6 +100,7 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
     controller = {"type": ctype, **_fields(source, ctrl_table, "controller", SPATIAL_CONTROLLERS[ctype])}
     initial = _fields(source, data.get("initial", {}), "initial", SPATIAL_INITIAL)
     failure = _fields(source, data.get("failure", {}), "failure", SPATIAL_FAILURE)
+    disturbance = _disturbances(source, data.get("disturbance", []), robot)
     resolved = {
         **top,
         "robot": {
@@ -110,6 +113,7 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
         "controller": controller,
         "initial": initial,
         "failure": failure,
+        "disturbance": disturbance,
         "engine": "python",
         "plant": "pinocchio",
     }
@@ -145,6 +149,29 @@ def _robot(source: cfg.Source, table: dict[str, Any]) -> SpatialRobot:
         base=_file_dir(source),
         where=source,
     )
+
+
+def _disturbances(source: cfg.Source, tables: Any, robot: SpatialRobot) -> list[dict[str, Any]]:
+    """``[[disturbance]]`` tables of a spatial scenario: pushes on a frame of the robot."""
+    if not isinstance(tables, list):
+        raise cfg.fail(source, "disturbance", tables, "an array of tables [[disturbance]]")
+    out = []
+    for i, table in enumerate(tables):
+        prefix = f"disturbance[{i}]"
+        if not isinstance(table, dict):
+            raise cfg.fail(source, prefix, table, "a table")
+        kind = cfg.choice(source, f"{prefix}.type", table.get("type", "<missing>"), ["push"])
+        d = {"type": kind, **_fields(source, {k: v for k, v in table.items() if k != "type"}, prefix, SPATIAL_PUSH)}
+        derived = {f"{side}_{part}" for side in ("left", "right") for part in ("sole", "toe", "heel")}
+        if not robot.model.existFrame(d["frame"]) and d["frame"] not in derived:
+            raise cfg.fail(
+                source,
+                f"{prefix}.frame",
+                d["frame"],
+                f"a frame of {robot.files.label} or left_sole, right_sole, left_toe, right_toe, left_heel, right_heel",
+            )
+        out.append(d)
+    return out
 
 
 def _file_dir(source: cfg.Source) -> Any:
@@ -204,12 +231,14 @@ class SpatialBuild:
         controller: the controller.
         gains: its gains.
         falls: the failure criteria (None: disabled).
+        pushes: the ``[[disturbance]]`` pushes.
     """
 
     setup: SpatialSetup
     controller: SpatialJointPD
     gains: SpatialPDGains
     falls: SpatialFallCriteria | None
+    pushes: tuple[SpatialPush, ...] = ()
 
 
 def build_spatial(scenario: Any) -> SpatialBuild:
@@ -237,4 +266,5 @@ def build_spatial(scenario: Any) -> SpatialBuild:
             cop=f["cop"],
             normal_force=f["normal_force"],
         )
-    return SpatialBuild(setup, SpatialJointPD(gains), gains, falls)
+    pushes = tuple(SpatialPush(d["frame"], tuple(d["force"]), d["start"], d["duration"]) for d in r["disturbance"])
+    return SpatialBuild(setup, SpatialJointPD(gains), gains, falls, pushes)

@@ -111,6 +111,7 @@ def run_spatial(
             r["substeps"],
             falls=build.falls,
             progress=progress,
+            pushes=build.pushes,
         )
     except SimulationError as exc:
         if raise_on_failure:
