@@ -197,8 +197,9 @@ def test_unknown_scenario_name(earlier_output, capsys):
     assert code == 2
     assert err == (
         "uneven: error: unknown scenario 'no-such-scenario': not a built-in scenario and no such file; "
-        "built-in scenarios are: human-rotating-surface, jointed-toe, moving-floor, push-recovery, "
-        "romeo-rotating-surface, rotating-surface, talos-rotating-surface, tilting-deck"
+        "built-in scenarios are: g1-seesaw, human-rotating-surface, icub-seesaw, jointed-toe, moving-floor, "
+        "push-recovery, romeo-rotating-surface, rotating-surface, talos-deck, talos-rotating-surface, "
+        "talos-seesaw, talos-seesaw-roll, talos-toes, tilting-deck"
     )
 
 
