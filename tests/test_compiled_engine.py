@@ -97,7 +97,18 @@ def test_builtin_scenarios_equal(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [n for n in builtin_scenarios() if n not in ("rotating-surface", "jointed-toe")])
+def _planar_builtins() -> list[str]:
+    """The built-in scenarios on the planar model (the compiled engine does not run spatial ones yet)."""
+    import tomllib
+    from importlib import resources
+
+    def model(name: str) -> str:
+        return tomllib.loads((resources.files("uneven.scenarios") / f"{name}.toml").read_text()).get("model", "planar")
+
+    return [n for n in builtin_scenarios() if model(n) == "planar"]
+
+
+@pytest.mark.parametrize("name", [n for n in _planar_builtins() if n not in ("rotating-surface", "jointed-toe")])
 def test_other_builtin_scenarios_equal(name):
     """The URDF-reduced robots (CoM off the link axis), the disturbed scenarios (push-recovery, moving-floor,
     tilting-deck: pushes and support motion natively) and any other built-in scenario, first second."""
