@@ -149,10 +149,21 @@ def figure(result: Any, path: Path) -> None:
     rotational = [i for i in range(ns) if scene.stage.joints[i].kind == "revolute"]
     for i in rotational:
         ax.plot(tr.t, np.degrees(tr.q[:, i]), label=scene.coordinate_names[i])
-    if not rotational:
-        ax.text(0.5, 0.5, "fixed ground", transform=ax.transAxes, ha="center")
-    ax.set_ylabel("support angle [deg]")
-    ax.set_title("(a) board / deck angle")
+    if not rotational:  # the fixed ground: each sole's pitch (heel raised: positive)
+        import pinocchio as pin
+
+        data = scene.model.createData()
+        pitch = []
+        for q in tr.q:
+            pin.framesForwardKinematics(scene.model, data, q)
+            pitch.append(
+                [math.atan2(data.oMf[f].rotation[0, 2], data.oMf[f].rotation[2, 2]) for f in scene.sole_frames]
+            )
+        for i, side in enumerate(SIDES):
+            ax.plot(tr.t, np.degrees(np.array(pitch)[:, i]), label=f"{side} sole pitch (heel up +)")
+        rotational = [None]
+    ax.set_ylabel("support angle / sole pitch [deg]")
+    ax.set_title("(a) board or deck angle; on the ground, each sole's pitch")
     if rotational:
         ax.legend(fontsize=8)
     ax = axes[0, 1]
