@@ -28,6 +28,8 @@ from typing import NamedTuple
 import numpy as np
 
 from uneven.controllers.base import ControlOutput
+from uneven.controllers.spatial_registry import SpatialControllerType
+from uneven.core.fields import POSITIVE, Field
 from uneven.model.spatial.constraints import FLAT_ROWS, ConstraintSet, SoleOnSupport
 from uneven.model.spatial.model import SpatialModel
 from uneven.supports.spatial.base import SpatialMode
@@ -132,3 +134,29 @@ class SpatialJointPD:
         q, dq = inp.q[-n:], inp.v[-n:]
         tau = gravity_torque(inp) + self.kp * (self.q_d - q) - self.kd * dq
         return ControlOutput(tau=tau, thdd_ref=np.full(n, np.nan), base_ref=np.full(0, np.nan))
+
+
+#: its scenario keys
+KEYS = {
+    "natural_frequency": Field(
+        "natural frequency of every joint's PD on the inertia it meets with the contacts holding [rad/s]",
+        default=NATURAL_FREQUENCY,
+        **POSITIVE,
+    ),
+    "damping_ratio": Field("damping ratio of every joint's PD [-]", default=DAMPING_RATIO, **POSITIVE),
+}
+
+
+def make(resolved: dict, setup) -> tuple[SpatialJointPD, dict]:
+    """The controller with automatic gains at the setup's initial state, and its record for ``run.json``."""
+    gains = automatic_gains(
+        setup.model, setup.q0, setup.mode0, resolved["natural_frequency"], resolved["damping_ratio"]
+    )
+    record = {"kp": list(gains.kp), "kd": list(gains.kd), "units": {"kp": "N m/rad", "kd": "N m s/rad"}}
+    return SpatialJointPD(gains), record
+
+
+#: the registry entry (:mod:`uneven.controllers.spatial_registry`)
+TYPE = SpatialControllerType(
+    "joint-pd", "a joint PD holding the initial posture, gravity compensated through the contacts", KEYS, make
+)

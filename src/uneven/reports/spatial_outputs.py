@@ -122,12 +122,7 @@ def run_record(result: Any) -> dict[str, Any]:
             "posture_residuals": setup.posture_residuals,
             "mode": setup.mode0.name,
         },
-        "controller": {
-            "type": "joint-pd",
-            "kp": list(result.build.gains.kp),
-            "kd": list(result.build.gains.kd),
-            "units": {"kp": "N m/rad", "kd": "N m s/rad"},
-        },
+        "controller": result.build.controller_record,
         "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in columns(result)},
         "versions": versions(),
         "engine": "python",

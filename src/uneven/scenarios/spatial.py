@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from uneven.controllers.spatial_joint_pd import SpatialJointPD, SpatialPDGains, automatic_gains
+from uneven.controllers.spatial_registry import DEFAULT_TYPE, SPATIAL_CONTROLLER_TYPES
 from uneven.core import config as cfg
 from uneven.core.fields import REQUIRED, Field
 from uneven.model.spatial.presets import PRESETS
@@ -35,6 +35,7 @@ from uneven.simulation.spatial.falls import SpatialFallCriteria
 from uneven.simulation.spatial.setup import SpatialSetup, prepare
 from uneven.simulation.spatial.simulate import SpatialPush
 from uneven.supports.registry import SUPPORT_TYPES
+from uneven.supports.spatial.base import top_placement
 
 #: the top-level keys a spatial scenario may have (the planar path's plant, engine and max_steps do not apply)
 SPATIAL_TOP = ("name", "description", "model", "duration", "control_period", "substeps", "max_samples")
@@ -96,7 +97,7 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
     _check_support(source, support, support_table)
 
     ctrl_table = dict(data.get("controller", {}))
-    ctype = cfg.choice(source, "controller.type", ctrl_table.pop("type", "joint-pd"), list(SPATIAL_CONTROLLERS))
+    ctype = cfg.choice(source, "controller.type", ctrl_table.pop("type", DEFAULT_TYPE), list(SPATIAL_CONTROLLERS))
     controller = {"type": ctype, **_fields(source, ctrl_table, "controller", SPATIAL_CONTROLLERS[ctype])}
     initial = _fields(source, data.get("initial", {}), "initial", SPATIAL_INITIAL)
     failure = _fields(source, data.get("failure", {}), "failure", SPATIAL_FAILURE)
@@ -229,32 +230,29 @@ class SpatialBuild:
     Attributes:
         setup: the scene, initial state and mode.
         controller: the controller.
-        gains: its gains.
+        controller_record: what ``run.json`` keeps of it (its gains).
         falls: the failure criteria (None: disabled).
         pushes: the ``[[disturbance]]`` pushes.
     """
 
     setup: SpatialSetup
-    controller: SpatialJointPD
-    gains: SpatialPDGains
+    controller: Any
+    controller_record: dict[str, Any]
     falls: SpatialFallCriteria | None
     pushes: tuple[SpatialPush, ...] = ()
 
 
 def build_spatial(scenario: Any) -> SpatialBuild:
-    """Scene, posture, controller and failure criteria of a spatial scenario."""
+    """Scene, posture, controller (through :mod:`uneven.controllers.spatial_registry`) and failure criteria."""
     r = scenario.resolved
     support = SUPPORT_TYPES[r["support"]["type"]].make(dict(r["support"]))
     com = None if r["initial"]["com"] is None else tuple(r["initial"]["com"])
     setup = prepare(scenario.robot, support, com, where=scenario.label)
-    c = r["controller"]
-    gains = automatic_gains(setup.model, setup.q0, setup.mode0, c["natural_frequency"], c["damping_ratio"])
+    controller, record = SPATIAL_CONTROLLER_TYPES[r["controller"]["type"]].make(r["controller"], setup)
     f = r["failure"]
     falls = None
     if f["enabled"]:
         com0, _ = setup.model.com(setup.q0, setup.v0)
-        from uneven.supports.spatial.base import top_placement
-
         height = float(top_placement(setup.scene, setup.q0).actInv(com0)[2])
         bound = f["max_torque"] if f["max_torque"] is not None else 10.0 * scenario.robot.mass * GRAVITY * height
         falls = SpatialFallCriteria(
@@ -267,4 +265,4 @@ def build_spatial(scenario: Any) -> SpatialBuild:
             normal_force=f["normal_force"],
         )
     pushes = tuple(SpatialPush(d["frame"], tuple(d["force"]), d["start"], d["duration"]) for d in r["disturbance"])
-    return SpatialBuild(setup, SpatialJointPD(gains), gains, falls, pushes)
+    return SpatialBuild(setup, controller, {"type": r["controller"]["type"], **record}, falls, pushes)
