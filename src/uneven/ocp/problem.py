@@ -31,11 +31,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
+from uneven.core.lazy import lazy_module
 from uneven.model.planar import NB, PHI, PlanarModel
 from uneven.ocp import require_crocoddyl
 from uneven.ocp.chain import ModeChain
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 #: a bound that Crocoddyl's barrier treats as absent [rad]
 _FAR = 1e6

@@ -13,7 +13,7 @@ prescribed motion). The kinds:
 - :class:`SoleOnSupport` — the frame ``A`` (a sole, or a toe line) held at a
   fixed placement ``B`` on the support's top frame (the board, the deck or the
   world). With twists in each frame's own coordinates (Pinocchio's
-  ``LOCAL``), :math:`{}^A X_B` the motion transform from ``B`` to ``A`` and
+  ``pin.ReferenceFrame.LOCAL``), :math:`{}^A X_B` the motion transform from ``B`` to ``A`` and
   :math:`\nu_A^B = {}^B X_A \nu_A`, the relative twist and its derivative are
 
   .. math::
@@ -44,9 +44,11 @@ from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 import numpy as np
-import pinocchio as pin
 
-LOCAL = pin.ReferenceFrame.LOCAL
+from uneven.core.lazy import lazy_module
+
+pin = lazy_module("pinocchio")  # imported on first use
+
 #: the rows of a flat foot and of a toe line in the 6D twist ``(vx, vy, vz, wx, wy, wz)``
 FLAT_ROWS = (0, 1, 2, 3, 4, 5)
 TOE_ROWS = (0, 1, 2, 3, 5)
@@ -122,9 +124,9 @@ class SoleOnSupport:
         """Rows at the current kinematics (see the module docstring)."""
         S = list(self.selection)
         oMA = data.oMf[self.frame]
-        J_A = pin.getFrameJacobian(model, data, self.frame, LOCAL)
-        nu_A = pin.getFrameVelocity(model, data, self.frame, LOCAL).vector
-        a_A = pin.getFrameAcceleration(model, data, self.frame, LOCAL).vector
+        J_A = pin.getFrameJacobian(model, data, self.frame, pin.ReferenceFrame.LOCAL)
+        nu_A = pin.getFrameVelocity(model, data, self.frame, pin.ReferenceFrame.LOCAL).vector
+        a_A = pin.getFrameAcceleration(model, data, self.frame, pin.ReferenceFrame.LOCAL).vector
         if self.support == 0:
             oMB = self.target
             J = J_A
@@ -134,9 +136,9 @@ class SoleOnSupport:
             BMt = self.target
             oMB = data.oMf[self.support] * BMt
             X_tB = _action(BMt.inverse())  # motion from the support frame to the target frame
-            J_B = X_tB @ pin.getFrameJacobian(model, data, self.support, LOCAL)
-            nu_B = X_tB @ pin.getFrameVelocity(model, data, self.support, LOCAL).vector
-            a_B = X_tB @ pin.getFrameAcceleration(model, data, self.support, LOCAL).vector
+            J_B = X_tB @ pin.getFrameJacobian(model, data, self.support, pin.ReferenceFrame.LOCAL)
+            nu_B = X_tB @ pin.getFrameVelocity(model, data, self.support, pin.ReferenceFrame.LOCAL).vector
+            a_B = X_tB @ pin.getFrameAcceleration(model, data, self.support, pin.ReferenceFrame.LOCAL).vector
             AMB = oMA.inverse() * oMB
             X_AB = _action(AMB)
             nu_A_in_B = _action(AMB.inverse()) @ nu_A

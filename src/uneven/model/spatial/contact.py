@@ -44,12 +44,13 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.constraints import FLAT_ROWS, ConstraintSet, Rows, SoleOnSupport, evaluate_kinematics, select
 from uneven.model.spatial.scene import Scene
 
-LOCAL = pin.ReferenceFrame.LOCAL
+pin = lazy_module("pinocchio")  # imported on first use
+
 
 #: the position projection stops below this error [m or rad]
 PROJECTION_TOL = 1e-13
@@ -207,7 +208,13 @@ class SceneDynamics:
                     joint2, placement2 = b.parentJoint, b.placement * c.target
                 models.append(
                     pin.RigidConstraintModel(
-                        pin.ContactType.CONTACT_6D, self.model, a.parentJoint, a.placement, joint2, placement2, LOCAL
+                        pin.ContactType.CONTACT_6D,
+                        self.model,
+                        a.parentJoint,
+                        a.placement,
+                        joint2,
+                        placement2,
+                        pin.ReferenceFrame.LOCAL,
                     )
                 )
             datas = pin.StdVec_RigidConstraintData()

@@ -23,10 +23,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from uneven.core import config as cfg
 from uneven.core.errors import InputError
+from uneven.core.lazy import lazy_module
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 #: collision points within this of the lowest one [m] lie on the sole plane
 PLANE_TOL = 1e-6

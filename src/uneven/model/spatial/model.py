@@ -14,11 +14,13 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.constraints import ConstraintSet, Rows
 from uneven.model.spatial.contact import SceneDynamics
 from uneven.model.spatial.scene import Scene
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 
 class SpatialTerms(NamedTuple):

@@ -23,12 +23,13 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.contact import normalized
 from uneven.model.spatial.scene import Scene
 
-LOCAL = pin.ReferenceFrame.LOCAL
+pin = lazy_module("pinocchio")  # imported on first use
+
 #: largest residual of an accepted posture [m or rad]
 TOLERANCE = 1e-10
 #: Gauss-Newton iterations at most
@@ -73,7 +74,7 @@ def _residuals(scene: Scene, data: pin.Data, q: np.ndarray, targets: Sequence[Fr
     for t in targets:
         M = t.placement.inverse() * data.oMf[t.frame]
         e = pin.log6(M).vector
-        J = pin.Jlog6(M) @ pin.getFrameJacobian(model, data, t.frame, LOCAL)
+        J = pin.Jlog6(M) @ pin.getFrameJacobian(model, data, t.frame, pin.ReferenceFrame.LOCAL)
         errs.append(e)
         jacs.append(J)
         named[t.name] = float(np.abs(e).max())

@@ -24,11 +24,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from uneven.core import config as cfg
 from uneven.core.errors import InputError
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.feet import Sole, sole_from_urdf
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 #: a package reference ``example-robot-data:NAME``
 ERD_PREFIX = "example-robot-data:"

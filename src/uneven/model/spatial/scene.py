@@ -28,13 +28,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.robot import GRAVITY, SpatialRobot
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 #: name of the frame on the support's top surface
 TOP_FRAME = "support_top"
-OP = pin.FrameType.OP_FRAME
 
 
 @dataclass(frozen=True)
@@ -150,11 +151,13 @@ def build_scene(robot: SpatialRobot, stage: Stage) -> Scene:
         fid = model.getFrameId(sole.frame)
         frame = model.frames[fid]
         placement = frame.placement * sole.placement
-        soles.append(model.addFrame(pin.Frame(sole.frame_name, frame.parentJoint, fid, placement, OP)))
+        soles.append(
+            model.addFrame(pin.Frame(sole.frame_name, frame.parentJoint, fid, placement, pin.FrameType.OP_FRAME))
+        )
         cy = float(sole.centre[1])
         for line, x in (("toe", sole.toe_x), ("heel", sole.heel_x)):
             at = placement * pin.SE3(np.eye(3), np.array([x, cy, 0.0]))
-            model.addFrame(pin.Frame(f"{sole.side}_{line}", frame.parentJoint, fid, at, OP))
+            model.addFrame(pin.Frame(f"{sole.side}_{line}", frame.parentJoint, fid, at, pin.FrameType.OP_FRAME))
     root = model.getJointId("root_joint")
     base_q, base_v = model.joints[root].idx_q, model.joints[root].idx_v
     names_v: list[str] = [j.name for j in stage.joints]

@@ -29,7 +29,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.optimize import brentq
 
 from uneven.core.errors import DivergenceError, SimulationError
 from uneven.core.timeline import EVENT_TIME_TOL, MAX_EVENTS_PER_PERIOD, EventRecord
@@ -100,6 +99,8 @@ def _crossing(
 
         s = h
         if g1 != 0.0:
+            from scipy.optimize import brentq
+
             s = brentq(guard, 0.0, h, xtol=EVENT_TIME_TOL, rtol=4 * np.finfo(float).eps, maxiter=200)
             if not event.crossed(g0, guard(s)):
                 s = min(s + 2 * EVENT_TIME_TOL, h)

@@ -16,15 +16,17 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from uneven.core.errors import InputError
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.contact import kkt
 from uneven.model.spatial.model import SpatialModel
 from uneven.model.spatial.posture import solve_posture
 from uneven.model.spatial.robot import SpatialRobot
 from uneven.model.spatial.scene import Scene, build_scene
 from uneven.supports.spatial.base import SpatialMode, SpatialSupport, top_placement
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 
 @dataclass(frozen=True, eq=False)

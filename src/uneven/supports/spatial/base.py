@@ -27,12 +27,14 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-import pinocchio as pin
 
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.constraints import ConstraintSet
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage
 from uneven.supports.base import Event
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 
 @dataclass(frozen=True, eq=False)

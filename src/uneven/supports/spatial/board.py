@@ -28,15 +28,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from uneven.core.fields import NONNEG, POSITIVE, Field
+from uneven.core.lazy import lazy_module
 from uneven.core.list_fields import ListField, NumberOrListField
 from uneven.model.spatial.constraints import ConstraintSet, LinearRows, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage, StageJoint
 from uneven.supports.base import SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout, top_placement
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 KINDS = ("hinge", "ball", "rolling")
 

@@ -18,18 +18,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-import pinocchio as pin
-from scipy.interpolate import CubicSpline
 
 from uneven.core.fields import POSITIVE, Field
+from uneven.core.lazy import lazy_module
 from uneven.core.list_fields import ListField, TableField
 from uneven.model.spatial.constraints import ConstraintSet, Prescribed, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage, StageJoint
 from uneven.supports.base import SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout, top_placement
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 COORDINATES = ("x", "y", "roll", "pitch")
 
@@ -52,7 +54,7 @@ class Motion:
     frequency: float = 0.0
     phase: float = 0.0
     rate: float = 0.0
-    spline: CubicSpline | None = field(default=None)
+    spline: Any = field(default=None)  # scipy.interpolate.CubicSpline
 
     def __call__(self, t: float) -> tuple[float, float, float]:
         """``(s, s', s'')`` at ``t`` [s]."""
@@ -178,6 +180,8 @@ def make(resolved: dict) -> Deck:
         spline = None
         if m["shape"] == "csv":
             data = np.loadtxt(m["file"], delimiter=",", skiprows=1, ndmin=2)
+            from scipy.interpolate import CubicSpline
+
             spline = CubicSpline(data[:, 0], data[:, 1] * unit, bc_type="clamped")
         motions[coordinate] = Motion(
             m["shape"],

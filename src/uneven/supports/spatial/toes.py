@@ -23,15 +23,17 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 from uneven.core.fields import POSITIVE, Field
+from uneven.core.lazy import lazy_module
 from uneven.core.list_fields import ListField
 from uneven.model.spatial.constraints import FLAT_ROWS, ROW_NAMES, TOE_ROWS, ConstraintSet, SoleOnSupport
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage
 from uneven.supports.base import Event, Reset, SupportType
 from uneven.supports.spatial.base import SpatialMode, feet_layout
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 SIDES = ("left", "right")
 
