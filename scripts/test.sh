@@ -86,7 +86,12 @@ if [ ! -s "$work/ray/ray_current_cluster" ]; then
 fi
 
 # --- the suite -----------------------------------------------------------------
-RAY_ADDRESS="127.0.0.1:$gcs" python -m pytest "$@"
+# on pytest-xdist workers: two by default (not one per core: the machine may be shared), or
+# UNEVEN_TEST_WORKERS; tests that share a module fixture are grouped (xdist_group) and run on one
+# worker (--dist loadgroup). Arguments after the script's name are pytest's and come last, so
+# `bash scripts/test.sh -n 0` runs in this process and `-m "not slow"` is the fast subset.
+workers=${UNEVEN_TEST_WORKERS:-2}
+RAY_ADDRESS="127.0.0.1:$gcs" python -m pytest -n "$workers" --dist loadgroup "$@"
 status=$?
 stop_ray
 exit $status

@@ -31,26 +31,33 @@ IMPULSE = push(0, "body", 0.1, 0.0, 0.05, impulse_x=0.3)
 FALLING = push(0, "body", 0.3, 0.0, 0.0507, force_x=150.0, duration=0.04)
 
 
+#: each run lasts until its push has acted: 0.3 s past the push's end or more (0.5 s on the rotating surface, whose
+#: pushes end by 0.15 s), and on the toe past the heel strike
 @pytest.mark.parametrize(
-    "name, overrides",
+    "name, overrides, duration",
     [
-        ("rotating-surface", BODY_MID_PERIOD),
-        ("rotating-surface", ARM_MID_PERIOD),
-        ("rotating-surface", TWO_OVERLAPPING),
-        ("rotating-surface", IMPULSE),
-        ("rotating-surface", ["controller.type=inertial-coupling-qp", *BODY_MID_PERIOD]),
-        ("rotating-surface", ["controller.type=inertial-coupling-qp", *IMPULSE]),
-        ("jointed-toe", push(0, "body", 0.2, 0.01, 0.3001, force_x=-5.0, force_z=2.0, duration=0.0433)),
-        ("jointed-toe", push(0, "thigh", 0.1, 0.0, 0.7903, force_x=8.0, duration=0.0211)),  # across the heel strike
-        ("jointed-toe", push(0, "tibia", 0.15, 0.0, 1.2001, impulse_x=0.5)),  # after landing
+        ("rotating-surface", BODY_MID_PERIOD, 0.5),
+        ("rotating-surface", ARM_MID_PERIOD, 0.5),
+        ("rotating-surface", TWO_OVERLAPPING, 0.5),
+        ("rotating-surface", IMPULSE, 0.5),
+        ("rotating-surface", ["controller.type=inertial-coupling-qp", *BODY_MID_PERIOD], 0.5),
+        ("rotating-surface", ["controller.type=inertial-coupling-qp", *IMPULSE], 0.5),
+        # the heel strikes at 0.62 s (0.80 s without the push)
+        ("jointed-toe", push(0, "body", 0.2, 0.01, 0.3001, force_x=-5.0, force_z=2.0, duration=0.0433), 0.8),
+        (
+            "jointed-toe",
+            push(0, "thigh", 0.1, 0.0, 0.7903, force_x=8.0, duration=0.0211),
+            1.1,
+        ),  # across the heel strike
+        ("jointed-toe", push(0, "tibia", 0.15, 0.0, 1.2001, impulse_x=0.5), 1.5),  # after landing
     ],
 )
-def test_pushes_give_the_same_run_on_both_engines(name, overrides):
-    base = ["duration=1.5", *overrides]
+def test_pushes_give_the_same_run_on_both_engines(name, overrides, duration):
+    base = [f"duration={duration}", *overrides]
     py, cc = both(name, base)
     assert cc.setup.pushes and py.setup.pushes == cc.setup.pushes
     assert_equal_runs(py, cc)
-    plain = run(name, ["duration=1.5", "engine=compiled", *[o for o in overrides if not o.startswith("dist")]])
+    plain = run(name, [f"duration={duration}", "engine=compiled", *[o for o in overrides if not o.startswith("dist")]])
     k = min(len(plain.trajectory.t), len(cc.trajectory.t))
     assert np.abs(plain.trajectory.q[:k] - cc.trajectory.q[:k]).max() > 1e-5  # the push acted
     if name == "jointed-toe":
@@ -104,31 +111,41 @@ DECK_BEFORE = motion(0, "tilt", "sine", amplitude=1.0, frequency=0.5, start=0.50
 QP = ["controller.type=inertial-coupling-qp"]
 
 
+#: each run lasts until its motion has acted: 0.4 s past its start, and on the toe 0.1 s past the heel strike
+#: (0.80 s on the deck at rest, 0.82 s on the moving deck, 0.69 s on the floor moving from 0.4 s); those that fall
+#: (FLOOR_LATER and FLOOR_RAMP without the QP, at 0.21-0.32 s) fall well within it
 @pytest.mark.parametrize(
-    "name, overrides, native",
+    "name, overrides, native, duration",
     [
-        ("rotating-surface", FLOOR, True),
-        ("rotating-surface", FLOOR_LATER, True),
-        ("rotating-surface", FLOOR_RAMP, True),
-        ("rotating-surface", [*QP, *FLOOR], False),
-        ("rotating-surface", [*QP, *FLOOR_LATER], False),
-        ("rotating-surface", [*FLOOR_LATER, *push(1, "body", 0.2, 0.0, 0.2999, force_x=2.0, duration=0.1)], True),
-        ("jointed-toe", DECK, True),
-        ("jointed-toe", DECK_MID, True),
-        ("jointed-toe", DECK_BEFORE, True),
-        ("jointed-toe", motion(0, "x", "sine", amplitude=0.003, frequency=1.0, start=0.4), True),
-        ("jointed-toe", [*DECK_MID, *motion(1, "x", "sine", amplitude=0.002, frequency=0.8, start=1.1003)], True),
+        ("rotating-surface", FLOOR, True, 0.7),  # a whole period of the 1.5 Hz sine
+        ("rotating-surface", FLOOR_LATER, True, 0.7),
+        ("rotating-surface", FLOOR_RAMP, True, 0.6),
+        ("rotating-surface", [*QP, *FLOOR], False, 0.7),
+        ("rotating-surface", [*QP, *FLOOR_LATER], False, 0.7),
+        ("rotating-surface", [*FLOOR_LATER, *push(1, "body", 0.2, 0.0, 0.2999, force_x=2.0, duration=0.1)], True, 0.7),
+        ("jointed-toe", DECK, True, 1.4),
+        ("jointed-toe", DECK_MID, True, 1.5),
+        ("jointed-toe", DECK_BEFORE, True, 1.0),
+        ("jointed-toe", motion(0, "x", "sine", amplitude=0.003, frequency=1.0, start=0.4), True, 0.8),
+        (
+            "jointed-toe",
+            [*DECK_MID, *motion(1, "x", "sine", amplitude=0.002, frequency=0.8, start=1.1003)],
+            True,
+            1.5,
+        ),
     ],
 )
-def test_support_motion_gives_the_same_run_on_both_engines(name, overrides, native):
-    py, cc = both(name, ["duration=2.0", *overrides])
+def test_support_motion_gives_the_same_run_on_both_engines(name, overrides, native, duration):
+    py, cc = both(name, [f"duration={duration}", *overrides])
     assert cc.setup.support_motion is not None
     assert_equal_runs(py, cc)
     assert (cc.trajectory.q[:, 0] != 0.0).any() or name == "jointed-toe"
-    spec = engine._spec(cc.setup, 2.0, 0.002, 10)
+    if name == "jointed-toe":  # the heel strike is in the run
+        assert "heel_strike" in [e.name for e in cc.trajectory.events]
+    spec = engine._spec(cc.setup, duration, 0.002, 10)
     assert spec["floor_frame"]  # the engine takes the sample to the floor's frame, before A/B or the callback
     assert (spec["controller"] == 2) != native and engine.native(cc.setup) == native  # A/B natively
-    plain = run(name, ["duration=2.0", "engine=compiled", *[o for o in overrides if not o.startswith("dist")]])
+    plain = run(name, [f"duration={duration}", "engine=compiled", *[o for o in overrides if not o.startswith("dist")]])
     k = min(len(plain.trajectory.t), len(cc.trajectory.t))
     assert np.abs(plain.trajectory.q[:k, 1:] - cc.trajectory.q[:k, 1:]).max() > 1e-6  # the support moved the robot
 

@@ -44,3 +44,8 @@ def test_stops_only_the_cluster_it_started() -> None:
     assert "setsid python -m ray.scripts.scripts start --head --block" in CODE
     assert 'kill -TERM -- "-$ray_pid"' in CODE
     assert "pkill" not in CODE and "killall" not in CODE
+
+
+def test_runs_the_suite_on_a_few_xdist_workers_with_the_groups_kept_together() -> None:
+    assert 'python -m pytest -n "$workers" --dist loadgroup "$@"' in CODE  # the caller's arguments come last
+    assert "workers=${UNEVEN_TEST_WORKERS:-2}" in CODE  # not -n auto: one worker per core on a shared machine
