@@ -11,6 +11,9 @@ from uneven.cli import main
 from uneven.reports import animate
 from uneven.reports.outputs import write_run
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("animate")
+
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):

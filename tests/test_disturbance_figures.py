@@ -36,6 +36,10 @@ def _push_rgb():
     return to_rgb(plots.PUSH_SPAN["color"])
 
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("disturbance_figures")
+
+
 @pytest.fixture(scope="module")
 def pushed():
     return uneven.run("push-recovery", overrides=PUSH, raise_on_failure=False)

@@ -141,6 +141,10 @@ def wait_for_rows(out: Path, count: int, proc: subprocess.Popen, timeout: float 
     raise AssertionError("the sweep wrote no rows in time")
 
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("interrupts")
+
+
 @pytest.fixture(scope="module")
 def whole(tmp_path_factory):
     spec = SweepSpec.from_options(SCENARIO, GRID, SET)

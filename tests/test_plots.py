@@ -12,6 +12,9 @@ import pytest
 import uneven
 from uneven.reports import plots
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("plots")
+
 
 @pytest.fixture(scope="module")
 def jointed():

@@ -12,7 +12,8 @@ import pytest
 import uneven
 from uneven.cli import main
 
-pytestmark = pytest.mark.slow
+# slow; and one pytest-xdist worker builds the module's runs once for all its tests (--dist loadgroup)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("scenarios")]
 
 LEADING = [
     "t",

@@ -43,6 +43,10 @@ def assert_identical(result, reference) -> None:
     assert (result.out / "results.parquet").read_bytes() == (reference.out / "results.parquet").read_bytes()
 
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("sweep_batch")
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The 12-run grid, one point after the other in this process."""

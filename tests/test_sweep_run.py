@@ -49,6 +49,10 @@ def assert_same_table(a, b) -> None:
         assert not bad, f"run {ra['run_index']} differs: {bad}"
 
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("sweep_run")
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The 12-run grid, uninterrupted, in this process."""

@@ -29,6 +29,10 @@ ROMEO = ("example-robot-data:romeo", "l_sole", ["LAnklePitch", "LKneePitch", "LH
 ROBOTS = {"talos": TALOS, "romeo": ROMEO}
 
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("urdf")
+
+
 @pytest.fixture(scope="module", params=list(ROBOTS))
 def reduction(request) -> Reduction:
     ref, contact, joints = ROBOTS[request.param]

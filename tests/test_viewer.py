@@ -24,6 +24,10 @@ from uneven.reports.outputs import write_run
 MAX_BYTES = 2_000_000
 
 
+# one pytest-xdist worker builds the module-scoped fixture once for all the module's tests (--dist loadgroup)
+pytestmark = pytest.mark.xdist_group("viewer")
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     out = {}
