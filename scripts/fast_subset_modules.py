@@ -27,7 +27,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the uneven that the tests import (src/uneven in an editable install, site-packages after `pip install .`)
-PACKAGE = Path(importlib.util.find_spec("uneven").submodule_search_locations[0])
+PACKAGE = Path(importlib.util.find_spec("uneven").origin).parent
 
 
 @dataclass(frozen=True)
@@ -39,11 +39,12 @@ class ModuleTouch:
     executed: int  # of which ran
     body_lines: int  # statement lines inside function bodies
     body_executed: int  # of which ran
+    empty: bool  # nothing but a docstring: nothing to run
 
     @property
     def imported(self) -> bool:
-        """Some line of the module ran."""
-        return self.executed > 0
+        """Some line of the module ran (or it has none)."""
+        return self.empty or self.executed > 0
 
     @property
     def ran_code(self) -> bool:
@@ -64,6 +65,14 @@ def function_body_lines(source: str) -> set[int]:
     return lines
 
 
+def is_empty(source: str) -> bool:
+    """Whether the module has no statement but its docstring."""
+    body = ast.parse(source).body
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]
+    return not body
+
+
 def module_name(path: Path, package: Path = PACKAGE) -> str:
     """The dotted name of the module at ``path`` inside ``package``."""
     parts = list(path.relative_to(package.parent).with_suffix("").parts)
@@ -80,10 +89,12 @@ def touches(package: Path, covered: dict[str, dict]) -> list[ModuleTouch]:
         info = by_path.get(str(path.resolve()))
         executed = set(info["executed_lines"]) if info else set()
         statements = executed | (set(info["missing_lines"]) if info else set())
-        body = function_body_lines(path.read_text()) & statements if info else function_body_lines(path.read_text())
-        out.append(
-            ModuleTouch(module_name(path, package), len(statements), len(executed), len(body), len(body & executed))
-        )
+        source = path.read_text()
+        body = function_body_lines(source)
+        if info:
+            body &= statements  # the lines coverage counts
+        name = module_name(path, package)
+        out.append(ModuleTouch(name, len(statements), len(executed), len(body), len(body & executed), is_empty(source)))
     return out
 
 
@@ -109,7 +120,8 @@ def main(argv: list[str]) -> int:
     rows = touches(PACKAGE, covered)
     width = max(len(r.module) for r in rows)
     for r in rows:
-        flags = ("imported" if r.imported else "NOT IMPORTED") + ("" if r.ran_code else ", ran no code")
+        flags = "empty" if r.empty else ("imported" if r.imported else "NOT IMPORTED")
+        flags += "" if r.ran_code else ", ran no code"
         print(f"{r.module:<{width}}  {r.executed:5d}/{r.statements:<5d}  {flags}")
     missing = [r.module for r in rows if not (r.imported and r.ran_code)]
     print(f"{len(rows)} modules, {len(rows) - len(missing)} touched by the fast subset", end="")
