@@ -66,7 +66,7 @@ def cmd_bound(args: argparse.Namespace) -> int:
     from uneven.ocp import require_crocoddyl
 
     require_crocoddyl()
-    from uneven.ocp import reference
+    from uneven.studies import reference
     from uneven.studies.bound import BOUND_COLUMNS, bound_task
     from uneven.studies.sweep.plot import largest_recovered
     from uneven.studies.sweep.runner import SweepInterrupted, run_sweep
