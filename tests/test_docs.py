@@ -31,8 +31,8 @@ NOT_YET = {"humanoid-3d.md"}
 RUN_MARK = "<!-- run -->"
 RUN_BLOCK = re.compile(r"^<!-- run -->\n```console\n(.*?)^```$", re.S | re.M)
 CONSOLE_BLOCK = re.compile(r"^```(console|bash|sh|shell)\n", re.M)
-#: slow tutorials (seconds of optimal control): marked slow, still in the whole suite
-SLOW = {"bound.md"}
+#: every page with commands to run: the tutorials, and any other page that marks a block
+RUN_PAGES = sorted(p for p in DOCS.rglob("*.md") if RUN_MARK in p.read_text())
 
 
 def parse_console(block: str) -> list[tuple[str, list[str]]]:
@@ -75,6 +75,7 @@ def test_console_blocks_are_parsed_with_their_output():
 
 def test_every_command_block_of_a_tutorial_is_run():
     assert {p.name for p in TUTORIALS} >= {"own-robot.md", "compare.md", "bound.md", "disturbances.md"} | NOT_YET
+    assert set(TUTORIALS) - {DOCS / "tutorials" / n for n in NOT_YET} <= set(RUN_PAGES)
     for page in TUTORIALS:
         text = page.read_text()
         for match in CONSOLE_BLOCK.finditer(text):
@@ -89,12 +90,12 @@ def test_every_command_block_of_a_tutorial_is_run():
 @pytest.mark.parametrize(
     "page",
     [
-        pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if p.name in SLOW else [])
-        for p in TUTORIALS
-        if p.name not in NOT_YET
+        # a tutorial runs several full commands (5-10 s of CPU each: imports, figures): slow, in the whole suite
+        pytest.param(p, id=str(p.relative_to(DOCS)), marks=[pytest.mark.slow] if p.parent.name == "tutorials" else [])
+        for p in RUN_PAGES
     ],
 )
-def test_tutorial_commands_print_what_the_page_shows(page: Path, tmp_path: Path):
+def test_page_commands_print_what_the_page_shows(page: Path, tmp_path: Path):
     shutil.copytree(ROOT / "examples", tmp_path / "examples")
     env = environment()
     for block in run_blocks(page):
@@ -170,14 +171,36 @@ def test_mkdocs_build_strict(tmp_path: Path):
     assert "overrides" in api  # uneven.run's docstring, read by mkdocstrings
 
 
-def test_version_matches_pyproject():
+def test_version_matches_pyproject_and_citation():
+    import yaml
+
     import uneven
 
     version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert re.fullmatch(r"\d+\.\d+\.\d+", version)  # the tag is v + this (docs/citing.md)
     assert uneven.__version__ == version
+    citation = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert citation["version"] == version
     done = subprocess.run(["uneven", "--version"], stdout=subprocess.PIPE, text=True, env=environment())
     assert done.returncode == 0
     assert done.stdout.strip() == f"uneven {version}"
+
+
+def test_citation_names_the_software_and_the_paper():
+    import yaml
+
+    citation = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    # the keys the Citation File Format 1.2.0 requires, for the file and for a reference
+    assert citation["cff-version"] == "1.2.0"
+    assert citation["type"] == "software" and citation["title"].startswith("uneven")
+    assert citation["message"] and citation["authors"] and citation["license"] == "BSD-3-Clause"
+    paper = citation["preferred-citation"]
+    assert paper["type"] and "Balance Control of Humanoid Robot on Uneven Ground" in paper["title"]
+    assert [a["family-names"] for a in paper["authors"]] == ["Tamegaya", "Kanamiya", "Sato"]
+    # docs/method.md: the paper prints no venue or year; the file must not make them up
+    method = (DOCS / "method.md").read_text()
+    assert "does not print\nthe venue or the year" in method
+    assert "year" not in paper and "conference" not in paper and "journal" not in paper
 
 
 def test_docs_point_nowhere_outside_the_repository():

@@ -344,8 +344,9 @@ def test_full_disk_when_a_sweep_starts_is_one_line(tmp_path, capsys, monkeypatch
     assert outdir.sweep_locked(out) is None  # the lock was released
 
 
-def test_exit_codes_are_documented_in_help_and_readme(capsys) -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+def test_exit_codes_are_documented_in_help_and_docs(capsys) -> None:
+    # the exit-code table moved from the README to the outputs page of the documentation
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "outputs.md").read_text()
     for argv in (["--help"], ["run", "--help"], ["validate", "--help"], ["export-mjcf", "--help"], ["sweep", "--help"]):
         with pytest.raises(SystemExit):
             main(argv)
