@@ -31,7 +31,7 @@ sweep() {
   cp "$out/tilt-vs-limit/map.png" "$fig/sweep-tilt-vs-torque-limit.png"
 }
 
-# README, "How far could any controller get?": the recoverable set at 10 N m (uneven bound, the ocp
+# docs/guide/bound.md, "How far could any controller get?": the recoverable set at 10 N m (uneven bound, the ocp
 # extra) with the paper's controller and mpc on the same map
 bound() {
   local limits='robot_options.torque_limits=[10.0,10.0,inf]'
@@ -94,7 +94,7 @@ for label, result in runs.items():
 PY
 }
 
-# README, "Viewer": a screenshot of animation.html in headless Chromium (Debian package `chromium`)
+# docs/getting-started.md, "Viewer": a screenshot of animation.html in headless Chromium (Debian package `chromium`)
 viewer() {
   uneven run jointed-toe --out "$out/viewer" --quiet >/dev/null
   chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run --disable-background-networking \
@@ -103,7 +103,7 @@ viewer() {
     --screenshot="$fig/viewer-jointed-toe.png" "file://$(realpath "$out/viewer/animation.html")?t=0.9" 2>/dev/null
 }
 
-# README: controller comparisons (uneven compare)
+# docs/guide/controllers.md and docs/guide/disturbances.md: controller comparisons (uneven compare)
 compare() {
   uneven compare rotating-surface --controllers inertial-coupling,inertial-coupling-qp,wbc-qp,joint-pd \
     --param 'robot_options.torque_limits[0,1]=4:40:7' --param 'initial.phi_deg=90.5:97:14' \
@@ -119,7 +119,7 @@ compare() {
   cp "$out/compare-toe/compare.png" "$fig/compare-jointed-toe.png"
 }
 
-# README: GIF animations of both paper scenarios (uneven animate)
+# docs/getting-started.md: GIF animations of both paper scenarios (uneven animate)
 animations() {
   for s in rotating-surface jointed-toe; do
     uneven run "$s" --out "$out/anim-$s" --quiet >/dev/null
@@ -127,7 +127,7 @@ animations() {
   done
 }
 
-# README, "Real robots from URDF": Talos and Romeo on the rotating surface (needs the robots extra)
+# docs/guide/real-robots.md: Talos and Romeo on the rotating surface (needs the robots extra)
 real() {
   uneven real-robots --out "$out/real" --quiet
   for s in talos-rotating-surface romeo-rotating-surface; do
@@ -136,7 +136,7 @@ real() {
   done
 }
 
-# README, "Disturbances": the three built-in disturbance scenarios, the push and deck maps and the comparisons
+# docs/guide/disturbances.md: the three built-in disturbance scenarios, the push and deck maps and the comparisons
 # of every controller (pushes and support motion run on the Python engine until the compiled one applies them)
 disturbances() {
   for s in push-recovery moving-floor tilting-deck; do

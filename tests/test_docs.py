@@ -64,6 +64,7 @@ def environment() -> dict[str, str]:
     env = dict(os.environ)
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
     env["OMP_NUM_THREADS"] = "1"
+    env["NO_MKDOCS_2_WARNING"] = "1"  # Material's banner about MkDocs 2 (not a build warning)
     env.pop("COLUMNS", None)
     return env
 

@@ -41,9 +41,7 @@ def environment(**extra: str) -> dict[str, str]:
 
 
 def run(args: list[str], cwd: Path, **env: str) -> str:
-    done = subprocess.run(
-        args, cwd=cwd, env=environment(**env), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600
-    )
+    done = subprocess.run(args, cwd=cwd, env=environment(**env), capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, f"{args} exited with {done.returncode}:\n{done.stdout}\n{done.stderr}"
     return done.stdout
 
@@ -110,7 +108,10 @@ def test_sweep_script_on_ray(tmp_path):
     assert on_ray.splitlines()[1:] == local.splitlines()[1:]
     drop = {"wall_time_s", "simulate_wall_s"}
     rows = [
-        [{k: v for k, v in r.items() if k not in drop} for r in pq.read_table(tmp_path / d / "results.parquet").to_pylist()]
+        [
+            {k: v for k, v in r.items() if k not in drop}
+            for r in pq.read_table(tmp_path / d / "results.parquet").to_pylist()
+        ]
         for d in ("ray", "local")
     ]
     assert rows[0] == rows[1]

@@ -10,6 +10,7 @@ import re
 from pathlib import Path
 
 import pytest
+
 from test_layers import LAYERS  # the layers, bottom to top
 
 ROOT = Path(__file__).resolve().parents[1]
