@@ -1,5 +1,8 @@
 """Every file in examples/ runs and does what its comment says (short runs).
 
+Each run is seconds of CPU (imports, a scenario, figures): marked slow, so the fast subset
+(``pytest -m "not slow"``) keeps only the check that every example has a test here.
+
 The mpc scenarios (``examples/*-mpc.toml``) are run by tests/test_mpc.py; the tutorials
 (tests/test_docs.py) run the own-robot and disturbance scenarios through the command line too.
 """
@@ -58,6 +61,7 @@ def test_every_example_is_run_by_a_test():
                 assert f"def {name}(" in text, name
 
 
+@pytest.mark.slow
 def test_own_robot_from_its_urdf():
     result = uneven.run(str(EXAMPLES / "own-robot" / "own-robot.toml"))
     robot = result.scenario.robot
@@ -67,6 +71,7 @@ def test_own_robot_from_its_urdf():
     assert abs(result.trajectory.com_x[-1]) < 1e-5  # the CoM back over the sole point [m]
 
 
+@pytest.mark.slow
 def test_three_disturbances():
     result = uneven.run(str(EXAMPLES / "disturbances.toml"))
     types = [d["type"] for d in result.scenario.resolved["disturbance"]]
@@ -76,6 +81,7 @@ def test_three_disturbances():
     assert result.trajectory.t[-1] == pytest.approx(3.0)
 
 
+@pytest.mark.slow
 def test_python_api_script(tmp_path):
     printed = run([sys.executable, str(EXAMPLES / "python_api.py"), "--out", "figs", "--duration", "1.0"], tmp_path)
     assert "robot tamegaya-table1: 3 joints, 7.075 kg" in printed
@@ -85,6 +91,7 @@ def test_python_api_script(tmp_path):
     assert (tmp_path / "figs" / "snapshots.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_sweep_script_without_a_cluster(tmp_path):
     printed = run([sys.executable, str(EXAMPLES / "sweep_on_ray.py"), "--out", "s", "--points", "3"], tmp_path)
     assert "ran on: this machine (local" in printed
@@ -117,6 +124,7 @@ def test_sweep_script_on_ray(tmp_path):
     assert rows[0] == rows[1]
 
 
+@pytest.mark.slow
 def test_compare_script(tmp_path):
     printed = run(["bash", str(EXAMPLES / "compare.sh"), "c"], tmp_path)
     assert "inertial-coupling  90.5  90.5  0.3333  3" in printed
