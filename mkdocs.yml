@@ -6,8 +6,6 @@ site_description: Humanoid balance on uneven ground by inertial-coupling (reacti
 docs_dir: docs
 site_dir: site
 strict: true
-exclude_docs: |
-  README.md
 
 theme:
   name: material
