@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from uneven.studies.sweep import SweepSpec, run_sweep
+from uneven.sweep import SweepSpec, run_sweep
 
 
 def main(argv: list[str] | None = None) -> int:
