@@ -165,3 +165,62 @@ def test_browser_renders_offline_plays_scrubs_and_orbits(tmp_path, talos, page):
     readback = "GL Driver Message (OpenGL, Performance, GL_CLOSE_PATH_NV, High): GPU stall due to ReadPixels"
     assert [e for e in page.errors() if readback not in e] == []
     assert all(url.startswith(("file:", "data:", "about:")) for url in page.requests()), page.requests()
+
+
+# --- spatial runs --------------------------------------------------------------
+SPATIAL = ("talos-seesaw", "icub-seesaw")
+
+
+@pytest.fixture(scope="module")
+def spatial_runs(tmp_path_factory):
+    from uneven.cli import main
+
+    out = {}
+    for name in SPATIAL:
+        d = tmp_path_factory.mktemp(name) / "run"
+        assert main(["run", name, "--out", str(d), "--quiet", "--set", "duration=0.3"]) == 0
+        out[name] = d
+    return out
+
+
+@pytest.mark.parametrize("name", SPATIAL)
+def test_a_spatial_run_writes_its_3d_replay(spatial_runs, name):
+    import json
+
+    import uneven
+    from uneven.reports.viewer3d.spatial import robot_geometry
+
+    path = spatial_runs[name] / "viewer3d.html"
+    assert path.stat().st_size < MAX_BYTES
+    manifest = json.loads((spatial_runs[name] / "uneven-manifest.json").read_text())
+    assert "viewer3d.html" in json.dumps(manifest)
+    text = path.read_text()
+    data = json.loads(
+        re.search(r'<script type="application/json" id="uneven-data">(.*?)</script>', text, re.S).group(1)
+    )
+    assert data["geometry_source"] == "visual meshes"
+    assert [p["name"] for p in data["points"]] == ["CoM", "CoM projection"]
+    assert [a["name"] for a in data["arrows"]] == ["left foot force", "right foot force"]
+    # the rebuilt model is the scene's: the run's configurations place the visuals
+    result = uneven.run(name, ["duration=0.002"])
+    model, geometry, source = robot_geometry(result.setup.scene, result.setup.support)
+    assert list(model.names) == list(result.setup.scene.model.names) and source == "visual meshes"
+    assert any(g.name == "support" for g in geometry.geometryObjects)
+
+
+@browser
+@pytest.mark.parametrize("name", SPATIAL)
+def test_browser_replays_a_spatial_run(spatial_runs, page, name):
+    open_offline(page, spatial_runs[name] / "viewer3d.html")
+    state = page.js("window.unevenViewer3d.state()")
+    assert state["frame"] == 0 and state["frames"] == 151
+    first = canvas(page)
+    assert first.std() > 5
+    page.js("window.unevenViewer3d.setTime(0.3)")
+    last = canvas(page)
+    assert (np.abs(last - first).sum(axis=2) > 0).sum() > 50  # the robot and its board moved
+    page.js("window.unevenViewer3d.setTime(0.0)")
+    assert np.array_equal(canvas(page), first)
+    readback = "GL Driver Message (OpenGL, Performance, GL_CLOSE_PATH_NV, High): GPU stall due to ReadPixels"
+    assert [e for e in page.errors() if readback not in e] == []
+    assert all(url.startswith(("file:", "data:", "about:")) for url in page.requests()), page.requests()

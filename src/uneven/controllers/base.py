@@ -200,3 +200,22 @@ class MidPeriodPredictor:
         q[locked], v[locked] = inp.q[locked], inp.v[locked]
         com, vcom = m.com(q, v)
         return ControlInput(inp.t, q, v, inp.mode, m.terms(q, v), float(com[0]), float(vcom[0]))
+
+
+@dataclass(frozen=True)
+class SpatialControllerType:
+    """One member of the spatial controller family.
+
+    Attributes:
+        name: the ``controller.type`` string.
+        summary: one line for ``uneven keys``.
+        keys: its scenario keys (units and defaults in each field's doc).
+        make: the controller from the resolved keys and the run's
+            :class:`~uneven.simulation.spatial.setup.SpatialSetup`-like object (``model``, ``q0``, ``mode0``);
+            returns ``(controller, record)``, ``record`` being what ``run.json`` keeps of it (its gains).
+    """
+
+    name: str
+    summary: str
+    keys: Mapping[str, Field]
+    make: Callable[[dict[str, Any], Any], tuple[Any, dict[str, Any]]]

@@ -209,11 +209,15 @@ def figure(result: Any, path: Path) -> None:
 
 
 def write_run(result: Any, out: Path, overwrite: bool = False) -> None:
-    """Write ``timeseries.csv``, ``run.json`` and ``figure.png`` into ``out`` atomically."""
+    """Write ``timeseries.csv``, ``run.json``, ``figure.png`` and ``viewer3d.html`` into ``out`` atomically."""
+    from uneven.reports.viewer3d import write_viewer3d
+    from uneven.reports.viewer3d.spatial import spatial_scene, spatial_title
+
     with atomic_directory(out, overwrite=overwrite, command="run") as tmp:
         write_timeseries(tmp / "timeseries.csv", result)
         write_json(tmp / "run.json", run_record(result))
         figure(result, tmp / "figure.png")
+        write_viewer3d(spatial_scene(result), tmp / "viewer3d.html", spatial_title(result))
 
 
 def format_summary(result: Any, out: Path | None) -> str:
@@ -249,5 +253,5 @@ def format_summary(result: Any, out: Path | None) -> str:
         lines.append(f"stopped: {f['reason']} at t = {f['time']:.6f} s: {f['quantity']} at {f['where']}: {f['detail']}")
     lines.append(f"status: {s['status']}")
     if out is not None:
-        lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png")
+        lines.append(f"wrote {out}/: timeseries.csv, run.json, figure.png, viewer3d.html")
     return "\n".join(lines)
