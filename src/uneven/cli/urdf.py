@@ -32,12 +32,15 @@ def parse_locks(items: list[str] | None) -> dict[str, float]:
 
 def cmd_import_urdf(args: argparse.Namespace) -> int:
     """Reduce a URDF to a planar chain and write it as a robot TOML."""
-    from uneven.model.urdf import reduce_urdf, resolve_urdf, robot_toml, write_robot_file
+    from uneven.core import config as cfg
+    from uneven.model.urdf import check_robot_target, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
 
     joints = [j.strip() for j in args.joints.split(",") if j.strip()]
+    cfg.text("--name", "--name", args.name)
+    out = Path(args.out)
+    check_robot_target(out, overwrite=args.overwrite)  # every refusal before the work
     path = resolve_urdf(args.urdf)
     red = reduce_urdf(path, args.contact, joints, args.name, parse_locks(args.lock))
-    out = Path(args.out)
     write_robot_file(robot_toml(red, args.urdf), out, overwrite=args.overwrite)
     r = red.robot
     print(

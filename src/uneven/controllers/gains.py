@@ -38,7 +38,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from uneven.core.fields import POSITIVE, Field
+from uneven.core.fields import POSITIVE, Field, FieldProblem
 from uneven.model.planar import GRAVITY, PHI, PlanarModel
 
 #: default natural frequency, in units of the fall rate lambda [-]
@@ -99,15 +99,26 @@ def fill(c: dict[str, Any], model: PlanarModel, q: np.ndarray, period: float, ru
         out["natural_frequency"] = natural_frequency(model, q, period)
     wn, zeta = out["natural_frequency"], out["damping_ratio"]
     wp = POSTURE_FACTOR * wn
-    values = {
-        "kp": wn**2,
-        "kd": 2.0 * zeta * wn,
-        "kp3": (1.0 + 2.0 * zeta) * wn**2,
-        "kd3": (1.0 + 2.0 * zeta) * wn,
-        "kL3": wn**3,
-        "kp_post": wp**2,
-        "kd_post": 2.0 * zeta * wp,
-    }
+    try:
+        values = {
+            "kp": wn**2,
+            "kd": 2.0 * zeta * wn,
+            "kp3": (1.0 + 2.0 * zeta) * wn**2,
+            "kd3": (1.0 + 2.0 * zeta) * wn,
+            "kL3": wn**3,
+            "kp_post": wp**2,
+            "kd_post": 2.0 * zeta * wp,
+        }
+    except OverflowError:
+        values = {"kp": math.inf}
+    if not all(math.isfinite(v) for v in values.values()):  # a derived quantity: checked where it is computed
+        key = "damping_ratio" if zeta > wn else "natural_frequency"
+        raise FieldProblem(
+            key,
+            out[key],
+            f"a value whose automatic gains are finite numbers (omega_n^3 and (1 + 2 zeta) omega_n^2 overflow "
+            f"here; omega_n = {wn:.3g} rad/s, zeta = {zeta:.3g})",
+        )
     for key, rule in rules.items():
         if out.get(key) is None:
             base, _, per_joint = rule.partition("*")

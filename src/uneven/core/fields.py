@@ -38,15 +38,14 @@ class Field:
         if self.kind == "number":
             return cfg.number(source, key, value, **bounds)
         if self.kind == "integer":
-            return cfg.integer(source, key, value, low=int(self.low or 0))
+            high = cfg.INT_HIGH if self.high is None else int(self.high)
+            return cfg.integer(source, key, value, low=int(self.low or 0), high=high)
         if self.kind == "bool":
             return cfg.boolean(source, key, value)
         if self.kind == "text":
             return cfg.text(source, key, value)
         if self.kind == "string":
-            if not isinstance(value, str):
-                raise cfg.fail(source, key, value, "a string")
-            return value
+            return cfg.string(source, key, value)
         if self.kind == "choice":
             return cfg.choice(source, key, value, list(self.options))
         if self.kind == "robot":

@@ -63,6 +63,8 @@ from uneven.core.errors import InputError, UnknownNameError
 
 #: largest allowed link values: mass [kg], inertia [kg m^2], length [m], |com| [m]
 BOUNDS = {"mass": 1e4, "inertia": 1e4, "length": 100.0, "com": 100.0}
+#: most links of a chain (the foot and up to 63 more) [-]
+MAX_LINKS = 64
 #: smallest allowed nonzero mass [kg] and inertia [kg m^2]
 MINIMA = {"mass": 1e-9, "inertia": 1e-12}
 #: allowed link and joint names
@@ -199,6 +201,10 @@ class Robot:
 def validate_robot(robot: Robot) -> None:
     """Check a robot before any model is built (Pinocchio does not)."""
     src = robot.source
+    if len(robot.links) > MAX_LINKS:
+        raise InputError(
+            src, "links", len(robot.links), f"at most {MAX_LINKS} links (the foot and {MAX_LINKS - 1} more)"
+        )
     if len(robot.links) < 2:
         raise InputError(src, "links", len(robot.links), "at least 2 links (the foot and one more)")
     if len(robot.joints) != len(robot.links) - 1:
@@ -304,15 +310,17 @@ def robot_from_dict(data: Any, source: str) -> Robot:
     for key in ("links", "joints"):
         if not isinstance(data[key], list):
             raise InputError(source, key, data[key], f"an array of tables ([[{key}]])")
+        if len(data[key]) > MAX_LINKS:
+            raise InputError(source, key, len(data[key]), f"at most {MAX_LINKS} {key} (a planar chain)")
     flat = data.get("foot_flat_phi_deg")
     return Robot(
         name=cfg.text(source, "name", data["name"]),
-        description=str(data.get("description", "")),
+        description=cfg.string(source, "description", data.get("description", "")),
         links=tuple(_parse_link(source, i, t) for i, t in enumerate(data["links"])),
         joints=tuple(_parse_joint(source, i, t) for i, t in enumerate(data["joints"])),
         source=source,
         foot_flat_phi=None if flat is None else math.radians(cfg.number(source, "foot_flat_phi_deg", flat)),
-        origin=str(data.get("source", "")),
+        origin=cfg.string(source, "source", data.get("source", "")),
     )
 
 
@@ -337,14 +345,14 @@ def load_robot(name_or_path: str | Path) -> Robot:
         try:
             st = path.stat()
         except OSError:  # unreadable or missing: read_toml says why
-            return robot_from_dict(cfg.read_toml(path), str(path))
+            return robot_from_dict(cfg.read_toml(path, "robot"), str(path))
         return _robot_file(str(path), st.st_mtime_ns, st.st_size)
     return _builtin_robot(str(name_or_path))
 
 
 @functools.lru_cache(maxsize=32)
 def _robot_file(path: str, mtime_ns: int, size: int) -> Robot:
-    return robot_from_dict(cfg.read_toml(Path(path)), path)
+    return robot_from_dict(cfg.read_toml(Path(path), "robot"), path)
 
 
 @functools.lru_cache(maxsize=32)
@@ -353,4 +361,4 @@ def _builtin_robot(name: str) -> Robot:
         raise UnknownNameError("robot", name, builtin_robots())
     res = resources.files("uneven.model.robots") / f"{name}.toml"
     with resources.as_file(res) as p:
-        return robot_from_dict(cfg.read_toml(p), f"robot:{name}")
+        return robot_from_dict(cfg.read_toml(p, "robot"), f"robot:{name}")

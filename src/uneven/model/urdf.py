@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 
 from uneven.core import config as cfg
+from uneven.core import textsafe
 from uneven.core.errors import FileSystemError, InputError, OutputExistsError
 from uneven.model.planar import plane_rotation
 from uneven.model.robot import RESERVED_NAMES, Joint, Link, Robot
@@ -65,9 +66,11 @@ AXIS_TOL = 1e-9
 LENGTH_TOL = 1e-12
 #: URDF limits at or beyond this magnitude mean "none" [rad, N m]
 NO_LIMIT = 1e10
+#: most links (and most joints) of a URDF read [-]
+MAX_URDF_LINKS = 1000
 #: a package reference ``example-robot-data:NAME``
 ERD_PREFIX = "example-robot-data:"
-#: first line of every robot file this module writes (an existing file with it may be replaced)
+#: first line of every robot file this module writes, with the SHA-256 of the rest (such a file may be replaced)
 HEADER = "# Planar chain written by `uneven import-urdf`"
 #: the revolute joint kinds a kept joint may be
 REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
@@ -123,24 +126,33 @@ def resolve_urdf(ref: str, base: Path | None = None) -> Path:
 
 
 def _load(path: Path):
-    """Pinocchio's model of the URDF; the URDF parser's own stderr lines go into the one-line error."""
+    """Pinocchio's model of the URDF; the URDF parser's own stderr lines go into the one-line error.
+
+    The file is read once by :func:`uneven.core.files.read_input` (a bounded regular file) and its
+    links and joints counted (at most :data:`MAX_URDF_LINKS` each) before Pinocchio parses the text.
+    """
     import pinocchio as pin
 
-    if not path.is_file():
-        raise InputError(str(path), "<file>", str(path), "a readable URDF file")
+    from uneven.core.files import read_input_text
+
+    text = read_input_text(path, "urdf")
+    for tag in ("link", "joint"):
+        count = len(re.findall(rf"<{tag}[\s/>]", text))
+        if count > MAX_URDF_LINKS:
+            raise InputError(str(path), "<file>", f"{count} {tag}s", f"a URDF of at most {MAX_URDF_LINKS} {tag}s")
     with tempfile.TemporaryFile() as err:
         saved = os.dup(2)
         os.dup2(err.fileno(), 2)
         try:
-            return pin.buildModelFromUrdf(str(path))
+            return pin.buildModelFromXML(text)
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
             reason = str(exc).strip() or type(exc).__name__
         finally:
             os.dup2(saved, 2)
             os.close(saved)
         err.seek(0)
-        parser = " ".join(err.read().decode(errors="replace").split())
-    detail = f"{reason}; parser: {parser}" if parser else reason
+        parser = " ".join(err.read(4096).decode(errors="replace").split())
+    detail = textsafe.short(f"{reason}; parser: {parser}" if parser else reason, 300)
     raise InputError(str(path), "<file>", "<unparsable>", f"a URDF that Pinocchio can parse ({detail})")
 
 
@@ -452,12 +464,11 @@ def robot_toml(reduction: Reduction, label: str | None = None) -> str:
     r = reduction.robot
     named = f"{label} = {reduction.urdf}" if label and label != reduction.urdf else reduction.urdf
     lines = [
-        HEADER,
-        f"# source URDF: {named}",
-        f"# contact frame: {reduction.contact} (its origin is the contact point; x forward, z up)",
-        f"# kept joints, foot upward: {', '.join(reduction.joints)}",
+        f"# source URDF: {_c(named)}",
+        f"# contact frame: {_c(reduction.contact)} (its origin is the contact point; x forward, z up)",
+        f"# kept joints, foot upward: {_c(', '.join(reduction.joints))}",
         "# locked joints [rad or m]: "
-        + (", ".join(f"{k}={v:g}" for k, v in reduction.locked.items()) if reduction.locked else "none"),
+        + (_c(", ".join(f"{k}={v:g}" for k, v in reduction.locked.items())) if reduction.locked else "none"),
         f"# total mass: {r.total_mass:.6f} kg (the whole URDF; every body is lumped into a link)",
         "# Units: mass [kg], length [m], com [m] = [along the link, along its counter-clockwise normal] from the",
         "# proximal joint (the contact point for the foot), inertia [kg m^2] about the CoM, out of plane.",
@@ -472,7 +483,7 @@ def robot_toml(reduction: Reduction, label: str | None = None) -> str:
         role = "foot: contact -> first joint" if k == 0 else f"after joint {r.joints[k - 1].name}"
         lines += [
             f"[[links]]  # {k}: {role}",
-            f"# lumped URDF bodies: {', '.join(members) if members else 'none'}",
+            f"# lumped URDF bodies: {_c(', '.join(members)) if members else 'none'}",
             f"name = {_q(link.name)}",
             f"mass = {_num(link.mass)}",
             f"length = {_num(link.length)}",
@@ -491,47 +502,74 @@ def robot_toml(reduction: Reduction, label: str | None = None) -> str:
         if joint.torque_limit is not None:
             lines.append(f"torque_limit = {_num(joint.torque_limit)}  # URDF effort limit [N m]")
         lines.append("")
-    return "\n".join(lines)
+    from uneven.core.files import signed_text
+
+    return signed_text(HEADER + " ({sha256} of the lines below)", "\n".join(lines))
 
 
-def _q(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+_q = textsafe.toml_string
+_c = textsafe.toml_comment
+
+
+def check_robot_target(out: Path, overwrite: bool = False) -> None:
+    """Refuse a robot-file target ``uneven import-urdf`` may not write, before any work.
+
+    Only a regular file this module wrote and nobody edited since (its first
+    line is :data:`HEADER` with the SHA-256 of the rest) is replaced, and only
+    with ``overwrite``; a directory, a link (also a dangling one), a FIFO or a
+    device is refused.
+
+    Raises:
+        OutputExistsError: ``out`` may not be replaced.
+        FileSystemError: the folder is missing.
+    """
+    from uneven.core.files import check_output_kind, is_signed
+
+    check_output_kind(out)
+    if out.is_symlink():
+        raise OutputExistsError(
+            f"--out {out}", "this is a symbolic link", "give the path of a regular file (nothing was written)"
+        )
+    if out.exists():
+        if out.is_dir():
+            raise OutputExistsError(f"--out {out}", "this is a directory", "give a file path (nothing was written)")
+        if not is_signed(out, HEADER):
+            raise OutputExistsError(
+                f"--out {out}",
+                "a file that uneven import-urdf did not write, or that was edited since",
+                "choose another --out (it is never replaced)",
+            )
+        if not overwrite:
+            raise OutputExistsError(f"--out {out}", "a robot file exists there", "give --overwrite to replace it")
+    if not out.parent.is_dir():
+        raise FileSystemError(str(out), "write the robot file", f"no such folder {out.parent}")
 
 
 def write_robot_file(text: str, out: Path, overwrite: bool = False) -> None:
     """Write ``text`` to ``out`` atomically (temporary file in the same folder, then rename).
 
-    An existing ``out`` is refused unless ``overwrite``; even then, only a file
-    this module wrote (its first line is :data:`HEADER`) is replaced.
+    The target is checked by :func:`check_robot_target` (again: it may have
+    appeared meanwhile). The file gets the user's umask, as every output.
 
     Raises:
-        OutputExistsError: ``out`` exists (without ``overwrite``), or was not written by this module.
-        FileSystemError: the folder is missing or the file system refused the write.
+        OutputExistsError: ``out`` may not be replaced.
+        FileSystemError: the folder is missing or the file system refused the write (names ``out``).
     """
-    if out.exists():
-        try:
-            first = out.read_text(encoding="utf-8").splitlines()[:1] if out.is_file() else []
-        except (OSError, UnicodeDecodeError):
-            first = []
-        if first != [HEADER]:
-            raise OutputExistsError(
-                str(out), "a file that uneven import-urdf did not write", "choose another --out (it is never replaced)"
-            )
-        if not overwrite:
-            raise OutputExistsError(str(out), "a robot file exists there", "give --overwrite to replace it")
-    if not out.parent.is_dir():
-        raise FileSystemError(str(out), "write the robot file", f"no such folder {out.parent}")
+    check_robot_target(out, overwrite)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent)
     except OSError as exc:
-        raise FileSystemError.from_os(exc, "write the robot file", str(out)) from None
+        raise FileSystemError(str(out), "write the robot file", exc.strerror or str(exc)) from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        mask = os.umask(0o022)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
         os.replace(tmp, out)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
-        raise FileSystemError.from_os(exc, "write the robot file", str(out)) from None
+        raise FileSystemError(str(out), "write the robot file", exc.strerror or str(exc)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

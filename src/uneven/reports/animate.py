@@ -19,6 +19,7 @@ are drawn where they were.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -29,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from uneven.core.errors import InputError
+from uneven.core import textsafe
+from uneven.core.errors import InputError, UnevenError
 from uneven.reports.labels import run_title
 from uneven.reports.video_files import DEFAULT_FPS, FORMATS, FPS_RANGE, MARKER, written_by_uneven  # noqa: F401 (part of this API)
 from uneven.simulation.metrics import targets
@@ -118,60 +120,153 @@ def from_result(result: Any) -> RecordedRun:
     )
 
 
+def _damaged(path: Path, problem: str) -> InputError:
+    """One line naming a damaged output file and what is damaged in it."""
+    return InputError(
+        str(path), path.name, "<damaged>", f"a {path.name} as `uneven run` writes it: {problem} (rerun the scenario)"
+    )
+
+
+def _field(path: Path, table: Any, key: str, kind: type | tuple[type, ...], where: str = "") -> Any:
+    """``table[key]`` of the expected ``kind``, or a :func:`_damaged` error naming the key."""
+    if not isinstance(table, dict) or key not in table:
+        raise _damaged(path, f"key {where}{key} is missing")
+    value = table[key]
+    if (
+        not isinstance(value, kind)
+        or isinstance(value, bool)
+        and bool not in (kind if isinstance(kind, tuple) else (kind,))
+    ):
+        raise _damaged(path, f"key {where}{key} is {textsafe.short(repr(value), 40)}, not a {_kind_name(kind)}")
+    return value
+
+
+def _kind_name(kind: type | tuple[type, ...]) -> str:
+    kinds = kind if isinstance(kind, tuple) else (kind,)
+    return " or ".join(
+        {dict: "table", list: "list", str: "string", int: "number", float: "number"}.get(k, k.__name__) for k in kinds
+    )
+
+
 def load_run_dir(directory: Path) -> RecordedRun:
-    """Read a run directory written by ``uneven run`` (``run.json`` and ``timeseries.csv``).
+    """Read a run directory written by ``uneven run`` (``run.json`` and ``timeseries.csv``), validated as input.
+
+    Both files are read with :func:`uneven.core.files.read_input` (bounded regular
+    files); every key and column used is checked, so an edited or truncated
+    file is one line naming the file and what is damaged.
 
     Raises:
-        InputError: when the directory, a file or a column is missing or unreadable.
+        InputError: when the directory, a file, a key or a column is missing, unreadable or damaged.
     """
+    from uneven.core.files import read_input_text
     from uneven.model.planar import PlanarModel
     from uneven.model.robot import Joint, Link, Robot
     from uneven.supports.registry import make_support
 
     directory = Path(directory)
     run_json, csv_path = directory / "run.json", directory / "timeseries.csv"
+    if not directory.is_dir():
+        raise InputError(str(directory), "DIR", str(directory), "a run directory written by `uneven run`")
     for path in (run_json, csv_path):
-        if not path.is_file():
+        if not path.exists() and not path.is_symlink():
             raise InputError(
                 str(directory), "DIR", str(directory), f"a run directory written by `uneven run` (no {path.name} in it)"
             )
+    text = read_input_text(run_json, "run.json")
     try:
-        record = json.loads(run_json.read_text(encoding="utf-8"))
-        resolved, robot_data = record["scenario"], record["robot"]
+        record = json.loads(text)
+    except ValueError as exc:
+        raise _damaged(run_json, f"not JSON ({textsafe.short(exc, 80)})") from None
+    except RecursionError:
+        raise _damaged(run_json, "nested too deep") from None
+    resolved = _field(run_json, record, "scenario", dict)
+    robot_data = _field(run_json, record, "robot", dict)
+    links = _field(run_json, robot_data, "links", list, "robot.")
+    joints = _field(run_json, robot_data, "joints", list, "robot.")
+    try:
         robot = Robot(
-            name=robot_data["name"],
-            links=tuple(Link(**link) for link in robot_data["links"]),
-            joints=tuple(Joint(**joint) for joint in robot_data["joints"]),
+            name=_field(run_json, robot_data, "name", str, "robot."),
+            links=tuple(Link(**link) for link in links),
+            joints=tuple(Joint(**joint) for joint in joints),
+            source=str(run_json),
         )
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise InputError(
-            str(run_json), "run.json", type(exc).__name__, f"a run.json written by `uneven run` ({exc})"
-        ) from exc
-    n = len(robot.joints)
+    except InputError as exc:
+        raise _damaged(run_json, f"its robot is not valid ({exc.key}: {exc.expected})") from None
+    except TypeError as exc:  # a link or joint with missing or unknown fields
+        raise _damaged(run_json, f"its robot's links or joints are edited ({textsafe.short(exc, 80)})") from None
+    for i, link in enumerate(robot.links):
+        for name in ("mass", "length", "com", "inertia", "com_normal"):
+            value = getattr(link, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise _damaged(run_json, f"robot.links[{i}].{name} is not a finite number")
+    for i, joint in enumerate(robot.joints):
+        for name in ("lower", "upper", "torque_limit", "offset"):
+            value = getattr(joint, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                raise _damaged(run_json, f"robot.joints[{i}].{name} is not a number")
+    overrides = record.get("overrides", [])
+    events_in = record.get("events", [])
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        raise _damaged(run_json, "key overrides is not a list of strings")
+    if not isinstance(events_in, list):
+        raise _damaged(run_json, "key events is not a list")
+    events = []
+    for i, e in enumerate(events_in):
+        time_ = _field(run_json, e, "time", (int, float), f"events[{i}].")
+        events.append((float(time_), textsafe.one_line(str(_field(run_json, e, "type", str, f"events[{i}].")))))
+    for key, kind in (("name", str), ("plant", str), ("support", dict), ("controller", dict)):
+        _field(run_json, resolved, key, kind, "scenario.")
     try:
-        with open(csv_path, newline="", encoding="utf-8") as f:
-            rows = list(csv.DictReader(f))
-        t = np.array([float(r["t"]) for r in rows])
-        com_x = np.array([float(r["x_g"]) for r in rows])
-        phi = np.array([float(r["phi"]) for r in rows])
-        theta = np.array([[float(r[f"theta{i + 1}"]) for i in range(n)] for r in rows]).reshape(len(rows), n)
-        mode = [r["mode"] for r in rows]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise InputError(
-            str(csv_path), "timeseries.csv", type(exc).__name__, f"the columns of `uneven run` ({exc})"
-        ) from exc
-    if len(t) == 0:
+        support = make_support(resolved["support"])
+    except (UnevenError, KeyError, TypeError, ValueError) as exc:
+        raise _damaged(run_json, f"scenario.support is not a support table ({textsafe.short(exc, 80)})") from None
+    x_gd = resolved["controller"].get("x_gd")
+    if isinstance(x_gd, bool) or not isinstance(x_gd, (int, float)) or not math.isfinite(x_gd):
+        raise _damaged(run_json, "scenario.controller.x_gd is missing or not a finite number")
+    for key in ("phi_d_deg", "x_gd_landed", "th2_d_deg"):
+        v = resolved["controller"].get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+            raise _damaged(run_json, f"scenario.controller.{key} is not a finite number")
+    knee = resolved["controller"].get("knee")
+    if knee is not None and (
+        knee not in [j.name for j in robot.joints] or resolved["controller"].get("th2_d_deg") is None
+    ):
+        raise _damaged(run_json, "scenario.controller.knee is not a joint of its robot (or th2_d_deg is missing)")
+
+    n = len(robot.joints)
+    rows = list(csv.DictReader(io.StringIO(read_input_text(csv_path, "timeseries.csv"), newline="")))
+    names = ["t", "x_g", "phi"] + [f"theta{i + 1}" for i in range(n)]
+    columns = np.empty((len(rows), len(names)))
+    mode = []
+    for k, r in enumerate(rows, start=2):
+        for j, name in enumerate(names):
+            cell = r.get(name)
+            try:
+                value = float(cell) if isinstance(cell, str) and len(cell) < 64 else math.nan
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                shown = "missing" if cell is None else textsafe.short(repr(cell), 30)
+                raise _damaged(csv_path, f"row {k}, column {name}: {shown} is not a finite number")
+            columns[k - 2, j] = value
+        m = r.get("mode")
+        if not isinstance(m, str):
+            raise _damaged(csv_path, f"row {k}: column mode is missing")
+        mode.append(textsafe.one_line(m[:64]))
+    if len(rows) == 0:
         raise InputError(str(csv_path), "timeseries.csv", "no rows", "at least one sample")
+    t, com_x, phi, theta = columns[:, 0], columns[:, 1], columns[:, 2], columns[:, 3:]
+    if np.any(np.diff(t) <= 0.0):
+        k = int(np.argmax(np.diff(t) <= 0.0)) + 3
+        raise _damaged(csv_path, f"row {k}: column t does not increase")
     model = PlanarModel(robot)
-    support = make_support(resolved["support"])
     q = np.column_stack([np.zeros(len(t)), phi, theta])
     # x_g is x_f plus the CoM offset from the contact: recover x_f from the logged x_g
     zero = np.zeros(model.nv)
     q[:, 0] = [x - model.com(qk, zero)[0][0] for x, qk in zip(com_x, q, strict=True)]
     locked = support.flat_mode().name if hasattr(support, "flat_mode") else None
     foot_locked = np.array([m == locked for m in mode])
-    events = [(float(e["time"]), str(e["type"])) for e in record.get("events", [])]
-    return _record(model, support, resolved, list(record.get("overrides", [])), t, q, com_x, mode, foot_locked, events)
+    return _record(model, support, resolved, list(overrides), t, q, com_x, mode, foot_locked, events)
 
 
 def frame_rows(t: np.ndarray, fps: float) -> np.ndarray:
@@ -242,7 +337,7 @@ def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEF
             a.axvline(time, color="0.4", ls=":", lw=0.9)
         a.legend(loc="best", fontsize=7)
         cursors.append(a.axvline(t[0], color="k", lw=1))
-    fig.suptitle(run.title, fontsize=10)
+    fig.suptitle(textsafe.figure_text(run.title), fontsize=10)
     moving = [*links, joints, contact, com, target, label, *cursors] + ([sole] if sole is not None else [])
 
     def update(r: int) -> None:
@@ -256,7 +351,9 @@ def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEF
         if sole is not None:
             sole.set_xy(np.array([pts[0], run.heel[r], pts[1]]))
         past = [name for time, name in run.events if time <= t[r] + 1e-12]
-        label.set_text(f"t = {t[r]:5.3f} s  mode {run.mode[r]}" + (f", after {past[-1]}" if past else ""))
+        label.set_text(
+            textsafe.figure_text(f"t = {t[r]:5.3f} s  mode {run.mode[r]}" + (f", after {past[-1]}" if past else ""))
+        )
         for c in cursors:
             c.set_xdata([t[r]] * 2)
 

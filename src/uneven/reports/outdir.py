@@ -33,13 +33,15 @@ import json
 import os
 import re
 import shutil
+import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from uneven.core.errors import FileSystemError, OutputExistsError
+from uneven.core.files import check_not_root, check_output_kind, file_type
 from uneven.core.interrupts import deferred
 
 #: name of the manifest in every output directory
@@ -47,6 +49,8 @@ MANIFEST = "uneven-manifest.json"
 MANIFEST_FORMAT = "uneven-manifest/1"
 #: lock file of a sweep directory, held (``fcntl.flock``) by the process writing it
 LOCK = "sweep.lock"
+#: in a temporary output directory while it is written: proves a stale one is uneven's (removed before the manifest)
+INCOMPLETE = ".uneven-incomplete"
 #: how many file names a refusal lists
 SHOWN = 5
 
@@ -66,9 +70,70 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def _walk(directory: Path) -> tuple[list[str], list[str]]:
+    """Regular files under ``directory`` (sorted POSIX paths relative to it), and every other entry, described.
+
+    Symbolic links (to anything), empty directories, FIFOs, devices and sockets
+    are "other": no ``uneven`` command writes them, so none is ever replaced.
+    Links are not followed.
+    """
+    files, other = [], []
+    for root, dirs, names in os.walk(directory, followlinks=False):
+        base = Path(root)
+        for d in list(dirs):
+            p = base / d
+            rel = p.relative_to(directory).as_posix()
+            if p.is_symlink():
+                dirs.remove(d)
+                other.append(f"{rel} (a symbolic link)")
+            elif not any(p.iterdir()):
+                other.append(f"{rel}/ (an empty directory)")
+        for name in names:
+            p = base / name
+            rel = p.relative_to(directory).as_posix()
+            mode = os.lstat(p).st_mode
+            if stat.S_ISLNK(mode):
+                other.append(f"{rel} (a symbolic link)")
+            elif stat.S_ISREG(mode):
+                files.append(rel)
+            else:
+                other.append(f"{rel} ({file_type(mode)})")
+    return sorted(files), sorted(other)
+
+
 def _files(directory: Path) -> list[str]:
-    """Every file under ``directory`` (recursively), as sorted POSIX paths relative to it."""
-    return sorted(p.relative_to(directory).as_posix() for p in directory.rglob("*") if not p.is_dir())
+    """Every regular file under ``directory`` (recursively), as sorted POSIX paths relative to it."""
+    return _walk(directory)[0]
+
+
+#: a temporary name ``uneven`` makes: ``.NAME.tmp-PID-`` and the eight random characters of :func:`tempfile.mkstemp`
+_TEMP = re.compile(r"^(?P<dir>.*/)?\.(?P<name>[^/]+)\.tmp-(?P<pid>[0-9]+)-[a-z0-9_]{8}$")
+
+
+def temp_path(path: Path) -> Path:
+    """A new temporary file beside ``path`` (``.NAME.tmp-PID-XXXXXXXX``, created empty, the user's umask)."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.tmp-{os.getpid()}-", dir=path.parent)
+    os.close(fd)
+    os.chmod(name, 0o666 & ~_umask())
+    return Path(name)
+
+
+def is_stale_temp(path: Path, name: str | None = None) -> bool:
+    """Whether ``path`` is a temporary file ``uneven`` made (of ``name``, if given) whose process is gone.
+
+    Proof: the exact temporary-name form with its random part, a process id that
+    is not running, and a regular file (not a link, not a directory).
+    """
+    m = _TEMP.match(path.name)
+    if m is None or (name is not None and m["name"] != name):
+        return False
+    pid = int(m["pid"])
+    if pid == os.getpid() or _alive(pid):
+        return False
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
 
 
 def write_manifest(directory: Path, command: str, growing: tuple[str, ...] = ()) -> None:
@@ -135,7 +200,7 @@ def record_in_manifest(path: Path) -> None:
         return
     manifest["files"][path.name] = {"bytes": path.stat().st_size, "sha256": _sha256(path)}
     manifest["files"] = dict(sorted(manifest["files"].items()))
-    tmp = path.parent / f".{MANIFEST}.tmp-{os.getpid()}"
+    tmp = temp_path(path.parent / MANIFEST)
     try:
         with open(tmp, "w", encoding="utf-8") as f:
             json.dump(manifest, f, indent=2)
@@ -146,31 +211,30 @@ def record_in_manifest(path: Path) -> None:
             tmp.unlink()
 
 
-_TEMP = re.compile(r"^(?P<dir>.*/)?\.(?P<name>[^/]+)\.tmp-[^/]*$")
-
-
 def foreign_files(directory: Path) -> list[str]:
     """Files in ``directory`` that no ``uneven`` command wrote (or that changed since), sorted.
 
-    A file counts as written by ``uneven`` if the directory's manifest lists it
-    (with the same SHA-256, where one is listed), or if it is the temporary
-    twin ``.NAME.tmp-*`` of a listed file.
+    A file counts as written by ``uneven`` if it is a regular file the directory's
+    manifest lists (with the same SHA-256, where one is listed), or a temporary
+    twin of a listed file left by an ``uneven`` process that is gone
+    (:func:`is_stale_temp`). Links, empty directories and special files never do.
     """
     manifest = _read_manifest(directory)
     listed: dict[str, Any] = manifest["files"] if manifest else {}
-    foreign = []
-    for name in _files(directory):
+    files, other = _walk(directory)
+    foreign = list(other)
+    for name in files:
         if manifest is not None and name == MANIFEST:
             continue
         temp = _TEMP.match(name)
-        if temp and f"{temp['dir'] or ''}{temp['name']}" in listed:
+        if temp and f"{temp['dir'] or ''}{temp['name']}" in listed and is_stale_temp(directory / name):
             continue
         entry = listed.get(name)
         if not isinstance(entry, dict):
             foreign.append(name)
         elif entry.get("sha256") and _sha256(directory / name) != entry["sha256"]:
             foreign.append(f"{name} (changed since uneven wrote it)")
-    return foreign
+    return sorted(foreign)
 
 
 def _listing(names: list[str]) -> str:
@@ -211,7 +275,9 @@ def check_target(target: Path, overwrite: bool, flag: str = "--out") -> None:
         FileSystemError: a parent of ``target`` is not a directory.
     """
     target = Path(target)
+    check_not_root(target, flag)
     _check_parent(target)
+    check_output_kind(target, flag)
     if not target.exists() and not target.is_symlink():
         return
     if target.is_symlink():
@@ -224,7 +290,8 @@ def check_target(target: Path, overwrite: bool, flag: str = "--out") -> None:
         raise OutputExistsError(
             f"{flag} {target}", "this is a file, not a directory", "give a directory path (nothing was written)"
         )
-    files = _files(target)
+    files, other = _walk(target)
+    files += other
     if not files:
         return
     pid = sweep_locked(target)
@@ -276,21 +343,22 @@ def clean_stale(parent: Path, name: str) -> None:
     before the new one was renamed into place) is renamed back if ``NAME`` is
     missing, so a kill at that instant loses nothing.
     """
-    pattern = re.compile(rf"^\.{re.escape(name)}\.(tmp|old)-(\d+)-")
+    pattern = re.compile(rf"^\.{re.escape(name)}\.(tmp|old)-(\d+)-[a-z0-9_]{{8}}$")
     try:
         entries = list(parent.iterdir())
     except OSError:
         return
     for entry in entries:
         m = pattern.match(entry.name)
-        if not m or int(m[2]) == os.getpid() or _alive(int(m[2])):
+        if not m or int(m[2]) == os.getpid() or _alive(int(m[2])) or entry.is_symlink():
             continue
         with contextlib.suppress(OSError):
             if m[1] == "old" and not (parent / name).exists():
                 os.rename(entry, parent / name)
             elif entry.is_dir():
-                shutil.rmtree(entry)
-            else:
+                if (entry / INCOMPLETE).is_file() or has_manifest(entry):  # only what uneven provably wrote
+                    shutil.rmtree(entry)
+            elif m[1] == "tmp":
                 entry.unlink()
 
 
@@ -315,11 +383,13 @@ def atomic_directory(target: Path, *, overwrite: bool = False, command: str = "r
         clean_stale(parent, target.name)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-{os.getpid()}-", dir=parent))
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; the output is an ordinary directory
+        (tmp / INCOMPLETE).write_text(f"uneven {command}, process {os.getpid()}\n", encoding="utf-8")
     except OSError as exc:
         raise _fs_error(exc, "create the output directory", target) from None
     try:
         try:
             yield tmp
+            (tmp / INCOMPLETE).unlink()
             write_manifest(tmp, command)
         except OSError as exc:
             raise _fs_error(exc, "write", target, tmp) from None
@@ -367,21 +437,27 @@ def _replace(tmp: Path, target: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def check_file_target(path: Path, overwrite: bool, marker: str, flag: str = "FILE") -> None:
-    """Refuse to replace ``path`` unless ``overwrite`` and its first line contains ``marker``.
+def check_file_target(path: Path, overwrite: bool, written: Callable[[Path], bool], flag: str = "FILE") -> None:
+    """Refuse to replace ``path`` unless ``overwrite`` and ``written(path)`` proves ``uneven`` wrote it, unchanged.
 
     Args:
         path: the output file.
         overwrite: the user passed ``--overwrite``.
-        marker: text ``uneven`` puts in the first line of the files it writes.
+        written: whether an existing file is ``uneven``'s and unchanged (e.g. a content hash it carries).
         flag: the argument naming ``path``, for messages.
 
     Raises:
-        OutputExistsError: ``path`` is a directory, or exists and may not be replaced.
+        OutputExistsError: ``path`` is a directory, a link (also a dangling one), a FIFO or a device,
+            or exists and may not be replaced.
         FileSystemError: a parent of ``path`` is not a directory.
     """
     path = Path(path)
     _check_parent(path)
+    check_output_kind(path, flag)
+    if path.is_symlink():
+        raise OutputExistsError(
+            f"{flag} {path}", "this is a symbolic link", "give the path of a regular file (nothing was written)"
+        )
     if not path.exists():
         return
     if path.is_dir():
@@ -392,16 +468,11 @@ def check_file_target(path: Path, overwrite: bool, marker: str, flag: str = "FIL
             "the file exists",
             "choose another file, or add --overwrite to replace a file uneven wrote",
         )
-    try:
-        with open(path, "rb") as f:
-            first = f.readline(4096).decode("utf-8", errors="replace")
-    except OSError as exc:
-        raise FileSystemError.from_os(exc, "read", str(path)) from None
-    if marker not in first:
+    if not written(path):
         raise OutputExistsError(
             f"{flag} {path}",
-            "the file exists and was not written by uneven",
-            "--overwrite replaces only files uneven wrote; choose another file",
+            "the file exists and was not written by uneven, or was edited since",
+            "--overwrite replaces only files uneven wrote and nobody changed; choose another file",
         )
 
 
@@ -416,11 +487,9 @@ def write_file_atomic(path: Path, text: str) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         clean_stale(path.parent, path.name)
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.tmp-{os.getpid()}-", dir=path.parent)
-        tmp = Path(name)
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+        tmp = temp_path(path)
+        with open(tmp, "w", encoding="utf-8") as f:
             f.write(text)
-        os.chmod(tmp, 0o666 & ~_umask())
         with deferred():
             os.replace(tmp, path)
         tmp = None

@@ -34,6 +34,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from uneven.core import textsafe
 from uneven.reports.labels import disturbance_columns, run_title  # noqa: F401 (run_title: part of this API)
 from uneven.reports.scene import scene_of
 from uneven.simulation.metrics import com_target, targets
@@ -242,8 +243,10 @@ def time_histories(
     for ax in [grid[-1, 0], grid[-1, 1] if len(extra) % 2 == 0 else grid[-2, 1]]:
         ax.set_xlabel("time [s]")
         ax.xaxis.set_tick_params(labelbottom=True)
+    title = textsafe.figure_text(title)  # what ran comes from inputs: shown literally
     if not traj.complete and traj.failure:
-        title += f"\nstopped at t = {traj.failure['time']:.4f} s: {traj.failure['reason']} ({traj.failure['detail']})"
+        stop = f"stopped at t = {traj.failure['time']:.4f} s: {traj.failure['reason']} ({traj.failure['detail']})"
+        title += "\n" + textsafe.figure_text(stop)
     fig.suptitle(title)
     if path is not None:
         fig.savefig(path, dpi=110)
@@ -398,15 +401,15 @@ def snapshot_figure(
         ax.set_ylim(lo_z, hi_z)
         ax.set_aspect("equal")
         ax.xaxis.set_major_locator(MaxNLocator(nbins=3))
-        label = f"t = {traj.t[k]:.3f} s\n{traj.mode[k]}"
+        label = f"t = {traj.t[k]:.3f} s\n{textsafe.figure_text(traj.mode[k])}"
         if k in event_rows:
-            label += f" ({event_rows[k].replace('_', ' ')})"
+            label += f" ({textsafe.figure_text(event_rows[k].replace('_', ' '))})"
         ax.set_title(label, fontsize=9, color="C3" if k in event_rows else "k")
         ax.set_xlabel("x [m]")
     axes[0].set_ylabel("z [m]")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), fontsize=8)
-    fig.suptitle(title)
+    fig.suptitle(textsafe.figure_text(title))
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import re
-import tomllib
 from typing import Any
 
 from uneven.controllers.registry import DEFAULT_TYPE
 from uneven.core import config as cfg
-from uneven.core.errors import ArgumentError, InputError
+from uneven.core.errors import ArgumentError, FileSyntaxError, InputError
+
+#: longest --set option [characters]
+MAX_OVERRIDE = 100_000
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -17,10 +19,18 @@ def parse_override(text: str) -> tuple[str, Any]:
     key = key.strip()
     if not sep or not key or any(not part for part in key.split(".")):
         raise InputError(f"--set {text}", "<option>", text, "KEY=VALUE with a dotted KEY, e.g. controller.kpx=1000")
+    if key.count(".") >= cfg.MAX_DEPTH:
+        raise InputError(f"--set {text[:60]}...", "<option>", key[:60], f"a KEY of at most {cfg.MAX_DEPTH} parts")
+    if len(text) > MAX_OVERRIDE:
+        raise InputError(
+            f"--set {text[:40]}...", key[:40], f"{len(text)} characters", f"at most {MAX_OVERRIDE} characters"
+        )
     try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+        value = cfg.parse_toml(f"v = {raw.strip()}", f"--set {text}")["v"]
+    except FileSyntaxError:
         value = raw.strip()
+    except InputError as exc:  # nested too deep, or an integer beyond 64 bits
+        raise InputError(f"--set {text}", key, exc.value, exc.expected) from None
     return key, value
 
 

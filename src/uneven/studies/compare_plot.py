@@ -20,6 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from uneven.core import textsafe  # noqa: E402
+
 
 def draw_compare(
     rows: list[dict[str, Any]],
@@ -73,6 +75,7 @@ def draw_compare(
         ax.set_ylabel(f"{last}: {word} range")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
+    title = textsafe.figure_text(title)
     heading = f"{title}: recovered region of each controller"
     if word != "recovered":
         heading = f"{title}: region of each controller that {word} the run without failing (stayed up)"

@@ -28,6 +28,7 @@ from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch, Rectangle  # noqa: E402
 
+from uneven.core import textsafe
 from uneven.studies.sweep.spec import SweepSpec  # noqa: E402
 
 BOUNDARY = {"color": "black", "lw": 2.2}
@@ -113,7 +114,8 @@ def draw_map(table: pa.Table, spec: SweepSpec, metric: str, units: dict[str, str
     if metric == "status":
         metric = "outcome"
     ax.set_title(
-        f"{title}: {metric}\n{len(status)} runs: {counts['recovered']} recovered, "
+        f"{textsafe.figure_text(title)}: {textsafe.figure_text(metric)}\n"
+        f"{len(status)} runs: {counts['recovered']} recovered, "
         f"{counts['not recovered']} not recovered, {counts['failed']} failed",
         fontsize=10,
     )
