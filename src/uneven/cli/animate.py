@@ -6,42 +6,28 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from uneven.core.errors import FileSystemError, InputError, OutputExistsError
+from uneven.core.errors import FileSystemError, InputError
 from uneven.reports.video_files import DEFAULT_FPS, FORMATS, FPS_RANGE, written_by_uneven
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
     """Write DIR/animation.gif or .mp4 (or --out FILE)."""
+    from uneven.reports import outdir
     from uneven.reports.animate import load_run_dir, write_video
     from uneven.reports.outdir import record_in_manifest
 
     fps = args.fps
     if not (FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
         raise InputError("--fps", "fps", fps, f"a frame rate in [{FPS_RANGE[0]}, {FPS_RANGE[1]}] frames per second")
-    run = load_run_dir(Path(args.dir))
     out = Path(args.out) if args.out else Path(args.dir) / f"animation.{args.format}"
-    if out.is_dir():
-        raise OutputExistsError(f"--out {out}", "this is a directory", "give a file path (nothing was written)")
-    if out.exists() and not args.overwrite:
-        raise OutputExistsError(
-            f"--out {out}", "the file exists", "choose another file, or add --overwrite to replace a file uneven wrote"
-        )
-    if out.exists():
-        from uneven.reports import outdir
 
-        if (out.parent / outdir.MANIFEST).is_file():  # an output directory: its manifest says what is uneven's
-            if not outdir.written_by_uneven(out):
-                raise OutputExistsError(
-                    f"--out {out}",
-                    f"the file exists and is not listed in {outdir.MANIFEST} as written by uneven",
-                    "--overwrite replaces only files uneven wrote; choose another file",
-                )
-        elif not written_by_uneven(out):
-            raise OutputExistsError(
-                f"--out {out}",
-                "the file exists and was not written by uneven animate",
-                "--overwrite replaces only files uneven wrote; choose another file",
-            )
+    def written(path: Path) -> bool:
+        if (path.parent / outdir.MANIFEST).is_file():  # an output directory: its manifest says what is uneven's
+            return outdir.written_by_uneven(path)
+        return written_by_uneven(path)
+
+    outdir.check_file_target(out, args.overwrite, written, "--out")  # before any work
+    run = load_run_dir(Path(args.dir))
     if not out.parent.is_dir():
         raise FileSystemError(str(out.parent), "write into", "no such directory")
     try:

@@ -7,17 +7,27 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uneven.cli.sweep import EPILOG
-
 COMPARE_EPILOG = """\
 Runs `uneven sweep SCENARIO --param ... --set ... --set controller.type=T` for
-every T of --controllers into DIR/runs/T/ (same backends, resume, Parquet), then
-writes DIR/results.parquet (every run, column `controller` first), DIR/basin.csv
-(per controller and value of the first --param: the largest and smallest value
-of the last one that recovered, and the recovered fraction), DIR/compare.json
-and DIR/compare.png (each controller's recovered boundary on one map). A type
-other than the scenario's starts from a fresh [controller] table (automatic
-gains); the scenario's own type keeps its table. Exit codes as `uneven sweep`.
+every T of --controllers into DIR/runs/T/ (same backends, resume, Parquet). A
+type other than the scenario's starts from a fresh [controller] table
+(automatic gains); the scenario's own type keeps its table.
+
+DIR gets:
+  runs/T/          each controller's sweep (results.parquet, sweep.json, map.png)
+  results.parquet  every run, column `controller` first (units in the schema)
+  basin.csv        per controller and value of the first --param: the largest
+                   and smallest value of the last one that recovered, and the
+                   recovered fraction
+  compare.json     the command, the basins and fractions, what each file holds
+  compare.png      each controller's recovered boundary on one map
+  bound.png        with --bound: every controller over the recoverable set
+DIR must be new or empty; an interrupted comparison keeps its finished runs
+and --resume completes it (there is no --overwrite: give a new DIR).
+KEY is any scenario key, as for --set (see `uneven keys`).
+Exit codes: 0 complete, 2 bad input or a refused DIR, 3 the file system
+refused (path and reason printed), 130 Ctrl-C, 143 SIGTERM (finished runs
+kept; the printed --resume command completes the comparison).
 """
 
 
@@ -27,7 +37,7 @@ def register(subparsers: Any) -> None:
         "compare",
         help="the same sweep for several controllers: one table, basin sizes, compare.png",
         description="Run the same sweep of SCENARIO for each controller type and compare their recovered regions.",
-        epilog=COMPARE_EPILOG + "\n" + EPILOG,
+        epilog=COMPARE_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("scenario", help="built-in scenario name (see `uneven list`) or path to a scenario TOML file")
@@ -99,8 +109,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             criterion=args.criterion,
         )
     except SweepInterrupted as exc:
-        print(f"uneven: compare {exc}; complete it with the same command and --resume", file=sys.stderr)
-        return 130
+        print(f"uneven: compare {exc}; complete it with:\n  {exc.resume_command}", file=sys.stderr)
+        return 128 + exc.signum
     for c, why in result.cannot_run.items():
         print(f"cannot run: {c}: {why}")
     keys = list(result.basin[0])
@@ -134,9 +144,10 @@ def _record_bound(path: Path, bound_dir: str, rows: list[dict]) -> None:
     """Add each controller's share of the recoverable set to ``compare.json`` (rewritten atomically)."""
     import json
 
+    from uneven.core.files import read_input
     from uneven.reports.outdir import write_file_atomic
 
-    record = json.loads(path.read_text(encoding="utf-8"))
+    record = json.loads(read_input(path, "output"))
     record["bound"] = {
         "dir": bound_dir,
         "definition": "fraction_of_recoverable: the controller's recovered grid points that the bound shows "

@@ -62,8 +62,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 1 if data["stopped"] else 0
 
 
+def _written(path: Path) -> bool:
+    """Whether ``path`` is an MJCF file export-mjcf wrote and nobody edited since (its first line's hash)."""
+    from uneven.core.files import is_signed
+
+    return is_signed(path, MARKER)
+
+
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     """Write a scenario's MJCF (idealised support, or the real-contact scene)."""
+    from uneven.core.files import signed_text
     from uneven.model.mjcf import contact_mjcf, ideal_mjcf, viewing_extras
     from uneven.reports import outdir
     from uneven.scenarios.build import build
@@ -75,7 +83,7 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     if args.real_contact:
         overrides += ["plant=mujoco", "contact.model=real"]
     path = Path(args.file)
-    outdir.check_file_target(path, args.overwrite, MARKER)
+    outdir.check_file_target(path, args.overwrite, _written)
     sc = load_scenario(args.scenario, overrides)
     r = sc.resolved
     if args.real_contact:
@@ -90,9 +98,9 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
         xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel, initial=setup.q0)
         qpos, qvel = setup.q0, setup.v0
     xml = viewing_extras(xml, sc.robot, qpos, qvel)
-    outdir.check_file_target(path, args.overwrite, MARKER)  # again: it may have appeared meanwhile
-    header = f"<!-- {MARKER} uneven replaces this file only when asked (its overwrite option) -->"
-    outdir.write_file_atomic(path, f"{header}\n{xml}\n")
+    outdir.check_file_target(path, args.overwrite, _written)  # again: it may have appeared meanwhile
+    header = f"<!-- {MARKER} {{sha256}} of the lines below; replaced only when asked (its overwrite option) -->"
+    outdir.write_file_atomic(path, signed_text(header, f"{xml}\n"))
     print(f"wrote {path} ({'real-contact scene' if args.real_contact else 'idealised support'}, robot {sc.robot.name})")
     return 0
 

@@ -38,10 +38,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from typing import Any
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from uneven.core.textsafe import xml_attr as quoteattr
+from uneven.core.textsafe import xml_comment
 from uneven.model.planar import GRAVITY
 from uneven.model.robot import Robot
 
@@ -177,7 +178,7 @@ def ideal_mjcf(
         ]
         ankle = (x0 + foot.length * math.cos(phi0), foot.length * math.sin(phi0))
         first_pose = f'pos="{_vec(ankle[0], 0.0, ankle[1])}"{_axisangle(a1)}'
-        lines += [f"    <!-- foot {foot.name!s} is massless: no body; x_f and phi act on the first link -->"]
+        lines += [f"    <!-- foot {xml_comment(foot.name)} is massless: no body; x_f and phi act on the first link -->"]
         lines += _links(robot, 4, first_joints=base_joints, theta0=theta0, first_pose=first_pose)
     else:
         ex = _local(phi0, (1.0, 0.0))
@@ -275,10 +276,14 @@ def contact_mjcf(
     )
     if foot.massless and foot.mass > 0.0 and foot.inertia > 0.0:
         mass, inertia, com, com_n = foot.mass, foot.inertia, foot.com, foot.com_normal
-        note = f"    <!-- foot {foot.name}: massless in the controller's model; physically it has the file's mass -->"
+        note = (
+            f"    <!-- foot {xml_comment(foot.name)}: massless in the controller's model; "
+            "physically it has the file's mass -->"
+        )
     elif foot.massless:
         mass, inertia, com, com_n = FOOT_MIN_MASS, FOOT_MIN_INERTIA, 0.0, 0.0
-        note = f"    <!-- foot {foot.name}: no mass in the file; a free body needs mass: {FOOT_MIN_MASS} kg -->"
+        name = xml_comment(foot.name)
+        note = f"    <!-- foot {name}: no mass in the file; a free body needs mass: {FOOT_MIN_MASS} kg -->"
     else:
         mass, inertia, com, com_n, note = foot.mass, foot.inertia, foot.com, foot.com_normal, ""
     t = c["sole_thickness"]

@@ -16,9 +16,29 @@ DEFAULT_FPS = 25
 FPS_RANGE = (1, 120)
 
 
+#: bytes searched for :data:`MARKER` at each end of a video [bytes]
+SEARCHED = 1 << 20
+
+
 def written_by_uneven(path: Path) -> bool:
-    """Whether ``path`` is a GIF or MP4 this module wrote (it carries :data:`MARKER`)."""
+    """Whether ``path`` is a GIF or MP4 this module wrote: a regular file, a GIF or MP4 header, and :data:`MARKER`.
+
+    The GIF comment comes first, the MP4 metadata at either end, so the first
+    and last :data:`SEARCHED` bytes are read (never the whole file, never a FIFO
+    or device). A text file that merely contains the marker phrase is not a video.
+    """
+    import os
+    import stat
+
     try:
-        return MARKER.encode() in Path(path).read_bytes()
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode):
+            return False
+        with open(path, "rb") as f:
+            head = f.read(SEARCHED)
+            f.seek(max(0, st.st_size - SEARCHED))
+            tail = f.read(SEARCHED)
     except OSError:
         return False
+    video = head[:6] in (b"GIF87a", b"GIF89a") or head[4:8] == b"ftyp"
+    return video and (MARKER.encode() in head or MARKER.encode() in tail)

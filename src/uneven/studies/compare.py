@@ -43,9 +43,13 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from uneven.core import textsafe
 from uneven.core.errors import InputError
+from uneven.core.files import check_not_root, check_output_kind
+from uneven.core.interrupts import signal_number
+from uneven.reports.outdir import temp_path
 from uneven.reports.outputs import write_json
-from uneven.studies.sweep.runner import SweepResult, run_sweep
+from uneven.studies.sweep.runner import SweepInterrupted, SweepResult, run_options, run_sweep
 from uneven.studies.sweep.spec import SweepSpec, plan
 
 #: what a comparison counts: criterion -> the statuses that count
@@ -145,9 +149,10 @@ def run_compare(
     }
     cannot_run: dict[str, str] = {}
     errors: dict[str, InputError] = {}
+    sizes: dict[str, int] = {}
     for c, spec in specs.items():
         try:
-            plan(spec)  # every point validated (or a representative set), no run
+            sizes[c] = len(plan(spec).tasks)  # every point validated (or a representative set), no run
         except InputError as exc:
             errors[c] = exc
             cannot_run[c] = str(exc)
@@ -157,33 +162,11 @@ def run_compare(
     first = next(iter(specs.values()))
     if first.kind != "grid" or len(first.params) > 2:
         raise InputError("--param", "KEY=START:STOP:COUNT", params, "one or two grid parameters")
+    check_not_root(out)
+    check_output_kind(out)
     if not resume and out.exists() and (not out.is_dir() or any(out.iterdir())):
         hint = " (it holds a comparison: add --resume to complete it)" if (out / "compare.json").exists() else ""
         raise InputError("--out", "DIR", str(out), f"a new or empty directory{hint}")
-    sweeps = {}
-    for c, spec in specs.items():
-        sub = out / "runs" / c
-        again = resume and (sub / "sweep.json").exists()
-        sweeps[c] = run_sweep(
-            spec,
-            sub,
-            workers=workers,
-            ray=ray,
-            backend_kind=backend_kind,
-            chunk=chunk,
-            resume=again,
-            metric=metric,
-            progress=progress,
-        )
-    tables = []
-    for c, result in sweeps.items():
-        t = result.table
-        tables.append(t.add_column(0, pa.field("controller", pa.string()), pa.array([c] * t.num_rows, pa.string())))
-    table = pa.concat_tables(tables, promote_options="default")
-    _write_parquet(out / "results.parquet", table)
-    rows = [r for c, result in sweeps.items() for r in basin(result.table, c, first.columns, criterion)]
-    fractions = {c: float(np.mean(counted(r.table, criterion))) for c, r in sweeps.items()}
-    _write_csv(out / "basin.csv", rows)
     argv = ["uneven", "compare", scenario, "--controllers", ",".join(controllers)]
     for p in params:
         argv += ["--param", p]
@@ -191,50 +174,96 @@ def run_compare(
         argv += ["--set", o]
     if criterion != "recovered":
         argv += ["--criterion", criterion]
-    write_json(
-        out / "compare.json",
-        {
-            "command": shlex.join([*argv, "--out", str(out)]),
-            "scenario": scenario,
-            "controllers": controllers,
-            "params": first.columns,
-            "set": list(overrides or []),
-            "criterion": f"{criterion}: status in {list(CRITERIA[criterion])}",
-            f"{criterion}_fraction": fractions,
-            "cannot_run": cannot_run,
-            "basin": rows,
-            "files": {
-                "runs/<controller>/": "that controller's sweep (uneven sweep ... --set controller.type=<controller>)",
-                "results.parquet": "every run, column controller first; units in the schema metadata",
-                "basin.csv": f"largest / smallest {criterion} value of the last parameter per value of the first",
-                "compare.png": f"every controller's {criterion} boundary on one map",
+    how = run_options(workers, ray, backend_kind, chunk, metric)
+    resume_command = shlex.join([*argv, "--out", str(out), *how, "--resume"])
+    total = sum(sizes[c] for c in specs)
+    sweeps = {}
+    try:
+        for c, spec in specs.items():
+            sub = out / "runs" / c
+            again = resume and (sub / "sweep.json").exists()
+            sweeps[c] = run_sweep(
+                spec,
+                sub,
+                workers=workers,
+                ray=ray,
+                backend_kind=backend_kind,
+                chunk=chunk,
+                resume=again,
+                metric=metric,
+                progress=progress,
+            )
+        tables = []
+        for c, result in sweeps.items():
+            t = result.table
+            tables.append(t.add_column(0, pa.field("controller", pa.string()), pa.array([c] * t.num_rows, pa.string())))
+        table = pa.concat_tables(tables, promote_options="default")
+        _write_parquet(out / "results.parquet", table)
+        rows = [r for c, result in sweeps.items() for r in basin(result.table, c, first.columns, criterion)]
+        fractions = {c: float(np.mean(counted(r.table, criterion))) for c, r in sweeps.items()}
+        _write_csv(out / "basin.csv", rows)
+        write_json(
+            out / "compare.json",
+            {
+                "command": shlex.join([*argv, "--out", str(out)]),
+                "scenario": scenario,
+                "controllers": controllers,
+                "params": first.columns,
+                "set": list(overrides or []),
+                "criterion": f"{criterion}: status in {list(CRITERIA[criterion])}",
+                f"{criterion}_fraction": fractions,
+                "cannot_run": cannot_run,
+                "basin": rows,
+                "files": {
+                    "runs/<controller>/": "that controller's sweep "
+                    "(uneven sweep ... --set controller.type=<controller>)",
+                    "results.parquet": "every run, column controller first; units in the schema metadata",
+                    "basin.csv": f"largest / smallest {criterion} value of the last parameter per value of the first",
+                    "compare.png": f"every controller's {criterion} boundary on one map",
+                },
             },
-        },
-    )
-    from uneven.studies.compare_plot import draw_compare
+        )
+        from uneven.studies.compare_plot import draw_compare
 
-    points = {}
-    for c, result in sweeps.items():
-        rec = counted(result.table, criterion)
-        cols = [np.array(result.table.column(name).to_pylist(), dtype=float)[rec] for name in first.columns]
-        points[c] = tuple(cols)
-    title = first.scenario.rsplit("/", 1)[-1]
-    draw_compare(
-        rows, first.columns, fractions, title, out / "compare.png", points, cannot_run=list(cannot_run), word=criterion
-    )
+        points = {}
+        for c, result in sweeps.items():
+            rec = counted(result.table, criterion)
+            cols = [np.array(result.table.column(name).to_pylist(), dtype=float)[rec] for name in first.columns]
+            points[c] = tuple(cols)
+        title = first.scenario.rsplit("/", 1)[-1]
+        draw_compare(
+            rows,
+            first.columns,
+            fractions,
+            title,
+            out / "compare.png",
+            points,
+            cannot_run=list(cannot_run),
+            word=criterion,
+        )
+    except KeyboardInterrupt as exc:  # also between two sweeps: the finished ones are kept, --resume completes
+        done = sum(r.counts["finished"] for r in sweeps.values()) + getattr(exc, "finished", 0)
+        raise SweepInterrupted(out, done, total, resume_command, signal_number(exc)) from None
     return CompareResult(out, table, rows, fractions, sweeps, cannot_run)
 
 
 def _write_parquet(path: Path, table: pa.Table) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    tmp = temp_path(path)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w", newline="", encoding="utf-8") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows([{k: ("" if v is None else v) for k, v in r.items()} for r in rows])
-    os.replace(tmp, path)
+    """The rows as CSV; header cells from inputs (parameter keys) made one line by :func:`textsafe.csv_header`."""
+    tmp = temp_path(path)
+    try:
+        with open(tmp, "w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow([textsafe.csv_header(k) for k in rows[0]])
+            writer.writerows([["" if v is None else v for v in r.values()] for r in rows])
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -24,14 +24,15 @@ Units in the data: time [s], positions [m] (rounded to 0.1 mm), foot angle
 
 from __future__ import annotations
 
-import json
 import math
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from uneven.core import textsafe
 from uneven.reports.scene import scene_of
 from uneven.simulation.metrics import com_target, targets
 
@@ -172,11 +173,12 @@ def run_data(result: Any, label: str | None = None) -> dict[str, Any]:
 def document(runs: list[dict[str, Any]], title: str) -> str:
     """The HTML page for the given :func:`run_data` entries (the first one drives the panels)."""
     template = resources.files("uneven.reports.viewer").joinpath("viewer.html").read_text(encoding="utf-8")
-    payload = json.dumps({"title": title, "runs": runs}, separators=(",", ":"), allow_nan=False)
-    payload = payload.replace("</", "<\\/")  # never close the script element early
+    payload = textsafe.script_json({"title": title, "runs": runs})  # no < > & or line separator raw in <script>
     if PLACEHOLDER not in template:
         raise RuntimeError("viewer.html has no data placeholder")  # a packaging defect, not a user error
-    return template.replace(PLACEHOLDER, payload).replace("__UNEVEN_TITLE__", _html_escape(title))
+    fill = {PLACEHOLDER: payload, "__UNEVEN_TITLE__": textsafe.html_text(title)}
+    # one pass over the template: a placeholder's text inside a name is never substituted again
+    return re.sub("|".join(re.escape(k) for k in fill), lambda m: fill[m[0]], template)
 
 
 def title_of(result: Any) -> str:
@@ -194,7 +196,3 @@ def write_animation(
     labels = labels or [None] * len(results)
     runs = [run_data(r, label) for r, label in zip(results, labels, strict=True)]
     Path(path).write_text(document(runs, title or title_of(results[0])), encoding="utf-8")
-
-
-def _html_escape(text: str) -> str:
-    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")

@@ -152,7 +152,8 @@ def run_sweep(
             raise
     if not resume:
         store = ResultStore.create(out, cols, info, total, overwrite)
-    resume_command = shlex.join([*spec.command(out, command), "--resume"])
+    options = run_options(workers, ray, backend_kind, chunk, metric if metric != DEFAULT_METRIC else None)
+    resume_command = shlex.join([*spec.command(out, command), *options, "--resume"])
     bar = _bar(f"sweep {validated.base.name}", total, total - len(todo), progress, backend)
     ran = 0
     size = 1
@@ -220,6 +221,22 @@ def run_sweep(
     return SweepResult(
         out, table, store.counts(), ran, backend.name if backend else "none", time.perf_counter() - start, map_path
     )
+
+
+def run_options(
+    workers: int | None, ray: str | None, backend_kind: str | None, chunk: int | None, metric: str | None
+) -> list[str]:
+    """The options of how a sweep ran (``--workers``, ``--backend``, ``--chunk``, ``--ray``, ``--metric``), as given.
+
+    The ``--resume`` command printed after an interrupt keeps them, so it runs the rest the same way.
+    """
+    argv: list[str] = []
+    for flag, value in (("--workers", workers), ("--chunk", chunk), ("--ray", ray), ("--metric", metric)):
+        if value is not None:
+            argv += [flag, str(value)]
+    if backend_kind not in (None, "auto"):
+        argv += ["--backend", str(backend_kind)]
+    return argv
 
 
 def _bar(desc: str, total: int, initial: int, show: bool, backend: Backend | None) -> Any:
