@@ -140,6 +140,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["dtheta_deg_s"] = [0.0] * n
     if "solve" in data["initial"]:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
+    _check_initial_range(source, initial, robot)
 
     disturbance = _parse_disturbances(source, data.get("disturbance", []), robot, top["control_period"])
     ctrl_robot = controller_robot(disturbance, robot)
@@ -169,6 +170,26 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     }
     label = source if isinstance(source, str) else source("")
     return Scenario(resolved=resolved, robot=robot, source=label)
+
+
+def _check_initial_range(source: cfg.Source, initial: dict[str, Any], robot: Robot) -> None:
+    """Every initial joint angle (but those [initial.solve] frees) within its range: bad input, not a fall."""
+    free = set(initial.get("solve", {}).get("free", []))
+    for i, joint in enumerate(robot.joints):
+        theta = math.radians(initial["theta_deg"][i])
+        low = joint.lower is not None and theta < joint.lower
+        high = joint.upper is not None and theta > joint.upper
+        if joint.name in free or not (low or high):
+            continue
+        lo = "-inf" if joint.lower is None else f"{math.degrees(joint.lower):g}"
+        hi = "inf" if joint.upper is None else f"{math.degrees(joint.upper):g}"
+        raise cfg.fail(
+            source,
+            "initial.theta_deg",
+            initial["theta_deg"],
+            f"angles within each joint's range: entry {i} ({joint.name}) = {initial['theta_deg'][i]:g} deg is outside "
+            f"[{lo}, {hi}] deg (the robot's range, or robot_options.angle_lower_deg / angle_upper_deg)",
+        )
 
 
 def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) -> dict[str, Any]:

@@ -14,7 +14,7 @@ import pyarrow as pa
 
 from uneven.core.errors import FileSystemError, InputError
 from uneven.core.interrupts import deferred, signal_number
-from uneven.studies.sweep.backends import Backend, check_kind, make_backend
+from uneven.studies.sweep.backends import Backend, check_kind, check_workers, make_backend
 from uneven.studies.sweep.batch import check_chunk, chunk_size, chunks, run_chunk, runs_natively
 from uneven.studies.sweep.row import Column, Outcome, columns, run_task
 from uneven.studies.sweep.spec import SweepSpec, Task, plan
@@ -128,6 +128,7 @@ def run_sweep(
     out = Path(out)
     chunk = check_chunk(chunk)
     check_kind(backend_kind, ray)
+    check_workers(workers, ray)
     validated = plan(spec)
     cols = columns(validated.base, spec.columns) + list(extra_columns)
     metric = check_metric(metric, cols, spec.columns)
@@ -145,7 +146,7 @@ def run_sweep(
     if backend is None and todo:
         try:
             # after validation: bad input never starts workers
-            backend = make_backend(workers, ray, backend_kind, native)
+            backend = make_backend(workers, ray, backend_kind, native, points=len(todo))
         except BaseException:
             if resume:
                 store.close("stopped")

@@ -40,6 +40,10 @@ from uneven.studies.sweep.params import Param, parse_param, point_overrides
 
 #: default bound on the number of runs of one sweep (--max-runs)
 MAX_RUNS = 100_000
+#: --max-runs itself is at most this: the points and their rows are held in memory, so larger is refused first
+MAX_RUNS_LIMIT = 1_000_000
+#: --seed is below this
+SEED_LIMIT = 2**128
 #: sweeps of at most this many runs have every point validated before any run
 FULL_VALIDATION = 1_000
 #: in a larger sweep, at most this many values of each parameter are validated
@@ -106,17 +110,22 @@ class SweepSpec:
         if self.random is not None:
             if isinstance(self.random, bool) or not isinstance(self.random, int) or self.random < 1:
                 raise InputError("--random", "N", self.random, "a whole number of runs >= 1")
-            if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < SEED_LIMIT:
                 raise InputError(
                     f"--random {self.random}",
                     "--seed",
-                    self.seed,
-                    "a whole number >= 0 (random sweeps need --seed S to be reproducible)",
+                    self.seed if not isinstance(self.seed, int) or self.seed < 10**40 else "a huge number",
+                    "a whole number from 0 to 2^128 - 1 (random sweeps need --seed S to be reproducible)",
                 )
         elif self.seed is not None:
             raise InputError("--seed", "S", self.seed, "--seed only together with --random N")
-        if isinstance(self.max_runs, bool) or not isinstance(self.max_runs, int) or self.max_runs < 1:
-            raise InputError("--max-runs", "N", self.max_runs, "a whole number >= 1")
+        if (
+            isinstance(self.max_runs, bool)
+            or not isinstance(self.max_runs, int)
+            or not 1 <= self.max_runs <= MAX_RUNS_LIMIT
+        ):
+            shown = self.max_runs if not isinstance(self.max_runs, int) or self.max_runs < 10**40 else "a huge number"
+            raise InputError("--max-runs", "N", shown, f"a whole number from 1 to {MAX_RUNS_LIMIT}")
         if self.total > self.max_runs:
             if self.random is not None:
                 what = f"--random {self.random}"

@@ -26,6 +26,32 @@ from uneven.studies.sweep.backends.threads import ThreadBackend
 KINDS = ("auto", "processes", "threads")
 #: ``auto`` takes threads for compiled runs on at most this many workers
 AUTO_THREADS = 4
+#: ``--workers`` is at most this many per core this process may use
+MAX_WORKERS_PER_CORE = 4
+
+
+def check_workers(workers: int | None, ray: str | None = None) -> int | None:
+    """``--workers K``: a whole number from 1 to :data:`MAX_WORKERS_PER_CORE` x the cores (None: every core).
+
+    Checked before any work; a sweep then uses at most as many workers as it has points to run.
+
+    Raises:
+        InputError: anything else, or ``--workers`` with ``--ray``.
+    """
+    if workers is None:
+        return None
+    most = MAX_WORKERS_PER_CORE * default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= most:
+        raise InputError(
+            "--workers",
+            "K",
+            workers,
+            f"a whole number of processes or threads from 1 to {most} ({MAX_WORKERS_PER_CORE} per core, "
+            f"{default_workers()} cores)",
+        )
+    if ray is not None:
+        raise InputError("--workers", "K", workers, "not with --ray (the cluster's CPUs are the workers)")
+    return workers
 
 
 def check_kind(kind: str | None, ray: str | None = None) -> str:
@@ -43,7 +69,11 @@ def check_kind(kind: str | None, ray: str | None = None) -> str:
 
 
 def make_backend(
-    workers: int | None = None, ray: str | None = None, kind: str | None = None, native: bool = False
+    workers: int | None = None,
+    ray: str | None = None,
+    kind: str | None = None,
+    native: bool = False,
+    points: int | None = None,
 ) -> Backend:
     """The backend for ``--workers K`` / ``--ray ADDRESS`` / ``--backend KIND`` (default: every local core).
 
@@ -52,17 +82,17 @@ def make_backend(
         ray: ``auto`` or a Ray cluster address.
         kind: ``auto`` (default), ``processes`` or ``threads``.
         native: the runs are wholly compiled (``auto`` then takes threads).
+        points: the number of points to run (at most that many workers), if known.
     """
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InputError("--workers", "K", workers, "a whole number of processes or threads >= 1")
+    workers = check_workers(workers, ray)
     kind = check_kind(kind, ray)
     if ray is not None:
-        if workers is not None:
-            raise InputError("--workers", "K", workers, "not with --ray (the cluster's CPUs are the workers)")
         from uneven.studies.sweep.backends.ray_backend import RayBackend
 
         return RayBackend(ray)
     workers = workers or default_workers()
+    if points is not None:
+        workers = max(1, min(workers, points))  # never more workers than points to run
     chosen = choose(kind, workers, native)
     if chosen == "serial":
         return SerialBackend()
@@ -89,12 +119,14 @@ def choose(kind: str, workers: int, native: bool) -> str:
 __all__ = [
     "AUTO_THREADS",
     "KINDS",
+    "MAX_WORKERS_PER_CORE",
     "Backend",
     "BackendError",
     "ProcessPoolBackend",
     "SerialBackend",
     "ThreadBackend",
     "check_kind",
+    "check_workers",
     "choose",
     "default_workers",
     "make_backend",
