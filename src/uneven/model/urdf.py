@@ -106,19 +106,20 @@ def resolve_urdf(ref: str, base: Path | None = None) -> Path:
         InputError: unknown package robot, package not installed, or no such file.
     """
     if ref.startswith(ERD_PREFIX):
+        from uneven.model import erd
+
         name = ref[len(ERD_PREFIX) :]
         try:
-            from example_robot_data.robots_loader import ROBOTS, getModelPath
-        except ImportError:
+            found = erd.urdf_path(name)
+        except erd.NotInstalled:
             raise InputError(
                 ref, "urdf", ref, "an installed example-robot-data (pip install 'uneven[robots]')"
             ) from None
-        loader = ROBOTS.get(name)
-        if loader is None or not loader.urdf_filename:
-            known = ", ".join(sorted(k for k, v in ROBOTS.items() if v.urdf_filename))
-            raise InputError(ref, "urdf", ref, f"example-robot-data:NAME with NAME one of: {known}")
-        sub = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-        return Path(os.path.normpath(os.path.join(getModelPath(sub), sub)))
+        if found is None:
+            raise InputError(
+                ref, "urdf", ref, f"example-robot-data:NAME with NAME one of: {', '.join(erd.known_robots())}"
+            )
+        return found
     path = Path(ref)
     if not path.is_absolute() and base is not None:
         path = base / path
