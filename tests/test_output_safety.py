@@ -368,5 +368,5 @@ def test_animation_in_a_run_directory_joins_its_manifest(tmp_path, capsys) -> No
     (out / "talk.gif").write_bytes(b"GIF89a mine")
     capsys.readouterr()
     assert main(["animate", str(out), "--out", str(out / "talk.gif"), "--overwrite"]) == 2
-    assert "is not listed in uneven-manifest.json as written by uneven" in one_error_line(capsys.readouterr().err)
+    assert "was not written by uneven, or was edited since" in one_error_line(capsys.readouterr().err)
     assert (out / "talk.gif").read_bytes() == b"GIF89a mine"

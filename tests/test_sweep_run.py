@@ -156,7 +156,7 @@ def test_interrupt_at_a_deterministic_point_then_resume(reference, tmp_path) -> 
     with pytest.raises(SweepInterrupted) as exc:
         run_sweep(grid_spec(), out, workers=2, progress=False, on_outcome=stop_after_five)
     assert (exc.value.finished, exc.value.total) == (5, 12)
-    assert exc.value.resume_command.endswith(f"--out {out} --resume")
+    assert exc.value.resume_command.endswith(f"--out {out} --workers 2 --resume")
     assert json.loads((out / "sweep.json").read_text())["state"] == "interrupted"
     kept = read_results(out)
     assert sorted(kept.column("run_index").to_pylist()) == sorted(seen)
@@ -199,7 +199,7 @@ def test_cli_ctrl_c_keeps_rows_and_says_how_to_resume(reference, tmp_path, monke
     assert main([*argv, "--quiet"]) == 130
     err = capsys.readouterr().err
     assert f"uneven: sweep interrupted: 3 of 12 runs finished and kept in {out}; complete it with:" in err
-    assert f"--set duration=0.2 --out {out} --resume" in err
+    assert f"--set duration=0.2 --out {out} --workers 1 --resume" in err  # how it ran, kept
     monkeypatch.setattr(runner, "run_task", real)
     assert main([*argv, "--quiet", "--resume"]) == 0
     printed = capsys.readouterr().out

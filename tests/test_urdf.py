@@ -189,7 +189,10 @@ def test_import_urdf_refuses_existing_files(tmp_path, capsys):
     for extra in ([], ["--overwrite"]):
         code, _, err = import_urdf([TALOS[0], *TALOS_ARGS, *extra], out, capsys)
         assert code == 2
-        expected = "a file that uneven import-urdf did not write; choose another --out (it is never replaced)"
+        expected = (
+            "a file that uneven import-urdf did not write, or that was edited since; "
+            "choose another --out (it is never replaced)"
+        )
         assert err == f"uneven: error: {out}: {expected}"
     assert out.read_text() == "my own notes\n"
     out.unlink()
@@ -266,7 +269,7 @@ def test_unparsable_and_missing_urdf(tmp_path, capsys):
     code, _, err = import_urdf(
         [str(tmp_path / "no.urdf"), "--contact", "a", "--joints", "j", "--name", "t"], out, capsys
     )
-    assert code == 2 and err.endswith("no.urdf' is invalid: a readable URDF file")
+    assert code == 2 and err.endswith("no.urdf' is invalid: a urdf file: cannot open it (No such file or directory)")
     code, _, err = import_urdf(
         ["example-robot-data:nosuch", "--contact", "a", "--joints", "j", "--name", "t"], out, capsys
     )

@@ -48,7 +48,12 @@ def register(subparsers: Any) -> None:
         "--metric", metavar="NAME", help="results column drawn under the boundary (default max_abs_x_g_error)"
     )
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
-    p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
+    p.add_argument(
+        "--ray",
+        metavar="local|auto|ADDRESS",
+        help="run on Ray instead (needs the `ray` extra): local starts and stops a private cluster here; auto or "
+        "HOST:PORT attaches to a running one (its token from RAY_AUTH_TOKEN)",
+    )
     p.add_argument("--resume", action="store_true", help="complete the bound in DIR, skipping finished points")
     p.add_argument(
         "--against",

@@ -69,7 +69,7 @@ def register(subparsers: Any) -> None:
         help="where runs execute, as for `uneven sweep`: auto (default), processes, threads",
     )
     p.add_argument("--chunk", type=int, metavar="N", help="points per task sent to a worker, as for `uneven sweep`")
-    p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead")
+    p.add_argument("--ray", metavar="local|auto|ADDRESS", help="run on Ray instead, as for `uneven sweep`")
     p.add_argument("--resume", action="store_true", help="complete the comparison in DIR")
     p.add_argument(
         "--bound",

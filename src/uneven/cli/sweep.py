@@ -93,7 +93,12 @@ def register(subparsers: Any) -> None:
         help="points per task sent to a worker (default: automatic; 1 for in-process backends and the Python "
         "engine, else up to 75000 control periods of runs per task)",
     )
-    p.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster instead (needs the `ray` extra)")
+    p.add_argument(
+        "--ray",
+        metavar="local|auto|ADDRESS",
+        help="run on Ray instead (needs the `ray` extra): local starts and stops a private cluster here; auto or "
+        "HOST:PORT attaches to a running one (its token from RAY_AUTH_TOKEN)",
+    )
     p.add_argument("--resume", action="store_true", help="complete the sweep in DIR, skipping finished runs")
     add_engine_option(p, " of every run")
     p.add_argument(

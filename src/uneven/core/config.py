@@ -233,8 +233,10 @@ def _bounds(low: float | None, low_open: bool, high: float | None) -> str:
 
 def integer(source: Source, key: str, value: Any, *, low: int, high: int = INT_HIGH) -> int:
     """An integer within ``low..high`` (every integer key has a finite range: at most :data:`INT_HIGH`)."""
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        shown = big_number(value) if isinstance(value, int) and not isinstance(value, bool) else value
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise fail(source, key, value, f"an integer >= {low}")
+    if value > high:
+        shown = big_number(value) if value > 10**24 else value
         raise fail(source, key, shown, f"an integer from {low} to {high}")
     return int(value)
 

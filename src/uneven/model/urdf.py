@@ -526,22 +526,22 @@ def check_robot_target(out: Path, overwrite: bool = False) -> None:
     """
     from uneven.core.files import check_output_kind, is_signed
 
-    check_output_kind(out)
+    check_output_kind(out, "")
     if out.is_symlink():
         raise OutputExistsError(
-            f"--out {out}", "this is a symbolic link", "give the path of a regular file (nothing was written)"
+            str(out), "this is a symbolic link", "give the path of a regular file (nothing was written)"
         )
     if out.exists():
         if out.is_dir():
-            raise OutputExistsError(f"--out {out}", "this is a directory", "give a file path (nothing was written)")
+            raise OutputExistsError(str(out), "this is a directory", "give a file path (nothing was written)")
         if not is_signed(out, HEADER):
             raise OutputExistsError(
-                f"--out {out}",
+                str(out),
                 "a file that uneven import-urdf did not write, or that was edited since",
                 "choose another --out (it is never replaced)",
             )
         if not overwrite:
-            raise OutputExistsError(f"--out {out}", "a robot file exists there", "give --overwrite to replace it")
+            raise OutputExistsError(str(out), "a robot file exists there", "give --overwrite to replace it")
     if not out.parent.is_dir():
         raise FileSystemError(str(out), "write the robot file", f"no such folder {out.parent}")
 

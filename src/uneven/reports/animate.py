@@ -165,8 +165,6 @@ def load_run_dir(directory: Path) -> RecordedRun:
 
     directory = Path(directory)
     run_json, csv_path = directory / "run.json", directory / "timeseries.csv"
-    if not directory.is_dir():
-        raise InputError(str(directory), "DIR", str(directory), "a run directory written by `uneven run`")
     for path in (run_json, csv_path):
         if not path.exists() and not path.is_symlink():
             raise InputError(
