@@ -149,7 +149,9 @@ def check_output_kind(path: str | os.PathLike, flag: str = "--out") -> None:
     what = is_special(path)
     if what is not None:
         raise OutputExistsError(
-            f"{flag} {path}".strip(), f"this is {what}", "give a path to a regular file or directory (nothing was written)"
+            f"{flag} {path}".strip(),
+            f"this is {what}",
+            "give a path to a regular file or directory (nothing was written)",
         )
 
 

@@ -409,9 +409,8 @@ def _read_csv_cached(path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, n
     if len(rows) > MAX_CSV_ROWS + 1:
         raise InputError(where, "<file>", f"{len(rows) - 1} data rows", f"at most {MAX_CSV_ROWS} rows of t,value")
     header = [c.strip() for c in rows[0]] if rows else []
-    if header != ["t", "value"]:
-        shown = textsafe.short(",".join(header), 30)
-        raise InputError(where, "row 1", shown, "the header t,value (time [s], value [m or deg])")
+    if header != ["t", "value"]:  # not quoted: the file may be anything (never echo its first line)
+        raise InputError(where, "row 1", "<not the header>", "the header t,value (time [s], value [m or deg])")
     t, value = [], []
     for i, row in enumerate(rows[1:], start=2):
         if len(row) != 2:
@@ -424,7 +423,7 @@ def _read_csv_cached(path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, n
                 numbers.append(None)
             if numbers[-1] is None or not math.isfinite(numbers[-1]):
                 raise InputError(
-                    where, f"row {i}", textsafe.short(cell, 30), "two finite numbers: t [s], value [m or deg]"
+                    where, f"row {i}", textsafe.short(cell, 16), "two finite numbers: t [s], value [m or deg]"
                 )
         a, b = numbers
         if t and a <= t[-1]:

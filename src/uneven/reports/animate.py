@@ -120,6 +120,11 @@ def from_result(result: Any) -> RecordedRun:
     )
 
 
+#: numeric fields of a link and a joint in run.json's robot table
+LINK_NUMBERS = ("mass", "length", "com", "inertia", "com_normal")
+JOINT_NUMBERS = ("lower", "upper", "torque_limit", "offset", "sign")
+
+
 def _damaged(path: Path, problem: str) -> InputError:
     """One line naming a damaged output file and what is damaged in it."""
     return InputError(
@@ -181,6 +186,14 @@ def load_run_dir(directory: Path) -> RecordedRun:
     robot_data = _field(run_json, record, "robot", dict)
     links = _field(run_json, robot_data, "links", list, "robot.")
     joints = _field(run_json, robot_data, "joints", list, "robot.")
+    for part, items, numeric in (("links", links, LINK_NUMBERS), ("joints", joints, JOINT_NUMBERS)):
+        for i, item in enumerate(items):
+            if not isinstance(item, dict):
+                raise _damaged(run_json, f"robot.{part}[{i}] is not a table")
+            for name in numeric:
+                v = item.get(name)
+                if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+                    raise _damaged(run_json, f"robot.{part}[{i}].{name} is {textsafe.short(repr(v), 30)}, not a number")
     try:
         robot = Robot(
             name=_field(run_json, robot_data, "name", str, "robot."),
@@ -192,16 +205,6 @@ def load_run_dir(directory: Path) -> RecordedRun:
         raise _damaged(run_json, f"its robot is not valid ({exc.key}: {exc.expected})") from None
     except TypeError as exc:  # a link or joint with missing or unknown fields
         raise _damaged(run_json, f"its robot's links or joints are edited ({textsafe.short(exc, 80)})") from None
-    for i, link in enumerate(robot.links):
-        for name in ("mass", "length", "com", "inertia", "com_normal"):
-            value = getattr(link, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise _damaged(run_json, f"robot.links[{i}].{name} is not a finite number")
-    for i, joint in enumerate(robot.joints):
-        for name in ("lower", "upper", "torque_limit", "offset"):
-            value = getattr(joint, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
-                raise _damaged(run_json, f"robot.joints[{i}].{name} is not a number")
     overrides = record.get("overrides", [])
     events_in = record.get("events", [])
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
@@ -243,13 +246,16 @@ def load_run_dir(directory: Path) -> RecordedRun:
                 value = float(cell) if isinstance(cell, str) and len(cell) < 64 else math.nan
             except ValueError:
                 value = math.nan
+            if cell is None:
+                raise _damaged(csv_path, f"column {name} is missing (row {k})")
             if not math.isfinite(value):
-                shown = "missing" if cell is None else textsafe.short(repr(cell), 30)
-                raise _damaged(csv_path, f"row {k}, column {name}: {shown} is not a finite number")
+                raise _damaged(
+                    csv_path, f"row {k}, column {name}: {textsafe.short(repr(cell), 30)} is not a finite number"
+                )
             columns[k - 2, j] = value
         m = r.get("mode")
         if not isinstance(m, str):
-            raise _damaged(csv_path, f"row {k}: column mode is missing")
+            raise _damaged(csv_path, f"column mode is missing (row {k})")
         mode.append(textsafe.one_line(m[:64]))
     if len(rows) == 0:
         raise InputError(str(csv_path), "timeseries.csv", "no rows", "at least one sample")

@@ -6,6 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 from uneven.core import config as cfg
+from uneven.core import files
 from uneven.core.errors import FileSyntaxError, InputError, UnknownNameError
 from uneven.model.robot import Robot, builtin_robots, load_robot
 
@@ -40,7 +41,8 @@ def load_named_robot(source: cfg.Source, ref: str) -> Robot:
         if exc.key != "<file>":
             raise  # the robot file itself is invalid: the error names that file
         known = ", ".join(builtin_robots())
-        expected = f"a built-in robot ({known}) or a readable robot file (looked for {path})"
+        why = exc.expected.removeprefix("a robot file: ")
+        expected = f"a built-in robot ({known}) or a readable robot file (looked for {path}: {why})"
         raise cfg.fail(source, "robot", ref, expected) from None
 
 
@@ -59,7 +61,9 @@ def input_file(source: cfg.Source, key: str, ref: str) -> str:
     if not path.is_absolute() and Path(origin).is_file():
         path = Path(origin).parent / path
     if not path.is_file():
-        raise InputError(origin, key, ref, f"an existing file (looked for {path.resolve()})")
+        what = files.is_special(path)
+        found = f"; it is {what}" if what else ("; it is a directory" if path.is_dir() else "")
+        raise InputError(origin, key, ref, f"an existing file (looked for {path.resolve()}{found})")
     return str(path.resolve())
 
 

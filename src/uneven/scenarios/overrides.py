@@ -7,6 +7,7 @@ from typing import Any
 
 from uneven.controllers.registry import DEFAULT_TYPE
 from uneven.core import config as cfg
+from uneven.core import textsafe
 from uneven.core.errors import ArgumentError, FileSyntaxError, InputError
 
 #: longest --set option [characters]
@@ -30,8 +31,13 @@ def parse_override(text: str) -> tuple[str, Any]:
     except FileSyntaxError:
         value = raw.strip()
     except InputError as exc:  # nested too deep, or an integer beyond 64 bits
-        raise InputError(f"--set {text}", key, exc.value, exc.expected) from None
+        raise InputError(label(text), key, exc.value, textsafe.short(exc.expected, 200)) from None
     return key, value
+
+
+def label(text: str) -> str:
+    """How messages name the option ``--set text`` (a very long one shortened)."""
+    return f"--set {text}" if len(text) <= 200 else f"--set {text[:100]}...({len(text)} characters)"
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str]:
@@ -52,7 +58,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
                 )
             node = child
         node[parts[-1]] = value
-        origin[key] = f"--set {text}"
+        origin[key] = label(text)
     return origin
 
 

@@ -354,12 +354,54 @@ def _parse_controller(
     q0[NB:] = np.radians(initial["theta_deg"])
     context = ControllerContext(robot, model, q0, support, top["control_period"], disturbances=disturbances)
     try:
-        return CONTROLLER_TYPES[controller["type"]].resolve(controller, context)
+        resolved = CONTROLLER_TYPES[controller["type"]].resolve(controller, context)
     except FieldProblem as exc:
         key = f"controller.{exc.key}"
         # a default the type brought (the key is not written anywhere) is blamed on where the type came from
         origin = cfg.where(source, key if exc.key in table else "controller.type")
         raise InputError(origin, key, exc.value, exc.expected) from None
+    except (OverflowError, FloatingPointError):
+        resolved = None
+    _check_computed(source, table, controller, resolved)
+    return resolved
+
+
+def _check_computed(source: cfg.Source, table: Any, given: dict[str, Any], resolved: dict[str, Any] | None) -> None:
+    """Every computed controller value (automatic gains) a finite number: derived quantities checked where computed.
+
+    A computed value that overflowed is blamed on the key it was computed from
+    (``natural_frequency``, or ``damping_ratio`` if that is the larger), as given.
+    """
+    fields = CONTROLLERS[given["type"]]
+    bad = None
+    if resolved is None:
+        bad = "(the computation overflowed)"
+    else:
+        for key, value in resolved.items():
+            if key in table or key not in fields or fields[key].allow_inf:
+                continue
+            values = value if isinstance(value, list) else [value]
+            if any(isinstance(v, float) and not math.isfinite(v) for v in values):
+                bad = f"({key} = {value!r})"
+                break
+    if bad is None:
+        return
+    wn = given.get("natural_frequency") or (resolved or {}).get("natural_frequency")
+    zeta = given.get("damping_ratio")
+    written = [
+        k
+        for k in ("natural_frequency", "damping_ratio")
+        if k in table or cfg.where(source, f"controller.{k}") != cfg.where(source, "")
+    ]
+    key = "damping_ratio" if isinstance(zeta, float) and isinstance(wn, float) and zeta > wn else "natural_frequency"
+    key = key if key in written else (written[0] if written else "type")
+    origin = cfg.where(source, f"controller.{key}" if key in table else "controller.type")
+    raise InputError(
+        origin,
+        f"controller.{key}",
+        given.get(key),
+        f"a value whose computed gains are finite numbers {bad}; lower it, or give the gains themselves",
+    )
 
 
 def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:

@@ -473,6 +473,8 @@ class ResultStore:
                 if any(outdir.is_stale_temp(tmp, name) for name in TEMPORARIES):
                     tmp.unlink(missing_ok=True)
             good, intact, bad = _read_journal(out / JOURNAL, total)
+            for problem in bad:
+                print(f"uneven: {out / JOURNAL}: damaged: {problem}; its run is run again", file=sys.stderr)
             if bad:  # keep only the intact lines: the damaged ones' runs run again
                 tmp = outdir.temp_path(out / JOURNAL)
                 try:

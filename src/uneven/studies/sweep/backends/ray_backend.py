@@ -105,7 +105,13 @@ class PrivateHead:
         deadline = time.monotonic() + START_TIMEOUT
         while not (marker.is_file() and marker.stat().st_size > 0):
             if self.proc.poll() is not None or time.monotonic() > deadline:
-                log = (self.tmp / "ray-start.log").read_bytes()[-400:].decode(errors="replace")
+                from uneven.core.errors import InputError
+                from uneven.core.files import read_input
+
+                try:
+                    log = read_input(self.tmp / "ray-start.log", "output")[-400:].decode(errors="replace")
+                except InputError:
+                    log = ""
                 last = " ".join(log.split())[-200:]
                 raise BackendError(f"--ray local: the private Ray head did not start ({last or 'no output'})")
             time.sleep(0.5)
