@@ -2,8 +2,13 @@
 
 Hypothesis drives ``uneven.cli.main`` in-process with mutated scenario and robot
 TOML files (values of the wrong type or sign, NaN and infinities, huge numbers,
-missing and unknown keys, broken syntax), random ``--set`` values and random
-argument lists. Each invocation must end in one of:
+integers beyond float range, missing and unknown keys, broken syntax, nesting
+thousands deep), hostile strings in every name field and override (newlines,
+quotes, ``<!--``, ``</script>``, ``$``, control characters, very long), random
+``--set`` values, random argument lists, non-regular files (FIFO, device,
+symbolic link to a device, directory, /proc) for every file key and for
+``--out``, and damaged outputs for ``animate`` and ``sweep --resume``. Each
+invocation must end in one of:
 
 - exit code 2 (3: a file-system error) with exactly one ``uneven: error:`` line on stderr, no traceback,
   and nothing written (the output path does not exist, the directory holding
@@ -11,7 +16,9 @@ argument lists. Each invocation must end in one of:
 - exit code 0 (a completed run) or 1 (a run that stopped: fell or diverged,
   said on stderr), without a traceback;
 
-and never hang: every example runs under a wall-clock alarm. The base files
+and never hang (every example runs under a wall-clock alarm), never write
+outside ``--out`` (the rest of the example's directory and the working
+directory are unchanged). The base files
 carry tight size guards (``max_samples``, ``max_steps``) that the mutations do
 not touch, so every run is short whatever the mutated duration or substeps.
 """
@@ -20,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import math
 import os
 import signal
@@ -75,6 +83,8 @@ def toml_value(value) -> str:
                 out.append("\\" + ch)
             elif ord(ch) < 0x20 or ord(ch) == 0x7F:
                 out.append(f"\\u{ord(ch):04x}")
+            elif 0xD800 <= ord(ch) <= 0xDFFF:  # not Unicode text: a file holds U+FFFD instead
+                out.append("\\ufffd")
             else:
                 out.append(ch)
         return '"' + "".join(out) + '"'
@@ -95,8 +105,29 @@ def test_toml_writer_round_trips():
 
 
 # --- mutations --------------------------------------------------------------------------------
+#: hostile strings for every name field and override
+HOSTILE = st.sampled_from(
+    [
+        "zz\nmassless = true #",
+        "evil\nname",
+        "x<!--<script>",
+        "</script><script>alert(1)</script>",
+        "$\\frac{$",
+        "$x$",
+        'q"uo\\te',
+        "ctrl\x01\x1b[31m\x7f",
+        "a\u2028b\u2029c",
+        "__UNEVEN_TITLE__/*__UNEVEN_DATA__*/null",
+        "L" * 20000,
+        "\ud800",
+    ]
+)
+#: integers beyond float range (and beyond 64 bits)
+HUGE_INTS = st.sampled_from([10**400, -(10**400), 2**64, -(2**63) - 1, 10**4000])
 SCALARS = st.one_of(
     st.integers(min_value=-(2**63), max_value=2**63 - 1),
+    HUGE_INTS,
+    HOSTILE,
     st.floats(allow_nan=True, allow_infinity=True),
     st.sampled_from([0, -1, 1, 2, 0.5, -0.0, 1e-300, 1e308, -1e308, 1e9, 90.0, 180.0, 0.002, 3.0]),
     st.booleans(),
@@ -123,7 +154,9 @@ def paths(node, prefix=()):
     return out
 
 
-EXTREMES = st.sampled_from([1e308, -1e308, 1e300, -1e300, 1e-300, 1e6, -1e6, 1e4, 0, -0.0, -1]) | st.floats()
+EXTREMES = (
+    st.sampled_from([1e308, -1e308, 1e300, -1e300, 1e-300, 1e6, -1e6, 1e4, 0, -0.0, -1]) | st.floats() | HUGE_INTS
+)
 
 
 def mutate(data, draw, protected=frozenset()) -> dict:
@@ -150,6 +183,29 @@ def mutate(data, draw, protected=frozenset()) -> dict:
     else:
         parent.append(draw(VALUES))
     return data
+
+
+#: name fields of the scenario and the robot (the hostile strings go there too)
+NAME_FIELDS = [
+    ("scenario", ("name",)),
+    ("scenario", ("description",)),
+    ("robot", ("name",)),
+    ("robot", ("description",)),
+]
+NAME_FIELDS += [("robot", ("links", 0, "name")), ("robot", ("joints", 0, "name")), ("robot", ("source",))]
+
+
+def deep(draw) -> str:
+    """A TOML line nested far deeper than allowed: arrays, inline tables, a table header or a dotted key."""
+    n = draw(st.sampled_from([33, 100, 3000]))
+    kind = draw(st.sampled_from(["array", "table", "header", "dotted"]))
+    if kind == "array":
+        return "deep = " + "[" * n + "]" * n
+    if kind == "table":
+        return "deep = " + "{a = " * n + "1" + "}" * n
+    if kind == "header":
+        return "[" + ".".join(["a"] * n) + "]\nb = 1"
+    return ".".join(["a"] * n) + " = 1"
 
 
 def _at(data, path):
@@ -186,11 +242,20 @@ SET_KEYS = [
     "failure.max_torque",
     "failure.phi_max_deg",
     "recovery.window",
+    "name",
+    "description",
+    "controller.natural_frequency",
+    "controller.damping_ratio",
+    "disturbance[0].seed",
     "nosuch.key",
     "controller",
     "",
 ]
 SET_VALUES = st.one_of(
+    HOSTILE,
+    st.builds(str, HUGE_INTS),
+    st.just("9" * 5000),  # more digits than Python converts
+    st.sampled_from(["[" * 3000 + "]" * 3000, "{a=" * 50 + "1" + "}" * 50, "[1e400]", "[0, " + "9" * 400 + ", 0]"]),
     st.sampled_from(["1", "-1", "0", "nan", "inf", "-inf", "1e999", "1e9", "[1,2", "[0,0,170]", "{a=1}", "'x'"]),
     st.sampled_from(["true", "mujoco", "real", "com-knee", "jointed-toe", "0.004", "0.0015", "95", "", " ", "="]),
     st.text(max_size=8),
@@ -213,7 +278,20 @@ def invocation(draw, tmp: Path) -> list[str]:
             mutate(scenario, draw, protected=frozenset(GUARDS))
         elif robot:
             mutate(robot, draw)
+    for _ in range(draw(st.integers(min_value=0, max_value=1))):  # a hostile string in a name field
+        target, path = draw(st.sampled_from(NAME_FIELDS))
+        node = scenario if target == "scenario" else robot
+        with contextlib.suppress(KeyError, IndexError, TypeError):
+            parent = _at(node, path[:-1])
+            if isinstance(parent, (dict, list)):
+                parent[path[-1]] = draw(HOSTILE).replace("\ud800", "\ufffd")  # TOML files hold Unicode text
     scenario_text, robot_text = dumps(scenario), dumps(robot)
+    if draw(st.integers(min_value=0, max_value=14)) == 0:  # nesting far beyond the bound
+        line = deep(draw)
+        if draw(st.booleans()):
+            scenario_text = line + "\n" + scenario_text if not line.startswith("[") else scenario_text + line + "\n"
+        else:
+            robot_text = line + "\n" + robot_text if not line.startswith("[") else robot_text + line + "\n"
     if draw(st.integers(min_value=0, max_value=9)) == 0:
         if draw(st.booleans()):
             scenario_text = corrupt(scenario_text, draw)
@@ -226,7 +304,29 @@ def invocation(draw, tmp: Path) -> list[str]:
         sets += ["--set", f"{draw(st.sampled_from(SET_KEYS))}={draw(SET_VALUES)}"]
     out = str(tmp / "out" / "result")
     scenario_arg = str(tmp / "scenario.toml")
-    command = draw(st.sampled_from(["run", "run", "run", "run", "export-mjcf", "validate", "sweep", "argv"]))
+    command = draw(st.sampled_from(["run", "run", "run", "run", "export-mjcf", "validate", "sweep", "argv"] + EXTRA))
+    if command == "special":
+        return special_invocation(draw, tmp, sets)
+    if command == "animate-damaged":
+        return ["animate", str(damaged_run(draw, tmp)), "--fps", "5", "--out", str(tmp / "out" / "a.gif")]
+    if command == "resume-damaged":
+        return [*SWEEP_BASE, "--out", str(damaged_sweep(draw, tmp)), "--resume", "--quiet"]
+    if command == "import-urdf":
+        name = draw(HOSTILE | st.text(max_size=8))
+        urdf = tmp / "toy.urdf"
+        urdf.write_text(TOY_URDF.replace('"foot"', f'"{draw(URDF_NAMES)}"'))
+        return [
+            "import-urdf",
+            str(urdf),
+            "--contact",
+            "sole",
+            "--joints",
+            "ankle,knee,hip",
+            "--name",
+            name,
+            "--out",
+            out + ".toml",
+        ]
     if command == "run":
         plant = draw(st.sampled_from([[], [], ["--plant", "mujoco"]]))
         return ["run", scenario_arg, "--out", out, "--quiet", *plant, *sets]
@@ -245,6 +345,177 @@ def invocation(draw, tmp: Path) -> list[str]:
     if "sweep" in tokens and "--workers" not in tokens:
         tokens += ["--workers", "1"]
     return tokens
+
+
+# --- non-regular files, damaged outputs ------------------------------------------------------------
+EXTRA = ["special", "special", "animate-damaged", "resume-damaged", "import-urdf"]
+#: URDF names with entities: a newline, a quote, a control character
+URDF_NAMES = st.sampled_from(["zz&#10;massless = true #", "&#10;mass = 999.0", "q&quot;&apos;", "a&#x1;b", "foot"])
+TOY_URDF = """<?xml version="1.0"?>
+<robot name="toy">
+  <link name="foot"><inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.01"/>
+  </inertial></link>
+  <link name="sole"/>
+  <joint name="sole_fixed" type="fixed"><parent link="foot"/><child link="sole"/><origin xyz="0 0 -0.05"/></joint>
+  <link name="shin"><inertial><origin xyz="0 0 0.2"/><mass value="3.0"/>
+    <inertia ixx="0.05" ixy="0" ixz="0" iyy="0.06" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="ankle" type="revolute"><parent link="foot"/><child link="shin"/><origin xyz="0 0 0.05"/>
+    <axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="50" velocity="1"/></joint>
+  <link name="thigh"><inertial><origin xyz="0 0 0.15"/><mass value="5.0"/>
+    <inertia ixx="0.08" ixy="0" ixz="0" iyy="0.09" iyz="0" izz="0.02"/></inertial></link>
+  <joint name="knee" type="revolute"><parent link="shin"/><child link="thigh"/><origin xyz="0 0 0.4"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="2" effort="80" velocity="1"/></joint>
+  <link name="torso"><inertial><origin xyz="0 0 0.3"/><mass value="20.0"/>
+    <inertia ixx="0.8" ixy="0" ixz="0" iyy="0.7" iyz="0" izz="0.3"/></inertial></link>
+  <joint name="hip" type="revolute"><parent link="thigh"/><child link="torso"/><origin xyz="0 0 0.4"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="1" effort="120" velocity="1"/></joint>
+</robot>
+"""
+
+
+def special(draw, tmp: Path) -> Path:
+    """A path that is no regular file: a FIFO, a device, a link to a device, a directory, a /proc file."""
+    kind = draw(st.sampled_from(["fifo", "device", "link", "directory", "proc"]))
+    path = tmp / f"special-{kind}.toml"
+    if kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "device":
+        return Path("/dev/zero")
+    elif kind == "link":
+        path.symlink_to("/dev/zero")
+    elif kind == "directory":
+        path.mkdir()
+    else:
+        return Path("/proc/self/environ")
+    return path
+
+
+def special_invocation(draw, tmp: Path, sets: list[str]) -> list[str]:
+    """A non-regular file for one file key (scenario, robot, URDF, CSV, run and sweep dirs) or for the output."""
+    path = str(special(draw, tmp))
+    out = str(tmp / "out" / "result")
+    scenario_arg = str(tmp / "scenario.toml")
+    where = draw(st.sampled_from(["scenario", "robot", "urdf", "csv", "out", "animate-out", "mjcf-out", "urdf-out"]))
+    if where == "scenario":
+        return ["run", path, "--out", out, "--quiet", *sets]
+    if where == "robot":
+        return ["run", scenario_arg, "--set", f"robot={path}", "--out", out, "--quiet"]
+    if where == "urdf":
+        if draw(st.booleans()):
+            return ["import-urdf", path, "--contact", "a", "--joints", "j", "--name", "n", "--out", out + ".toml"]
+        table = f'{{urdf = "{path}", contact = "a", joints = ["j"]}}'
+        return ["run", scenario_arg, "--set", f"robot={table}", "--out", out, "--quiet"]
+    if where == "csv":
+        motion = ["--set", "disturbance[0].type=support-motion", "--set", "disturbance[0].coordinate=tilt"]
+        return [
+            "run",
+            scenario_arg,
+            *motion,
+            "--set",
+            "disturbance[0].shape=csv",
+            "--set",
+            f"disturbance[0].file={path}",
+            "--out",
+            out,
+            "--quiet",
+        ]
+    if where == "animate-out":
+        return ["animate", str(damaged_run(draw, tmp, intact=True)), "--out", path, "--overwrite", "--fps", "5"]
+    if where == "mjcf-out":
+        return ["export-mjcf", scenario_arg, path, "--overwrite"]
+    if where == "urdf-out":
+        return ["import-urdf", "x.urdf", "--contact", "a", "--joints", "j", "--name", "n", "--out", path, "--overwrite"]
+    command = draw(st.sampled_from(["run", "validate", "sweep"]))
+    if command == "sweep":
+        return ["sweep", scenario_arg, "--param", "initial.phi_deg=90:91:2", "--workers", "1", "--quiet", "--out", path]
+    return [command, scenario_arg, "--out", path, "--quiet"]
+
+
+_OUTPUTS: dict[str, Path] = {}
+SWEEP_BASE = [
+    "sweep",
+    "rotating-surface",
+    "--param",
+    "initial.phi_deg=90:91:2",
+    "--set",
+    "duration=0.02",
+    "--workers",
+    "1",
+]
+
+
+def _made(kind: str) -> Path:
+    """A run directory and a sweep directory, made once per session (copied and damaged per example)."""
+    import tempfile
+
+    if kind not in _OUTPUTS:
+        root = Path(tempfile.mkdtemp(prefix="uneven-property-"))
+        if kind == "run":
+            argv = ["run", "rotating-surface", "--set", "duration=0.02", "--out", str(root / "run"), "--quiet"]
+        else:
+            argv = [*SWEEP_BASE, "--out", str(root / "sweep"), "--quiet"]
+        assert call(argv)[0] == 0
+        _OUTPUTS[kind] = root / kind
+    return _OUTPUTS[kind]
+
+
+def _damage(draw, path: Path) -> None:
+    """One random damage to a file: truncated, a span replaced, a JSON key removed or retyped, emptied."""
+    data = path.read_bytes()
+    how = draw(st.sampled_from(["truncate", "splice", "json", "json", "empty", "garble-line"]))
+    if how == "truncate":
+        data = data[: draw(st.integers(min_value=0, max_value=max(0, len(data) - 1)))]
+    elif how == "splice":
+        at = draw(st.integers(min_value=0, max_value=len(data)))
+        junk = draw(st.sampled_from([b"\x00", b"{", b"]", b'"', b"\n", b",,", b"nan", b"\xff\xfe", b"1e999"]))
+        data = data[:at] + junk + data[at + draw(st.integers(min_value=0, max_value=8)) :]
+    elif how == "json" and path.suffix == ".json":
+        with contextlib.suppress(ValueError):
+            record = json.loads(data)
+            paths_ = [p for p in paths(record) if len(p) <= 4]
+            if paths_:
+                p = draw(st.sampled_from(paths_))
+                parent = _at(record, p[:-1])
+                if draw(st.booleans()):
+                    del parent[p[-1]]
+                else:
+                    parent[p[-1]] = draw(st.sampled_from(["x", -1, None, [], {}, 1e308, True, 10**30]))
+            data = json.dumps(record).encode()
+    elif how == "empty":
+        data = b""
+    else:
+        lines = data.split(b"\n")
+        k = draw(st.integers(min_value=0, max_value=max(0, len(lines) - 1)))
+        lines[k] = draw(st.sampled_from([b"garbage", b"{", b'{"run_index": 99}', b"1,2,3", b"t,x_g"]))
+        data = b"\n".join(lines)
+    path.write_bytes(data)
+
+
+def damaged_run(draw, tmp: Path, intact: bool = False) -> Path:
+    import shutil
+
+    d = tmp / "run-copy"
+    shutil.copytree(_made("run"), d)
+    if not intact:
+        _damage(draw, d / draw(st.sampled_from(["run.json", "timeseries.csv"])))
+    return d
+
+
+def damaged_sweep(draw, tmp: Path) -> Path:
+    """A copy of the finished sweep inside --out's directory, as if interrupted, with one file damaged."""
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    d = tmp / "out" / "sweep"
+    shutil.copytree(_made("sweep"), d)
+    rows = pq.read_table(d / "results.parquet").to_pylist()
+    (d / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows[: draw(st.integers(0, len(rows)))]))
+    info = json.loads((d / "sweep.json").read_text())
+    info["state"] = "interrupted"
+    (d / "sweep.json").write_text(json.dumps(info))
+    _damage(draw, d / draw(st.sampled_from(["sweep.json", "results.parquet", "rows.jsonl", "rows.jsonl"])))
+    return d
 
 
 def call(argv: list[str]) -> tuple[int, str, str]:
@@ -283,9 +554,10 @@ def listing(root: Path) -> dict[str, tuple[int, int]]:
 def test_any_input_is_refused_in_one_line_or_runs(tmp_path_factory, data):
     tmp = tmp_path_factory.mktemp("cli")
     argv = data.draw(invocation(tmp), label="argv")
-    (tmp / "out").mkdir()
+    (tmp / "out").mkdir(exist_ok=True)
     (tmp / "cwd").mkdir()
     before = listing(tmp / "out")
+    outside = {k: v for k, v in listing(tmp).items() if not k.startswith("out")}
     cwd = os.getcwd()
     os.chdir(tmp / "cwd")
     try:
@@ -294,6 +566,8 @@ def test_any_input_is_refused_in_one_line_or_runs(tmp_path_factory, data):
         os.chdir(cwd)
     event(f"{argv[0] if argv else '-'}: exit {code}")
     assert "Traceback" not in err, err
+    after = {k: v for k, v in listing(tmp).items() if not k.startswith("out")}
+    assert after == outside, "wrote outside --out"
     assert code in (0, 1, 2, 3), (code, err)
     lines = err.split("\n")  # not splitlines(): it also splits at \x1c-\x1e, \x85, \u2028
     errors = [line for line in lines if line.startswith("uneven: error:")]

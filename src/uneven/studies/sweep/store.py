@@ -317,6 +317,20 @@ def _read_rows(out: Path, columns: list[Column] | None = None) -> tuple[pa.Table
     return pa.Table.from_pylist(good, schema=target), damaged
 
 
+def _same_sweep(out: Path, info: dict[str, Any]) -> None:
+    """Refuse to resume ``out`` if its ``sweep.json`` is damaged or describes another sweep than ``info``."""
+    old = _read_info(out)
+    for key in ("format", "spec", "scenario", "total_runs"):
+        if old.get(key) != jsonable(info[key]):
+            raise InputError(
+                "--resume",
+                key,
+                textsafe.short(old.get(key), 80),
+                f"the same {key} as the sweep in {out} (now {textsafe.short(jsonable(info[key]), 80)}); "
+                "use a new --out DIR for a different sweep",
+            )
+
+
 class ResultStore:
     """Appends finished rows to a sweep directory; see the module docstring for the layout.
 
@@ -457,18 +471,10 @@ class ResultStore:
             raise InputError(
                 "--resume", "DIR", str(out), "a directory written by `uneven sweep` (it has no sweep.json)"
             )
+        _same_sweep(out, info)  # a damaged or different sweep.json is refused before the directory is touched
         fd = cls._take_lock(out)
         try:
-            old = _read_info(out)
-            for key in ("format", "spec", "scenario", "total_runs"):
-                if old.get(key) != jsonable(info[key]):
-                    raise InputError(
-                        "--resume",
-                        key,
-                        textsafe.short(old.get(key), 80),
-                        f"the same {key} as the sweep in {out} (now {textsafe.short(jsonable(info[key]), 80)}); "
-                        "use a new --out DIR for a different sweep",
-                    )
+            _same_sweep(out, info)  # again, holding the lock
             for tmp in out.iterdir():
                 if any(outdir.is_stale_temp(tmp, name) for name in TEMPORARIES):
                     tmp.unlink(missing_ok=True)
