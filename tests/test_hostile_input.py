@@ -840,3 +840,32 @@ def test_ray_local_starts_and_stops_a_private_head(tmp_path):
     assert "private Ray head at 127.0.0.1:" in stdout and "sweep of 3 runs" in stdout
     assert os.environ.get("RAY_AUTH_TOKEN") == before  # the private token lived only while the head did
     assert set(Path("/tmp").glob("uneven-ray-*")) == heads  # its directory is removed when it stops
+
+
+# --- the limits page ---------------------------------------------------------------------------
+def test_limits_page_matches_the_code():
+    """docs/limits.md states the bounds the code enforces (each number read from its constant)."""
+    from uneven.disturbances.support_motion import MAX_CSV_ROWS
+    from uneven.model.robot import MAX_LINKS
+    from uneven.model.urdf import MAX_URDF_LINKS
+    from uneven.reports.animate import MAX_FRAMES
+    from uneven.reports.video_files import FPS_RANGE
+    from uneven.scenarios.keys import MAX_SAMPLES, MAX_STEPS
+    from uneven.scenarios.overrides import MAX_OVERRIDE
+    from uneven.studies.sweep.backends import MAX_WORKERS_PER_CORE
+    from uneven.studies.sweep.spec import MAX_RUNS, MAX_RUNS_LIMIT
+
+    page = (SRC.parents[1] / "docs" / "limits.md").read_text()
+    readme = (SRC.parents[1] / "README.md").read_text()
+    assert "[docs/limits.md](docs/limits.md)" in readme
+    mib = {kind: f"{n // files.MIB} {'GiB' if n >= 1024 * files.MIB else 'MiB'}" for kind, n in files.LIMITS.items()}
+    mib = {k: v.replace("1024 GiB", "1 GiB") for k, v in mib.items()}
+    for kind in ("scenario", "robot", "urdf", "csv"):
+        row = next(line for line in page.splitlines() if f"(kind `{kind}`)" in line)
+        assert f"at most {mib[kind]}" in row, (kind, row)
+    for number in (MAX_URDF_LINKS, MAX_CSV_ROWS, cfg.MAX_DEPTH, cfg.MAX_TEXT, MAX_OVERRIDE, MAX_LINKS, MAX_SAMPLES):
+        assert f" {number} " in page or f" {number})" in page or f"({number})" in page, number
+    assert f"(default {MAX_STEPS})" in page and f"(default {MAX_RUNS})" in page
+    assert f"at most {MAX_RUNS_LIMIT}" in page and f"1 to {MAX_WORKERS_PER_CORE} per core" in page
+    assert f"{FPS_RANGE[0]} to {FPS_RANGE[1]} frames per second, at most {MAX_FRAMES} frames" in page
+    assert cfg.INT_HIGH == 2**53 and "2^53" in page
