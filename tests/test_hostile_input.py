@@ -283,6 +283,7 @@ def test_every_reader_goes_through_read_input():
         "reports/outdir.py",  # hashes files it lists (regular files, checked by lstat first)
         "reports/video_files.py",  # a regular file's first and last MiB (lstat first)
         "reports/viewer/__init__.py",  # the package's own template
+        "reports/viewer3d/__init__.py",  # the package's own template and bundle
         "studies/sweep/row.py",  # /proc/self/statm: memory of this process
     }
     readers = re.compile(

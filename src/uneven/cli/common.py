@@ -81,8 +81,13 @@ def add_output_options(p: argparse.ArgumentParser, what: str = "an earlier uneve
 
 
 def one_line(text: str) -> str:
-    """``text`` with every control character (a newline in a ``--set`` value, say) escaped, so it is one line."""
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    """``text`` with every control character (a newline in a ``--set`` value, say) escaped, so it is one line.
+
+    The one rule for terminal lines: :func:`uneven.core.textsafe.one_line`.
+    """
+    from uneven.core.textsafe import one_line as escaped
+
+    return escaped(text)
 
 
 def add_engine_option(p: argparse.ArgumentParser, what: str = "") -> None:

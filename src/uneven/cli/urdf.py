@@ -33,6 +33,7 @@ def parse_locks(items: list[str] | None) -> dict[str, float]:
 def cmd_import_urdf(args: argparse.Namespace) -> int:
     """Reduce a URDF to a planar chain and write it as a robot TOML."""
     from uneven.core import config as cfg
+    from uneven.core.textsafe import one_line
     from uneven.model.urdf import check_robot_target, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
 
     joints = [j.strip() for j in args.joints.split(",") if j.strip()]
@@ -44,7 +45,7 @@ def cmd_import_urdf(args: argparse.Namespace) -> int:
     write_robot_file(robot_toml(red, args.urdf), out, overwrite=args.overwrite)
     r = red.robot
     print(
-        f"wrote {out}: robot {r.name}, {r.n_joints} joints ({', '.join(joints)}) on {args.contact}, "
+        f"wrote {out}: robot {one_line(r.name)}, {r.n_joints} joints ({', '.join(joints)}) on {args.contact}, "
         f"{r.total_mass:.6g} kg, foot flat at phi = {math.degrees(r.foot_flat_phi):.6g} deg"
     )
     print(

@@ -200,3 +200,19 @@ def is_signed(path: str | os.PathLike, marker: str) -> bool:
     text = first.decode("utf-8", errors="replace")
     match = _SIGNATURE.search(text)
     return bool(sep) and marker in text and match is not None and hashlib.sha256(rest).hexdigest() == match[1]
+
+
+def read_head(path: str | os.PathLike, size: int) -> bytes | None:
+    """The first ``size`` bytes of ``path`` if it is a regular file (opened without blocking), else None."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError:
+        return None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return None
+        return os.read(fd, size)
+    except OSError:
+        return None
+    finally:
+        os.close(fd)

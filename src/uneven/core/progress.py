@@ -14,6 +14,8 @@ import time
 from collections.abc import Callable
 from typing import Any, TextIO
 
+from uneven.core import textsafe
+
 #: longest time between two progress lines when stderr is not a terminal [s]
 LINE_EVERY = 10.0
 #: fraction of the work between two progress lines (if at least LINE_MIN_GAP apart) [-]
@@ -98,6 +100,7 @@ def progress(
         leave: keep the bar on the terminal when done.
     """
     file = file if file is not None else sys.stderr
+    desc = textsafe.short(desc, 80)  # a scenario's name is input: one line, no terminal control sequence
     try:
         tty = file.isatty()
     except (AttributeError, ValueError):

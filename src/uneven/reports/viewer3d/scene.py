@@ -137,12 +137,10 @@ def collada_y_up(mesh_path: str) -> bool:
     """Whether a mesh file is a Collada file declaring ``<up_axis>Y_UP</up_axis>`` (read from its first 4 kB)."""
     if not mesh_path.lower().endswith(".dae"):
         return False
-    try:
-        with open(mesh_path, "rb") as f:
-            head = f.read(4096)
-    except OSError:
-        return False
-    return b"<up_axis>Y_UP</up_axis>" in head
+    from uneven.core.files import read_head
+
+    head = read_head(mesh_path, 4096)  # a regular file only: a FIFO or device named by a URDF is not read
+    return head is not None and b"<up_axis>Y_UP</up_axis>" in head
 
 
 def shape_of(geometry: Any, scale: np.ndarray, max_faces: int = MAX_FACES, y_up: bool = False) -> dict[str, Any] | None:
