@@ -144,7 +144,7 @@ SCENARIO_CASES = [
         'robot = "missing.toml"',
         "key 'robot': value 'missing.toml' is invalid: "
         "a built-in robot (human-4link, tamegaya-table1, tamegaya-table2) or a readable robot file "
-        "(looked for {dir}/missing.toml)",
+        "(looked for {dir}/missing.toml: cannot open it (No such file or directory))",
     ),
 ]
 

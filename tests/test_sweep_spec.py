@@ -164,7 +164,7 @@ def test_spec_level_errors() -> None:
         spec(["initial.phi_deg=90:92"], random=5)
     assert str(exc.value) == (
         "--random 5: key '--seed': value None is invalid: "
-        "a whole number >= 0 (random sweeps need --seed S to be reproducible)"
+        "a whole number from 0 to 2^128 - 1 (random sweeps need --seed S to be reproducible)"
     )
     with pytest.raises(InputError) as exc:
         spec(["initial.phi_deg=90:92:2", "initial.phi_deg=90:91:2"])

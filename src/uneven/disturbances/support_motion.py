@@ -418,13 +418,13 @@ def _read_csv_cached(path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, n
         numbers = []
         for cell in row:
             try:
-                numbers.append(float(cell) if len(cell) < 64 else math.nan)
+                numbers.append(float(cell) if len(cell) < 64 else None)
             except ValueError:
                 numbers.append(None)
-            if numbers[-1] is None or not math.isfinite(numbers[-1]):
-                raise InputError(
-                    where, f"row {i}", textsafe.short(cell, 16), "two finite numbers: t [s], value [m or deg]"
-                )
+            if numbers[-1] is None:
+                raise InputError(where, f"row {i}", textsafe.short(cell, 16), "two numbers: t [s], value [m or deg]")
+            if not math.isfinite(numbers[-1]):
+                raise InputError(where, f"row {i}", textsafe.short(cell, 16), "finite numbers")
         a, b = numbers
         if t and a <= t[-1]:
             raise InputError(where, f"row {i}", a, f"a time after the previous row's ({t[-1]:g} s)")

@@ -101,11 +101,6 @@ def _walk(directory: Path) -> tuple[list[str], list[str]]:
     return sorted(files), sorted(other)
 
 
-def _files(directory: Path) -> list[str]:
-    """Every regular file under ``directory`` (recursively), as sorted POSIX paths relative to it."""
-    return _walk(directory)[0]
-
-
 #: a temporary name ``uneven`` makes: ``.NAME.tmp-PID-`` and the eight random characters of :func:`tempfile.mkstemp`
 _TEMP = re.compile(r"^(?P<dir>.*/)?\.(?P<name>[^/]+)\.tmp-(?P<pid>[0-9]+)-[a-z0-9_]{8}$")
 
@@ -145,7 +140,7 @@ def write_manifest(directory: Path, command: str, growing: tuple[str, ...] = ())
         growing: files that change after the manifest is written (a sweep's table and journal).
     """
     files: dict[str, Any] = {}
-    for name in _files(directory):
+    for name in _walk(directory)[0]:
         if name != MANIFEST and name not in growing:
             files[name] = {"bytes": (directory / name).stat().st_size, "sha256": _sha256(directory / name)}
     for name in growing:
