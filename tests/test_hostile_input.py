@@ -726,8 +726,9 @@ def test_compare_help_and_interrupt(tmp_path, monkeypatch, capsys):
 @pytest.mark.slow
 def test_killed_sweep_workers_print_no_traceback(tmp_path):
     out = tmp_path / "S"
-    argv = [sys.executable, "-m", "uneven.cli.main", "sweep", "rotating-surface", "--param", "initial.phi_deg=85:95:40"]
-    argv += ["--set", "duration=2", "--workers", "2", "--backend", "processes", "--out", str(out), "--quiet"]
+    argv = [sys.executable, "-m", "uneven.cli", "sweep", "rotating-surface", "--param", "initial.phi_deg=85:95:40"]
+    argv += ["--set", "duration=2", "--engine", "python", "--workers", "2", "--backend", "processes", "--out", str(out)]
+    argv += ["--quiet"]
     proc = subprocess.Popen(
         argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, env={**os.environ, "OMP_NUM_THREADS": "1"}
     )
