@@ -601,6 +601,14 @@ def test_overwrite_refuses_links_empty_directories_and_look_alike_temporaries(tm
             p.unlink()
     assert run_cli([*base, "--overwrite"])[0] == 0
     assert (tmp_path / "elsewhere.txt").read_text() == "keep me"
+    for name in (outdir.MANIFEST, outdir.LOCK):  # a FIFO named like uneven's own files is refused, never read
+        saved = (out / name).read_bytes() if (out / name).exists() else None
+        (out / name).unlink(missing_ok=True)
+        os.mkfifo(out / name)
+        refused([*base, "--overwrite"], str(out))
+        (out / name).unlink()
+        if saved is not None:
+            (out / name).write_bytes(saved)
 
 
 def test_single_output_files_are_replaced_only_unchanged(tmp_path):

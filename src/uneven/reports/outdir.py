@@ -40,8 +40,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from uneven.core.errors import FileSystemError, OutputExistsError
-from uneven.core.files import check_not_root, check_output_kind, file_type
+from uneven.core.errors import FileSystemError, InputError, OutputExistsError
+from uneven.core.files import check_not_root, check_output_kind, file_type, read_input
 from uneven.core.interrupts import deferred
 
 #: name of the manifest in every output directory
@@ -158,10 +158,10 @@ def write_manifest(directory: Path, command: str, growing: tuple[str, ...] = ())
 
 
 def _read_manifest(directory: Path) -> dict[str, Any] | None:
+    """The directory's manifest, or None: missing, not a bounded regular file (a FIFO never hangs), not JSON."""
     try:
-        with open(directory / MANIFEST, encoding="utf-8") as f:
-            data = json.load(f)
-    except (OSError, ValueError):
+        data = json.loads(read_input(directory / MANIFEST, "manifest"))
+    except (InputError, ValueError, RecursionError):
         return None
     if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT or not isinstance(data.get("files"), dict):
         return None
@@ -241,7 +241,7 @@ def sweep_locked(directory: Path) -> int | None:
     """The process id holding ``directory``'s sweep lock, or ``None`` if no process holds it."""
     path = directory / LOCK
     try:
-        fd = os.open(path, os.O_RDONLY)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO named like the lock does not hang
     except OSError:
         return None
     try:
