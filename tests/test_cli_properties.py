@@ -16,7 +16,7 @@ invocation must end in one of:
 - exit code 0 (a completed run) or 1 (a run that stopped: fell or diverged,
   said on stderr), without a traceback;
 
-and never hang (every example runs under a wall-clock alarm), never write
+and never hang (every example runs under a CPU-time and a wall-clock alarm), never write
 outside ``--out`` (the rest of the example's directory and the working
 directory are unchanged). The base files
 carry tight size guards (``max_samples``, ``max_steps``) that the mutations do
@@ -43,12 +43,15 @@ from uneven.cli import main
 
 #: per-example wall-clock bound [s]: a run here takes well under a second
 ALARM = 30.0
+#: per-example wall-clock bound [s], for an invocation that blocks (a FIFO opened for reading, say) without
+#: using the CPU; on a machine shared by several test runs the wall clock runs several times the CPU's
+WALL = 180.0
 #: the size guards of every base scenario (never mutated): at most 50 samples, 4000 steps
 GUARDS = {"max_samples": 50, "max_steps": 4000}
 
 
 class Hang(BaseException):
-    """An invocation ran longer than :data:`ALARM` (BaseException: main does not catch it)."""
+    """An invocation used more than :data:`ALARM` s of CPU or :data:`WALL` s of wall clock (main does not catch it)."""
 
 
 def _builtin(kind: str, name: str) -> dict:
@@ -523,10 +526,12 @@ def call(argv: list[str]) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
 
     def alarm(signum, frame):
-        raise Hang(f"uneven {' '.join(argv)} ran longer than {ALARM} s")
+        what = f"{ALARM} s of CPU" if signum == signal.SIGPROF else f"{WALL} s of wall clock"
+        raise Hang(f"uneven {' '.join(argv)[:300]} ran longer than {what}")
 
-    previous = signal.signal(signal.SIGALRM, alarm)
-    signal.setitimer(signal.ITIMER_REAL, ALARM)
+    previous = signal.signal(signal.SIGALRM, alarm), signal.signal(signal.SIGPROF, alarm)
+    signal.setitimer(signal.ITIMER_PROF, ALARM)  # busy: CPU time of this process
+    signal.setitimer(signal.ITIMER_REAL, WALL)  # blocked: wall clock
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             try:
@@ -535,7 +540,9 @@ def call(argv: list[str]) -> tuple[int, str, str]:
                 code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGALRM, previous[0])
+        signal.signal(signal.SIGPROF, previous[1])
     return code, out.getvalue(), err.getvalue()
 
 

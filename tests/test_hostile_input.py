@@ -138,7 +138,7 @@ def test_every_format_reads_back_the_text_it_was_given(text):
         warnings.simplefilter("ignore")  # glyphs missing from the default font
         fig.savefig(io.BytesIO(), format="png")
     shown, math = title._preprocess_math(title.get_text())
-    assert not math and shown == textsafe.one_line(text)
+    assert not math and shown == textsafe.short(text, textsafe.FIGURE_TEXT)
     # a CSV header cell stays one cell of one line
     buf = io.StringIO()
     csv.writer(buf).writerow([textsafe.csv_header(text), "b"])

@@ -8,7 +8,7 @@ output) is escaped here for the format it goes into, never pasted raw:
 - :func:`script_json`, :func:`html_text`: the viewer's ``animation.html``
   (JSON inside ``<script>``, and HTML text);
 - :func:`xml_attr`, :func:`xml_comment`: an MJCF scene (``export-mjcf``);
-- :func:`figure_text`: Matplotlib titles and labels (no mathtext from inputs);
+- :func:`figure_text`: Matplotlib titles and labels (no mathtext from inputs, bounded length);
 - :func:`csv_header`: a CSV header cell (one line);
 - :func:`one_line`: a terminal line (errors, progress).
 
@@ -132,9 +132,16 @@ def xml_comment(text: str) -> str:
 
 
 # --- figures, CSV ----------------------------------------------------------------
-def figure_text(text: str) -> str:
-    """``text`` for a Matplotlib title or label, shown literally: every ``$`` escaped (no mathtext from inputs)."""
-    return one_line(text).replace("$", r"\$")
+#: longest text from an input drawn in a figure [characters] (Matplotlib's layout of a longer title takes seconds)
+FIGURE_TEXT = 300
+
+
+def figure_text(text: str, limit: int = FIGURE_TEXT) -> str:
+    """``text`` for a Matplotlib title or label, shown literally, one line, at most ``limit`` characters.
+
+    Every ``$`` is escaped (no mathtext from an input); a longer text is cut, ending in ``...``.
+    """
+    return short(text, limit).replace("$", r"\$")
 
 
 def csv_header(text: str) -> str:
