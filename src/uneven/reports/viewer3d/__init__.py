@@ -11,11 +11,11 @@ run's data as JSON; it loads nothing else.
 
 from __future__ import annotations
 
-import html
-import json
+import re
 from importlib import resources
 from pathlib import Path
 
+from uneven.core import textsafe
 from uneven.reports.viewer3d.scene import Arrow, Overlay, Scene3D, geometry_with_fallback, scene_from_pinocchio
 
 __all__ = [
@@ -29,10 +29,8 @@ __all__ = [
 ]
 
 
-def script_json(data: object) -> str:
-    """JSON safe inside an HTML ``<script>`` element: no ``<`` survives (so no ``</script>``, no ``<!--``)."""
-    text = json.dumps(data, separators=(",", ":"), allow_nan=False)
-    return text.replace("<", "\\u003c").replace("\u2028", "\\u2028").replace("\u2029", "\\u2029")
+#: JSON safe inside an HTML ``<script>`` element (the one rule of :mod:`uneven.core.textsafe`)
+script_json = textsafe.script_json
 
 
 def document(scene: Scene3D, title: str) -> str:
@@ -42,9 +40,13 @@ def document(scene: Scene3D, title: str) -> str:
     bundle = folder.joinpath("viewer3d.js").read_text(encoding="utf-8")
     if "</script" in bundle.lower():
         raise RuntimeError("viewer3d.js contains '</script': rebuild it")  # a packaging defect, not a user error
-    page = template.replace("__UNEVEN_TITLE__", html.escape(title))
-    page = page.replace("__UNEVEN_DATA__", script_json(scene.payload(title)))
-    return page.replace("__UNEVEN_SCRIPT__", bundle)
+    fill = {
+        "__UNEVEN_TITLE__": textsafe.html_text(title),
+        "__UNEVEN_DATA__": script_json(scene.payload(title)),
+        "__UNEVEN_SCRIPT__": bundle,
+    }
+    # one pass over the template: a placeholder's text inside a title or name is never substituted again
+    return re.sub("|".join(re.escape(k) for k in fill), lambda m: fill[m[0]], template)
 
 
 def write_viewer3d(scene: Scene3D, path: Path | str, title: str) -> int:
