@@ -69,6 +69,7 @@ nav:
       - The recoverable set: guide/bound.md
       - Python API: guide/python-api.md
       - Outputs, failures, exit codes: guide/outputs.md
+      - Input limits: limits.md
   - Method: method.md
   - Benchmarks: benchmarks.md
   - Reference:
