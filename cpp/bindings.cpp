@@ -293,6 +293,9 @@ uneven::RunSpec to_spec(const nb::dict& d) {
     s.max_joint_speed = get<double>(d, "max_joint_speed");
     s.max_torque = get<std::vector<double>>(d, "max_torque");
     if (s.max_torque.size() != n) throw std::invalid_argument("max_torque needs one value per joint");
+    s.min_normal_force = get<double>(d, "min_normal_force");
+    s.mu = get<double>(d, "mu");
+    s.sole_cop = get<bool>(d, "sole_cop");
   }
   if (d.contains("motions")) {
     for (const nb::handle& h : nb::cast<nb::list>(d["motions"])) s.motions.push_back(to_motion(nb::cast<nb::dict>(h)));
@@ -319,7 +322,8 @@ std::vector<double> as_list(const Vec& v) { return std::vector<double>(v.data(),
 
 std::tuple<int, std::tuple<int, double, int, double, double>, std::vector<EventTuple>> run(
     const nb::dict& spec_dict, const InArray& q0, const InArray& v0, int mode0, OutArray q, OutArray v,
-    OutArray tau, OutArray tau_cmd, OutArray com_x, OutArray com_xdot, OutInt mode, nb::object hook) {
+    OutArray tau, OutArray tau_cmd, OutArray com_x, OutArray com_xdot, OutInt mode, OutArray contact,
+    nb::object hook) {
   uneven::RunSpec spec = to_spec(spec_dict);
   uneven::Engine engine(spec);
   const int nv = engine.nv(), n = nv - uneven::NB;
@@ -333,6 +337,7 @@ std::tuple<int, std::tuple<int, double, int, double, double>, std::vector<EventT
   out.com_xdot = rows_of(com_xdot, rows, 0, "com_xdot");
   if (mode.ndim() != 1 || mode.shape(0) != rows) throw std::invalid_argument("output array mode has the wrong shape");
   out.mode = mode.data();
+  out.contact = rows_of(contact, rows, 4, "contact");
   Vec qs = to_vec(q0, nv, "q0"), vs = to_vec(v0, nv, "v0");
   if (mode0 < 0 || mode0 > (spec.support.kind == 1 ? 1 : 0)) throw std::invalid_argument("bad initial mode");
   const bool has_hook = !hook.is_none();
@@ -384,5 +389,7 @@ NB_MODULE(_engine, m) {
   m.def("accel", &accel, "links"_a, "q"_a, "v"_a, "tau"_a, "locked"_a, "t"_a, "motions"_a,
         "the engine's accelerations with `locked` held, the support motions prescribing theirs");
   m.def("run", &run, "spec"_a, "q0"_a, "v0"_a, "mode0"_a, "q"_a, "v"_a, "tau"_a, "tau_cmd"_a, "com_x"_a,
-        "com_xdot"_a, "mode"_a, "hook"_a.none(), "one whole run; returns (rows, failure, events)");
+        "com_xdot"_a, "mode"_a, "contact"_a, "hook"_a.none(),
+        "one whole run (contact: the passive contact's force per row); returns (rows, failure, events)");
+  m.attr("CONTACT_FORCE") = true;  // run() fills the contact force (an extension without it is older)
 }

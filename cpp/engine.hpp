@@ -36,7 +36,8 @@ enum FailureCode : int {
   CONTROLLER_STOPPED = 7, // the controller hook said stop (a Python controller raised)
   EVENT_NOT_LOCATED = 8,  // Brent's method did not converge
   DYNAMICS_TERMS = 10,    // index: 0 H, 1 c, 2 g, 3 CoM, 4 CoM velocity became NaN or infinite
-  FELL = 9,               // index: criterion (0 foot angle, 1 CoM height, 2 joint speed, 3 torque), a: CoM z, b: z(0)
+  FELL = 9,               // index: criterion (0 foot angle, 1 CoM height, 2 joint speed, 3 torque, 4 contact normal,
+                          // 5 contact friction), a: CoM z, b: z(0)
   PLANT_SINGULAR = 11,    // a solve of a moving support's free rows (H_FF) failed, at the period's start
 };
 
@@ -272,6 +273,9 @@ struct RunSpec {
   bool falls = false;
   double phi_min = 0.0, phi_max = 0.0, com_height_fraction = 0.0, max_joint_speed = 0.0;
   std::vector<double> max_torque;  // per joint; inf on a joint with a torque limit
+  double min_normal_force = 0.0;   // a passive contact's normal force below this pulls [N]
+  double mu = 1.0;                 // friction coefficient of the passive contacts [-]
+  bool sole_cop = false;           // the flat foot: also the toe's and the heel's share each
   std::vector<PushSpec> pushes;    // forces on link points (J^T f)
   bool floor_frame = false;        // a native controller sees the state in the moving floor's frame
   std::vector<SupportMotionSpec> motions;  // at most one per coordinate (XF, PHI)
@@ -289,6 +293,7 @@ struct RunOutput {
   double* com_x;
   double* com_xdot;
   int* mode;
+  double* contact = nullptr;  // (rows x 4): normal, tangential, toe normal, heel normal [N] (uneven.supports.contact)
   int rows = 0;
   Failure failure;
   std::vector<EventRecord> events;
@@ -784,6 +789,65 @@ class Engine {
     return true;
   }
 
+  // --- the passive contact's force (uneven.supports.contact) -----------------------------------------
+  // At the sample t with tau_full held: the accelerations with the pushes acting at t and every support profile
+  // on the sample's piece (the left limit; the right one at t = 0), the reaction lambda = H a + nle - tau - J^T f,
+  // F_x = lambda[x_f], F_z = M (z_g'' + g) - sum f_z, turned into the tilted floor's normal and tangent; on the
+  // flat foot (mode 1) the heel's share -lambda[phi] / heel_length. out: normal, tangential, toe, heel (NaN).
+  void contact_force(const Vec& q, const Vec& v, int mode, const Vec& tau_full, double t, double* out) {
+    acting_.clear();
+    for (size_t j = 0; j < spec_.pushes.size(); ++j)
+      if (spec_.pushes[j].active(t)) acting_.push_back(static_cast<int>(j));
+    double tilt = 0.0;
+    for (size_t i = 0; i < spec_.motions.size(); ++i) {
+      const SupportMotionSpec& m = spec_.motions[i];
+      pieces_[i] = t <= spec_.motion_tol ? m.piece(t + spec_.motion_tol) : m.piece(t - spec_.motion_tol);
+      if (m.coordinate == PHI) {
+        double s, sd, sdd;
+        m.at(t, pieces_[i], s, sd, sdd);
+        tilt = s;
+      }
+    }
+    singular_ = false;
+    accel(q, v, mode, tau_full, t, ca_);
+    singular_ = false;
+    const Vec& force = acting_.empty() ? tau_full : fw_;
+    cr_ = Hw_ * ca_ + nle_w_ - force;
+    double push_z = 0.0;
+    for (int j : acting_) push_z += spec_.pushes[j].fz;
+    acting_.clear();
+    double c[2], vc[2];
+    chain_.com(kin_, c, vc, &Jc_);
+    double zdd = 0.0;
+    for (int i = 0; i < nv_; ++i) zdd += Jc_(1, i) * ca_[i];
+    double centripetal = 0.0;
+    for (int i = 0; i < chain_.n_links(); ++i) centripetal += spec_.links[i].mass * kin_.agz[i];
+    const double M = chain_.total_mass();
+    const double fx = cr_[XF];
+    const double fz = M * zdd + centripetal + M * spec_.gravity - push_z;
+    const double cs = std::cos(tilt), sn = std::sin(tilt);
+    const double normal = -sn * fx + cs * fz, tangential = cs * fx + sn * fz;
+    out[0] = normal;
+    out[1] = tangential;
+    if (spec_.support.kind == 1 && modes_[mode].locked[PHI]) {
+      const double heel = -cr_[PHI] / spec_.support.heel_length;
+      out[2] = normal - heel;
+      out[3] = heel;
+    } else {
+      out[2] = normal;
+      out[3] = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+
+  // The contact criterion a row's contact force meets (uneven.falls.check_contact): 4 normal, 5 friction, -1 none.
+  int contact_fell(int mode, const double* f) const {
+    if (f[0] < spec_.min_normal_force) return 4;
+    if (spec_.sole_cop && spec_.support.kind == 1 && modes_[mode].locked[PHI])
+      if (f[2] < spec_.min_normal_force || f[3] < spec_.min_normal_force) return 4;
+    if (std::isfinite(spec_.mu) && std::fabs(f[1]) > spec_.mu * f[0]) return 5;  // mu = inf: never slips
+    return -1;
+  }
+
   // The first failure criterion a complete row meets (uneven.falls.check), -1 if none; NaN meets none.
   int fell(const Vec& q, const Vec& v, double com_z, double height0, const Vec& tau_full) const {
     const double phi = q[PHI];
@@ -904,8 +968,11 @@ class Engine {
         tau_full[NB + j] = applied;
       }
       out.rows = k + 1;
+      double* fc = out.contact + 4 * k;
+      if (out.contact) contact_force(q, v, mode, tau_full, t, fc);
       if (spec_.falls) {
-        const int criterion = fell(q, v, c[1], height0, tau_full);
+        int criterion = fell(q, v, c[1], height0, tau_full);
+        if (criterion < 0 && out.contact) criterion = contact_fell(mode, fc);
         if (criterion >= 0) {
           out.failure = {FELL, t, criterion, c[1], height0};
           return;
@@ -931,6 +998,8 @@ class Engine {
   std::vector<double> breaks_;
   std::vector<int> acting_;  // pushes acting in the segment being integrated
   std::vector<Segment> segs_;
+  Vec ca_, cr_;   // the contact force's accelerations and reaction
+  Mat2N Jc_;      // the CoM Jacobian there
   Vec fw_, nle_w_, a1_, a2_, a3_, a4_, q2_, v2_, q3_, v3_, q4_, v4_, q1_, v1_, qc_, vc_, gq_, gv_;
 };
 

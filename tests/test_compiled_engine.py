@@ -126,7 +126,10 @@ def test_every_registered_controller_gives_the_same_run_on_both_engines(name, co
         pytest.importorskip("crocoddyl")
     if controller == "com-knee" and name == "rotating-surface":
         pytest.skip("com-knee needs a knee joint; the rotating surface's robot has none")
-    py, cc = both(name, [f"controller.type={controller}", "duration=0.2"])
+    # the contact criteria off: automatic gains of mpc, joint-pd and inertial-coupling on these robots ask the
+    # ideal contact to pull or slip within 0-32 ms (tests/test_contact_force.py); here the engines are compared
+    off = ["failure.mu=inf", "failure.min_normal_force=-inf"]
+    py, cc = both(name, [f"controller.type={controller}", "duration=0.2", *off])
     assert py.scenario.resolved["controller"]["type"] == controller
     assert len(py.trajectory.t) > 1
     if (name, controller) in KNOWN_GAPS:

@@ -32,11 +32,14 @@ def parse_locks(items: list[str] | None) -> dict[str, float]:
 
 def cmd_import_urdf(args: argparse.Namespace) -> int:
     """Reduce a URDF to a planar chain and write it as a robot TOML."""
-    from uneven.model.urdf import reduce_urdf, resolve_urdf, robot_toml, write_robot_file
+    from uneven.model.urdf import AXIS_TOL, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
 
     joints = [j.strip() for j in args.joints.split(",") if j.strip()]
     path = resolve_urdf(args.urdf)
-    red = reduce_urdf(path, args.contact, joints, args.name, parse_locks(args.lock))
+    axis_tol = AXIS_TOL if args.axis_tol is None else args.axis_tol
+    if not (math.isfinite(axis_tol) and axis_tol >= 0.0):
+        raise InputError("--axis-tol", "--axis-tol", axis_tol, "a finite angle >= 0 [rad]")
+    red = reduce_urdf(path, args.contact, joints, args.name, parse_locks(args.lock), axis_tol=axis_tol)
     out = Path(args.out)
     write_robot_file(robot_toml(red, args.urdf), out, overwrite=args.overwrite)
     r = red.robot
@@ -44,9 +47,11 @@ def cmd_import_urdf(args: argparse.Namespace) -> int:
         f"wrote {out}: robot {r.name}, {r.n_joints} joints ({', '.join(joints)}) on {args.contact}, "
         f"{r.total_mass:.6g} kg, foot flat at phi = {math.degrees(r.foot_flat_phi):.6g} deg"
     )
+    worst = max(red.misalignment, default=0.0)
     print(
-        f"every kept joint turns about the sagittal normal (y of {args.contact}): the chain is exact for planar "
-        f"motion with the other {len(red.locked)} joints held"
+        f"every kept joint turns about the sagittal normal (y of {args.contact}; largest misalignment "
+        f"{worst:.3g} rad, accepted up to {red.axis_tol:g} rad): the chain is exact for planar motion with the other "
+        f"{len(red.locked)} joints held{'' if worst == 0.0 else ', up to terms of the order of the misalignment'}"
     )
     for link, members in zip(r.links, red.lumped, strict=True):
         print(f"  {link.name:24s} {link.mass:10.5f} kg  lumps {len(members)} bodies")
@@ -142,6 +147,14 @@ def register(sub: Any) -> None:
         "--lock", action="append", metavar="JOINT=RAD", help="lock JOINT at RAD [rad] instead of 0 (repeatable)"
     )
     p.add_argument("--overwrite", action="store_true", help="replace ROBOT.toml if uneven import-urdf wrote it earlier")
+    p.add_argument(
+        "--axis-tol",
+        type=float,
+        default=None,
+        metavar="RAD",
+        help="largest angle between a kept joint's axis and FRAME's y [rad] (default 1e-5: accepts "
+        "the rounding of printed angles, e.g. iCub's rpy = 3.14159; the measured misalignment goes into the file)",
+    )
     p.set_defaults(func=cmd_import_urdf)
 
     p = sub.add_parser(

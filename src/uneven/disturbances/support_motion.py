@@ -81,7 +81,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -345,7 +345,7 @@ class MotionOnSegment:
             return mode
         key = (id(mode), self.pieces, id(inertia))
         if key not in self.motion._moving:
-            moving = Mode(mode.name, mode.locked, tuple(self._event(e, inertia) for e in mode.events))
+            moving = replace(mode, events=tuple(self._event(e, inertia) for e in mode.events))
             self.motion._moving[key] = (moving, inertia)  # (keeps the plant's inertia function alive: its id)
             self.motion._support_mode[id(moving)] = mode
         return self.motion._moving[key][0]

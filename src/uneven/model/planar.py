@@ -183,6 +183,15 @@ class PlanarModel:
         pin.centerOfMass(self.model, self.data, q, v)
         return self.data.com[0][[0, 2]].copy(), self.data.vcom[0][[0, 2]].copy()
 
+    def com_acceleration(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """CoM acceleration [m/s^2] in the world, ``(x, z)``: ``J_g a + Jdot_g v`` (Pinocchio's ``centerOfMass``)."""
+        pin.centerOfMass(self.model, self.data, q, v, a)
+        return self.data.acom[0][[0, 2]].copy()
+
+    def nonlinear_effects(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``c + g`` [N, N m] (RNEA at zero acceleration)."""
+        return pin.nonLinearEffects(self.model, self.data, q, v).copy()
+
     def com_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Jacobian (2 x nv) of the world ``(x, z)`` CoM position (Pinocchio's ``jacobianCenterOfMass``)."""
         return pin.jacobianCenterOfMass(self.model, self.data, q)[[0, 2]].copy()

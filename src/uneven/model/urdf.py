@@ -13,8 +13,11 @@ the foot (the part holding the contact frame), the part between ``J1`` and
 rigid inertia with Pinocchio's inertia algebra (``SE3.act`` on
 ``pin.Inertia``, then ``+``).
 
-Every kept joint must turn about the contact frame's ``y`` axis (checked to
-:data:`AXIS_TOL`). Then planar motion of the chain (contact point and joints
+Every kept joint must turn about the contact frame's ``y`` axis, to within an
+angle ``axis_tol`` (default :data:`AXIS_TOL`, 1e-5 rad: URDFs print angles
+rounded, e.g. iCub's ``rpy = 3.14159``, which leaves its leg axes 3e-6 rad off;
+the measured largest misalignment is kept in :attr:`Reduction.misalignment` and
+written into the robot file's comments). Then planar motion of the chain (contact point and joints
 moving in the sagittal plane) is exactly the 3D model's motion with the other
 joints held, so the chain's mass matrix, gravity, CoM and energies equal the
 3D model's: only each part's mass, its CoM's ``(x, z)`` and its inertia about
@@ -59,8 +62,9 @@ from uneven.core.errors import FileSystemError, InputError, OutputExistsError
 from uneven.model.planar import plane_rotation
 from uneven.model.robot import RESERVED_NAMES, Joint, Link, Robot
 
-#: largest angle [rad] between a kept joint's axis and the sagittal normal (contact frame ``y``)
-AXIS_TOL = 1e-9
+#: default largest angle [rad] between a kept joint's axis and the sagittal normal (contact frame ``y``): it accepts
+#: the rounding of printed angles (iCub's rpy = 3.14159 is 2.65e-6 rad from pi) and refuses a real tilt
+AXIS_TOL = 1e-5
 #: below this [m] a link has no direction of its own
 LENGTH_TOL = 1e-12
 #: URDF limits at or beyond this magnitude mean "none" [rad, N m]
@@ -85,6 +89,10 @@ class Reduction:
         locked: every other 1-DoF joint and the value it is locked at [rad or m].
         lumped: per link, the URDF bodies lumped into it.
         reversed: per kept joint, whether the chain runs child -> parent through it.
+        misalignment: per kept joint, the angle between its axis and the sagittal normal [rad] (0 for an exact
+            URDF; at most the reduction's ``axis_tol``). The chain takes each axis as the normal, so the planar
+            dynamics differ from the 3D model's by terms of this order.
+        axis_tol: the tolerance the axes were checked to [rad].
     """
 
     robot: Robot
@@ -94,6 +102,8 @@ class Reduction:
     locked: dict[str, float]
     lumped: tuple[tuple[str, ...], ...]
     reversed: tuple[bool, ...]
+    misalignment: tuple[float, ...] = ()
+    axis_tol: float = AXIS_TOL
 
 
 def resolve_urdf(ref: str, base: Path | None = None) -> Path:
@@ -156,6 +166,7 @@ def reduce_urdf(
     name: str,
     lock: Mapping[str, float] | None = None,
     keys: Mapping[str, str] | None = None,
+    axis_tol: float = AXIS_TOL,
 ) -> Reduction:
     """Reduce a URDF to a planar chain on ``contact`` with the kept ``joints`` (foot upward).
 
@@ -166,6 +177,7 @@ def reduce_urdf(
         name: the robot's name.
         lock: joints locked at a value other than zero [rad, m].
         keys: how errors name the items (defaults ``contact``, ``joints``, ``lock``).
+        axis_tol: largest accepted angle between a kept joint's axis and the sagittal normal [rad].
 
     Raises:
         InputError: unparsable URDF, missing frame or joint, joints that do not
@@ -242,20 +254,22 @@ def reduce_urdf(
 
     # axes: each kept joint must turn about the contact frame's y
     pin.computeJointJacobians(model, data, q)
-    signs = []
+    signs, misalignment = [], []
     for i, (jname, jid) in enumerate(zip(joints, ids, strict=True)):
         J = pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.LOCAL)
         axis = in_contact[jid].rotation @ J[3:, model.joints[jid].idx_v]
         axis = axis / np.linalg.norm(axis)
-        if np.linalg.norm(np.cross(axis, [0.0, 1.0, 0.0])) > AXIS_TOL:
+        off = float(math.asin(min(1.0, float(np.linalg.norm(np.cross(axis, [0.0, 1.0, 0.0]))))))
+        if off > axis_tol:
             shown = "[" + ", ".join(f"{a:.6g}" for a in axis) + "]"
             raise InputError(
                 src,
                 f"{key['joints']}[{i}]",
                 jname,
-                f"a joint turning about +-y of {contact}, normal to the sagittal x-z plane; its axis is {shown} "
-                "in that frame, so the planar reduction would not be exact",
+                f"a joint turning about +-y of {contact}, normal to the sagittal x-z plane (within {axis_tol:g} rad); "
+                f"its axis is {shown} in that frame, {off:.3g} rad off, so the planar reduction would not be exact",
             )
+        misalignment.append(off)
         # +y axis, chain parent -> child: a positive angle turns the upper link clockwise
         signs.append((-1 if axis[1] > 0 else 1) * (-1 if reversed_[i] else 1))
 
@@ -340,6 +354,8 @@ def reduce_urdf(
         locked=locked,
         lumped=tuple(lumped),
         reversed=tuple(reversed_),
+        misalignment=tuple(misalignment),
+        axis_tol=axis_tol,
     )
 
 
@@ -462,6 +478,9 @@ def robot_toml(reduction: Reduction, label: str | None = None) -> str:
         "# Units: mass [kg], length [m], com [m] = [along the link, along its counter-clockwise normal] from the",
         "# proximal joint (the contact point for the foot), inertia [kg m^2] about the CoM, out of plane.",
         "# theta = sign * q_urdf + offset: the chain's relative angle from the URDF joint coordinate.",
+        f"# kept joints' axes off the sagittal normal (y of {reduction.contact}) [rad], accepted up to "
+        f"{reduction.axis_tol:g} rad: "
+        + ", ".join(f"{j}={m:.3g}" for j, m in zip(reduction.joints, reduction.misalignment, strict=True)),
         f"name = {_q(r.name)}",
         f"description = {_q(r.description)}",
         f"source = {_q(r.origin)}",

@@ -169,6 +169,25 @@ FAILURE = {
         allow_inf=True,
         **POSITIVE,
     ),
+    "min_normal_force": Field(
+        "fell when a passive contact's normal force (pivot, toe, or the flat foot's toe or heel) < this [N]: "
+        "the ideal contact would pull; -inf: never",
+        default=0.0,
+        allow_inf=True,
+    ),
+    "mu": Field(
+        "friction coefficient of the passive contacts: fell when |F_t| > mu F_n (the contact would slip) [-]; "
+        "inf: never",
+        default=1.0,
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "sole_cop": Field(
+        "on the flat foot, also fell when the toe's or the heel's own normal force < min_normal_force (the centre "
+        "of pressure leaves the sole, the foot would tip); off: the foot lock holds an unloaded heel",
+        "bool",
+        default=False,
+    ),
 }
 
 
@@ -199,6 +218,24 @@ RECOVERY = {
         "the end of the run over which torque_change (and steady torques) are taken [s]",
         default=RECOVERY_DEFAULTS["window"],
         **POSITIVE,
+    ),
+    "com_height_fraction": Field(
+        "final CoM height above the contact within this fraction of its initial height [-] (standing, not crouched)",
+        default=RECOVERY_DEFAULTS["com_height_fraction"],
+        allow_inf=True,
+        **NONNEG,
+    ),
+    "limit_margin_deg": Field(
+        "no final joint angle within this of its range limit [deg] (0: only a joint beyond its range fails)",
+        default=RECOVERY_DEFAULTS["limit_margin_deg"],
+        **NONNEG,
+    ),
+    "posture_tolerance_deg": Field(
+        "every final joint angle within this of the controller's nominal posture [deg] (the initial joint angles; "
+        "the knee at its target for com-knee)",
+        default=RECOVERY_DEFAULTS["posture_tolerance_deg"],
+        allow_inf=True,
+        **NONNEG,
     ),
 }
 

@@ -43,7 +43,9 @@ from uneven.core.timeline import MAX_EVENTS_PER_PERIOD, EventRecord
 from uneven.disturbances.measured import MeasuredController
 from uneven.model.planar import NB, PHI, XF, DynamicsTerms
 from uneven.simulation.falls import check as check_fall
+from uneven.simulation.falls import check_contact
 from uneven.simulation.simulate import Trajectory
+from uneven.supports.contact import ContactForce
 from uneven.supports.jointed_toe import JointedToe
 from uneven.supports.rotating_surface import RotatingSurface
 
@@ -59,8 +61,8 @@ else:
     except ImportError as exc:  # built, but cannot be loaded here
         _engine = None
         UNAVAILABLE = f"the compiled engine cannot be loaded ({exc})"
-    if _engine is not None and not hasattr(_engine, "motion_at"):  # an extension older than these sources
-        _engine = None  # (it would ignore pushes and support motion in its spec)
+    if _engine is not None and not hasattr(_engine, "CONTACT_FORCE"):  # an extension older than these sources
+        _engine = None  # (it would ignore pushes, support motion or the contact criteria in its spec)
         UNAVAILABLE = "the compiled engine was built from older sources; reinstall uneven (pip install .) to rebuild it"
 
 #: event names by the compiled engine's event index
@@ -190,6 +192,9 @@ def _spec(setup: Any, duration: float, period: float, substeps: int) -> dict[str
             com_height_fraction=float(falls.com_height_fraction),
             max_joint_speed=float(falls.max_joint_speed),
             max_torque=[float(x) for x in falls.max_torque],
+            min_normal_force=float(falls.min_normal_force),
+            mu=float(falls.mu),
+            sole_cop=bool(falls.sole_cop),
         )
     pushes = getattr(setup, "pushes", None) or ()
     if pushes:  # forces on link points, J^T f; the period is split at their start and stop (push.segments)
@@ -305,7 +310,16 @@ def _modes(setup: Any) -> list[Any]:
 
 
 def _failure(
-    code: int, t: float, index: int, a: float, b: float, setup: Any, row_q: np.ndarray, row_v: np.ndarray, row_tau
+    code: int,
+    t: float,
+    index: int,
+    a: float,
+    b: float,
+    setup: Any,
+    row_q: np.ndarray,
+    row_v: np.ndarray,
+    row_tau: np.ndarray,
+    row_contact: ContactForce | None = None,
 ) -> SimulationError:
     """The exception the Python engine raises for the same failure (same class and message)."""
     names = setup.model.coordinate_names
@@ -347,6 +361,8 @@ def _failure(
         return DivergenceError(t, "plant", "linear algebra", "Singular matrix")
     if code == 9:
         fell = check_fall(setup.falls, t, row_q[PHI], a, b, row_v[NB:], row_tau)
+        if fell is None and index >= 4:
+            fell = check_contact(setup.falls, t, row_contact)
         if fell is None:
             raise AssertionError("the compiled engine reported a fall the Python check does not see")
         return fell
@@ -390,6 +406,7 @@ def simulate_compiled(
     tau, tau_cmd = np.empty((rows, n)), np.empty((rows, n))
     com_x, com_xdot = np.empty(rows), np.empty(rows)
     mode = np.empty(rows, dtype=np.int32)
+    contact = np.empty((rows, 4))
     modes = _modes(setup)
     raised: list[BaseException] = []
     hook = None
@@ -411,7 +428,7 @@ def simulate_compiled(
     q0 = np.ascontiguousarray(setup.q0, dtype=float)
     v0 = np.ascontiguousarray(setup.v0, dtype=float)
     k, (code, t_fail, index, a, b), events = _engine.run(
-        spec, q0, v0, 0, q, v, tau, tau_cmd, com_x, com_xdot, mode, hook
+        spec, q0, v0, 0, q, v, tau, tau_cmd, com_x, com_xdot, mode, contact, hook
     )
     if progress is not None:
         for i in range(k):
@@ -448,6 +465,7 @@ def simulate_compiled(
             period=period,
             complete=complete,
             failure=failure,
+            contact=contact[:k].copy(),
         )
 
     if code == 0:
@@ -457,6 +475,9 @@ def simulate_compiled(
     else:
         # a joint-limit failure is seen on the row not kept (row k); a fall on the last row kept (k - 1)
         row = k - 1 if code == 9 else min(k, rows - 1)
-        exc = _failure(code, t_fail, index, a, b, setup, q[row], v[row], tau[row])
+        force = None
+        if code == 9 and index >= 4:
+            force = ContactForce(modes[mode[row]].contact.name, *contact[row])
+        exc = _failure(code, t_fail, index, a, b, setup, q[row], v[row], tau[row], force)
     exc.trajectory = trajectory(False, exc.as_dict())
     raise exc

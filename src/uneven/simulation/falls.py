@@ -14,6 +14,19 @@ logged row meets one of these criteria, checked in this order:
    limit (a limited joint is saturated, so it cannot exceed its limit);
    default ``10 M g L``: ten times the static torque of the whole robot
    (mass ``M``, every link's length summed to ``L``) held horizontal.
+5. ``contact_normal``: the passive contact would have to pull: its normal force
+   (the pivot's, the toe's, the flat foot's total; see :mod:`uneven.supports.contact`)
+   is below ``min_normal_force``, default 0 N; with ``sole_cop = true`` also the flat
+   foot's toe or heel share (the centre of pressure leaves the sole: the foot would
+   tip). ``sole_cop`` is off by default: the foot lock of the ideal jointed toe holds a
+   heel that carries no load, and the paper's jointed toe (CoM target over the toe)
+   ends so, its heel force going to 0 and to -9e-5 N at 2.29 s.
+6. ``contact_friction``: the contact would slip: ``|F_t| > mu F_n``; default
+   ``mu = 1.0``.
+
+The contact criteria (:func:`check_contact`) take the contact force of the
+sample, computed by the plant from its constrained dynamics with the sample's
+torque held; the plants without an ideal contact (MuJoCo's real contact) have none.
 
 Every bound is a scenario key of the ``[failure]`` section (``uneven keys``);
 ``inf`` (``-inf`` for ``phi_min_deg``, 0 for ``com_height_fraction``) turns
@@ -31,13 +44,14 @@ from typing import Any
 import numpy as np
 
 from uneven.core.errors import SimulationError
+from uneven.supports.contact import ContactForce
 
 #: gravity used for the default torque bound [m/s^2]
 GRAVITY = 9.81
 #: the default torque bound is this many times M g L [-]
 TORQUE_FACTOR = 10.0
 #: criteria in the order they are checked
-CRITERIA = ("foot_angle", "com_height", "joint_speed", "torque")
+CRITERIA = ("foot_angle", "com_height", "joint_speed", "torque", "contact_normal", "contact_friction")
 
 
 class FellError(SimulationError):
@@ -76,6 +90,10 @@ class FallCriteria:
         max_joint_speed: bound on every ``|dtheta_i|`` [rad/s] (may be inf).
         max_torque: per-joint bound on ``|tau_i|`` [N m]; inf on joints with a torque limit.
         joint_names: names of the joints, for messages.
+        min_normal_force: a passive contact's normal force below this pulls [N] (-inf: never).
+        mu: friction coefficient of the passive contacts [-] (inf: never slips).
+        sole_cop: on the flat foot, check the toe's and the heel's normal force each (the centre of pressure
+            within the sole), not only their sum.
     """
 
     phi_min: float
@@ -84,6 +102,9 @@ class FallCriteria:
     max_joint_speed: float
     max_torque: tuple[float, ...]
     joint_names: tuple[str, ...]
+    min_normal_force: float = 0.0
+    mu: float = 1.0
+    sole_cop: bool = False
 
     @staticmethod
     def from_resolved(
@@ -106,6 +127,9 @@ class FallCriteria:
             max_joint_speed=failure["max_joint_speed"],
             max_torque=tuple(failure["max_torque"] if u else math.inf for u in unlimited),
             joint_names=tuple(names),
+            min_normal_force=failure["min_normal_force"],
+            mu=failure["mu"],
+            sole_cop=failure["sole_cop"],
         )
 
 
@@ -179,5 +203,43 @@ def check(
             mag[i],
             c.max_torque[i],
             f"|tau| = {mag[i]:.6g} N m above {c.max_torque[i]:g} N m (a joint with no torque limit)",
+        )
+    return None
+
+
+def check_contact(c: FallCriteria, t: float, force: ContactForce | None) -> FellError | None:
+    """The contact criterion the sample's contact force meets, or None (NaN meets none: that is divergence).
+
+    Args:
+        c: the criteria.
+        t: sample time [s].
+        force: the contact force of the sample (:class:`~uneven.supports.contact.ContactForce`), or None.
+    """
+    if force is None:
+        return None
+    points = [(force.contact, force.normal)]
+    if c.sole_cop and not math.isnan(force.heel_normal):  # the flat foot: the toe and the heel each push
+        points += [("toe", force.toe_normal), ("heel", force.heel_normal)]
+    for where, normal in points:
+        if normal < c.min_normal_force:
+            return FellError(
+                t,
+                "contact_normal",
+                where,
+                normal,
+                c.min_normal_force,
+                f"normal force {normal:.6g} N below {c.min_normal_force:g} N: the {where} would have to pull "
+                f"the foot down",
+            )
+    limit = c.mu * force.normal
+    if math.isfinite(c.mu) and abs(force.tangential) > limit:  # mu = inf: never slips
+        return FellError(
+            t,
+            "contact_friction",
+            force.contact,
+            abs(force.tangential),
+            limit,
+            f"tangential force |F_t| = {abs(force.tangential):.6g} N above mu F_n = {c.mu:g} x "
+            f"{force.normal:.6g} N = {limit:.6g} N: the {force.contact} would slip",
         )
     return None

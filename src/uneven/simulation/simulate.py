@@ -15,9 +15,13 @@ from uneven.controllers.base import ControlInput, Controller
 from uneven.core.errors import DivergenceError, LimitViolationError, SimulationError
 from uneven.core.timeline import EventRecord
 from uneven.model.planar import NB, PHI, PlanarModel
-from uneven.simulation.falls import FallCriteria, check
+from uneven.simulation.falls import FallCriteria, check, check_contact
 from uneven.simulation.plants.base import Plant, PlantState
 from uneven.supports.base import Mode
+
+
+#: the contact row of a mode without a passive contact
+NO_CONTACT = (np.nan, np.nan, np.nan, np.nan)
 
 
 @dataclass
@@ -41,6 +45,10 @@ class Trajectory:
         events: events in time order.
         coordinate_names: names of the entries of ``q``.
         period: control period [s].
+        contact: the passive contact's force at each row under the row's torque [N] (N + 1, 4): normal,
+            tangential, the toe's and the heel's normal force (a flat foot; NaN otherwise)
+            (:class:`~uneven.supports.contact.ContactForce`); NaN rows where the mode has no passive contact;
+            None for a plant without ideal contacts.
     """
 
     t: np.ndarray
@@ -57,6 +65,7 @@ class Trajectory:
     period: float
     complete: bool = True
     failure: dict | None = field(default=None)
+    contact: np.ndarray | None = field(default=None)
 
     @property
     def phi(self) -> np.ndarray:
@@ -136,10 +145,11 @@ def simulate(
     :class:`LimitViolationError` if a joint left its angle range (the row is
     dropped); asks the controller for a torque and raises
     :class:`DivergenceError` if it is not finite (the row is dropped);
-    saturates it and logs it, which completes row ``k``; raises
+    saturates it and logs it with the plant's contact force under it (a plant with ideal contacts),
+    which completes row ``k``; raises
     :class:`~uneven.simulation.falls.FellError` if row ``k`` meets a failure criterion
-    (:func:`uneven.simulation.falls.check`; row ``k`` is the last row kept); and advances
-    the plant over the period.
+    (:func:`uneven.simulation.falls.check`, then :func:`uneven.simulation.falls.check_contact`; row ``k``
+    is the last row kept); and advances the plant over the period.
 
     Args:
         model: the controller's model (also gives the logged CoM).
@@ -163,6 +173,8 @@ def simulate(
     n = model.n_joints
     names = model.coordinate_names
     rows_q, rows_v, rows_tau, rows_cmd, rows_x, rows_xd, rows_mode, rows_locked = [], [], [], [], [], [], [], []
+    contact_of = getattr(plant, "contact_force", None)  # a plant with ideal (passive) contacts
+    rows_contact: list[tuple[float, float, float, float]] = []
     events: list[EventRecord] = []
     state = PlantState(np.array(q0, dtype=float), np.array(v0, dtype=float), mode0)
     height0 = float(model.com(state.q, state.v)[0][1])  # the first row's CoM height above the contact [m]
@@ -184,6 +196,7 @@ def simulate(
             period=period,
             complete=complete,
             failure=failure,
+            contact=np.array(rows_contact[:k]).reshape(k, 4) if contact_of is not None else None,
         )
 
     try:
@@ -212,8 +225,14 @@ def simulate(
             tau = limits.saturate(out.tau)
             rows_cmd.append(out.tau)
             rows_tau.append(tau)
+            force = None
+            if contact_of is not None:
+                force = contact_of(state, tau, t)
+                rows_contact.append(NO_CONTACT if force is None else force[1:])
             if falls is not None:
                 fell = check(falls, t, q[PHI], float(com[1]), height0, v[NB:], tau)
+                if fell is None:
+                    fell = check_contact(falls, t, force)
                 if fell is not None:
                     raise fell
             if k < n_periods:

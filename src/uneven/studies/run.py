@@ -24,13 +24,13 @@ import numpy as np
 
 from uneven.controllers.base import Controller
 from uneven.core.errors import ArgumentError, SimulationError
-from uneven.model.planar import XF
+from uneven.model.planar import NB, XF
 from uneven.scenarios.build import Setup, build
 from uneven.scenarios.load import SCENARIO_ACCEPTED, load_scenario, with_overrides
 from uneven.scenarios.overrides import check_overrides
 from uneven.scenarios.schema import Scenario
 from uneven.simulation.engine import CompiledPlant, notice, setup_unsupported, simulate_compiled
-from uneven.simulation.metrics import summarize
+from uneven.simulation.metrics import nominal_posture, standing_of, summarize
 from uneven.simulation.plants.base import Plant
 from uneven.simulation.simulate import Trajectory, simulate
 
@@ -179,11 +179,14 @@ def run(
         error, traj = exc, exc.trajectory
     wall = time.perf_counter() - start
     joint_names = [j.name for j in scenario.robot.joints]
+    relative = floor_relative(traj, setup)
+    nominal = nominal_posture(scenario.resolved["controller"], setup.q0[NB:], joint_names)
     summary = summarize(
-        floor_relative(traj, setup),
+        relative,
         scenario.resolved["controller"],
         joint_names,
         scenario.resolved["robot_options"]["torque_limits"],
         scenario.resolved["recovery"],
+        standing_of(setup.model, relative, nominal, setup.limits),
     )
     return RunResult(scenario, setup, traj, summary, wall, error, plant)

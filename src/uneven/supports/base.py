@@ -17,6 +17,8 @@ import numpy as np
 
 from uneven.core.fields import Field
 
+from uneven.supports.contact import Contact
+
 if TYPE_CHECKING:
     from uneven.model.planar import PlanarModel
 
@@ -29,11 +31,14 @@ class Mode:
         name: short label written to ``timeseries.csv`` (column ``mode``).
         locked: indices of locked coordinates in ``q`` (their velocity is 0).
         events: the events that can end this mode.
+        contact: the passive contact with the ground in this mode (:mod:`uneven.supports.contact`), whose force
+            the fall criteria check; None: none checked.
     """
 
     name: str
     locked: tuple[int, ...]
     events: tuple[Event, ...] = field(default=())
+    contact: Contact | None = None
 
 
 class Reset(NamedTuple):

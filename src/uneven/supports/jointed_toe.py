@@ -19,6 +19,7 @@ import numpy as np
 from uneven.core.fields import POSITIVE, Field
 from uneven.model.planar import PHI, XF, PlanarModel
 from uneven.supports.base import Event, Mode, Reset, SupportType
+from uneven.supports.contact import Contact
 from uneven.supports.impact import inelastic_impact
 
 
@@ -54,11 +55,11 @@ class JointedToe:
             return self.impact(model, q, v)
 
         strike = Event(name="heel_strike", function=self._guard, direction=+1, reset=impact)
-        return Mode(name="toe", locked=(XF,), events=(strike,))
+        return Mode(name="toe", locked=(XF,), events=(strike,), contact=Contact("toe"))
 
     def flat_mode(self) -> Mode:
         """``flat``: heel down, foot locked; fixed-base dynamics of the joints."""
-        return Mode(name="flat", locked=(XF, PHI))
+        return Mode(name="flat", locked=(XF, PHI), contact=Contact("sole", heel_length=self.heel_length))
 
     def pinned_coordinates(self) -> dict[int, float]:
         """The toe sits at ``x_f = 0`` [m]."""

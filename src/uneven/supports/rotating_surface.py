@@ -7,6 +7,7 @@ from typing import ClassVar
 
 from uneven.model.planar import XF
 from uneven.supports.base import Mode, SupportType
+from uneven.supports.contact import Contact
 
 
 @dataclass(frozen=True)
@@ -19,7 +20,7 @@ class RotatingSurface:
 
     def initial_mode(self, model: object = None) -> Mode:
         """The only mode: ``pivot``."""
-        return Mode(name="pivot", locked=(XF,))
+        return Mode(name="pivot", locked=(XF,), contact=Contact("pivot"))
 
     def pinned_coordinates(self) -> dict[int, float]:
         """The contact sits at ``x_f = 0`` [m]."""

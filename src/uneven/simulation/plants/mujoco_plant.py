@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import collections
 import math
+from dataclasses import replace
 from collections.abc import Mapping
 from typing import Any
 
@@ -64,6 +65,7 @@ from uneven.model.planar import NB, PHI, XF, PlanarModel, constrained_accelerati
 from uneven.simulation.integrate import integrate_period
 from uneven.simulation.plants.base import PlantState
 from uneven.supports.base import Event, Mode, Reset
+from uneven.supports.contact import ContactForce, planar_contact_force
 from uneven.supports.impact import inelastic_impact
 from uneven.supports.jointed_toe import JointedToe
 
@@ -222,7 +224,7 @@ class MujocoPlant:
                 Event(e.name, e.function, e.direction, self.impact) if e.name == "heel_strike" else e
                 for e in mode.events
             )
-            self._modes[key] = Mode(mode.name, mode.locked, events)
+            self._modes[key] = replace(mode, events=events)
         return self._modes[key]
 
     def apply_pushes(self, q: np.ndarray, acting: tuple[Push, ...]) -> None:
@@ -239,6 +241,28 @@ class MujocoPlant:
             force = np.array([p.force[0], 0.0, p.force[1]])
             d.xfrc_applied[body, :3] += force
             d.xfrc_applied[body, 3:] += np.cross(point - d.xipos[body], force)
+
+    def contact_force(self, state: PlantState, tau: np.ndarray, t: float) -> ContactForce | None:
+        """The ground force of the mode's passive contact at the sample ``t`` [s] under ``tau`` [N m] (or None).
+
+        MuJoCo's accelerations at the sample and its reaction ``lambda = M a - qfrc_smooth`` on the locked rows
+        (``qfrc_smooth``: torques, pushes, minus bias); the CoM's vertical acceleration from the model's kinematics
+        at MuJoCo's ``a`` (:mod:`uneven.supports.contact`).
+        """
+        from uneven.simulation.plants.pinocchio_plant import sample_motion
+
+        mode = state.mode
+        if mode.contact is None:
+            return None
+        q, v = state.q, state.v
+        acting = tuple(p for p in self.pushes if p.active(t))
+        self.apply_pushes(q, acting)
+        a_locked, tilt = sample_motion(self.motion, mode, t)
+        a = self.accelerations(q, v, np.concatenate([np.zeros(NB), tau]), mode.locked, a_locked)
+        reaction = self.mass_matrix() @ a - self.data.qfrc_smooth[self.dadr]
+        self.data.xfrc_applied[:] = 0.0
+        push_z = float(sum(p.force[1] for p in acting))
+        return planar_contact_force(self.model, mode.contact, q, v, a, reaction, push_z, tilt)
 
     def advance(
         self, state: PlantState, tau: np.ndarray, t0: float, duration: float

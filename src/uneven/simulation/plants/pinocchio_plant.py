@@ -14,10 +14,11 @@ import numpy as np
 
 from uneven.core.timeline import EventRecord, Segment, split_period
 from uneven.disturbances.push import Push, break_times, segments
-from uneven.model.planar import NB, PlanarModel
+from uneven.model.planar import NB, PHI, PlanarModel
 from uneven.simulation.integrate import integrate_period
 from uneven.simulation.plants.base import PlantState
 from uneven.supports.base import Mode
+from uneven.supports.contact import ContactForce, generalized_reaction, planar_contact_force
 
 
 class PinocchioPlant:
@@ -73,6 +74,27 @@ class PinocchioPlant:
             t += length
         return PlantState(q, v, mode), events
 
+    def contact_force(self, state: PlantState, tau: np.ndarray, t: float) -> ContactForce | None:
+        """The ground force of the mode's passive contact at the sample ``t`` [s] under ``tau`` [N m] (or None).
+
+        The accelerations are the plant's own at the sample (pushes acting at ``t``, a moving support on the
+        sample's piece), the reaction ``lambda = H a + c + g - tau - J^T f`` (:mod:`uneven.supports.contact`).
+        """
+        mode = state.mode
+        if mode.contact is None:
+            return None
+        q, v = state.q, state.v
+        acting = tuple(p for p in self.pushes if p.active(t))
+        f = self._force(q, np.concatenate([np.zeros(NB), tau]), acting)
+        a_locked, tilt = sample_motion(self.motion, mode, t)
+        if a_locked:
+            a = self.model.prescribed_dynamics(q, v, f, mode.locked, a_locked)
+        else:
+            a = self.model.forward_dynamics(q, v, f, mode.locked)
+        reaction = generalized_reaction(self.model.mass_matrix(q), self.model.nonlinear_effects(q, v), a, f)
+        push_z = float(sum(p.force[1] for p in acting))
+        return planar_contact_force(self.model, mode.contact, q, v, a, reaction, push_z, tilt)
+
     def _force(self, q: np.ndarray, generalized: np.ndarray, acting: tuple[Push, ...]) -> np.ndarray:
         f = generalized.copy()
         for p in acting:
@@ -114,6 +136,26 @@ class PinocchioPlant:
             events += new
             t += seg.length
         return PlantState(q, v, mode), events
+
+
+def sample_motion(motion: object, mode: Mode, t: float) -> tuple[dict[int, float], float]:
+    """A moving support at a control sample ``t`` [s], on the piece of the sample's state (the left limit).
+
+    Returns:
+        the prescribed accelerations of the coordinates ``mode`` locks and that move ``{index: s''}``
+        [m/s^2, rad/s^2], and the floor's tilt [rad] (0 without a tilt profile).
+    """
+    if motion is None:
+        return {}, 0.0
+    from uneven.disturbances.support_motion import MotionOnSegment
+
+    pieces = tuple(motion.sample_piece(p, t) for p in motion.profiles)
+    on = MotionOnSegment(motion, pieces)
+    tilt = 0.0
+    for p, k in zip(motion.profiles, pieces, strict=True):
+        if p.index == PHI:
+            tilt = float(p.at(t, k)[0])
+    return on.accelerations(mode, t), tilt
 
 
 def jump_records(
