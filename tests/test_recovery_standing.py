@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from uneven.model.planar import NB, PHI, PlanarModel
-from uneven.model.posture import solve_posture
+from uneven.model.planar_posture import solve_posture
 from uneven.model.robot import load_robot
 from uneven.simulation.metrics import RECOVERY_DEFAULTS, Standing, standing_of, summarize
 from uneven.simulation.simulate import JointLimits, Trajectory

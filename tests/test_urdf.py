@@ -232,8 +232,8 @@ BAD = [
     (
         ["--contact", "left_sole_link", "--joints", "leg_left_5_joint,leg_left_4_joint,leg_left_2_joint"],
         "talos_reduced.urdf: key 'joints[2]': value 'leg_left_2_joint' is invalid: a joint turning about +-y of "
-        "left_sole_link, normal to the sagittal x-z plane; its axis is [1, 0, 0] in that frame, so the planar "
-        "reduction would not be exact",
+        "left_sole_link, normal to the sagittal x-z plane (within 0.0001 rad); its axis is [1, 0, 0] in that frame, "
+        "1.57 rad off, so the planar reduction would not be exact",
     ),
     (
         ["--contact", "left_sole_link", "--joints", "leg_left_5_joint", "--lock", "leg_left_5_joint=0.1"],
@@ -485,3 +485,36 @@ def test_urdf_names_become_valid_chain_names(tmp_path):
     robot = reduce_urdf(path, "contact", ["ankle", "knee/pitch", "hip"], "named").robot
     assert robot.links[0].name == "sole_link"
     assert robot.joints[1].name == "knee_pitch" and robot.joints[1].urdf_joint == "knee/pitch"
+
+
+ICUB = ("example-robot-data:icub_reduced", "l_sole", ["l_ankle_pitch", "l_knee", "l_hip_pitch"])
+
+
+def test_icub_imports_within_the_axis_tolerance_and_reports_its_misalignment(tmp_path, capsys):
+    """iCub prints rpy = 3.14159 and 1.5708: its leg axes are 2.7e-6 to 1.1e-5 rad off the sagittal normal."""
+    ref, contact, joints = ICUB
+    red = reduce_urdf(resolve_urdf(ref), contact, joints, "icub-left-leg")
+    assert [round(m, 8) for m in red.misalignment] == [2.65e-06, 4.53e-06, 1.099e-05]
+    # the chain takes each axis as the normal: it equals the 3D model up to terms of the misalignment's order
+    assert worst_relative_error(red.robot, red, seed=5) < 10 * max(red.misalignment)
+    out = tmp_path / "icub.toml"
+    code, stdout, err = import_urdf([ref, "--contact", contact, "--joints", ",".join(joints), "--name", "icub"], out,
+                                    capsys)
+    assert code == 0, err
+    assert "largest misalignment 1.1e-05 rad, accepted up to 0.0001 rad" in stdout
+    text = out.read_text()
+    assert "accepted up to 0.0001 rad: l_ankle_pitch=2.65e-06, l_knee=4.53e-06, l_hip_pitch=1.1e-05" in text
+    assert load_robot(out).n_joints == 3
+    code, stdout, err = import_urdf(
+        [ref, "--contact", contact, "--joints", ",".join(joints), "--name", "icub", "--axis-tol", "1e-9"],
+        tmp_path / "strict.toml",
+        capsys,
+    )
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "key 'joints[0]': value 'l_ankle_pitch' is invalid" in err and "2.65e-06 rad off" in err
+    code, stdout, err = import_urdf(
+        [ref, "--contact", contact, "--joints", ",".join(joints), "--name", "icub", "--axis-tol", "nan"],
+        tmp_path / "nan.toml",
+        capsys,
+    )
+    assert code == 2 and "key '--axis-tol': value nan is invalid: a finite angle >= 0 [rad]" in err

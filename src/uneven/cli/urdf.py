@@ -152,7 +152,7 @@ def register(sub: Any) -> None:
         type=float,
         default=None,
         metavar="RAD",
-        help="largest angle between a kept joint's axis and FRAME's y [rad] (default 1e-5: accepts "
+        help="largest angle between a kept joint's axis and FRAME's y [rad] (default 1e-4: accepts "
         "the rounding of printed angles, e.g. iCub's rpy = 3.14159; the measured misalignment goes into the file)",
     )
     p.set_defaults(func=cmd_import_urdf)

@@ -14,8 +14,8 @@ rigid inertia with Pinocchio's inertia algebra (``SE3.act`` on
 ``pin.Inertia``, then ``+``).
 
 Every kept joint must turn about the contact frame's ``y`` axis, to within an
-angle ``axis_tol`` (default :data:`AXIS_TOL`, 1e-5 rad: URDFs print angles
-rounded, e.g. iCub's ``rpy = 3.14159``, which leaves its leg axes 3e-6 rad off;
+angle ``axis_tol`` (default :data:`AXIS_TOL`, 1e-4 rad: URDFs print angles
+rounded, e.g. iCub's ``rpy = 3.14159`` and ``1.5708``, which leave its left leg's axes 2.7e-6 to 1.1e-5 rad off;
 the measured largest misalignment is kept in :attr:`Reduction.misalignment` and
 written into the robot file's comments). Then planar motion of the chain (contact point and joints
 moving in the sagittal plane) is exactly the 3D model's motion with the other
@@ -63,8 +63,9 @@ from uneven.model.planar import plane_rotation
 from uneven.model.robot import RESERVED_NAMES, Joint, Link, Robot
 
 #: default largest angle [rad] between a kept joint's axis and the sagittal normal (contact frame ``y``): it accepts
-#: the rounding of printed angles (iCub's rpy = 3.14159 is 2.65e-6 rad from pi) and refuses a real tilt
-AXIS_TOL = 1e-5
+#: the rounding of printed angles (iCub's rpy = 3.14159, 1.5708 leave its left hip pitch axis 1.1e-5 rad off) and refuses
+#: a real tilt
+AXIS_TOL = 1e-4
 #: below this [m] a link has no direction of its own
 LENGTH_TOL = 1e-12
 #: URDF limits at or beyond this magnitude mean "none" [rad, N m]
