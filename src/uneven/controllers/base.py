@@ -10,7 +10,7 @@ import numpy as np
 
 from uneven.core.errors import SingularCouplingError
 from uneven.core.fields import Field
-from uneven.model.planar import NB, DynamicsTerms, PlanarModel
+from uneven.model.planar import GRAVITY, NB, DynamicsTerms, PlanarModel
 from uneven.model.robot import Robot
 from uneven.supports.base import Mode
 
@@ -162,6 +162,76 @@ def torque_map(terms: DynamicsTerms, mode: Mode) -> tuple[np.ndarray, np.ndarray
         S -= H_JP @ X[:, :-1]
         s -= H_JP @ X[:, -1]
     return 0.5 * (S + S.T), s
+
+
+def acceleration_map(terms: DynamicsTerms, mode: Mode) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(T, t)`` with ``a = T thdd + t``: every coordinate's acceleration from the joints' in mode ``mode``.
+
+    Locked coordinates: 0; passive ones: their rows of eq. 1,
+    :math:`a_P = -H_{PP}^{-1} (H_{PJ} \ddot\theta + b_P)`; the joints: ``thdd``.
+    """
+    nv, n = terms.H.shape[0], terms.H.shape[0] - NB
+    passive = [i for i in range(NB) if i not in mode.locked]
+    T = np.zeros((nv, n))
+    t = np.zeros(nv)
+    T[NB:] = np.eye(n)
+    if passive:
+        H, bias = terms.H, terms.c + terms.g
+        X = np.linalg.solve(H[np.ix_(passive, passive)], np.column_stack([H[passive, NB:], bias[passive]]))
+        T[passive] = -X[:, :-1]
+        t[passive] = -X[:, -1]
+    return T, t
+
+
+def contact_constraints(
+    model: PlanarModel, inp: ControlInput, mu: float, margin: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(C, d)``: the passive contact pushes and sticks, ``C a <= d``, as rows over the accelerations ``a`` (nv).
+
+    The contact force of :mod:`uneven.supports.contact` is affine in ``a`` (no push is known to the controller):
+    :math:`F_x = H_{x_f} a + b_{x_f}` (the lock's reaction) and :math:`F_z = M (J_{g,z} a + \dot J_{g,z} v + g)`.
+    The rows are :math:`-F_z \le -m`, :math:`\pm F_x - \mu F_z \le -\mu m` (``m``: a normal-force margin [N];
+    the friction rows only for a finite ``mu``). Empty when ``x_f`` is not locked (no contact to keep).
+    """
+    if 0 not in inp.mode.locked or inp.mode.contact is None:
+        return np.zeros((0, model.nv)), np.zeros(0)
+    T = inp.terms
+    M = T.H[0, 0]
+    Jz = model.com_jacobian(inp.q)[1]
+    jdz = float(model.com_acceleration(inp.q, inp.v, np.zeros(model.nv))[1])
+    fx_row, fx0 = T.H[0], float(T.c[0] + T.g[0])
+    fz_row, fz0 = M * Jz, M * (jdz + GRAVITY)
+    rows, rhs = [-fz_row], [fz0 - margin]
+    if np.isfinite(mu):
+        rows += [fx_row - mu * fz_row, -fx_row - mu * fz_row]
+        rhs += [-fx0 + mu * fz0 - mu * margin, fx0 + mu * fz0 - mu * margin]
+    return np.array(rows), np.array(rhs)
+
+
+#: the QP controllers keep the contact force this far inside its limits [-]: the normal force above this fraction of
+#: the weight, the tangential one within (1 - this) mu F_n (on the limit itself, the solver's rounding would cross it)
+CONTACT_SAFETY = 0.01
+
+
+def contact_torque_constraints(model: PlanarModel, sample: ControlInput, mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`contact_constraints` as rows over the joint torques, ``G tau <= h``, at the sample itself.
+
+    With the safety of :data:`CONTACT_SAFETY`: ``F_n >= CONTACT_SAFETY M g`` and
+    ``|F_t| <= (1 - CONTACT_SAFETY) mu F_n``.
+
+    The fall criteria check the contact force at the sample under the torque held from it, so a controller that
+    computes at a predicted state keeps the force through the sample's own dynamics:
+    ``a = T S^-1 (tau - s) + t`` (:func:`torque_map`, :func:`acceleration_map` at the sample).
+    """
+    weight = sample.terms.H[0, 0] * GRAVITY
+    C, d = contact_constraints(model, sample, (1.0 - CONTACT_SAFETY) * mu, CONTACT_SAFETY * weight)
+    n = model.nv - NB
+    if not C.size:
+        return np.zeros((0, n)), np.zeros(0)
+    S, s = torque_map(sample.terms, sample.mode)
+    Ta, ta = acceleration_map(sample.terms, sample.mode)
+    G = C @ Ta @ np.linalg.inv(S)
+    return G, d - C @ ta + G @ s
 
 
 class MidPeriodPredictor:

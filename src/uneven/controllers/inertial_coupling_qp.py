@@ -37,7 +37,16 @@ limits it is the answer, in closed form:
     \ddot\theta = A^+ r + (I - A^+ A)\,p
 
 (:math:`A, r` the rows of levels 1-2, :math:`p` level 3) — controller A with
-the projected damper (and, with :math:`k_{p,post} = 0`, exactly it). The
+the projected damper (and, with :math:`k_{p,post} = 0`, exactly it).
+
+Every level also keeps within the joint ranges and the contact: the range
+bounds of ``wbc-qp`` on the accelerations,
+:math:`2(\theta_{lo} - \theta - \dot\theta T)/T^2 \le \ddot\theta \le 2(\theta_{hi} - \theta - \dot\theta T)/T^2`
+(``range_horizon`` ``T``), and the passive contact's force pushing and inside the
+friction cone, :math:`F_z \ge 0`, :math:`|F_x| \le \mu F_z` (``failure.mu``;
+:func:`~uneven.controllers.base.contact_constraints`), all linear in
+:math:`\tau` through :math:`\ddot\theta = S^{-1}(\tau - s)`. The closed form is the
+answer only when it meets all of them. The
 damper acts only in the null space of the balance tasks, at a rate
 :math:`k_{d\theta}` the automatic gains keep at or below :math:`0.1/\Delta t`,
 so it is stable at the control period whatever the robot. The controller
@@ -64,11 +73,12 @@ from uneven.controllers.base import (
     ControlOutput,
     MidPeriodPredictor,
     checked_pinv,
+    contact_torque_constraints,
     torque_map,
 )
 from uneven.core.errors import QPError
 from uneven.core.fields import NONNEG, POSITIVE, Field
-from uneven.model.planar import GRAVITY, NB, PHI
+from uneven.model.planar import GRAVITY, NB, PHI, PlanarModel
 
 
 @dataclass(frozen=True)
@@ -90,6 +100,10 @@ class InertialCouplingQPGains:
         rank_tol: the task rows count as singular when ``sigma_min < rank_tol * sigma_max`` [-].
         prediction: ``mid-period`` (compute at the predicted mid-period state) or ``none``.
         always_qp: solve the QPs even when the closed form is within the limits (for tests).
+        lower: lower joint range limits [rad] (n; -inf: none).
+        upper: upper joint range limits [rad] (n; inf: none).
+        range_horizon: horizon ``T`` of the range bounds [s].
+        mu: friction coefficient the contact force is kept within [-] (inf: no friction rows).
     """
 
     kpx: float
@@ -106,6 +120,10 @@ class InertialCouplingQPGains:
     rank_tol: float = 1e-6
     prediction: str = "mid-period"
     always_qp: bool = False
+    lower: tuple[float, ...] = ()
+    upper: tuple[float, ...] = ()
+    range_horizon: float = 0.02
+    mu: float = 1.0
 
 
 class InertialCouplingQPController:
@@ -113,11 +131,40 @@ class InertialCouplingQPController:
 
     name = "inertial-coupling-qp"
 
-    def __init__(self, gains: InertialCouplingQPGains, predictor: MidPeriodPredictor | None = None) -> None:
+    def __init__(
+        self,
+        gains: InertialCouplingQPGains,
+        predictor: MidPeriodPredictor | None = None,
+        model: PlanarModel | None = None,
+    ) -> None:
         self.gains = gains
         self.lim = np.array(gains.torque_limit, dtype=float)
         self.predictor = predictor
+        self.model = model
         self._warm: np.ndarray | None = None
+        self._sample: ControlInput | None = None
+
+    def inequalities(self, inp: ControlInput, S: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(G, h)``: the joint ranges (at ``inp``) and the contact force (at the sample) as ``G tau <= h`` [N m]."""
+        g = self.gains
+        n = len(s)
+        S_inv = np.linalg.inv(S)
+        rows, rhs = [np.zeros((0, n))], [np.zeros(0)]
+        if g.lower:
+            theta, thdot, T = inp.q[NB:], inp.v[NB:], g.range_horizon
+            lo = np.array(g.lower, dtype=float)
+            hi = np.array(g.upper, dtype=float)
+            lo_acc = 2.0 * (lo - theta - thdot * T) / T**2
+            hi_acc = 2.0 * (hi - theta - thdot * T) / T**2
+            for bound, sign in ((hi_acc, 1.0), (lo_acc, -1.0)):
+                keep = np.isfinite(bound)
+                rows.append(sign * S_inv[keep])
+                rhs.append(sign * (bound[keep] + S_inv[keep] @ s))
+        if self.model is not None:
+            Gc, hc = contact_torque_constraints(self.model, self._sample or inp, g.mu)
+            rows.append(Gc)
+            rhs.append(hc)
+        return np.vstack(rows), np.concatenate(rhs)
 
     def tasks(self, inp: ControlInput) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Rows ``A`` and targets ``r`` of levels 1-2, level 3's ``p`` [rad/s^2], and ``nu_gref``."""
@@ -143,7 +190,8 @@ class InertialCouplingQPController:
         return T.H_fl[rows], r[rows], p, nu_ref
 
     def compute(self, inp: ControlInput) -> ControlOutput:
-        """Torques for the sample (at the predicted mid-period state, if set)."""
+        """Torques for the sample (at the predicted mid-period state, if set; the contact kept at the sample)."""
+        self._sample = inp
         if self.predictor is not None:
             inp = self.predictor.predict(inp, self._warm)
         return self.solve(inp)
@@ -155,14 +203,26 @@ class InertialCouplingQPController:
         thdd = A_pinv @ r + p - A_pinv @ (A @ p)
         S, s = torque_map(inp.terms, inp.mode)
         tau = S @ thdd + s
-        if self.gains.always_qp or np.any(np.abs(tau) > self.lim):
-            tau = self.ranked(inp.t, A, r, p, S, s)
+        G, h = self.inequalities(inp, S, s)
+        outside = G.size and np.any(G @ tau > h + 1e-9 * np.maximum(1.0, np.abs(h)))
+        if self.gains.always_qp or np.any(np.abs(tau) > self.lim) or outside:
+            tau = self.ranked(inp.t, A, r, p, S, s, G, h)
             thdd = np.linalg.solve(S, tau - s)
         self._warm = tau
         return ControlOutput(tau=tau, thdd_ref=thdd, base_ref=nu_ref)
 
-    def ranked(self, t: float, A: np.ndarray, r: np.ndarray, p: np.ndarray, S: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """The lexicographic solution in torque space [N m]: one ProxQP problem per level."""
+    def ranked(
+        self,
+        t: float,
+        A: np.ndarray,
+        r: np.ndarray,
+        p: np.ndarray,
+        S: np.ndarray,
+        s: np.ndarray,
+        G: np.ndarray | None = None,
+        h: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The lexicographic solution in torque space [N m]: one ProxQP problem per level (``G tau <= h`` kept)."""
         n = len(s)
         S_inv = np.linalg.inv(S)
         levels = [(A[i : i + 1], r[i : i + 1]) for i in range(A.shape[0])] + [(np.eye(n), p)]
@@ -177,6 +237,8 @@ class InertialCouplingQPController:
             scale = 1.0 / max(1.0, float(np.abs(B).max()))
             B, d = B * scale, d * scale
             eq = {"A": np.vstack(kept_rows), "b": np.concatenate(kept_values)} if kept_rows else {}
+            if G is not None and G.size:
+                eq.update(G=G, h=h)
             try:
                 found = qp.solve(
                     B.T @ B,
@@ -219,6 +281,11 @@ KEYS = {
         default=None,
     ),
     "rank_tol": Field("task rows are singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
+    "range_horizon": Field(
+        "horizon of the joint-range bounds on the accelerations [s] (default: 10 control periods)",
+        default=None,
+        **POSITIVE,
+    ),
     "prediction": Field(
         "compute at the state predicted half a control period ahead (where the held torque acts on average), "
         "or at the sample",
@@ -244,11 +311,13 @@ def resolve(c: dict[str, Any], ctx: ControllerContext) -> dict[str, Any]:
     out = auto.fill(c, ctx.model, ctx.q0, ctx.control_period, RULES)
     if out["phi_d_deg"] is None:
         out["phi_d_deg"] = auto.foot_target_deg(ctx.support)
+    if out["range_horizon"] is None:
+        out["range_horizon"] = 10.0 * ctx.control_period
     return out
 
 
 def make(c: dict[str, Any], ctx: ControllerContext) -> InertialCouplingQPController:
-    """The controller from its resolved keys; posture target: the initial joint angles, limits: the robot's."""
+    """The controller from its resolved keys; posture target: the initial joint angles; limits, ranges: the robot's."""
     gains = InertialCouplingQPGains(
         kpx=c["kpx"],
         kdx=c["kdx"],
@@ -263,9 +332,13 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> InertialCouplingQPControl
         torque_limit=tuple(qp.limits_array(tuple(j.torque_limit for j in ctx.robot.joints))),
         rank_tol=c["rank_tol"],
         prediction=c["prediction"],
+        lower=tuple(-math.inf if j.lower is None else j.lower for j in ctx.robot.joints),
+        upper=tuple(math.inf if j.upper is None else j.upper for j in ctx.robot.joints),
+        range_horizon=c["range_horizon"],
+        mu=1.0 if ctx.falls is None else ctx.falls.mu,
     )
     predictor = MidPeriodPredictor(ctx.robot, ctx.control_period) if c["prediction"] == "mid-period" else None
-    return InertialCouplingQPController(gains, predictor)
+    return InertialCouplingQPController(gains, predictor, ctx.model)
 
 
 TYPE = ControllerType(

@@ -11,7 +11,8 @@ Variables :math:`x = [\ddot q, \tau]` (``q = [x_f, phi, theta]``). Weighted task
       \ddot q_L = 0 \;\text{(locked base coordinates)},\quad
       H_{J\cdot}\ddot q + b_J = \tau, \\
     & -\bar\tau \le \tau \le \bar\tau,\quad
-      \underline a \le \ddot\theta \le \bar a
+      \underline a \le \ddot\theta \le \bar a,\quad
+      F_z \ge 0,\; |F_x| \le \mu F_z
 
 with :math:`M\ddot x_g = H_{x\cdot}\ddot q + c_x` (the horizontal-momentum row,
 eq. 7), ``h`` the CoM distance from the contact at the start (it makes the CoM
@@ -21,7 +22,8 @@ task an angular acceleration), the CoM and foot references of
 ranges as acceleration bounds: with horizon ``T``,
 :math:`\bar a = 2(\theta_{max} - \theta - \dot\theta T)/T^2` (likewise
 :math:`\underline a`), so that a joint braking at the bound stops inside its
-range. An infeasible problem (range and torque bounds in conflict) is a
+range; the passive contact's force (:func:`~uneven.controllers.base.contact_constraints`, linear in
+:math:`\ddot q`) pushes and stays inside the friction cone (``failure.mu``). An infeasible problem (range and torque bounds in conflict) is a
 :class:`~uneven.core.errors.QPError`. Without active bounds the answer is the
 equality-constrained least-squares solution (:meth:`WbcQPController.closed_form`).
 Like ``inertial-coupling-qp`` it computes at the predicted mid-period state.
@@ -37,11 +39,18 @@ import numpy as np
 
 from uneven.controllers import gains as auto
 from uneven.controllers import qp
-from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput, MidPeriodPredictor
+from uneven.controllers.base import (
+    ControlInput,
+    ControllerContext,
+    ControllerType,
+    ControlOutput,
+    MidPeriodPredictor,
+    contact_torque_constraints,
+)
 from uneven.controllers.inertial_coupling_qp import KEYS as IC_KEYS
 from uneven.controllers.inertial_coupling_qp import RULES as IC_RULES
 from uneven.core.fields import POSITIVE, Field
-from uneven.model.planar import GRAVITY, NB, PHI
+from uneven.model.planar import GRAVITY, NB, PHI, PlanarModel
 
 
 @dataclass(frozen=True)
@@ -62,6 +71,7 @@ class WbcQPGains:
         range_horizon: horizon ``T`` of the range bounds [s].
         com_distance: ``h`` [m].
         mass: ``M`` [kg].
+        mu: friction coefficient the contact force is kept within [-] (inf: no friction rows).
     """
 
     kpx: float
@@ -84,6 +94,7 @@ class WbcQPGains:
     range_horizon: float
     com_distance: float
     mass: float
+    mu: float = 1.0
 
 
 class WbcQPController:
@@ -91,8 +102,12 @@ class WbcQPController:
 
     name = "wbc-qp"
 
-    def __init__(self, gains: WbcQPGains, predictor: MidPeriodPredictor | None = None) -> None:
+    def __init__(
+        self, gains: WbcQPGains, predictor: MidPeriodPredictor | None = None, model: PlanarModel | None = None
+    ) -> None:
         self.gains = gains
+        self.model = model
+        self._sample: ControlInput | None = None
         self.n = len(gains.theta_d)
         self.predictor = predictor
         self._warm: np.ndarray | None = None
@@ -142,17 +157,23 @@ class WbcQPController:
         lb = np.concatenate([np.full(NB, -np.inf), lo, -lim])
         ub = np.concatenate([np.full(NB, np.inf), hi, lim])
         base_ref = np.array([xdd_ref, phidd_ref])
-        return {"P": R.T @ R, "q": -R.T @ t, "A": A, "b": b, "lb": lb, "ub": ub, "base_ref": base_ref}
+        out = {"P": R.T @ R, "q": -R.T @ t, "A": A, "b": b, "lb": lb, "ub": ub, "base_ref": base_ref}
+        if self.model is not None:  # the contact at the sample, under the torque held from it
+            Gc, hc = contact_torque_constraints(self.model, self._sample or inp, g.mu)
+            if Gc.size:
+                out.update(G=np.hstack([np.zeros((Gc.shape[0], nv)), Gc]), h=hc)
+        return out
 
     def closed_form(self, inp: ControlInput) -> np.ndarray:
         """The minimiser without the bounds: the KKT system of the equality-constrained problem."""
         pr = self.problem(inp)
-        m = pr["A"].shape[0]
+        m = pr["A"].shape[0]  # (the inequalities are left out, as the bounds are)
         K = np.block([[pr["P"], pr["A"].T], [pr["A"], np.zeros((m, m))]])
         return np.linalg.solve(K, np.concatenate([-pr["q"], pr["b"]]))[: pr["P"].shape[0]]
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """Torques for the sample (at the predicted mid-period state, if set)."""
+        self._sample = inp
         if self.predictor is not None:
             inp = self.predictor.predict(inp, None if self._warm is None else self._warm[NB + self.n :])
         return self.solve(inp)
@@ -215,9 +236,10 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> WbcQPController:
         range_horizon=c["range_horizon"],
         com_distance=max(scales.com_distance, 1e-3),
         mass=scales.mass,
+        mu=1.0 if ctx.falls is None else ctx.falls.mu,
     )
     predictor = MidPeriodPredictor(ctx.robot, ctx.control_period) if c["prediction"] == "mid-period" else None
-    return WbcQPController(gains, predictor)
+    return WbcQPController(gains, predictor, ctx.model)
 
 
 TYPE = ControllerType(
