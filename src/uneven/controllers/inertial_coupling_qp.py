@@ -104,6 +104,7 @@ class InertialCouplingQPGains:
         upper: upper joint range limits [rad] (n; inf: none).
         range_horizon: horizon ``T`` of the range bounds [s].
         mu: friction coefficient the contact force is kept within [-] (inf: no friction rows).
+        range_margin: the range bounds keep this far inside each limit [rad].
     """
 
     kpx: float
@@ -124,6 +125,7 @@ class InertialCouplingQPGains:
     upper: tuple[float, ...] = ()
     range_horizon: float = 0.02
     mu: float = 1.0
+    range_margin: float = 0.0
 
 
 class InertialCouplingQPController:
@@ -152,8 +154,8 @@ class InertialCouplingQPController:
         rows, rhs = [np.zeros((0, n))], [np.zeros(0)]
         if g.lower:
             theta, thdot, T = inp.q[NB:], inp.v[NB:], g.range_horizon
-            lo = np.array(g.lower, dtype=float)
-            hi = np.array(g.upper, dtype=float)
+            lo = np.array(g.lower, dtype=float) + g.range_margin
+            hi = np.array(g.upper, dtype=float) - g.range_margin
             lo_acc = 2.0 * (lo - theta - thdot * T) / T**2
             hi_acc = 2.0 * (hi - theta - thdot * T) / T**2
             for bound, sign in ((hi_acc, 1.0), (lo_acc, -1.0)):
@@ -282,9 +284,15 @@ KEYS = {
     ),
     "rank_tol": Field("task rows are singular when sigma_min < rank_tol * sigma_max [-]", default=1e-6, **POSITIVE),
     "range_horizon": Field(
-        "horizon of the joint-range bounds on the accelerations [s] (default: 10 control periods)",
+        "horizon of the joint-range bounds on the accelerations [s]: a joint braking at the bound stops within it "
+        "(default: the slower of 50 control periods and the posture loop's time constant 1 / kd_post)",
         default=None,
         **POSITIVE,
+    ),
+    "range_margin_deg": Field(
+        "the joint-range bounds keep this far inside each range limit [deg] (recovery's limit_margin_deg is 1)",
+        default=2.0,
+        **NONNEG,
     ),
     "prediction": Field(
         "compute at the state predicted half a control period ahead (where the held torque acts on average), "
@@ -312,7 +320,7 @@ def resolve(c: dict[str, Any], ctx: ControllerContext) -> dict[str, Any]:
     if out["phi_d_deg"] is None:
         out["phi_d_deg"] = auto.foot_target_deg(ctx.support)
     if out["range_horizon"] is None:
-        out["range_horizon"] = 10.0 * ctx.control_period
+        out["range_horizon"] = 50.0 * ctx.control_period
     return out
 
 
@@ -336,6 +344,7 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> InertialCouplingQPControl
         upper=tuple(math.inf if j.upper is None else j.upper for j in ctx.robot.joints),
         range_horizon=c["range_horizon"],
         mu=1.0 if ctx.falls is None else ctx.falls.mu,
+        range_margin=math.radians(c["range_margin_deg"]),
     )
     predictor = MidPeriodPredictor(ctx.robot, ctx.control_period) if c["prediction"] == "mid-period" else None
     return InertialCouplingQPController(gains, predictor, ctx.model)
