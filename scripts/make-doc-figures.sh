@@ -110,7 +110,7 @@ compare() {
     --out "$out/compare-map" --quiet
   cp "$out/compare-map/compare.png" "$fig/compare-tilt-vs-torque-limit.png"
   uneven compare rotating-surface --controllers inertial-coupling,inertial-coupling-qp,wbc-qp,joint-pd \
-    --param 'initial.phi_deg=90.25:97:28' --set 'robot_options.torque_limits=[10.0,10.0,inf]' \
+    --param 'initial.phi_deg=90.25:97:28' --set 'robot_options.torque_limits=[10.0,10.0,10.0]' \
     --out "$out/compare-basin10" --quiet
   cp "$out/compare-basin10/compare.png" "$fig/compare-basin-10Nm.png"
   uneven compare jointed-toe --controllers com-knee,inertial-coupling-qp,wbc-qp \

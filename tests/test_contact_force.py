@@ -3,8 +3,9 @@
 Identities (to 1e-9 relative): the x_f lock's multiplier is Newton's law in x, ``M x_g'' - sum f_x``;
 the free rows' reaction is 0; a robot held still over its pivot by its gravity torques stands on
 ``F_z = M g``. Constructed runs: a pulling contact (a push lifting the robot, a CoM target in front of the toe
-of a flat foot tipping onto its heel) and a slipping one (a friction coefficient below the start's force ratio) stop as ``fell``
-naming the contact, on both engines and on both ideal plants, and the engines' contact forces agree to 1e-9 N.
+of a flat foot tipping onto its heel) and a slipping one (a friction coefficient below the start's force
+ratio) stop as ``fell`` naming the contact, on both engines and on both ideal plants, and the engines'
+contact forces agree to 1e-9 N.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 
 from uneven.core.errors import SimulationError
-from uneven.model.planar import NB, PHI, XF, PlanarModel
+from uneven.model.planar import NB, PHI, PlanarModel
 from uneven.model.robot import load_robot
 from uneven.simulation.plants.base import PlantState
 from uneven.simulation.plants.mujoco_plant import MujocoPlant
@@ -122,11 +123,14 @@ def test_a_pulling_or_slipping_contact_stops_the_run_as_fell(case, where):
 @pytest.mark.parametrize("case", list(CASES))
 def test_both_engines_and_both_plants_compute_the_same_contact_force(case):
     name, overrides, *_ = CASES[case]
-    runs = {w: stopped(name, overrides + extra).trajectory for w, extra in (
-        ("python", ["engine=python"]),
-        ("compiled", ["engine=compiled"]),
-        ("mujoco", ["plant=mujoco", "engine=python"]),
-    )}
+    runs = {
+        w: stopped(name, overrides + extra).trajectory
+        for w, extra in (
+            ("python", ["engine=python"]),
+            ("compiled", ["engine=compiled"]),
+            ("mujoco", ["plant=mujoco", "engine=python"]),
+        )
+    }
     ref = runs["python"].contact
     for w in ("compiled", "mujoco"):
         other = runs[w].contact
@@ -143,6 +147,9 @@ def test_the_paper_scenarios_never_pull_or_slip_and_the_criteria_can_be_turned_o
         assert result.summary["recovered"]
         assert np.nanmin(c[:, 0]) > 0.5 * result.setup.model.total_mass * 9.81
         assert np.nanmax(np.abs(c[:, 1]) / c[:, 0]) < 1.0
-    result = run("rotating-surface", [*LIFT, "duration=0.1", "failure.min_normal_force=-inf", "failure.mu=inf", "engine=compiled"])
+    result = run(
+        "rotating-surface",
+        [*LIFT, "duration=0.1", "failure.min_normal_force=-inf", "failure.mu=inf", "engine=compiled"],
+    )
     assert result.summary["completed"]
     assert np.nanmin(result.trajectory.contact[:, 0]) < 0.0

@@ -61,15 +61,22 @@ def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(refer
     assert len(rows) == 12
     by_status = {s: [r for r in rows if r["status"] == s] for s in ("recovered", "not recovered", "failed")}
     assert [r["initial.phi_deg"] for r in by_status["recovered"]] == [90.0, 90.0, 90.0]
-    assert len(by_status["failed"]) == 6
+    assert len(by_status["failed"]) == 7
     for r in by_status["failed"]:
-        # they fall (a physical criterion) before any number becomes NaN
+        # they fall (a physical criterion; most of them: the pivot slips) before any number becomes NaN
         assert r["failure_reason"] == "fell"
         assert r["recovered"] is False
-        assert 0.0 < r["failure_time"] < 0.2
+        assert 0.0 <= r["failure_time"] < 0.2
         assert r["duration_simulated"] == r["failure_time"]
-        assert r["failure_criterion"] in {"foot_angle", "com_height", "joint_speed", "torque"}
-        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder"}
+        assert r["failure_criterion"] in {
+            "foot_angle",
+            "com_height",
+            "joint_speed",
+            "torque",
+            "contact_normal",
+            "contact_friction",
+        }
+        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder", "pivot"}
         assert abs(r["failure_value"]) > abs(r["failure_bound"]) or r["failure_criterion"] in {
             "foot_angle",
             "com_height",

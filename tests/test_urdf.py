@@ -498,8 +498,9 @@ def test_icub_imports_within_the_axis_tolerance_and_reports_its_misalignment(tmp
     # the chain takes each axis as the normal: it equals the 3D model up to terms of the misalignment's order
     assert worst_relative_error(red.robot, red, seed=5) < 10 * max(red.misalignment)
     out = tmp_path / "icub.toml"
-    code, stdout, err = import_urdf([ref, "--contact", contact, "--joints", ",".join(joints), "--name", "icub"], out,
-                                    capsys)
+    code, stdout, err = import_urdf(
+        [ref, "--contact", contact, "--joints", ",".join(joints), "--name", "icub"], out, capsys
+    )
     assert code == 0, err
     assert "largest misalignment 1.1e-05 rad, accepted up to 0.0001 rad" in stdout
     text = out.read_text()

@@ -39,8 +39,10 @@ def user_urdf() -> str:
         LINK.format(name="thigh", cx=0.0, cz=0.2, m=7.0, i=0.1),
         LINK.format(name="torso", cx=0.0, cz=0.3, m=30.0, i=1.2),
     ]
-    sole = '  <link name="sole"/>\n  <joint name="sole_fixed" type="fixed"><parent link="foot"/><child link="sole"/>' \
+    sole = (
+        '  <link name="sole"/>\n  <joint name="sole_fixed" type="fixed"><parent link="foot"/><child link="sole"/>'
         '<origin xyz="0 0 0"/></joint>'
+    )
     joints = [
         JOINT.format(name="ankle", parent="foot", child="shank", z=0.06, lo=-0.6, hi=0.6, effort=150),
         JOINT.format(name="knee", parent="shank", child="thigh", z=0.42, lo=-0.3, hi=2.2, effort=200),
@@ -51,16 +53,16 @@ def user_urdf() -> str:
 
 def scenario(tmp_path) -> str:
     (tmp_path / "user4.urdf").write_text(user_urdf())
-    text = f"""
+    text = """
 name = "user4-push"
-robot = {{ urdf = "user4.urdf", contact = "sole", joints = ["ankle", "knee", "hip"] }}
+robot = { urdf = "user4.urdf", contact = "sole", joints = ["ankle", "knee", "hip"] }
 duration = 3.0
 [support]
 type = "rotating-surface"
 [initial]
 phi_deg = 90.0
 theta_deg = [0.0, -10.0, 0.0]
-solve = {{ free = ["ankle"], com_x = 0.0 }}
+solve = { free = ["ankle"], com_x = 0.0 }
 [[disturbance]]
 type = "push"
 link = "torso"

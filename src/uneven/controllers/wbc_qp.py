@@ -23,7 +23,8 @@ ranges as acceleration bounds: with horizon ``T``,
 :math:`\bar a = 2(\theta_{max} - \theta - \dot\theta T)/T^2` (likewise
 :math:`\underline a`), so that a joint braking at the bound stops inside its
 range; the passive contact's force (:func:`~uneven.controllers.base.contact_constraints`, linear in
-:math:`\ddot q`) pushes and stays inside the friction cone (``failure.mu``). An infeasible problem (range and torque bounds in conflict) is a
+:math:`\ddot q`) pushes and stays inside the friction cone (``failure.mu``).
+An infeasible problem (range and torque bounds in conflict) is a
 :class:`~uneven.core.errors.QPError`. Without active bounds the answer is the
 equality-constrained least-squares solution (:meth:`WbcQPController.closed_form`).
 Like ``inertial-coupling-qp`` it computes at the predicted mid-period state.

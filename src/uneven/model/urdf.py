@@ -62,9 +62,9 @@ from uneven.core.errors import FileSystemError, InputError, OutputExistsError
 from uneven.model.planar import plane_rotation
 from uneven.model.robot import RESERVED_NAMES, Joint, Link, Robot
 
-#: default largest angle [rad] between a kept joint's axis and the sagittal normal (contact frame ``y``): it accepts
-#: the rounding of printed angles (iCub's rpy = 3.14159, 1.5708 leave its left hip pitch axis 1.1e-5 rad off) and refuses
-#: a real tilt
+#: default largest angle [rad] between a kept joint's axis and the sagittal normal (contact frame ``y``): it
+#: accepts the rounding of printed angles (iCub's rpy = 3.14159, 1.5708 leave its left hip pitch axis 1.1e-5 rad
+#: off) and refuses a real tilt
 AXIS_TOL = 1e-4
 #: below this [m] a link has no direction of its own
 LENGTH_TOL = 1e-12

@@ -96,6 +96,8 @@ def nominal_posture(controller: dict[str, Any], theta0: np.ndarray, joint_names:
     if knee is not None:
         nominal[knee[0]] = knee[1]
     return nominal
+
+
 STATUSES = ("recovered", "not recovered", "failed")
 
 

@@ -19,7 +19,6 @@ from uneven.simulation.falls import FallCriteria, check, check_contact
 from uneven.simulation.plants.base import Plant, PlantState
 from uneven.supports.base import Mode
 
-
 #: the contact row of a mode without a passive contact
 NO_CONTACT = (np.nan, np.nan, np.nan, np.nan)
 

@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 import numpy as np
 
 from uneven.core.fields import Field
-
 from uneven.supports.contact import Contact
 
 if TYPE_CHECKING:

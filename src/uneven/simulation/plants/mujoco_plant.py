@@ -49,8 +49,8 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import replace
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import mujoco

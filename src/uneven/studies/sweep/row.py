@@ -79,6 +79,14 @@ class Outcome(NamedTuple):
     peak_rss: int
 
 
+#: the standing checks of "recovered" as columns (null for a run that stopped)
+STANDING_COLUMNS = {
+    "com_height": ("-", "|z_g(end) / z_g(0) - 1|, the CoM height's change"),
+    "joint_limit": ("rad", "the limit margin's deficit of the joint nearest a range limit (0: clear)"),
+    "posture": ("rad", "largest |theta_i - nominal_i| at the end"),
+}
+
+
 def columns(base: Scenario, params: list[str]) -> list[Column]:
     """Every column of a sweep's table, in order, for runs of ``base`` (units from the scenario keys)."""
     joint_names = [j.name for j in base.robot.joints]
@@ -99,9 +107,14 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
         Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
         Column("failure_where", "str", "-", "coordinate or joint concerned"),
         Column("failure_detail", "str", "-", "one sentence on the failure"),
-        Column("failure_criterion", "str", "-", "fell: foot_angle | com_height | joint_speed | torque"),
-        Column("failure_value", "float", "rad, m, rad/s or N m", "fell: the value that broke the bound (SI)"),
-        Column("failure_bound", "float", "rad, m, rad/s or N m", "fell: the bound it broke (SI)"),
+        Column(
+            "failure_criterion",
+            "str",
+            "-",
+            "fell: foot_angle | com_height | joint_speed | torque | contact_normal | contact_friction",
+        ),
+        Column("failure_value", "float", "rad, m, rad/s, N m or N", "fell: the value that broke the bound (SI)"),
+        Column("failure_bound", "float", "rad, m, rad/s, N m or N", "fell: the bound it broke (SI)"),
         Column("duration_simulated", "float", "s", "simulated time reached"),
         Column("max_abs_x_g_error", "float", "m", "max |x_g - x_gd| over the run"),
         Column("settling_time_x_g", "float", "s", DEFINITIONS["settling_time"] + " for x_g"),
@@ -118,6 +131,10 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
     if tg["knee"] is not None:
         cols.append(Column("final_knee_error", "float", "rad", "knee angle minus its target at the end"))
     cols.append(Column("final_max_abs_joint_velocity", "float", "rad/s", "max |joint velocity| at the end"))
+    cols += [
+        Column(f"recovery_{name}", "float", unit, f"summary.recovery_checks.{name}.value: {meaning}")
+        for name, (unit, meaning) in STANDING_COLUMNS.items()
+    ]
     for metric, (unit, meaning) in JOINT_METRICS.items():
         cols += [Column(f"{metric}_{name}", "float", unit, f"{meaning} ({name})") for name in joint_names]
     return cols
@@ -166,6 +183,9 @@ def flatten(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str
     for joint, metrics in summary.get("joints", {}).items():
         for metric, value in metrics.items():
             row[f"{metric}_{joint}"] = value
+    checks = summary.get("recovery_checks", {}) if not failure else {}
+    for name in STANDING_COLUMNS:
+        row[f"recovery_{name}"] = checks[name]["value"] if name in checks else None
     return row
 
 
