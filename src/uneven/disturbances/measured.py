@@ -75,7 +75,7 @@ class MeasuredController:
         logs_errors: bool = True,
     ) -> None:
         self.inner = inner
-        self.name = inner.name
+        self.name = getattr(inner, "name", type(inner).__name__)  # a plug-in need not name itself
         self.model = model
         self.stages = stages
         self.period = period

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from uneven.controllers.base import Controller, ControllerContext
-from uneven.controllers.registry import CONTROLLER_TYPES
+from uneven.controllers.registry import controller_type
 from uneven.disturbances import support_motion
 from uneven.disturbances.measured import active, controller_robot, pushes, wrap
 from uneven.disturbances.push import Push
@@ -40,8 +40,8 @@ class Setup:
 
 
 def make_controller(resolved: dict[str, Any], context: ControllerContext) -> Controller:
-    """The controller object of a resolved ``[controller]`` table (through the registry)."""
-    return CONTROLLER_TYPES[resolved["type"]].make(resolved, context)
+    """The controller object of a resolved ``[controller]`` table (through the registry; its type is canonical)."""
+    return controller_type(resolved["type"]).make(resolved, context)
 
 
 def build(scenario: Scenario) -> Setup:

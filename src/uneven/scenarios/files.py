@@ -52,6 +52,12 @@ def robot_path(ref: str, source: cfg.Source) -> str:
     return ref
 
 
+def reference_dir(source: cfg.Source, key: str) -> Path:
+    """Where a relative path named by ``key`` starts: the scenario file's directory (the current one with --set)."""
+    origin = Path(cfg.where(source, key))
+    return origin.parent.resolve() if origin.is_file() else Path.cwd()
+
+
 def input_file(source: cfg.Source, key: str, ref: str) -> str:
     """An existing file named by ``key``: relative to the scenario file (to the current directory with --set)."""
     origin = cfg.where(source, key)

@@ -49,7 +49,7 @@ def load_scenario(name_or_path: str | os.PathLike, overrides: list[str] | str | 
 
 def _from_data(label: str, data: dict[str, Any], overrides: list[str]) -> Scenario:
     base = copy.deepcopy(data)
-    new_controller_type(data, overrides)
+    new_controller_type(data, overrides, Path(label).parent.resolve() if Path(label).is_file() else None)
     origin = apply_overrides(data, overrides)
 
     def source(key: str) -> str:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import re
 import tomllib
+from pathlib import Path
 from typing import Any
 
-from uneven.controllers.registry import DEFAULT_TYPE
+from uneven.controllers.registry import DEFAULT_TYPE, canonical
 from uneven.core import config as cfg
 from uneven.core.errors import ArgumentError, InputError
+from uneven.core.fields import FieldProblem
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -67,17 +69,43 @@ def _array_entry(node: dict[str, Any], name: str, index: int, text: str, above: 
     return array[index]
 
 
-def new_controller_type(data: dict[str, Any], overrides: list[str]) -> None:
+def new_controller_type(data: dict[str, Any], overrides: list[str], scenario_dir: Path | None = None) -> None:
     """``--set controller.type=T`` naming another type than the file's starts a fresh ``[controller]`` table.
 
     The file's gains belong to its own type; the new type gets its defaults
-    (automatic gains), and any ``--set controller.KEY`` applies on top.
+    (automatic gains), and any ``--set controller.KEY`` applies on top. A plug-in
+    file is the same type whichever way its path is written (the file's relative
+    to ``scenario_dir``, the option's to the current directory).
     """
     for text in overrides:
         key, value = parse_override(text)
         table = data.get("controller")
-        if key == "controller.type" and isinstance(table, dict) and table.get("type", DEFAULT_TYPE) != value:
+        if key != "controller.type" or not isinstance(table, dict):
+            continue
+        if _type_of(table.get("type", DEFAULT_TYPE), scenario_dir) != _type_of(value, None):
             data["controller"] = {}
+
+
+def absolute_controller_type(overrides: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """The overrides with a ``controller.type`` plug-in path made absolute (from the current directory).
+
+    What a sweep sends to its workers: a Ray worker (or any process) may run in
+    another directory, and re-imports the plug-in from this path.
+    """
+    out = []
+    for text in overrides:
+        key, value = parse_override(text)
+        if key == "controller.type" and isinstance(value, str) and _type_of(value, None) != value:
+            text = f"controller.type={_type_of(value, None)}"
+        out.append(text)
+    return tuple(out)
+
+
+def _type_of(spec: Any, base_dir: Path | None) -> Any:
+    try:
+        return canonical(spec, base_dir)
+    except FieldProblem:  # not a type: the scenario's validation says so
+        return spec
 
 
 OVERRIDES_ACCEPTED = "None, one 'KEY=VALUE' string, or a list or tuple of 'KEY=VALUE' strings (as --set)"

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from uneven.controllers.base import ControllerContext
-from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
+from uneven.controllers.registry import DEFAULT_TYPE, controller_type
 from uneven.core import config as cfg
 from uneven.core.errors import InputError
 from uneven.core.fields import REQUIRED, Field, FieldProblem
@@ -22,10 +22,9 @@ from uneven.disturbances.measured import controller_robot
 from uneven.disturbances.registry import DISTURBANCE_TYPES
 from uneven.model.planar import NB, PHI, PlanarModel
 from uneven.model.robot import Robot
-from uneven.scenarios.files import input_file, load_named_robot, scenario_dir
+from uneven.scenarios.files import input_file, load_named_robot, reference_dir, scenario_dir
 from uneven.scenarios.keys import (
     CONTACT,
-    CONTROLLERS,
     DISTURBANCES,
     FAILURE,
     INITIAL,
@@ -326,14 +325,21 @@ def _parse_controller(
     """
     if isinstance(table, dict) and "type" not in table:
         table = {"type": DEFAULT_TYPE, **table}
-    controller = _parse_typed(source, table, "controller", CONTROLLERS, robot.n_joints)
+    if not isinstance(table, dict):
+        raise cfg.fail(source, "controller", table, "a table")
+    try:  # a built-in name, or a controller of the user's own (resolved relative to where the type was given)
+        ctype = controller_type(table["type"], reference_dir(source, "controller.type"))
+    except FieldProblem as exc:
+        raise InputError(cfg.where(source, "controller.type"), "controller.type", exc.value, exc.expected) from None
+    table = {**table, "type": ctype.name}
+    controller = _parse_typed(source, table, "controller", {ctype.name: dict(ctype.keys)}, robot.n_joints)
     model = PlanarModel(robot)
     q0 = np.zeros(model.nv)
     q0[PHI] = math.radians(initial["phi_deg"])
     q0[NB:] = np.radians(initial["theta_deg"])
     context = ControllerContext(robot, model, q0, support, top["control_period"], disturbances=disturbances)
     try:
-        return CONTROLLER_TYPES[controller["type"]].resolve(controller, context)
+        return ctype.resolve(controller, context)
     except FieldProblem as exc:
         key = f"controller.{exc.key}"
         # a default the type brought (the key is not written anywhere) is blamed on where the type came from

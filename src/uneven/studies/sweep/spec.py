@@ -35,6 +35,7 @@ import numpy as np
 
 from uneven.core.errors import InputError
 from uneven.scenarios.load import load_scenario, with_overrides
+from uneven.scenarios.overrides import absolute_controller_type
 from uneven.scenarios.schema import Scenario
 from uneven.studies.sweep.params import Param, parse_param, point_overrides
 
@@ -87,6 +88,8 @@ class SweepSpec:
     max_runs: int = MAX_RUNS
 
     def __post_init__(self) -> None:
+        # a controller file named relative to the current directory: absolute, for workers that run elsewhere
+        object.__setattr__(self, "overrides", absolute_controller_type(self.overrides))
         if not self.params:
             raise InputError("uneven sweep", "--param", None, "at least one --param KEY=START:STOP:COUNT")
         for i, p in enumerate(self.params):
