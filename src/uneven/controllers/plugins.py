@@ -20,7 +20,8 @@ is built as ``cls(keys, context)`` (the resolved ``[controller]`` table and the
 :class:`~uneven.controllers.base.ControllerContext`); its keys are its
 ``KEYS`` (a mapping of key name to :class:`~uneven.core.fields.Field`, default
 none), its computed defaults its ``resolve(keys, context)`` (a static or class
-method; default: none), its summary the first line of its docstring.
+method; default: none), the kinds of model it serves its ``MODELS`` (default
+``("planar",)``), its summary the first line of its docstring.
 
 Every problem is a :class:`~uneven.core.fields.FieldProblem` on key ``type``
 with one line: the file missing, no such attribute, not a controller, or the
@@ -145,9 +146,10 @@ def adapt(name: str, obj: Any, where: str) -> ControllerType:
         def make(c: dict[str, Any], ctx: Any) -> Any:
             return obj(c, ctx)
 
+        models = tuple(getattr(obj, "MODELS", ("planar",)))
         if resolve is None:
-            return ControllerType(name, summary, dict(keys), make)
-        return ControllerType(name, summary, dict(keys), make, resolve)
+            return ControllerType(name, summary, dict(keys), make, models=models)
+        return ControllerType(name, summary, dict(keys), make, resolve, models)
     kind = "a class without a compute method" if inspect.isclass(obj) else f"an object of type {type(obj).__name__}"
     raise FieldProblem(
         "type",
