@@ -14,10 +14,14 @@ Runs `uneven sweep SCENARIO --param ... --set ... --set controller.type=T` for
 every T of --controllers into DIR/runs/T/ (same backends, resume, Parquet), then
 writes DIR/results.parquet (every run, column `controller` first), DIR/basin.csv
 (per controller and value of the first --param: the largest and smallest value
-of the last one that recovered, and the recovered fraction), DIR/compare.json
+of the last one that recovered, the robust basin -- the run of grid values from
+--origin up to the first one that did not recover, and the largest magnitude
+below which every grid value recovered -- and the recovered fraction), DIR/compare.json
 and DIR/compare.png (each controller's recovered boundary on one map). A type
 other than the scenario's starts from a fresh [controller] table (automatic
-gains); the scenario's own type keeps its table. Exit codes as `uneven sweep`.
+gains); the scenario's own type keeps its table. A controller of your own is
+PATH.py:NAME (relative to the current directory) or MODULE:NAME, labelled
+STEM.NAME (MODULE.NAME). Exit codes as `uneven sweep`.
 """
 
 
@@ -50,6 +54,20 @@ def register(subparsers: Any) -> None:
         default="recovered",
         help="what the basin counts: recovered runs (default) or completed ones (stayed up to the end, for "
         "disturbances that last the whole run)",
+    )
+    p.add_argument(
+        "--origin",
+        type=float,
+        default=0.0,
+        metavar="VALUE",
+        help="undisturbed value of the last --param, where the robust basin starts (default 0: no push, a level "
+        "deck; 90 for initial.phi_deg on the rotating surface, 120 on the jointed toe)",
+    )
+    p.add_argument(
+        "--replicas",
+        metavar="COLUMN:K",
+        help="COLUMN (a --param over a noise seed) numbers replicas of each point; a point counts when at least K "
+        "of them meet the criterion",
     )
     p.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: all cores)")
     p.add_argument(
@@ -97,6 +115,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             metric=args.metric,
             progress=not args.quiet,
             criterion=args.criterion,
+            origin=args.origin,
+            replicas=args.replicas,
         )
     except SweepInterrupted as exc:
         print(f"uneven: compare {exc}; complete it with the same command and --resume", file=sys.stderr)

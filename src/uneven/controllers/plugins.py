@@ -161,7 +161,9 @@ def adapt(name: str, obj: Any, where: str) -> ControllerType:
 def _check_keys(name: str, keys: Any, where: str) -> None:
     if not isinstance(keys, Mapping):
         raise FieldProblem(
-            "type", name, f"keys as a mapping of key name to uneven.core.fields.Field; {where} has a {type(keys).__name__}"
+            "type",
+            name,
+            f"keys as a mapping of key name to uneven.core.fields.Field; {where} has a {type(keys).__name__}",
         )
     for key, f in keys.items():
         if not isinstance(key, str) or re.fullmatch(_IDENT, key) is None or key == "type":

@@ -103,8 +103,9 @@ def expected_types() -> str:
 
 
 def canonical(spec: str, base_dir: Path | None = None) -> str:
-    """``spec`` as recorded and sent to workers: a ``PATH.py:NAME`` with its path absolute (from ``base_dir``,
-    default the current directory); any other form unchanged.
+    """``spec`` as recorded and sent to workers: a ``PATH.py:NAME`` with its path absolute.
+
+    A relative path starts from ``base_dir`` (default: the current directory); any other form is unchanged.
 
     Raises:
         FieldProblem: on key ``type``: ``spec`` has none of the forms.

@@ -110,7 +110,12 @@ def targets(controller: dict[str, Any], joint_names: list[str]) -> dict[str, Any
     if "knee" in controller:
         knee = (joint_names.index(controller["knee"]), math.radians(controller["th2_d_deg"]))
     # a controller without an x_gd key (a plug-in may have none) is judged against the CoM over the contact
-    return {"x_gd": controller.get("x_gd", 0.0), "x_gd_landed": controller.get("x_gd_landed"), "phi_d": phi_d, "knee": knee}
+    return {
+        "x_gd": controller.get("x_gd", 0.0),
+        "x_gd_landed": controller.get("x_gd_landed"),
+        "phi_d": phi_d,
+        "knee": knee,
+    }
 
 
 def com_target(traj: Trajectory, tg: dict[str, Any]) -> np.ndarray | float:

@@ -1,11 +1,12 @@
 """``compare.png``: every controller's recovered boundary over the swept parameters, on one map.
 
-Two parameters: per controller, the largest (solid) and smallest (dashed)
-value of the second parameter that recovered, against the first, with the
-band between them shaded, and every recovered grid point as a dot (offset
-sideways per controller, so a gap inside a band shows). One parameter: per
-controller a bar from the smallest to the largest recovered value, and its
-recovered points.
+Two parameters: per controller, the robust basin of the second parameter
+against the first (:func:`uneven.studies.compare.robust_extent`: its largest
+value solid, its smallest dashed, the band between them shaded), the largest
+and smallest value that recovered, pockets or not, dotted, and every recovered
+grid point as a dot (offset sideways per controller, so a gap inside a band
+shows). One parameter: per controller a bar over the robust basin, a thin line
+from the smallest to the largest recovered value, and its recovered points.
 """
 
 from __future__ import annotations
@@ -50,27 +51,32 @@ def draw_compare(
     for i, c in enumerate(controllers):
         mine = [r for r in rows if r["controller"] == c]
         label = f"{c} ({100 * fractions[c]:.0f}% of the grid {word})"
-        top = np.array([np.nan if r[f"largest_{word} {last}"] is None else r[f"largest_{word} {last}"] for r in mine])
-        low = np.array([np.nan if r[f"smallest_{word} {last}"] is None else r[f"smallest_{word} {last}"] for r in mine])
+        top, low = _column(mine, f"robust_largest_{word} {last}"), _column(mine, f"robust_smallest_{word} {last}")
+        top_any, low_any = _column(mine, f"largest_{word} {last}"), _column(mine, f"smallest_{word} {last}")
         if len(columns) == 2:
             x = np.array([r[columns[0]] for r in mine])
             ax.plot(x, top, "o-", color=colors(i), lw=2, label=label)
             ax.plot(x, low, "o--", color=colors(i), lw=1, alpha=0.7)
             ax.fill_between(x, low, top, color=colors(i), alpha=0.12)
+            pockets = (top_any != top) | (low_any != low)
+            if pockets.any():  # the extreme recovered values beyond a pocket
+                ax.plot(x, top_any, ":", color=colors(i), lw=1)
+                ax.plot(x, low_any, ":", color=colors(i), lw=1)
             if points and c in points and len(x) > 1:
                 px, py = points[c]
                 shift = (i - 0.5 * (len(controllers) - 1)) * 0.08 * float(np.min(np.diff(np.unique(x))))
                 ax.scatter(px + shift, py, s=10, color=colors(i), zorder=3)
         else:
             ax.plot([i, i], [low[0], top[0]], "-", color=colors(i), lw=8, solid_capstyle="butt", alpha=0.4, label=label)
+            ax.plot([i, i], [low_any[0], top_any[0]], "-", color=colors(i), lw=1)
             if points and c in points:
                 ax.scatter(np.full(len(points[c][0]), i), points[c][0], s=12, color=colors(i), zorder=3)
     if len(columns) == 2:
         ax.set_xlabel(columns[0])
-        ax.set_ylabel(f"{last}: {word} between the dashed and the solid line")
+        ax.set_ylabel(f"{last}: robust basin between the dashed and the solid line")
     else:
         ax.set_xticks(range(len(controllers)), controllers, rotation=15)
-        ax.set_ylabel(f"{last}: {word} range")
+        ax.set_ylabel(f"{last}: robust basin (bar), every {word} value (line)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     heading = f"{title}: recovered region of each controller"
@@ -83,3 +89,8 @@ def draw_compare(
     fig.savefig(tmp, dpi=120)
     plt.close(fig)
     os.replace(tmp, path)
+
+
+def _column(rows: list[dict[str, Any]], name: str) -> np.ndarray:
+    """One basin column as floats, NaN where it is empty."""
+    return np.array([np.nan if r[name] is None else r[name] for r in rows], dtype=float)
