@@ -29,7 +29,7 @@ EXAMPLE = ROOT / "examples" / "own-controller"
 PLUGIN = EXAMPLE / "my_controller.py"
 SPEC = f"{PLUGIN}:NullSpacePosture"
 #: the plug-in with its posture task off: the paper's law and gains (rotating-surface.toml's)
-AS_PAPER = ["duration=0.4", f"controller.type={SPEC}"]
+AS_PAPER = ["duration=0.4", f"controller.type={SPEC}", "controller.kp_posture=0", "controller.kd_posture=0"]
 BUILTIN = ["duration=0.4"]
 
 
@@ -129,8 +129,10 @@ def test_bad_specs_are_one_line_each(tmp_path, monkeypatch):
         assert _refusal(spec) == head.format(spec) + expected, spec
     unknown = _refusal("pid")
     assert unknown.startswith(head.format("pid") + "one of: 'inertial-coupling', 'com-knee'")
-    assert unknown.endswith("or a controller of your own: 'PATH.py:NAME' (relative to the scenario file), "
-                            "'MODULE:NAME', or an entry point of group uneven.controllers")
+    assert unknown.endswith(
+        "or a controller of your own: 'PATH.py:NAME' (relative to the scenario file), "
+        "'MODULE:NAME', or an entry point of group uneven.controllers"
+    )
 
 
 def test_a_bad_spec_in_the_scenario_file_names_the_file(tmp_path):
@@ -192,7 +194,7 @@ def test_keys_lists_a_file_controller_when_named(capsys, tmp_path):
         f"[controller (type = '{SPEC}')] Inertial coupling (eq. 12-16) with a joint posture held in the null space "
         "of H_fl."
     )
-    assert "  kp_posture         posture stiffness in the null space of H_fl [s^-2] (default 0.0)" in printed
+    assert "  kp_posture         posture stiffness in the null space of H_fl [s^-2] (default 16.0)" in printed
     assert main(["keys", "--controller", str(tmp_path / "none.py:X")]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (
@@ -212,7 +214,8 @@ GRID = ["initial.phi_deg=90.25:90.75:3"]
 
 def _spec(relative: bool) -> SweepSpec:
     plugin = "my_controller.py:NullSpacePosture" if relative else SPEC
-    return SweepSpec.from_options("rotating-surface", GRID, ["duration=0.4", f"controller.type={plugin}"])
+    paper = ["controller.kp_posture=0", "controller.kd_posture=0"]
+    return SweepSpec.from_options("rotating-surface", GRID, ["duration=0.4", f"controller.type={plugin}", *paper])
 
 
 @pytest.fixture(scope="module")
@@ -267,11 +270,13 @@ def test_compare_runs_the_plugin_beside_the_builtin(tmp_path, monkeypatch, capsy
     assert info["controllers"] == ["inertial-coupling", "my_controller.py:NullSpacePosture"]
     assert info["controller_types"]["my_controller.NullSpacePosture"] == SPEC
     table = pq.read_table(out / "results.parquet").to_pylist()
-    by = {c: [r["status"] for r in table if r["controller"] == c] for c in ("inertial-coupling",)}
-    mine = [r["status"] for r in table if r["controller"] == "my_controller.NullSpacePosture"]
-    assert mine == by["inertial-coupling"] and len(mine) == 3  # the same law and gains: the same outcomes
-    a, b = info["basin"]
-    assert {k: v for k, v in a.items() if k != "controller"} == {k: v for k, v in b.items() if k != "controller"}
+    mine = [r for r in table if r["controller"] == "my_controller.NullSpacePosture"]
+    assert len(mine) == 3
+    for row in mine:  # each row is the plug-in's own run of that point (its defaults: a fresh [controller] table)
+        alone = run(["duration=0.4", f"controller.type={SPEC}", f"initial.phi_deg={row['initial.phi_deg']}"])
+        assert row["status"] == ("recovered" if alone.summary["recovered"] else "not recovered")
+        assert row["max_abs_x_g_error"] == alone.summary["max_abs_x_g_error"]
+    assert [r["controller"] for r in info["basin"]] == ["inertial-coupling", "my_controller.NullSpacePosture"]
 
 
 def test_compare_refuses_a_missing_plugin_before_any_run(tmp_path, capsys, monkeypatch):
@@ -284,3 +289,9 @@ def test_compare_refuses_a_missing_plugin_before_any_run(tmp_path, capsys, monke
         f"Python file (there is no file {tmp_path}/none.py)"
     )
     assert not (tmp_path / "c").exists()
+
+
+def test_the_tutorial_shows_the_example_file_as_it_is():
+    page = (ROOT / "docs" / "tutorials" / "own-controller.md").read_text()
+    assert "```python\n" + PLUGIN.read_text() + "```" in page
+    assert "```toml\n" + (EXAMPLE / "own-controller.toml").read_text() + "```" in page
