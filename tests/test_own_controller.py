@@ -163,7 +163,10 @@ TYPE_FILE = """\
             return ControlOutput(tau, np.full(len(tau), np.nan), np.full(2, np.nan))
 
 
-    KEYS = {"gain": Field("joint damping [N m s/rad]", default=2.0, low=0.0), "x_gd": Field("CoM target [m]", default=0.0)}
+    KEYS = {
+        "gain": Field("joint damping [N m s/rad]", default=2.0, low=0.0),
+        "x_gd": Field("CoM target [m]", default=0.0),
+    }
     TYPE = ControllerType("hold", "gravity compensation and joint damping", KEYS, lambda c, ctx: Hold(c["gain"]))
 """
 
