@@ -280,6 +280,22 @@ def test_compare_runs_the_plugin_beside_the_builtin(tmp_path, monkeypatch, capsy
         assert row["status"] == ("recovered" if alone.summary["recovered"] else "not recovered")
         assert row["max_abs_x_g_error"] == alone.summary["max_abs_x_g_error"]
     assert [r["controller"] for r in info["basin"]] == ["inertial-coupling", "my_controller.NullSpacePosture"]
+    # the robust basin beside the extent, in compare.json and basin.csv, counted from upright (--origin 90)
+    assert info["origin"] == 90.0 and info["robust"].startswith("robust_largest_ / robust_smallest_")
+    header = (out / "basin.csv").read_text().splitlines()[0].split(",")
+    assert header[1:6] == [
+        f"{w}_recovered initial.phi_deg"
+        for w in ("largest", "smallest", "robust_largest", "robust_smallest", "robust_magnitude")
+    ]
+    from uneven.studies.compare import robust_extent
+
+    for row in info["basin"]:
+        runs = [r for r in table if r["controller"] == row["controller"]]
+        low, high, magnitude = robust_extent(
+            np.array([r["initial.phi_deg"] for r in runs]), np.array([r["status"] == "recovered" for r in runs]), 90.0
+        )
+        assert row["robust_largest_recovered initial.phi_deg"] == high
+        assert row["robust_magnitude_recovered initial.phi_deg"] == magnitude
 
 
 def test_compare_refuses_a_missing_plugin_before_any_run(tmp_path, capsys, monkeypatch):
