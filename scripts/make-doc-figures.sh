@@ -106,15 +106,15 @@ viewer() {
 # README: controller comparisons (uneven compare)
 compare() {
   uneven compare rotating-surface --controllers inertial-coupling,inertial-coupling-qp,wbc-qp,joint-pd \
-    --param 'robot_options.torque_limits[0,1]=4:40:7' --param 'initial.phi_deg=90.5:97:14' \
+    --param 'robot_options.torque_limits[0,1]=4:40:7' --param 'initial.phi_deg=90.5:97:14' --origin 90 \
     --out "$out/compare-map" --quiet
   cp "$out/compare-map/compare.png" "$fig/compare-tilt-vs-torque-limit.png"
   uneven compare rotating-surface --controllers inertial-coupling,inertial-coupling-qp,wbc-qp,joint-pd \
-    --param 'initial.phi_deg=90.25:97:28' --set 'robot_options.torque_limits=[10.0,10.0,inf]' \
+    --param 'initial.phi_deg=90.25:97:28' --set 'robot_options.torque_limits=[10.0,10.0,inf]' --origin 90 \
     --out "$out/compare-basin10" --quiet
   cp "$out/compare-basin10/compare.png" "$fig/compare-basin-10Nm.png"
   uneven compare jointed-toe --controllers com-knee,inertial-coupling-qp,wbc-qp \
-    --param 'robot_options.torque_limits[0,1,2]=1:5:5' --param 'initial.phi_deg=100:118:10' \
+    --param 'robot_options.torque_limits[0,1,2]=1:5:5' --param 'initial.phi_deg=100:118:10' --origin 120 \
     --out "$out/compare-toe" --quiet
   cp "$out/compare-toe/compare.png" "$fig/compare-jointed-toe.png"
 }
