@@ -85,7 +85,10 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
     tg = targets(base.resolved["controller"], joint_names)
     recovered = definitions(base.resolved["recovery"])["recovered"]
     cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
-    cols += [Column(p, "float", _key_unit(p), "swept scenario key (as --set)") for p in params]
+    from uneven.controllers.registry import controller_type
+
+    own = controller_type(base.resolved["controller"]["type"]).keys  # a plug-in's keys are in no static table
+    cols += [Column(p, "float", _key_unit(p, own), "swept scenario key (as --set)") for p in params]
     cols += [
         Column("status", "str", "-", "recovered | not recovered | failed (stopped early); recovered: " + recovered),
         Column("recovered", "bool", "-", recovered),
@@ -123,12 +126,13 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
     return cols
 
 
-def _key_unit(column: str) -> str:
+def _key_unit(column: str, controller_keys: Any = None) -> str:
     from uneven.scenarios.keys import SCHEMA
 
     key = re.sub(r"\[[0-9, ]+\]", "", column)  # disturbance[0].std_phi_deg, torque_limits[0]
     section, _, leaf = key.rpartition(".")
-    for prefix, fields in SCHEMA.items():
+    sections = {**SCHEMA, "controller (this sweep's type)": controller_keys or {}}
+    for prefix, fields in sections.items():
         if prefix.split(" ")[0] == section and leaf in fields:
             doc = fields[leaf].doc
             if "[" in doc:

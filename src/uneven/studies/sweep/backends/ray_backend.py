@@ -8,7 +8,9 @@ machine with ``ray start --head``; ``ADDRESS`` is ``HOST:PORT`` of a head node
 once and runs every point on the same engine as a local worker (the compiled
 one where it is built on that node), rebuilding each run from its task
 (scenario name or path, overrides), so ``uneven`` must be importable on every
-node and a scenario given as a file must be readable there at the same path.
+node and a scenario given as a file (and a controller of your own given as a
+``PATH.py:NAME``: each worker re-imports it from its absolute path) must be
+readable there at the same path.
 """
 
 from __future__ import annotations
