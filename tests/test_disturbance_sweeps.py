@@ -179,6 +179,9 @@ def test_compare_counting_completed_runs_gives_the_stayed_up_region(tmp_path, ca
             "controller": "com-knee",
             "largest_completed disturbance[0].amplitude": 1.0,
             "smallest_completed disturbance[0].amplitude": 1.0,
+            "robust_largest_completed disturbance[0].amplitude": 1.0,
+            "robust_smallest_completed disturbance[0].amplitude": 1.0,
+            "robust_magnitude_completed disturbance[0].amplitude": 1.0,
             "completed_fraction": 0.5,
             "runs": 2,
         }
