@@ -113,12 +113,21 @@ def load_module(spec: str) -> ControllerType:
     return adapt(spec, _attribute(spec, module, attr, f"module {name}"), f"{attr} in module {name}")
 
 
+_entry_points: dict[tuple[str, ...], dict[str, importlib.metadata.EntryPoint]] = {}
+
+
 def entry_points() -> dict[str, importlib.metadata.EntryPoint]:
-    """The installed entry points of :data:`ENTRY_POINT_GROUP`, by name (the first of a name wins)."""
-    found: dict[str, importlib.metadata.EntryPoint] = {}
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        found.setdefault(ep.name, ep)
-    return found
+    """The installed entry points of :data:`ENTRY_POINT_GROUP`, by name (the first of a name wins).
+
+    Scanning the installed distributions takes tens of milliseconds: the result is kept per ``sys.path``.
+    """
+    key = tuple(sys.path)
+    if key not in _entry_points:
+        found: dict[str, importlib.metadata.EntryPoint] = {}
+        for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            found.setdefault(ep.name, ep)
+        _entry_points[key] = found
+    return _entry_points[key]
 
 
 def load_entry_point(ep: importlib.metadata.EntryPoint) -> ControllerType:

@@ -70,17 +70,18 @@ def _entry_point(spec: str) -> ControllerType:
     return plugins.load_entry_point(plugins.entry_points()[spec])
 
 
-#: the spec forms, tried in this order (a built-in name wins over an entry point of the same name)
+#: the spec forms, tried in this order (a built-in name wins over an entry point of the same name; the two
+#: forms with a colon are told by their text alone, before the installed distributions are looked at)
 RESOLVERS = (
     Resolver("a built-in type", lambda s: s in CONTROLLER_TYPES, _same, lambda s: CONTROLLER_TYPES[s]),
+    Resolver("PATH.py:NAME", plugins.is_file_spec, plugins.file_canonical, plugins.load_file),
+    Resolver("MODULE:NAME", plugins.is_module_spec, _same, plugins.load_module),
     Resolver(
         f"an entry point of group {plugins.ENTRY_POINT_GROUP}",
         lambda s: s in plugins.entry_points(),
         _same,
         _entry_point,
     ),
-    Resolver("PATH.py:NAME", plugins.is_file_spec, plugins.file_canonical, plugins.load_file),
-    Resolver("MODULE:NAME", plugins.is_module_spec, _same, plugins.load_module),
 )
 
 
