@@ -57,6 +57,7 @@ nav:
       - Compare controllers: tutorials/compare.md
       - The optimal-control bound: tutorials/bound.md
       - Disturbances: tutorials/disturbances.md
+      - Your own controller: tutorials/own-controller.md
       - A whole humanoid in 3D: tutorials/humanoid-3d.md
   - Guide:
       - Scenarios, robots and settings: guide/scenarios.md
