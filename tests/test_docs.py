@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 TUTORIALS = sorted((DOCS / "tutorials").glob("*.md"))
 #: tutorial pages that wait for their model (no command yet); each says so on the page
-NOT_YET = {"humanoid-3d.md"}
+NOT_YET: set[str] = set()
 RUN_MARK = "<!-- run -->"
 RUN_BLOCK = re.compile(r"^<!-- run -->\n```console\n(.*?)^```$", re.S | re.M)
 CONSOLE_BLOCK = re.compile(r"^```(console|bash|sh|shell)\n", re.M)
