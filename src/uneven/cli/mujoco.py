@@ -25,6 +25,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     outdir.check_target(out, args.overwrite)  # refuse before simulating, not after
+    from uneven.scenarios.load import load_scenario
+
+    scenario = load_scenario(args.scenario, list(args.set or []))
+    if scenario.resolved.get("model") == "spatial":
+        return _validate_spatial(scenario, out, args)
 
     bars = []
 
@@ -60,6 +65,35 @@ def cmd_validate(args: argparse.Namespace) -> int:
     )
     print(f"wrote {out}/: validation.json, validation.png, animation.html")
     return 1 if data["stopped"] else 0
+
+
+def _validate_spatial(scenario: Any, out: Path, args: argparse.Namespace) -> int:
+    """``uneven validate`` on a spatial scenario: the ideal run and MuJoCo's real contact from the same start."""
+    from uneven.reports import outdir, outputs, spatial_outputs
+    from uneven.studies.run import run
+    from uneven.studies.spatial_validate import contact_scene, spatial_plot, spatial_report, validate_spatial
+
+    result = run(scenario, raise_on_failure=False)
+    contact_scene(result)  # a support without a real-contact scene: refused before MuJoCo runs
+    v = validate_spatial(result)
+    data = spatial_report(v)
+    with outdir.atomic_directory(out, overwrite=args.overwrite, command="validate") as tmp:
+        outputs.write_json(tmp / "validation.json", {**data, "versions_software": outputs.versions(("mujoco",))})
+        spatial_plot(v, tmp / "validation.png")
+        spatial_outputs.write_run(result, tmp / "ideal")
+    d = data["departure"]
+    if data["real_contact"]["diverged_at_s"] is not None:
+        print(
+            f"real contact: MuJoCo's step was unstable at t = {data['real_contact']['diverged_at_s']:.4f} s "
+            "(mjWARN_BADQACC) and the run stopped there; compared up to that time"
+        )
+    print(
+        f"real contact - ideal: max |board tilt| {d['board_tilt_rad']:.3e} rad, max |CoM| {d['com_m']:.3e} m, "
+        f"max |base position| {d['base_position_m']:.3e} m, max base orientation {d['base_orientation_rad']:.3e} rad"
+    )
+    print(f"wrote {out}/: validation.json, validation.png, ideal/")
+    stopped = data["ideal"]["failure"] is not None or data["real_contact"]["diverged_at_s"] is not None
+    return 1 if stopped else 0
 
 
 def _written(path: Path) -> bool:

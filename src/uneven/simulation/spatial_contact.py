@@ -207,6 +207,8 @@ class ContactTrajectory(NamedTuple):
         base_orientation: base orientation in the world, Pinocchio's quaternion order (x, y, z, w) (N, 4).
         normal_force: total normal contact force on each sole (order of ``scene.soles``) [N] (N, n_soles).
         steps: MuJoCo steps taken.
+        diverged_at: the time MuJoCo reported an unstable step (``mjWARN_BADQACC``) and the run stopped [s];
+            None if it did not.
     """
 
     t: np.ndarray
@@ -219,6 +221,7 @@ class ContactTrajectory(NamedTuple):
     base_orientation: np.ndarray
     normal_force: np.ndarray
     steps: int
+    diverged_at: float | None = None
 
 
 class SceneSim:
@@ -329,7 +332,7 @@ def run_contact_scene(
     sim = welded_sim(scene, q0, period) if welded else SceneSim(scene, period)
     sim.set_state(np.asarray(q0, dtype=float), np.asarray(v0, dtype=float))
     n = int(round(duration / period)) + 1
-    rows: dict[str, list[Any]] = {k: [] for k in ContactTrajectory._fields if k != "steps"}
+    rows: dict[str, list[Any]] = {k: [] for k in ContactTrajectory._fields if k not in ("steps", "diverged_at")}
     d = sim.mj_data
     for i in range(n):
         t = i * period
@@ -350,6 +353,9 @@ def run_contact_scene(
             rows[key].append(value)
         if i < n - 1:
             sim.step_period(q, tau)
+            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:  # MuJoCo reset the state: stop here
+                steps = (i + 1) * sim.substeps
+                return ContactTrajectory(**{k: np.array(v) for k, v in rows.items()}, steps=steps, diverged_at=t)
             mujoco.mj_forward(sim.mj_model, d)  # subtree CoM, contacts and site poses at the new state
     return ContactTrajectory(**{k: np.array(v) for k, v in rows.items()}, steps=(n - 1) * sim.substeps)
 
