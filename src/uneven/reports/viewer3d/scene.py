@@ -202,7 +202,9 @@ def capsules_from_inertias(model: Any) -> Any:
         z = np.array([0.0, 0.0, 1.0])
         rotation = pin.Quaternion.FromTwoVectors(z, axis).matrix()
         placement = pin.SE3(rotation, com)
-        obj = pin.GeometryObject(f"capsule_{model.names[j]}", j, placement, coal.Capsule(radius, max(length, 1e-3) / 2))
+        frame = model.getFrameId(model.names[j])
+        capsule = coal.Capsule(radius, max(length, 1e-3) / 2)
+        obj = pin.GeometryObject(f"capsule_{model.names[j]}", j, frame, placement, capsule)
         geometry.addGeometryObject(obj)
     return geometry
 

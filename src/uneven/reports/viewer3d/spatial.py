@@ -76,7 +76,7 @@ def robot_geometry(scene: Any, support: Any = None) -> tuple[Any, Any, str]:
     if source == "collision geometry" and geometries["visual meshes"] is not None:
         source = "visual meshes"  # only one geometry model kept: the visual one
     stage = stage_model(scene.stage)
-    support_geometry = _support_geometry(scene, support)
+    support_geometry = _support_geometry(scene, stage, support)
     model, composed = pin.appendModel(stage, reduced, support_geometry, geometry, 0, pin.SE3.Identity())
     if model.nq != scene.model.nq or list(model.names) != list(scene.model.names):
         capsules, _ = geometry_with_fallback(scene.model, None, None)
@@ -84,7 +84,7 @@ def robot_geometry(scene: Any, support: Any = None) -> tuple[Any, Any, str]:
     return model, composed, source
 
 
-def _support_geometry(scene: Any, support: Any = None) -> Any:
+def _support_geometry(scene: Any, stage_pin_model: Any, support: Any = None) -> Any:
     """The stage's geometry: the board or deck as a box under its top frame, or a slab of ground."""
     import coal
 
@@ -95,11 +95,12 @@ def _support_geometry(scene: Any, support: Any = None) -> Any:
     centre = top * pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5 * thickness]))
     if stage.joints:
         parent = len(stage.joints)  # the stage's last joint (joint 0 is the universe)
+        frame = stage_pin_model.getFrameId(stage.joints[-1].name)
         placement = centre
     else:
-        parent = 0
+        parent, frame = 0, 0
         placement = stage.placement * centre
-    box = pin.GeometryObject("support", parent, placement, coal.Box(length, width, thickness))
+    box = pin.GeometryObject("support", parent, frame, placement, coal.Box(length, width, thickness))
     box.meshColor = np.array(SUPPORT_COLOR)
     box.overrideMaterial = True
     geometry.addGeometryObject(box)
