@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from uneven.controllers.base import ControlOutput
-from uneven.controllers.spatial_registry import SpatialControllerType
+from uneven.controllers.spatial_base import SpatialControllerType
 from uneven.core.fields import POSITIVE, Field
 from uneven.model.spatial.constraints import FLAT_ROWS, ConstraintSet, SoleOnSupport
 from uneven.model.spatial.model import SpatialModel

@@ -113,6 +113,10 @@ class SoleOnSupport:
     target: pin.SE3
     selection: tuple[int, ...] = FLAT_ROWS
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_rows", list(self.selection))
+        object.__setattr__(self, "_target_inverse_action", self.target.inverse().action)
+
     @property
     def size(self) -> int:
         """Number of rows."""
@@ -120,7 +124,7 @@ class SoleOnSupport:
 
     def rows(self, model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray, t: float) -> Rows:
         """Rows at the current kinematics (see the module docstring)."""
-        S = list(self.selection)
+        S = self._rows
         oMA = data.oMf[self.frame]
         J_A = pin.getFrameJacobian(model, data, self.frame, LOCAL)
         nu_A = pin.getFrameVelocity(model, data, self.frame, LOCAL).vector
@@ -131,9 +135,8 @@ class SoleOnSupport:
             nu_rel = nu_A
             gamma = a_A
         else:
-            BMt = self.target
-            oMB = data.oMf[self.support] * BMt
-            X_tB = _action(BMt.inverse())  # motion from the support frame to the target frame
+            oMB = data.oMf[self.support] * self.target
+            X_tB = self._target_inverse_action  # motion from the support frame to the target frame
             J_B = X_tB @ pin.getFrameJacobian(model, data, self.support, LOCAL)
             nu_B = X_tB @ pin.getFrameVelocity(model, data, self.support, LOCAL).vector
             a_B = X_tB @ pin.getFrameAcceleration(model, data, self.support, LOCAL).vector

@@ -76,6 +76,10 @@ class SpatialSupport(Protocol):
         """Every foot frame's placement at the start (``q``: stage coordinates set; ``reference``: the posture)."""
         ...
 
+    def com_default(self, scene: Scene, q: np.ndarray, targets: list[FrameTarget]) -> tuple[float, float]:
+        """Where the CoM's ``x, y`` goes in the top frame when the scenario does not say [m]."""
+        ...
+
     def initial_mode(self, scene: Scene, q0: np.ndarray, dynamics: object) -> SpatialMode:
         """The mode a run starts in, from the solved initial configuration ``q0``."""
         ...
