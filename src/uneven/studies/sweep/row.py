@@ -18,6 +18,11 @@ Columns (units in brackets; also in the parquet schema metadata and ``sweep.json
 - per joint: ``peak_abs_tau_<joint>``, ``steady_torque_<joint>``,
   ``torque_change_last_<joint>`` [N m], ``saturation_time_<joint>`` [s].
 
+A spatial scenario's table (:func:`spatial_columns`) has, instead of the
+``x_g`` and per-joint columns, ``final_com_top_x|y|z`` [m],
+``final_max_abs_joint_velocity`` [rad/s], ``final_max_abs_stage_rate``,
+``max_abs_tilt`` [rad] and ``max_drift_position|velocity`` [m or rad, per s].
+
 A failed run's metrics are over the part simulated before it stopped. Wall
 time is not in the table (it differs between machines and backends); workers
 report it, with their memory, beside the row.
@@ -79,8 +84,73 @@ class Outcome(NamedTuple):
     peak_rss: int
 
 
+def _common(params: list[str], recovered: str, criteria: str) -> list[Column]:
+    cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
+    cols += [Column(p, "float", _key_unit(p), "swept scenario key (as --set)") for p in params]
+    return cols + [
+        Column("status", "str", "-", "recovered | not recovered | failed (stopped early); recovered: " + recovered),
+        Column("recovered", "bool", "-", recovered),
+        Column(
+            "failure_reason",
+            "str",
+            "-",
+            "fell | diverged | singular_coupling | joint_limit | qp_failed | posture | error; null: completed",
+        ),
+        Column("failure_time", "float", "s", "simulated time at which the run stopped"),
+        Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
+        Column("failure_where", "str", "-", "coordinate, joint or foot concerned"),
+        Column("failure_detail", "str", "-", "one sentence on the failure"),
+        Column("failure_criterion", "str", "-", f"fell: {criteria}"),
+        Column("failure_value", "float", "SI", "fell: the value that broke the bound (SI)"),
+        Column("failure_bound", "float", "SI", "fell: the bound it broke (SI)"),
+        Column("duration_simulated", "float", "s", "simulated time reached"),
+    ]
+
+
+def spatial_columns(base: Scenario, params: list[str]) -> list[Column]:
+    """The columns of a sweep of a spatial scenario (``model = "spatial"``; :mod:`uneven.studies.spatial_run`)."""
+    from uneven.studies.spatial_run import REST_SPEED
+
+    recovered = (
+        f"completed, and at the end every joint speed and every stage rate at most {REST_SPEED:g} rad/s (or m/s)"
+    )
+    criteria = "normal_force | friction | cop | com_height | joint_speed | torque"
+    cols = _common(params, recovered, criteria)
+    cols += [
+        Column(f"final_com_top_{a}", "float", "m", f"CoM {a} in the support's top frame at the end") for a in "xyz"
+    ]
+    cols += [
+        Column("final_max_abs_joint_velocity", "float", "rad/s", "max |joint velocity| at the end"),
+        Column("final_max_abs_stage_rate", "float", "rad/s or m/s", "max |stage rate| at the end"),
+        Column("max_abs_tilt", "float", "rad", "max |board or deck tilt| over the run"),
+        Column("max_drift_position", "float", "m or rad", "largest constraint position error, logged states"),
+        Column("max_drift_velocity", "float", "m/s or rad/s", "largest constraint velocity error, logged states"),
+    ]
+    return cols
+
+
+def flatten_spatial(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str, Any]:
+    """The metric columns of one spatial run (its summary nests the stage and the drift per constraint)."""
+    flat = {k: v for k, v in summary.items() if k not in ("final", "max_drift", "max_abs_tilt")}
+    row = flatten(flat, failure)
+    for k in ("max_abs_x_g_error",):
+        row.pop(k, None)
+    final = summary.get("final", {})
+    for a, value in zip("xyz", final.get("com_in_top", [None] * 3), strict=True):
+        row[f"final_com_top_{a}"] = value
+    row["final_max_abs_joint_velocity"] = final.get("max_abs_joint_velocity")
+    row["final_max_abs_stage_rate"] = final.get("max_abs_stage_rate")
+    row["max_abs_tilt"] = summary.get("max_abs_tilt")
+    drift = summary.get("max_drift", {})
+    row["max_drift_position"] = max((d["position"] for d in drift.values()), default=None)
+    row["max_drift_velocity"] = max((d["velocity"] for d in drift.values()), default=None)
+    return row
+
+
 def columns(base: Scenario, params: list[str]) -> list[Column]:
     """Every column of a sweep's table, in order, for runs of ``base`` (units from the scenario keys)."""
+    if base.resolved.get("model") == "spatial":
+        return spatial_columns(base, params)
     joint_names = [j.name for j in base.robot.joints]
     tg = targets(base.resolved["controller"], joint_names)
     recovered = definitions(base.resolved["recovery"])["recovered"]
@@ -187,7 +257,8 @@ def run_task(task: Task) -> Outcome:
     try:
         result = run(point_scenario(task), raise_on_failure=False)
         failure = result.error.as_dict() if result.error is not None else None
-        metrics = flatten(result.summary, failure)
+        spatial = result.scenario.resolved.get("model") == "spatial"
+        metrics = (flatten_spatial if spatial else flatten)(result.summary, failure)
     except PostureError as exc:
         metrics = flatten(
             {},

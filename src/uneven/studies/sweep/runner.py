@@ -22,6 +22,8 @@ from uneven.studies.sweep.store import ResultStore
 
 #: metric drawn in map.png unless --metric says otherwise
 DEFAULT_METRIC = "max_abs_x_g_error"
+#: ... and for a spatial scenario, which has no x_g target
+SPATIAL_DEFAULT_METRIC = "max_abs_tilt"
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -68,7 +70,8 @@ class SweepResult(NamedTuple):
 
 def check_metric(metric: str | None, cols: list[Column], params: list[str]) -> str:
     """The metric to map: a numeric result column, or ``status`` (the outcome: recovered, not recovered, fell, ...)."""
-    metric = metric or DEFAULT_METRIC
+    names = {c.name for c in cols}
+    metric = metric or (DEFAULT_METRIC if DEFAULT_METRIC in names else SPATIAL_DEFAULT_METRIC)
     allowed = [c.name for c in cols if c.kind in ("float", "int", "bool") and c.name not in ("run_index", *params)]
     if metric not in (*allowed, "status"):
         raise InputError("--metric", "NAME", metric, f"status or a numeric result column: {', '.join(allowed)}")
