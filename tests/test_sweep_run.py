@@ -65,15 +65,22 @@ def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(refer
     assert len(rows) == 12
     by_status = {s: [r for r in rows if r["status"] == s] for s in ("recovered", "not recovered", "failed")}
     assert [r["initial.phi_deg"] for r in by_status["recovered"]] == [90.0, 90.0, 90.0]
-    assert len(by_status["failed"]) == 6
+    assert len(by_status["failed"]) == 7
     for r in by_status["failed"]:
-        # they fall (a physical criterion) before any number becomes NaN
+        # they fall (a physical criterion; most of them: the pivot slips) before any number becomes NaN
         assert r["failure_reason"] == "fell"
         assert r["recovered"] is False
-        assert 0.0 < r["failure_time"] < 0.2
+        assert 0.0 <= r["failure_time"] < 0.2
         assert r["duration_simulated"] == r["failure_time"]
-        assert r["failure_criterion"] in {"foot_angle", "com_height", "joint_speed", "torque"}
-        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder"}
+        assert r["failure_criterion"] in {
+            "foot_angle",
+            "com_height",
+            "joint_speed",
+            "torque",
+            "contact_normal",
+            "contact_friction",
+        }
+        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder", "pivot"}
         assert abs(r["failure_value"]) > abs(r["failure_bound"]) or r["failure_criterion"] in {
             "foot_angle",
             "com_height",
@@ -160,7 +167,7 @@ def test_interrupt_at_a_deterministic_point_then_resume(reference, tmp_path) -> 
     with pytest.raises(SweepInterrupted) as exc:
         run_sweep(grid_spec(), out, workers=2, progress=False, on_outcome=stop_after_five)
     assert (exc.value.finished, exc.value.total) == (5, 12)
-    assert exc.value.resume_command.endswith(f"--out {out} --resume")
+    assert exc.value.resume_command.endswith(f"--out {out} --workers 2 --resume")
     assert json.loads((out / "sweep.json").read_text())["state"] == "interrupted"
     kept = read_results(out)
     assert sorted(kept.column("run_index").to_pylist()) == sorted(seen)
@@ -203,7 +210,7 @@ def test_cli_ctrl_c_keeps_rows_and_says_how_to_resume(reference, tmp_path, monke
     assert main([*argv, "--quiet"]) == 130
     err = capsys.readouterr().err
     assert f"uneven: sweep interrupted: 3 of 12 runs finished and kept in {out}; complete it with:" in err
-    assert f"--set duration=0.2 --out {out} --resume" in err
+    assert f"--set duration=0.2 --out {out} --workers 1 --resume" in err  # how it ran, kept
     monkeypatch.setattr(runner, "run_task", real)
     assert main([*argv, "--quiet", "--resume"]) == 0
     printed = capsys.readouterr().out

@@ -1,7 +1,6 @@
 """The spatial controller family (``model = "spatial"``): ``controller.type`` -> its module's ``TYPE``.
 
-A spatial controller is one module that defines ``TYPE``, a
-:class:`~uneven.controllers.spatial_base.SpatialControllerType` (its keys with
+A spatial controller is one module that defines ``TYPE``, a :class:`SpatialControllerType` (its keys with
 units and defaults, and a factory from the resolved ``[controller]`` table and the run's setup), and one
 line in :data:`MODULES`. ``uneven keys`` lists every type's keys.
 """
@@ -10,7 +9,10 @@ from __future__ import annotations
 
 from importlib import import_module
 
-from uneven.controllers.spatial_base import SpatialControllerType
+from uneven.controllers.base import SpatialControllerType
+
+__all__ = ["DEFAULT_TYPE", "MODULES", "SPATIAL_CONTROLLER_TYPES", "SpatialControllerType"]
+
 
 #: every spatial controller's module
 MODULES = ("uneven.controllers.spatial_joint_pd",)

@@ -84,6 +84,14 @@ class Outcome(NamedTuple):
     peak_rss: int
 
 
+#: the standing checks of "recovered" as columns (null for a run that stopped)
+STANDING_COLUMNS = {
+    "com_height": ("-", "|z_g(end) / z_g(0) - 1|, the CoM height's change"),
+    "joint_limit": ("rad", "the limit margin's deficit of the joint nearest a range limit (0: clear)"),
+    "posture": ("rad", "largest |theta_i - nominal_i| at the end"),
+}
+
+
 def _common(params: list[str], recovered: str, criteria: str) -> list[Column]:
     cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
     cols += [Column(p, "float", _key_unit(p), "swept scenario key (as --set)") for p in params]
@@ -155,7 +163,10 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
     tg = targets(base.resolved["controller"], joint_names)
     recovered = definitions(base.resolved["recovery"])["recovered"]
     cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
-    cols += [Column(p, "float", _key_unit(p), "swept scenario key (as --set)") for p in params]
+    from uneven.controllers.registry import controller_type
+
+    own = controller_type(base.resolved["controller"]["type"]).keys  # a plug-in's keys are in no static table
+    cols += [Column(p, "float", _key_unit(p, own), "swept scenario key (as --set)") for p in params]
     cols += [
         Column("status", "str", "-", "recovered | not recovered | failed (stopped early); recovered: " + recovered),
         Column("recovered", "bool", "-", recovered),
@@ -169,9 +180,14 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
         Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
         Column("failure_where", "str", "-", "coordinate or joint concerned"),
         Column("failure_detail", "str", "-", "one sentence on the failure"),
-        Column("failure_criterion", "str", "-", "fell: foot_angle | com_height | joint_speed | torque"),
-        Column("failure_value", "float", "rad, m, rad/s or N m", "fell: the value that broke the bound (SI)"),
-        Column("failure_bound", "float", "rad, m, rad/s or N m", "fell: the bound it broke (SI)"),
+        Column(
+            "failure_criterion",
+            "str",
+            "-",
+            "fell: foot_angle | com_height | joint_speed | torque | contact_normal | contact_friction",
+        ),
+        Column("failure_value", "float", "rad, m, rad/s, N m or N", "fell: the value that broke the bound (SI)"),
+        Column("failure_bound", "float", "rad, m, rad/s, N m or N", "fell: the bound it broke (SI)"),
         Column("duration_simulated", "float", "s", "simulated time reached"),
         Column("max_abs_x_g_error", "float", "m", "max |x_g - x_gd| over the run"),
         Column("settling_time_x_g", "float", "s", DEFINITIONS["settling_time"] + " for x_g"),
@@ -188,17 +204,22 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
     if tg["knee"] is not None:
         cols.append(Column("final_knee_error", "float", "rad", "knee angle minus its target at the end"))
     cols.append(Column("final_max_abs_joint_velocity", "float", "rad/s", "max |joint velocity| at the end"))
+    cols += [
+        Column(f"recovery_{name}", "float", unit, f"summary.recovery_checks.{name}.value: {meaning}")
+        for name, (unit, meaning) in STANDING_COLUMNS.items()
+    ]
     for metric, (unit, meaning) in JOINT_METRICS.items():
         cols += [Column(f"{metric}_{name}", "float", unit, f"{meaning} ({name})") for name in joint_names]
     return cols
 
 
-def _key_unit(column: str) -> str:
+def _key_unit(column: str, controller_keys: Any = None) -> str:
     from uneven.scenarios.keys import SCHEMA
 
     key = re.sub(r"\[[0-9, ]+\]", "", column)  # disturbance[0].std_phi_deg, torque_limits[0]
     section, _, leaf = key.rpartition(".")
-    for prefix, fields in SCHEMA.items():
+    sections = {**SCHEMA, "controller (this sweep's type)": controller_keys or {}}
+    for prefix, fields in sections.items():
         if prefix.split(" ")[0] == section and leaf in fields:
             doc = fields[leaf].doc
             if "[" in doc:
@@ -236,6 +257,9 @@ def flatten(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str
     for joint, metrics in summary.get("joints", {}).items():
         for metric, value in metrics.items():
             row[f"{metric}_{joint}"] = value
+    checks = summary.get("recovery_checks", {}) if not failure else {}
+    for name in STANDING_COLUMNS:
+        row[f"recovery_{name}"] = checks[name]["value"] if name in checks else None
     return row
 
 

@@ -14,7 +14,7 @@ import pyarrow as pa
 
 from uneven.core.errors import FileSystemError, InputError
 from uneven.core.interrupts import deferred, signal_number
-from uneven.studies.sweep.backends import Backend, check_kind, make_backend
+from uneven.studies.sweep.backends import Backend, check_kind, check_workers, make_backend
 from uneven.studies.sweep.batch import check_chunk, chunk_size, chunks, run_chunk, runs_natively
 from uneven.studies.sweep.row import Column, Outcome, columns, run_task
 from uneven.studies.sweep.spec import SweepSpec, Task, plan
@@ -131,6 +131,7 @@ def run_sweep(
     out = Path(out)
     chunk = check_chunk(chunk)
     check_kind(backend_kind, ray)
+    check_workers(workers, ray)
     validated = plan(spec)
     cols = columns(validated.base, spec.columns) + list(extra_columns)
     metric = check_metric(metric, cols, spec.columns)
@@ -148,14 +149,15 @@ def run_sweep(
     if backend is None and todo:
         try:
             # after validation: bad input never starts workers
-            backend = make_backend(workers, ray, backend_kind, native)
+            backend = make_backend(workers, ray, backend_kind, native, points=len(todo))
         except BaseException:
             if resume:
                 store.close("stopped")
             raise
     if not resume:
         store = ResultStore.create(out, cols, info, total, overwrite)
-    resume_command = shlex.join([*spec.command(out, command), "--resume"])
+    options = run_options(workers, ray, backend_kind, chunk, metric if metric != DEFAULT_METRIC else None)
+    resume_command = shlex.join([*spec.command(out, command), *options, "--resume"])
     bar = _bar(f"sweep {validated.base.name}", total, total - len(todo), progress, backend)
     ran = 0
     size = 1
@@ -223,6 +225,22 @@ def run_sweep(
     return SweepResult(
         out, table, store.counts(), ran, backend.name if backend else "none", time.perf_counter() - start, map_path
     )
+
+
+def run_options(
+    workers: int | None, ray: str | None, backend_kind: str | None, chunk: int | None, metric: str | None
+) -> list[str]:
+    """The options of how a sweep ran (``--workers``, ``--backend``, ``--chunk``, ``--ray``, ``--metric``), as given.
+
+    The ``--resume`` command printed after an interrupt keeps them, so it runs the rest the same way.
+    """
+    argv: list[str] = []
+    for flag, value in (("--workers", workers), ("--chunk", chunk), ("--ray", ray), ("--metric", metric)):
+        if value is not None:
+            argv += [flag, str(value)]
+    if backend_kind not in (None, "auto"):
+        argv += ["--backend", str(backend_kind)]
+    return argv
 
 
 def _bar(desc: str, total: int, initial: int, show: bool, backend: Backend | None) -> Any:

@@ -42,6 +42,7 @@ import fcntl
 import json
 import os
 import shutil
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -51,43 +52,35 @@ import pyarrow.parquet as pq
 
 from uneven.core.errors import FileSystemError, InputError, OutputExistsError
 from uneven.reports import outdir
-from uneven.reports.outputs import jsonable, versions, write_json
+from uneven.reports.outputs import versions, write_json
 from uneven.simulation.metrics import DEFINITIONS
+from uneven.studies.sweep.readback import (
+    FORMAT,
+    JOURNAL,
+    Damaged,
+    read_info,
+    read_journal,
+    read_rows,
+    same_sweep,
+    schema,
+)
 from uneven.studies.sweep.row import Column
 
 #: seconds between rewrites of results.parquet while a sweep runs [s]
 CONSOLIDATE_EVERY = 1.0
-FORMAT = "uneven-sweep/1"
-JOURNAL = "rows.jsonl"
 #: every file a sweep writes in its directory (listed in its manifest, without hashes: they change)
 FILES = ("sweep.json", "results.parquet", JOURNAL, "map.png", outdir.LOCK)
-#: temporary names of the files renamed into place (removed on --resume)
-TEMPORARIES = (".results.parquet.tmp-*", ".sweep.json.tmp-*")
-_TYPES = {"int": pa.int64(), "float": pa.float64(), "bool": pa.bool_(), "str": pa.string()}
-
-
-def schema(columns: list[Column], metadata: dict[str, Any] | None = None) -> pa.Schema:
-    """Arrow schema of a results table; each field carries its unit and meaning."""
-    fields = [pa.field(c.name, _TYPES[c.kind], metadata={"unit": c.unit, "meaning": c.meaning}) for c in columns]
-    meta = {"uneven.units": json.dumps({c.name: c.unit for c in columns})}
-    for key, value in (metadata or {}).items():
-        meta[f"uneven.{key}"] = json.dumps(jsonable(value), allow_nan=False)
-    return pa.schema(fields, metadata=meta)
+#: files renamed into place from a temporary twin (a stale twin, see outdir.is_stale_temp, is removed on --resume)
+TEMPORARIES = ("results.parquet", "sweep.json", outdir.MANIFEST, JOURNAL)
 
 
 def _write_parquet(path: Path, table: pa.Table) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
-
-
-def _read_journal(path: Path) -> tuple[list[dict[str, Any]], int]:
-    """Rows of a journal and the byte length of its intact part (a torn last line is dropped)."""
-    if not path.exists():
-        return [], 0
-    data = path.read_bytes()
-    intact = data[: data.rfind(b"\n") + 1]
-    return [json.loads(line) for line in intact.splitlines() if line.strip()], len(intact)
+    tmp = outdir.temp_path(path)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _lock(out: Path, create: bool) -> int | None:
@@ -113,17 +106,19 @@ def _counts(rows: list[dict[str, Any]]) -> dict[str, int]:
 
 
 def _write_info_file(out: Path, data: dict[str, Any]) -> None:
-    tmp = out / f".sweep.json.tmp-{os.getpid()}"
-    write_json(tmp, data)
-    os.replace(tmp, out / "sweep.json")
+    tmp = outdir.temp_path(out / "sweep.json")
+    try:
+        write_json(tmp, data)
+        os.replace(tmp, out / "sweep.json")
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _settle_state(out: Path, rows: list[dict[str, Any]]) -> None:
     """If ``sweep.json`` says ``running`` but no process holds the lock, record ``killed`` and the true counts."""
     try:
-        with open(out / "sweep.json", encoding="utf-8") as f:
-            info = json.load(f)
-    except (OSError, ValueError):
+        info = read_info(out)
+    except InputError:
         return
     if info.get("state") != "running":
         return
@@ -148,30 +143,21 @@ def read_results(out: str | Path) -> pa.Table:
 
     A directory whose writer died (``sweep.json`` says ``running``, the lock is
     free) gets ``"state": "killed"`` and the counts of the rows found.
+
+    Raises:
+        InputError: a file of the directory is damaged (names it, and what ``--resume`` can recover).
     """
     out = Path(out)
-    table = _read_rows(out)
+    table, damaged = read_rows(out)
+    if damaged:
+        path, problem = damaged[0]
+        raise Damaged(
+            path,
+            problem + (f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else ""),
+            f"uneven sweep --resume --out {out} keeps the {table.num_rows} intact rows and reruns the others",
+        )
     _settle_state(out, table.select(["status"]).to_pylist())
     return table
-
-
-def _read_rows(out: Path) -> pa.Table:
-    rows: dict[int, dict[str, Any]] = {}
-    table = pq.read_table(out / "results.parquet") if (out / "results.parquet").exists() else None
-    if table is not None:
-        rows.update((r["run_index"], r) for r in table.to_pylist())
-    journal, _ = _read_journal(out / JOURNAL)
-    rows.update((r["run_index"], r) for r in journal)
-    if table is None:
-        if not rows:
-            raise InputError(str(out), "results.parquet", None, "a sweep directory with results (none found)")
-        with open(out / "sweep.json", encoding="utf-8") as f:
-            declared = json.load(f)["columns"]
-        cols = [Column(name, c["type"], c["unit"], c["meaning"]) for name, c in declared.items()]
-        return pa.Table.from_pylist(
-            [{c.name: rows[k].get(c.name) for c in cols} for k in sorted(rows)], schema=schema(cols)
-        )
-    return pa.Table.from_pylist([rows[k] for k in sorted(rows)], schema=table.schema)
 
 
 class ResultStore:
@@ -314,28 +300,31 @@ class ResultStore:
             raise InputError(
                 "--resume", "DIR", str(out), "a directory written by `uneven sweep` (it has no sweep.json)"
             )
+        same_sweep(out, info)  # a damaged or different sweep.json is refused before the directory is touched
         fd = cls._take_lock(out)
         try:
-            with open(path, encoding="utf-8") as f:
-                old = json.load(f)
-            for key in ("format", "spec", "scenario", "total_runs"):
-                if old.get(key) != jsonable(info[key]):
-                    raise InputError(
-                        "--resume",
-                        key,
-                        old.get(key),
-                        f"the same {key} as the sweep in {out} (now {jsonable(info[key])!r}); "
-                        "use a new --out DIR for a different sweep",
-                    )
-            for pattern in TEMPORARIES:
-                for tmp in out.glob(pattern):
+            same_sweep(out, info)  # again, holding the lock
+            for tmp in out.iterdir():
+                if any(outdir.is_stale_temp(tmp, name) for name in TEMPORARIES):
                     tmp.unlink(missing_ok=True)
-            _, intact = _read_journal(out / JOURNAL)
-            if (out / JOURNAL).exists():
+            good, intact, bad = read_journal(out / JOURNAL, total)
+            for problem in bad:
+                print(f"uneven: {out / JOURNAL}: damaged: {problem}; its run is run again", file=sys.stderr)
+            if bad:  # keep only the intact lines: the damaged ones' runs run again
+                tmp = outdir.temp_path(out / JOURNAL)
+                try:
+                    tmp.write_bytes(b"".join(json.dumps(r).encode() + b"\n" for r in good))
+                    os.replace(tmp, out / JOURNAL)
+                finally:
+                    tmp.unlink(missing_ok=True)
+            elif (out / JOURNAL).exists():
                 os.truncate(out / JOURNAL, intact)  # drop a line torn by a kill
             rows = []
             if (out / "results.parquet").exists() or intact:
-                rows = _read_rows(out).cast(schema(columns)).to_pylist()
+                table, damaged = read_rows(out, columns)
+                rows = table.to_pylist()
+                for path, problem in damaged:  # left out: those runs are missing, so they run again
+                    print(f"uneven: {path}: damaged: {problem}; its run is run again", file=sys.stderr)
         except OSError as exc:
             os.close(fd)
             raise FileSystemError.from_os(exc, "resume the sweep in", str(out)) from None
