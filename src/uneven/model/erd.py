@@ -97,3 +97,36 @@ def urdf_path(name: str) -> Path | None:
     """
     rel = known_robots().get(name)
     return None if rel is None else robots_root() / rel
+
+
+def srdf_and_posture(name: str) -> tuple[Path | None, str | None]:
+    """The SRDF of ``example-robot-data:NAME`` (reference configurations) and its reference posture's name.
+
+    From the loaders when they are installed; else the data package's layout:
+    ``<robot package>/srdf/<prefix>.srdf`` (e.g. ``talos_data/srdf/talos.srdf``), posture
+    ``half_sitting`` (the loaders' default).
+
+    Raises:
+        NotInstalled: the distribution is not installed.
+    """
+    root = robots_root()
+    rel = known_robots().get(name)
+    if rel is None:
+        return None, None
+    package = rel.split("/", 1)[0]
+    candidates, posture = [f"{package.split('_')[0]}.srdf"], "half_sitting"
+    subdir = "srdf"
+    try:
+        from example_robot_data.robots_loader import ROBOTS as LOADERS  # type: ignore[import-not-found]
+
+        loader = LOADERS.get(name)
+        if loader is not None:
+            candidates.insert(0, getattr(loader, "srdf_filename", "") or "")
+            subdir = getattr(loader, "srdf_subpath", "srdf") or "srdf"
+            posture = getattr(loader, "ref_posture", posture)
+    except Exception:  # noqa: BLE001 - a broken optional package must not hide the data files
+        pass
+    for fname in candidates:
+        if fname and (root / package / subdir / fname).is_file():
+            return root / package / subdir / fname, posture
+    return None, None

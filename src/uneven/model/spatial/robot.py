@@ -73,42 +73,37 @@ def resolve_files(ref: str, base: Path | None = None, where: cfg.Source = "robot
                 f"an existing URDF file (looked for {path.resolve()})",
             )
         return RobotFiles(path.resolve(), None, None, ref)
+    from uneven.model import erd  # the data package's own files: no loaders needed
+
     name = ref[len(ERD_PREFIX) :]
     try:
-        from example_robot_data.robots_loader import ROBOTS, getModelPath
-    except ImportError:
+        urdf = erd.urdf_path(name)
+        srdf, posture = erd.srdf_and_posture(name)
+    except erd.NotInstalled:
         raise InputError(
             cfg.where(where, "robot.urdf"),
             "robot.urdf",
             ref,
             "an installed example-robot-data (pip install 'uneven[robots]')",
         ) from None
-    loader = ROBOTS.get(name)
-    if loader is None or not getattr(loader, "urdf_filename", ""):
-        known = ", ".join(sorted(k for k, v in ROBOTS.items() if getattr(v, "urdf_filename", "")))
+    if urdf is None:
+        known = ", ".join(erd.known_robots())
         raise InputError(
             cfg.where(where, "robot.urdf"), "robot.urdf", ref, f"example-robot-data:NAME with NAME one of: {known}"
         )
-    sub = os.path.join(loader.path, getattr(loader, "urdf_subpath", ""), loader.urdf_filename)
-    root = Path(getModelPath(sub))
-    urdf = Path(os.path.normpath(root / sub))
-    srdf = None
-    srdf_sub = getattr(loader, "srdf_subpath", "srdf")
-    candidates = [getattr(loader, "srdf_filename", ""), f"{loader.path.split('_')[0]}.srdf"]
-    for fname in candidates:
-        if fname and (root / loader.path / srdf_sub / fname).is_file():
-            srdf = root / loader.path / srdf_sub / fname
-            break
-    return RobotFiles(urdf, srdf, getattr(loader, "ref_posture", None), ref)
+    return RobotFiles(urdf, srdf, posture if srdf is not None else None, ref)
 
 
 def _build(files: RobotFiles) -> pin.Model:
     """Pinocchio's free-flyer model of the URDF; the parser's own stderr goes into the one-line error."""
+    from uneven.core.files import read_input_text
+
+    text = read_input_text(files.urdf, "urdf", source=files.label, key="robot.urdf")  # a bounded regular file
     with tempfile.TemporaryFile() as err:
         saved = os.dup(2)
         os.dup2(err.fileno(), 2)
         try:
-            model = pin.buildModelFromUrdf(str(files.urdf), pin.JointModelFreeFlyer())
+            model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
             reason = None
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError
             reason = str(exc).strip() or type(exc).__name__
