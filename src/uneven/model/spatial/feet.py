@@ -90,7 +90,9 @@ def _floats(text: str | None, n: int) -> np.ndarray:
 
 def _collision_points(urdf: Path, links: set[str]) -> tuple[list[tuple[str, np.ndarray]], bool]:
     """Lowest points of the boxes and spheres of ``links``, in each link's frame; and whether any is a box."""
-    root = ET.parse(urdf).getroot()
+    from uneven.core.files import read_input_text
+
+    root = ET.fromstring(read_input_text(urdf, "urdf"))  # a bounded regular file, as every input
     points: list[tuple[str, np.ndarray]] = []
     boxes = False
     for link in root.findall("link"):
