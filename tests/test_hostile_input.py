@@ -855,7 +855,7 @@ def test_ray_local_starts_and_stops_a_private_head(tmp_path):
 # --- the limits page ---------------------------------------------------------------------------
 def test_limits_page_matches_the_code():
     """docs/limits.md states the bounds the code enforces (each number read from its constant)."""
-    from uneven.disturbances.support_motion import MAX_CSV_ROWS
+    from uneven.core.files import MAX_CSV_ROWS
     from uneven.model.robot import MAX_LINKS
     from uneven.model.urdf import MAX_URDF_LINKS
     from uneven.reports.animate import MAX_FRAMES
@@ -867,7 +867,7 @@ def test_limits_page_matches_the_code():
 
     page = (SRC.parents[1] / "docs" / "limits.md").read_text()
     readme = (SRC.parents[1] / "README.md").read_text()
-    assert "[docs/limits.md](docs/limits.md)" in readme
+    assert "(docs/limits.md)" in readme
     mib = {kind: f"{n // files.MIB} {'GiB' if n >= 1024 * files.MIB else 'MiB'}" for kind, n in files.LIMITS.items()}
     mib = {k: v.replace("1024 GiB", "1 GiB") for k, v in mib.items()}
     for kind in ("scenario", "robot", "urdf", "csv"):

@@ -16,6 +16,7 @@ directories.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import re
@@ -216,3 +217,73 @@ def read_head(path: str | os.PathLike, size: int) -> bytes | None:
         return None
     finally:
         os.close(fd)
+
+
+# --- a table of times and values (support motion) ------------------------------------------
+#: most data rows of a ``t,value`` csv [-]
+MAX_CSV_ROWS = 100_000
+
+
+def read_time_table(path: str | os.PathLike):  # noqa: ANN201 - two numpy arrays
+    """Times [s] and values of a ``t,value`` csv (a support's prescribed motion), checked as input.
+
+    The file is read by :func:`read_input` (a regular file of at most ``LIMITS["csv"]`` bytes), once
+    per process while unchanged; errors name the file and the row, and quote at most a short,
+    escaped excerpt of the offending cell, never a whole line.
+
+    Raises:
+        InputError: not such a table (header, two numbers per row, finite, times increasing, 2 rows or more).
+    """
+    try:
+        st = os.stat(path)
+        stamp = (st.st_mtime_ns, st.st_size)
+    except OSError:
+        stamp = (0, 0)
+    return _time_table(str(path), *stamp)
+
+
+@functools.lru_cache(maxsize=8)
+def _time_table(path: str, mtime_ns: int, size: int):  # noqa: ANN202
+    import csv
+    import io
+    import math
+
+    import numpy as np
+
+    from uneven.core import textsafe
+
+    where = path
+    text = read_input_text(path, "csv")
+    rows = [r for r in csv.reader(io.StringIO(text, newline="")) if any(c.strip() for c in r)]
+    if len(rows) > MAX_CSV_ROWS + 1:
+        raise InputError(where, "<file>", f"{len(rows) - 1} data rows", f"at most {MAX_CSV_ROWS} rows of t,value")
+    header = [c.strip() for c in rows[0]] if rows else []
+    if header != ["t", "value"]:  # not quoted: the file may be anything (never echo its first line)
+        raise InputError(where, "row 1", "<not the header>", "the header t,value (time [s], value [m or deg])")
+    t: list[float] = []
+    value: list[float] = []
+    for i, row in enumerate(rows[1:], start=2):
+        if len(row) != 2:
+            raise InputError(where, f"row {i}", f"{len(row)} cells", "two numbers: t [s], value [m or deg]")
+        numbers = []
+        for cell in row:
+            try:
+                x = float(cell) if len(cell) < 64 else None
+            except ValueError:
+                x = None
+            if x is None:
+                raise InputError(where, f"row {i}", textsafe.short(cell, 16), "two numbers: t [s], value [m or deg]")
+            if not math.isfinite(x):
+                raise InputError(where, f"row {i}", textsafe.short(cell, 16), "finite numbers")
+            numbers.append(x)
+        a, b = numbers
+        if t and a <= t[-1]:
+            raise InputError(where, f"row {i}", a, f"a time after the previous row's ({t[-1]:g} s)")
+        t.append(a)
+        value.append(b)
+    if len(t) < 2:
+        raise InputError(where, "<file>", f"{len(t)} data rows", "at least 2 rows of t,value")
+    times, values = np.array(t), np.array(value)
+    times.setflags(write=False)
+    values.setflags(write=False)
+    return times, values

@@ -79,19 +79,13 @@ csv of zeros) is not applied: the run is the undisturbed one bit for bit.
 
 from __future__ import annotations
 
-import csv
-import functools
-import io
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uneven.core import textsafe
-from uneven.core.errors import InputError
 from uneven.core.fields import NONNEG, REQUIRED, Field, FieldProblem
 from uneven.core.timeline import Segment
 from uneven.disturbances.base import DisturbanceType
@@ -384,55 +378,11 @@ class MotionOnSegment:
 
 
 # --- the scenario table ------------------------------------------------------------
-#: most data rows of a support-motion csv [-]
-MAX_CSV_ROWS = 100_000
-
-
 def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Times [s] and values of a support-motion csv; a bad row is an InputError naming the file and row.
+    """Times [s] and values of a support-motion csv (:func:`uneven.core.files.read_time_table`)."""
+    from uneven.core.files import read_time_table
 
-    The file is read by :func:`uneven.core.files.read_input` (a regular file of at
-    most ``LIMITS["csv"]`` bytes); errors quote at most a short, escaped excerpt
-    of the offending cell, never a whole line.
-    """
-    st = os.stat(path) if os.path.isfile(path) else None
-    return _read_csv_cached(str(path), st.st_mtime_ns if st else 0, st.st_size if st else 0)
-
-
-@functools.lru_cache(maxsize=8)
-def _read_csv_cached(path: str, mtime_ns: int, size: int) -> tuple[np.ndarray, np.ndarray]:
-    from uneven.core.files import read_input_text
-
-    where = str(path)
-    text = read_input_text(path, "csv")
-    rows = [r for r in csv.reader(io.StringIO(text, newline="")) if any(c.strip() for c in r)]
-    if len(rows) > MAX_CSV_ROWS + 1:
-        raise InputError(where, "<file>", f"{len(rows) - 1} data rows", f"at most {MAX_CSV_ROWS} rows of t,value")
-    header = [c.strip() for c in rows[0]] if rows else []
-    if header != ["t", "value"]:  # not quoted: the file may be anything (never echo its first line)
-        raise InputError(where, "row 1", "<not the header>", "the header t,value (time [s], value [m or deg])")
-    t, value = [], []
-    for i, row in enumerate(rows[1:], start=2):
-        if len(row) != 2:
-            raise InputError(where, f"row {i}", f"{len(row)} cells", "two numbers: t [s], value [m or deg]")
-        numbers = []
-        for cell in row:
-            try:
-                numbers.append(float(cell) if len(cell) < 64 else None)
-            except ValueError:
-                numbers.append(None)
-            if numbers[-1] is None:
-                raise InputError(where, f"row {i}", textsafe.short(cell, 16), "two numbers: t [s], value [m or deg]")
-            if not math.isfinite(numbers[-1]):
-                raise InputError(where, f"row {i}", textsafe.short(cell, 16), "finite numbers")
-        a, b = numbers
-        if t and a <= t[-1]:
-            raise InputError(where, f"row {i}", a, f"a time after the previous row's ({t[-1]:g} s)")
-        t.append(a)
-        value.append(b)
-    if len(t) < 2:
-        raise InputError(where, "<file>", f"{len(t)} data rows", "at least 2 rows of t,value")
-    return np.array(t), np.array(value)
+    return read_time_table(path)
 
 
 def resolve(d: dict[str, Any], robot: Robot, period: float) -> dict[str, Any]:

@@ -17,6 +17,7 @@ from typing import Any
 from uneven.controllers.spatial_registry import DEFAULT_TYPE, SPATIAL_CONTROLLER_TYPES
 from uneven.core import config as cfg
 from uneven.core.fields import REQUIRED, Field
+from uneven.core.files import read_time_table
 from uneven.model.spatial.presets import PRESETS
 from uneven.model.spatial.robot import GRAVITY, SpatialRobot, load_spatial_robot
 from uneven.scenarios.files import input_file
@@ -220,6 +221,7 @@ def _check_support(source: cfg.Source, support: dict[str, Any], table: dict[str,
                     raise cfg.fail(source, f"support.{key}.{k}", "<missing>", f"a value with shape = {m['shape']!r}")
             if m["shape"] == "csv":
                 m["file"] = input_file(source, f"support.{key}.file", m["file"])
+                read_time_table(m["file"])  # a bad table is bad input now, not an error while the run is built
             support[key] = m
 
 

@@ -179,10 +179,12 @@ def make(resolved: dict) -> Deck:
             continue
         spline = None
         if m["shape"] == "csv":
-            data = np.loadtxt(m["file"], delimiter=",", skiprows=1, ndmin=2)
             from scipy.interpolate import CubicSpline
 
-            spline = CubicSpline(data[:, 0], data[:, 1] * unit, bc_type="clamped")
+            from uneven.core.files import read_time_table
+
+            times, values = read_time_table(m["file"])  # checked at load (scenarios.spatial): cached here
+            spline = CubicSpline(times, values * unit, bc_type="clamped")
         motions[coordinate] = Motion(
             m["shape"],
             amplitude=(m.get("amplitude") or 0.0) * unit,
