@@ -153,3 +153,16 @@ def test_the_paper_scenarios_never_pull_or_slip_and_the_criteria_can_be_turned_o
     )
     assert result.summary["completed"]
     assert np.nanmin(result.trajectory.contact[:, 0]) < 0.0
+
+
+@pytest.mark.parametrize("controller", ["inertial-coupling-qp", "wbc-qp"])
+def test_the_qp_controllers_keep_the_contact_inside_its_cone(controller):
+    # the shoulder unlimited: the tasks then ask for more than the cone gives
+    over = ["initial.phi_deg=94", "robot_options.torque_limits=[10.0,10.0,inf]", "duration=0.1"]
+    result = run("rotating-surface", [*over, f"controller.type={controller}", "engine=compiled"])
+    assert result.summary["completed"]
+    c = result.trajectory.contact
+    weight = result.setup.model.total_mass * 9.81
+    assert c[:, 0].min() >= 0.01 * weight * (1 - 1e-6)
+    assert (np.abs(c[:, 1]) <= 0.99 * c[:, 0] * (1 + 1e-6)).all()
+    assert (np.abs(c[:, 1]) > 0.9 * c[:, 0]).any()  # near the cone (without the constraints both slipped, 14-50 ms)
