@@ -55,6 +55,7 @@ nav:
   - Tutorials:
       - Your own robot from a URDF: tutorials/own-robot.md
       - Compare controllers: tutorials/compare.md
+      - Your own controller: tutorials/own-controller.md
       - The optimal-control bound: tutorials/bound.md
       - Disturbances: tutorials/disturbances.md
       - A whole humanoid in 3D: tutorials/humanoid-3d.md

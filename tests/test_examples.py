@@ -32,6 +32,8 @@ RUN_BY = {
     "bound.sh": "test_bound_script",
     "rotating-surface-mpc.toml": "tests/test_mpc.py",
     "jointed-toe-mpc.toml": "tests/test_mpc.py",
+    "own-controller/my_controller.py": "tests/test_own_controller.py",
+    "own-controller/own-controller.toml": "tests/test_own_controller.py",
 }
 
 
