@@ -236,7 +236,10 @@ def _same_outcomes(table, builtin_rows) -> None:
         assert math.isclose(r["max_abs_x_g_error"], b["max_abs_x_g_error"], rel_tol=1e-7)
 
 
-@pytest.mark.parametrize("backend", ["processes", "threads"])
+@pytest.mark.parametrize(
+    "backend",
+    [pytest.param("processes", marks=pytest.mark.slow), "threads"],  # processes: interpreter starts
+)
 def test_a_sweep_runs_the_plugin_on_local_backends(backend, tmp_path, monkeypatch, builtin_rows):
     monkeypatch.chdir(EXAMPLE)  # the plug-in named relative to here; the workers get its absolute path
     spec = _spec(relative=True)
@@ -262,6 +265,7 @@ def test_a_sweep_runs_the_plugin_on_a_ray_cluster(tmp_path, monkeypatch, builtin
 
 
 # --- compare ---------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_compare_runs_the_plugin_beside_the_builtin(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(EXAMPLE)
     out = tmp_path / "c"
