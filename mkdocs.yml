@@ -58,6 +58,7 @@ nav:
       - Your own controller: tutorials/own-controller.md
       - The optimal-control bound: tutorials/bound.md
       - Disturbances: tutorials/disturbances.md
+      - Your own controller: tutorials/own-controller.md
       - A whole humanoid in 3D: tutorials/humanoid-3d.md
   - Guide:
       - Scenarios, robots and settings: guide/scenarios.md
@@ -70,6 +71,7 @@ nav:
       - The recoverable set: guide/bound.md
       - Python API: guide/python-api.md
       - Outputs, failures, exit codes: guide/outputs.md
+      - Input limits: limits.md
   - Method: method.md
   - Benchmarks: benchmarks.md
   - Reference:

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from uneven.controllers.registry import DEFAULT_TYPE, canonical
 from uneven.core import config as cfg
-from uneven.core.errors import ArgumentError, InputError
+from uneven.core import textsafe
+from uneven.core.errors import ArgumentError, FileSyntaxError, InputError
 from uneven.core.fields import FieldProblem
+
+#: longest --set option [characters]
+MAX_OVERRIDE = 100_000
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -19,11 +22,24 @@ def parse_override(text: str) -> tuple[str, Any]:
     key = key.strip()
     if not sep or not key or any(not part for part in key.split(".")):
         raise InputError(f"--set {text}", "<option>", text, "KEY=VALUE with a dotted KEY, e.g. controller.kpx=1000")
+    if key.count(".") >= cfg.MAX_DEPTH:
+        raise InputError(f"--set {text[:60]}...", "<option>", key[:60], f"a KEY of at most {cfg.MAX_DEPTH} parts")
+    if len(text) > MAX_OVERRIDE:
+        raise InputError(
+            f"--set {text[:40]}...", key[:40], f"{len(text)} characters", f"at most {MAX_OVERRIDE} characters"
+        )
     try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+        value = cfg.parse_toml(f"v = {raw.strip()}", f"--set {text}")["v"]
+    except FileSyntaxError:
         value = raw.strip()
+    except InputError as exc:  # nested too deep, or an integer beyond 64 bits
+        raise InputError(label(text), key, exc.value, textsafe.short(exc.expected, 200)) from None
     return key, value
+
+
+def label(text: str) -> str:
+    """How messages name the option ``--set text`` (a very long one shortened)."""
+    return f"--set {text}" if len(text) <= 200 else f"--set {text[:100]}...({len(text)} characters)"
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str]:
@@ -44,7 +60,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> dict[str, str
                 )
             node = child
         node[parts[-1]] = value
-        origin[key] = f"--set {text}"
+        origin[key] = label(text)
     return origin
 
 
