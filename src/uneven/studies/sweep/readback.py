@@ -171,7 +171,10 @@ def read_rows(out: Path, columns: list[Column] | None = None) -> tuple[pa.Table,
     if columns is not None:
         target = schema(columns)
     elif declared is not None:
-        target = schema([Column(name, c["type"], c["unit"], c.get("meaning", "")) for name, c in declared.items()])
+        # the schema the writer gave the table: its columns and the sweep's spec and definitions
+        meta = {"sweep": info["spec"], "definitions": info["definitions"]} if "definitions" in info else None
+        cols = [Column(name, c["type"], c["unit"], c.get("meaning", "")) for name, c in declared.items()]
+        target = schema(cols, meta)
     elif table is not None:
         target = table.schema
     else:

@@ -7,7 +7,10 @@ imports or pickling per worker; one process's memory). Runs that hold the GIL
 threads: the automatic choice gives them processes.
 
 Ctrl-C and SIGTERM reach the main thread, which stops handing out tasks; the
-threads finish the run they are in (the process does not wait for them).
+threads finish the run they are in and the process waits for them (at most
+:data:`CANCEL_WAIT`): a thread still inside the compiled engine when the
+interpreter shuts down would abort it ("terminate called without an active
+exception") instead of exiting with the interrupt's code.
 """
 
 from __future__ import annotations
@@ -21,6 +24,8 @@ from uneven.studies.sweep.backends.process_pool import default_workers
 
 #: how often the main thread wakes up while waiting for a result [s] (signals are handled then)
 POLL = 0.2
+#: how long an interrupted sweep waits for its threads to finish the run they are in [s]
+CANCEL_WAIT = 60.0
 
 _DONE, _RESULT, _ERROR = range(3)
 _END = object()
@@ -81,9 +86,11 @@ class ThreadBackend:
                 yield value
 
     def close(self, cancel: bool = False) -> None:
-        """Stop handing out tasks; without ``cancel``, wait for the threads (they are done by then)."""
+        """Stop handing out tasks and wait for the threads: done by then, or (cancel) at most :data:`CANCEL_WAIT`."""
+        import time
+
         self._stop.set()
-        if not cancel:
-            for t in self._threads:
-                t.join()
+        deadline = time.monotonic() + CANCEL_WAIT
+        for t in self._threads:
+            t.join(timeout=max(0.0, deadline - time.monotonic()) if cancel else None)
         self._threads = []
