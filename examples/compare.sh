@@ -7,4 +7,4 @@ set -euo pipefail
 out=${1:-out/compare}
 uneven compare rotating-surface --controllers inertial-coupling,inertial-coupling-qp \
   --param 'initial.phi_deg=90.5:91.5:3' --set 'robot_options.torque_limits=[10.0,10.0,inf]' \
-  --workers 1 --out "$out"
+  --origin 90 --workers 1 --out "$out"

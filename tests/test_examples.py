@@ -129,8 +129,9 @@ def test_sweep_script_on_ray(tmp_path):
 @pytest.mark.slow
 def test_compare_script(tmp_path):
     printed = run(["bash", str(EXAMPLES / "compare.sh"), "c"], tmp_path)
-    assert "inertial-coupling  90.5  90.5  0.3333  3" in printed
-    assert "inertial-coupling-qp  91.5  90.5  1  3" in printed
+    # largest, smallest, then the robust basin from upright (--origin 90): both recover 0.5 deg only
+    assert "inertial-coupling  90.5  90.5  90.5  90.5  0.5  0.3333  3" in printed
+    assert "inertial-coupling-qp  90.5  90.5  90.5  90.5  0.5  0.3333  3" in printed
     for name in ("results.parquet", "basin.csv", "compare.json", "compare.png"):
         assert (tmp_path / "c" / name).is_file(), name
 
