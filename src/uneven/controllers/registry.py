@@ -34,3 +34,22 @@ def _load() -> dict[str, ControllerType]:
 
 #: controller.type -> its type
 CONTROLLER_TYPES: dict[str, ControllerType] = _load()
+
+#: the controllers of spatial models (``model = "spatial"``), in the order ``uneven keys`` lists them; their types
+#: declare ``models = ("spatial",)`` and are built from a :class:`~uneven.controllers.spatial_tasks.SpatialContext`
+SPATIAL_MODULES = (
+    "uneven.controllers.spatial_inertial_coupling",
+    "uneven.controllers.spatial_joint_pd",
+)
+
+#: the type a spatial scenario gets when its ``[controller]`` table is empty or has no ``type``
+SPATIAL_DEFAULT_TYPE = "inertial-coupling"
+
+
+def _load_spatial() -> dict[str, ControllerType]:
+    types = [import_module(name).TYPE for name in SPATIAL_MODULES]
+    return {t.name: t for t in types}
+
+
+#: controller.type -> its type, for spatial models
+SPATIAL_CONTROLLER_TYPES: dict[str, ControllerType] = _load_spatial()

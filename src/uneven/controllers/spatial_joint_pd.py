@@ -27,7 +27,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from uneven.controllers.base import ControlOutput
+from uneven.controllers.base import ControllerType, ControlOutput
+from uneven.core.fields import POSITIVE, Field
 from uneven.model.spatial.constraints import FLAT_ROWS, ConstraintSet, SoleOnSupport
 from uneven.model.spatial.model import SpatialModel
 from uneven.supports.spatial.base import SpatialMode
@@ -132,3 +133,27 @@ class SpatialJointPD:
         q, dq = inp.q[-n:], inp.v[-n:]
         tau = gravity_torque(inp) + self.kp * (self.q_d - q) - self.kd * dq
         return ControlOutput(tau=tau, thdd_ref=np.full(n, np.nan), base_ref=np.full(0, np.nan))
+
+
+def _make(c: dict, ctx) -> SpatialJointPD:
+    setup = ctx.setup
+    return SpatialJointPD(
+        automatic_gains(setup.model, setup.q0, setup.mode0, c["natural_frequency"], c["damping_ratio"])
+    )
+
+
+#: the registry entry (:mod:`uneven.controllers.registry`, spatial models)
+TYPE = ControllerType(
+    "joint-pd",
+    "joint PD holding the initial posture, gravity compensated through the contacts (nothing for the board)",
+    {
+        "natural_frequency": Field(
+            "natural frequency of every joint's PD on the inertia it meets with the contacts holding [rad/s]",
+            default=NATURAL_FREQUENCY,
+            **POSITIVE,
+        ),
+        "damping_ratio": Field("damping ratio of every joint's PD [-]", default=DAMPING_RATIO, **POSITIVE),
+    },
+    _make,
+    models=("spatial",),
+)

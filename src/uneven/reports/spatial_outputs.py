@@ -122,12 +122,7 @@ def run_record(result: Any) -> dict[str, Any]:
             "posture_residuals": setup.posture_residuals,
             "mode": setup.mode0.name,
         },
-        "controller": {
-            "type": "joint-pd",
-            "kp": list(result.build.gains.kp),
-            "kd": list(result.build.gains.kd),
-            "units": {"kp": "N m/rad", "kd": "N m s/rad"},
-        },
+        "controller": _controller(result.build),
         "columns": {name: {"unit": unit, "meaning": meaning} for name, unit, meaning in columns(result)},
         "versions": versions(),
         "engine": "python",
@@ -135,6 +130,14 @@ def run_record(result: Any) -> dict[str, Any]:
         "summary": result.summary,
         "events": [event_dict(e) for e in result.trajectory.events],
     }
+
+
+def _controller(build: Any) -> dict[str, Any]:
+    """The controller's resolved keys (joint-pd: its per-joint gains too)."""
+    out = dict(build.controller_keys or {"type": "joint-pd"})
+    if build.gains is not None:
+        out.update(kp=list(build.gains.kp), kd=list(build.gains.kd), units={"kp": "N m/rad", "kd": "N m s/rad"})
+    return out
 
 
 def figure(result: Any, path: Path) -> None:

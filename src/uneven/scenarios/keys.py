@@ -7,7 +7,7 @@ for angular velocities). Every key, its unit and its default is listed in
 
 from __future__ import annotations
 
-from uneven.controllers.registry import CONTROLLER_TYPES
+from uneven.controllers.registry import CONTROLLER_TYPES, SPATIAL_CONTROLLER_TYPES
 from uneven.core.fields import N_JOINTS, N_JOINTS_MINUS_1, NONNEG, POSITIVE, REQUIRED, Field, FieldProblem  # noqa: F401
 from uneven.core.list_fields import ListField, TableField
 from uneven.disturbances.registry import DISTURBANCE_TYPES
@@ -243,16 +243,7 @@ SPATIAL_ROBOT = {
     "name": Field("label for outputs (default: the URDF's robot name)", "string", default=None),
 }
 #: model = "spatial": [controller] types and their keys
-SPATIAL_CONTROLLERS = {
-    "joint-pd": {
-        "natural_frequency": Field(
-            "natural frequency of every joint's PD on the inertia it meets with the contacts holding [rad/s]",
-            default=20.0,
-            **POSITIVE,
-        ),
-        "damping_ratio": Field("damping ratio of every joint's PD [-]", default=1.0, **POSITIVE),
-    },
-}
+SPATIAL_CONTROLLERS = {name: dict(t.keys) for name, t in SPATIAL_CONTROLLER_TYPES.items()}
 #: model = "spatial": [initial]
 SPATIAL_INITIAL = {
     "com": ListField(

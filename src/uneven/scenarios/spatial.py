@@ -14,7 +14,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from uneven.controllers.registry import SPATIAL_CONTROLLER_TYPES, SPATIAL_DEFAULT_TYPE
 from uneven.controllers.spatial_joint_pd import SpatialJointPD, SpatialPDGains, automatic_gains
+from uneven.controllers.spatial_tasks import SpatialContext
 from uneven.core import config as cfg
 from uneven.core.fields import REQUIRED, Field
 from uneven.model.spatial.presets import PRESETS
@@ -96,7 +98,7 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
     _check_support(source, support, support_table)
 
     ctrl_table = dict(data.get("controller", {}))
-    ctype = cfg.choice(source, "controller.type", ctrl_table.pop("type", "joint-pd"), list(SPATIAL_CONTROLLERS))
+    ctype = cfg.choice(source, "controller.type", ctrl_table.pop("type", SPATIAL_DEFAULT_TYPE), list(SPATIAL_CONTROLLERS))
     controller = {"type": ctype, **_fields(source, ctrl_table, "controller", SPATIAL_CONTROLLERS[ctype])}
     initial = _fields(source, data.get("initial", {}), "initial", SPATIAL_INITIAL)
     failure = _fields(source, data.get("failure", {}), "failure", SPATIAL_FAILURE)
@@ -229,16 +231,18 @@ class SpatialBuild:
     Attributes:
         setup: the scene, initial state and mode.
         controller: the controller.
-        gains: its gains.
+        gains: joint-pd's gains (None for another controller).
+        controller_keys: the controller's resolved keys (automatic gains filled in).
         falls: the failure criteria (None: disabled).
         pushes: the ``[[disturbance]]`` pushes.
     """
 
     setup: SpatialSetup
-    controller: SpatialJointPD
-    gains: SpatialPDGains
+    controller: Any
+    gains: SpatialPDGains | None
     falls: SpatialFallCriteria | None
     pushes: tuple[SpatialPush, ...] = ()
+    controller_keys: dict[str, Any] | None = None
 
 
 def build_spatial(scenario: Any) -> SpatialBuild:
@@ -248,7 +252,13 @@ def build_spatial(scenario: Any) -> SpatialBuild:
     com = None if r["initial"]["com"] is None else tuple(r["initial"]["com"])
     setup = prepare(scenario.robot, support, com, where=scenario.label)
     c = r["controller"]
-    gains = automatic_gains(setup.model, setup.q0, setup.mode0, c["natural_frequency"], c["damping_ratio"])
+    ctype = SPATIAL_CONTROLLER_TYPES[c["type"]]
+    ctx = SpatialContext(setup, r["control_period"], r["support"])
+    keys = {"type": c["type"], **ctype.resolve({k: v for k, v in c.items() if k != "type"}, ctx)}
+    controller = ctype.make(keys, ctx)
+    gains = None
+    if isinstance(controller, SpatialJointPD):
+        gains = automatic_gains(setup.model, setup.q0, setup.mode0, c["natural_frequency"], c["damping_ratio"])
     f = r["failure"]
     falls = None
     if f["enabled"]:
@@ -267,4 +277,4 @@ def build_spatial(scenario: Any) -> SpatialBuild:
             normal_force=f["normal_force"],
         )
     pushes = tuple(SpatialPush(d["frame"], tuple(d["force"]), d["start"], d["duration"]) for d in r["disturbance"])
-    return SpatialBuild(setup, SpatialJointPD(gains), gains, falls, pushes)
+    return SpatialBuild(setup, controller, gains, falls, pushes, keys)

@@ -1,0 +1,192 @@
+r"""``inertial-coupling`` on a whole robot: the paper's law on the constrained system (docs/method.md, eq. 3D-1-3D-8).
+
+With the reduction of :mod:`uneven.controllers.spatial_tasks` (``wdot`` the actuated reduced
+accelerations, :math:`H_{\sigma w}` the coupling inertia), the references
+
+.. math::
+
+    \ddot x_{g,ref} = k_{px}(x_{gd} - x_g) - k_{dx}\dot x_g,\qquad
+    \ddot\sigma_{ref} = k_{p\phi}(0 - \phi) - k_{d\phi}\dot\phi
+
+(CoM ``x, y`` over the support's axis; the board's tilt(s) to level) are met together through the
+pseudo-inverse of
+
+.. math::
+
+    A = \begin{bmatrix} H_{\sigma w} \\ J_{g,xy} N Z \end{bmatrix},\qquad
+    r = \begin{bmatrix} -(H_{\sigma\sigma}\ddot\sigma_{ref} + c_\sigma) \\
+        \ddot x_{g,ref} - J_{g,xy}(N Y \ddot\sigma_{ref} + \dot v_p) - \dot J_{g,xy} v \end{bmatrix},\qquad
+    \dot w_1 = A^+ r
+
+(the first block is the passive rows with the tilt reference: the spatial eq. 14), then the torso's
+orientation (the base's angular acceleration, :math:`k_{p,t} \log(R^T R_d) - k_{d,t}\omega`) and the
+posture with the self-motion damper (:math:`k_{p,post}(q_d - q) - k_{d,post}\dot q`) in the remaining null
+spaces (:func:`~uneven.controllers.spatial_tasks.task_solve`), and computed torque
+(:func:`~uneven.controllers.spatial_tasks.inverse_dynamics`). Without a tilt (toes, a deck) the passive
+rows are solved for the passive accelerations instead and the CoM is the first level.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from uneven.controllers import spatial_gains as auto
+from uneven.controllers.base import ControllerType, ControlOutput
+from uneven.controllers.spatial_tasks import (
+    SpatialContext,
+    acceleration_map,
+    accelerations,
+    check_rank,
+    com_target,
+    com_terms,
+    inverse_dynamics,
+    reduce,
+    support_axis,
+    task_solve,
+)
+from uneven.core.fields import POSITIVE, Field
+
+
+@dataclass(frozen=True)
+class SpatialCouplingGains:
+    """Gains of the spatial inertial-coupling laws [s^-2, s^-1].
+
+    Attributes:
+        kpx, kdx: CoM; kpphi, kdphi: tilt; kp_torso, kd_torso: torso orientation; kp_posture, kd_posture:
+        posture and self-motion damper; rank_tol: the level-1 matrix counts as singular below it [-].
+    """
+
+    kpx: float
+    kdx: float
+    kpphi: float
+    kdphi: float
+    kp_torso: float
+    kd_torso: float
+    kp_posture: float
+    kd_posture: float
+    rank_tol: float = 1e-8
+
+
+class SpatialTasks:
+    """The references and task rows both spatial inertial-coupling controllers use."""
+
+    def __init__(self, gains: SpatialCouplingGains, setup: Any) -> None:
+        self.gains = gains
+        self.setup = setup
+        self.model = setup.model
+        self.axis = support_axis(setup)
+        m = self.model
+        self.act = list(m.actuated)
+        bv = m.scene.base_v
+        self.ang = [bv + 3, bv + 4, bv + 5]
+        q0 = setup.q0
+        self.q_d = q0[m.nq - m.n_joints :].copy()
+        level = q0.copy()
+        level[: m.scene.nq_stage] = 0.0
+        pin.framesForwardKinematics(m.model, m.data, level)
+        R_level = m.data.oMf[m.scene.top_frame].rotation.copy()
+        pin.framesForwardKinematics(m.model, m.data, q0)
+        R_top = m.data.oMf[m.scene.top_frame].rotation.copy()
+        R_base = pin.Quaternion(q0[m.scene.base_q + 3 : m.scene.base_q + 7]).matrix()
+        self.R_d = R_level @ R_top.T @ R_base
+
+    def levels(self, inp: Any, red: Any) -> tuple[list, Any, np.ndarray | None, dict]:
+        """``(levels, affine map, tilt reference, references)``: the ranked ``(G, r)`` on ``wdot``."""
+        g, m, q, v = self.gains, self.model, inp.q, inp.v
+        tilts = list(self.axis.tilts)
+        tilt_ref = None
+        if red.tilt_task:
+            tilt_ref = -g.kpphi * q[tilts] - g.kdphi * v[tilts]
+        aff = acceleration_map(red, tilt_ref)
+        c, vc, Jg, dg = com_terms(m, q, v)
+        x_d = com_target(self.axis, m, q)
+        a_com = g.kpx * (x_d - c[:2]) - g.kdx * vc[:2]
+        G_com = Jg[:2] @ aff.B
+        r_com = a_com - Jg[:2] @ aff.a0 - dg[:2]
+        R = pin.Quaternion(q[m.scene.base_q + 3 : m.scene.base_q + 7]).matrix()
+        a_torso = g.kp_torso * pin.log3(R.T @ self.R_d) - g.kd_torso * v[self.ang]
+        joints = q[m.nq - m.n_joints :]
+        a_post = g.kp_posture * (self.q_d - joints) - g.kd_posture * v[self.act]
+        levels = []
+        if tilt_ref is not None:
+            levels.append(("tilt", red.H_sw, -(red.H_ss @ tilt_ref + red.c_s)))
+        levels += [
+            ("com", G_com, r_com),
+            ("torso", aff.B[self.ang], a_torso - aff.a0[self.ang]),
+            ("posture", aff.B[self.act], a_post - aff.a0[self.act]),
+        ]
+        refs = {"com": a_com, "tilt": tilt_ref, "torso": a_torso, "posture": a_post, "com_target": x_d}
+        return levels, aff, tilt_ref, refs
+
+
+class SpatialInertialCoupling:
+    """The closed form (module docstring)."""
+
+    name = "inertial-coupling"
+
+    def __init__(self, gains: SpatialCouplingGains, setup: Any) -> None:
+        self.tasks = SpatialTasks(gains, setup)
+        self.last: dict[str, Any] = {}
+
+    def compute(self, inp: Any) -> ControlOutput:
+        """Torques [N m]."""
+        tk = self.tasks
+        red = reduce(tk.model, tk.setup.support, tk.axis, inp.q, inp.v, inp.mode, inp.t)
+        levels, _aff, tilt_ref, _refs = tk.levels(inp, red)
+        first = [lv for lv in levels if lv[0] in ("tilt", "com")]
+        A = np.vstack([lv[1] for lv in first])
+        check_rank(A, tk.gains.rank_tol, inp.t, "CoM and tilt rows of the coupling inertia")
+        ranked = [(A, np.concatenate([lv[2] for lv in first]))] + [(G, r) for name, G, r in levels if name not in ("tilt", "com")]
+        wdot = task_solve(ranked, red.Z.shape[1])
+        vdot = accelerations(red, wdot)
+        tau, lam = inverse_dynamics(tk.model, red, vdot)
+        self.last = {"vdot": vdot, "force": lam, "wdot": wdot}
+        base_ref = tilt_ref if tilt_ref is not None else np.zeros(0)
+        return ControlOutput(tau=tau, thdd_ref=vdot[tk.act], base_ref=base_ref)
+
+
+AUTO = "(default: automatic gains, see natural_frequency)"
+KEYS = {
+    "kpx": Field(f"CoM stiffness [s^-2] {AUTO}", default=None, low=0.0),
+    "kdx": Field(f"CoM damping [s^-1] {AUTO}", default=None, low=0.0),
+    "kpphi": Field(f"board tilt stiffness [s^-2] {AUTO}", default=None, low=0.0),
+    "kdphi": Field(f"board tilt damping [s^-1] {AUTO}", default=None, low=0.0),
+    "kp_torso": Field(f"torso (base) orientation stiffness [s^-2] {AUTO}", default=None, low=0.0),
+    "kd_torso": Field(f"torso (base) orientation damping [s^-1] {AUTO}", default=None, low=0.0),
+    "kp_posture": Field(f"posture stiffness [s^-2] {AUTO}", default=None, low=0.0),
+    "kd_posture": Field(f"posture damping, the self-motion damper [s^-1] {AUTO}", default=None, low=0.0),
+    "rank_tol": Field(
+        "the CoM and tilt rows are singular when sigma_min < rank_tol * sigma_max [-]", default=1e-8, **POSITIVE
+    ),
+    **auto.rule_keys(),
+}
+
+
+def gains_of(c: dict[str, Any]) -> SpatialCouplingGains:
+    """The gains of resolved keys."""
+    names = ("kpx", "kdx", "kpphi", "kdphi", "kp_torso", "kd_torso", "kp_posture", "kd_posture")
+    return SpatialCouplingGains(*(float(c[k]) for k in names), rank_tol=float(c["rank_tol"]))
+
+
+def resolve(c: dict[str, Any], ctx: SpatialContext) -> dict[str, Any]:
+    """Fill the automatic gains (:mod:`uneven.controllers.spatial_gains`)."""
+    return auto.fill(c, ctx.setup, ctx.control_period)
+
+
+def make(c: dict[str, Any], ctx: SpatialContext) -> SpatialInertialCoupling:
+    """The controller from resolved keys."""
+    return SpatialInertialCoupling(gains_of(c), ctx.setup)
+
+
+TYPE = ControllerType(
+    "inertial-coupling",
+    "the paper's law on a whole robot: CoM and board tilt through the coupling inertia, torso and posture below",
+    KEYS,
+    make,
+    resolve,
+    models=("spatial",),
+)
