@@ -39,6 +39,7 @@ CONTROLLER_TYPES: dict[str, ControllerType] = _load()
 #: declare ``models = ("spatial",)`` and are built from a :class:`~uneven.controllers.spatial_tasks.SpatialContext`
 SPATIAL_MODULES = (
     "uneven.controllers.spatial_inertial_coupling",
+    "uneven.controllers.spatial_inertial_coupling_qp",
     "uneven.controllers.spatial_joint_pd",
 )
 

@@ -12,8 +12,10 @@ at the rate
     \lambda = \sqrt{M g h / J}
 
 Then, as in the planar rule, :math:`\omega_n = \min(2\lambda, 0.1/\Delta t)` (``natural_frequency``),
-:math:`\zeta` = ``damping_ratio`` (default 1), :math:`k_{px} = k_{p\phi} = k_{p,t} = \omega_n^2`,
-:math:`k_{dx} = k_{d\phi} = k_{d,t} = 2\zeta\omega_n`, and the posture and self-motion loop at
+:math:`\zeta` = ``damping_ratio`` (default 1), :math:`k_{p\phi} = k_{p,t} = \omega_n^2`,
+:math:`k_{d\phi} = k_{d,t} = 2\zeta\omega_n`; the CoM loop, which also feeds back the momentum about the
+axis (third order, as the planar QP controllers'), :math:`k_{px} = (1 + 2\zeta)\omega_n^2`,
+:math:`k_{dx} = (1 + 2\zeta)\omega_n`, :math:`k_{Lx} = \omega_n^3`; and the posture and self-motion loop at
 :math:`\omega_p = \omega_n / 2`: :math:`k_{p,post} = \omega_p^2`, :math:`k_{d,post} = 2\zeta\omega_p`.
 """
 
@@ -64,10 +66,12 @@ def natural_frequency(setup: Any, period: float) -> float:
     return min(FREQUENCY_FACTOR * axis_scales(setup).fall_rate, MAX_SAMPLING_PRODUCT / period)
 
 
-#: key -> rule: ``kp`` = wn^2, ``kd`` = 2 zeta wn, ``kp_post`` = wp^2, ``kd_post`` = 2 zeta wp
+#: key -> rule: ``kp`` = wn^2, ``kd`` = 2 zeta wn, ``kp_post`` = wp^2, ``kd_post`` = 2 zeta wp; the CoM loop with
+#: the momentum feedback is third order: ``kp3`` = (1 + 2 zeta) wn^2, ``kd3`` = (1 + 2 zeta) wn, ``kL3`` = wn^3
 RULES = {
-    "kpx": "kp",
-    "kdx": "kd",
+    "kpx": "kp3",
+    "kdx": "kd3",
+    "kLx": "kL3",
     "kpphi": "kp",
     "kdphi": "kd",
     "kp_torso": "kp",
@@ -86,7 +90,15 @@ def fill(c: dict[str, Any], setup: Any, period: float, rules: dict[str, str] = R
         out["natural_frequency"] = natural_frequency(setup, period)
     wn, zeta = float(out["natural_frequency"]), float(out["damping_ratio"])
     wp = POSTURE_FACTOR * wn
-    values = {"kp": wn * wn, "kd": 2.0 * zeta * wn, "kp_post": wp * wp, "kd_post": 2.0 * zeta * wp}
+    values = {
+        "kp": wn * wn,
+        "kd": 2.0 * zeta * wn,
+        "kp3": (1.0 + 2.0 * zeta) * wn * wn,
+        "kd3": (1.0 + 2.0 * zeta) * wn,
+        "kL3": wn**3,
+        "kp_post": wp * wp,
+        "kd_post": 2.0 * zeta * wp,
+    }
     for key, rule in rules.items():
         if out.get(key) is None:
             out[key] = values[rule]

@@ -19,7 +19,7 @@ pseudo-inverse of
     \dot w_1 = A^+ r
 
 (the first block is the passive rows with the tilt reference: the spatial eq. 14), then the torso's
-orientation (the base's angular acceleration, :math:`k_{p,t} \log(R^T R_d) - k_{d,t}\omega`) and the
+orientation (the torso body's angular acceleration, :math:`k_{p,t} \log(R^T R_d) - k_{d,t}\omega`, :func:`torso_joint`) and the
 posture with the self-motion damper (:math:`k_{p,post}(q_d - q) - k_{d,post}\dot q`) in the remaining null
 spaces (:func:`~uneven.controllers.spatial_tasks.task_solve`), and computed torque
 (:func:`~uneven.controllers.spatial_tasks.inverse_dynamics`). Without a tilt (toes, a deck) the passive
@@ -49,6 +49,7 @@ from uneven.controllers.spatial_tasks import (
     task_solve,
 )
 from uneven.core.fields import POSITIVE, Field
+from uneven.model.spatial.robot import GRAVITY
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,7 @@ class SpatialCouplingGains:
     """Gains of the spatial inertial-coupling laws [s^-2, s^-1].
 
     Attributes:
-        kpx, kdx: CoM; kpphi, kdphi: tilt; kp_torso, kd_torso: torso orientation; kp_posture, kd_posture:
+        kpx, kdx: CoM; kLx: CoM feedback on the momentum about the support's axis [s^-3]; kpphi, kdphi: tilt; kp_torso, kd_torso: torso orientation; kp_posture, kd_posture:
         posture and self-motion damper; rank_tol: the level-1 matrix counts as singular below it [-].
     """
 
@@ -68,6 +69,7 @@ class SpatialCouplingGains:
     kd_torso: float
     kp_posture: float
     kd_posture: float
+    kLx: float = 0.0
     rank_tol: float = 1e-8
 
 
@@ -81,18 +83,16 @@ class SpatialTasks:
         self.axis = support_axis(setup)
         m = self.model
         self.act = list(m.actuated)
-        bv = m.scene.base_v
-        self.ang = [bv + 3, bv + 4, bv + 5]
         q0 = setup.q0
         self.q_d = q0[m.nq - m.n_joints :].copy()
+        self.torso = torso_joint(m)
         level = q0.copy()
         level[: m.scene.nq_stage] = 0.0
         pin.framesForwardKinematics(m.model, m.data, level)
         R_level = m.data.oMf[m.scene.top_frame].rotation.copy()
         pin.framesForwardKinematics(m.model, m.data, q0)
         R_top = m.data.oMf[m.scene.top_frame].rotation.copy()
-        R_base = pin.Quaternion(q0[m.scene.base_q + 3 : m.scene.base_q + 7]).matrix()
-        self.R_d = R_level @ R_top.T @ R_base
+        self.R_d = R_level @ R_top.T @ m.data.oMi[self.torso].rotation
 
     def levels(self, inp: Any, red: Any) -> tuple[list, Any, np.ndarray | None, dict]:
         """``(levels, affine map, tilt reference, references)``: the ranked ``(G, r)`` on ``wdot``."""
@@ -105,10 +105,20 @@ class SpatialTasks:
         c, vc, Jg, dg = com_terms(m, q, v)
         x_d = com_target(self.axis, m, q)
         a_com = g.kpx * (x_d - c[:2]) - g.kdx * vc[:2]
+        p_s = None
+        if red.tilt_task and g.kLx:
+            # the momentum conjugate to each tilt, (N Y)^T M v: on a passive axis its rate is M g n . x_g (plus
+            # the hinge's spring and damper), so the CoM's offset is what brings it, and the joints, to rest
+            p_s = (red.N @ red.Y).T @ (red.M @ v)
+            a_com = a_com - g.kLx * (self.axis.lever.T @ p_s) / (m.robot_mass * GRAVITY)
         G_com = Jg[:2] @ aff.B
         r_com = a_com - Jg[:2] @ aff.a0 - dg[:2]
-        R = pin.Quaternion(q[m.scene.base_q + 3 : m.scene.base_q + 7]).matrix()
-        a_torso = g.kp_torso * pin.log3(R.T @ self.R_d) - g.kd_torso * v[self.ang]
+        # the torso's angular acceleration in its own axes: J_t vdot + alpha_t(q, v, 0) (com_terms ran the
+        # kinematics at zero acceleration)
+        alpha0 = m.data.a[self.torso].angular.copy()
+        R = m.data.oMi[self.torso].rotation.copy()
+        J_t = pin.computeJointJacobian(m.model, m.data, q, self.torso)[3:]
+        a_torso = g.kp_torso * pin.log3(R.T @ self.R_d) - g.kd_torso * (J_t @ v)
         joints = q[m.nq - m.n_joints :]
         a_post = g.kp_posture * (self.q_d - joints) - g.kd_posture * v[self.act]
         levels = []
@@ -116,11 +126,19 @@ class SpatialTasks:
             levels.append(("tilt", red.H_sw, -(red.H_ss @ tilt_ref + red.c_s)))
         levels += [
             ("com", G_com, r_com),
-            ("torso", aff.B[self.ang], a_torso - aff.a0[self.ang]),
+            ("torso", J_t @ aff.B, a_torso - J_t @ aff.a0 - alpha0),
             ("posture", aff.B[self.act], a_post - aff.a0[self.act]),
         ]
-        refs = {"com": a_com, "tilt": tilt_ref, "torso": a_torso, "posture": a_post, "com_target": x_d}
+        refs = {"torso_jacobian": J_t, "torso_drift": alpha0, "com": a_com, "tilt": tilt_ref, "torso": a_torso, "posture": a_post, "com_target": x_d, "momentum": p_s}
         return levels, aff, tilt_ref, refs
+
+
+def torso_joint(model: Any) -> int:
+    """The torso: the deepest unlocked joint named ``*torso*`` (its body carries the upper body), else the base."""
+    names = [n for n in model.joint_names if "torso" in n.lower()]
+    if not names:
+        return model.scene.model.getJointId("root_joint")
+    return max(model.scene.model.getJointId(n) for n in names)
 
 
 class SpatialInertialCoupling:
@@ -153,6 +171,12 @@ AUTO = "(default: automatic gains, see natural_frequency)"
 KEYS = {
     "kpx": Field(f"CoM stiffness [s^-2] {AUTO}", default=None, low=0.0),
     "kdx": Field(f"CoM damping [s^-1] {AUTO}", default=None, low=0.0),
+    "kLx": Field(
+        "CoM feedback on the momentum about the support's axis [s^-3] (0: eq. 12 alone; without it the momentum "
+        f"a transient leaves in the robot keeps its joints turning) {AUTO}",
+        default=None,
+        low=0.0,
+    ),
     "kpphi": Field(f"board tilt stiffness [s^-2] {AUTO}", default=None, low=0.0),
     "kdphi": Field(f"board tilt damping [s^-1] {AUTO}", default=None, low=0.0),
     "kp_torso": Field(f"torso (base) orientation stiffness [s^-2] {AUTO}", default=None, low=0.0),
@@ -168,7 +192,7 @@ KEYS = {
 
 def gains_of(c: dict[str, Any]) -> SpatialCouplingGains:
     """The gains of resolved keys."""
-    names = ("kpx", "kdx", "kpphi", "kdphi", "kp_torso", "kd_torso", "kp_posture", "kd_posture")
+    names = ("kpx", "kdx", "kpphi", "kdphi", "kp_torso", "kd_torso", "kp_posture", "kd_posture", "kLx")
     return SpatialCouplingGains(*(float(c[k]) for k in names), rank_tol=float(c["rank_tol"]))
 
 

@@ -82,6 +82,8 @@ class SupportAxis:
         origin: the axis point in the world at rest [m].
         roll: rolling: entry of ``q`` of the slide (the contact moves by it along ``roll_dir``).
         roll_dir: rolling: the slide's direction in the world.
+        lever: per tilt, the horizontal direction ``n`` in which the CoM's offset ``x`` gives the tilt's
+            gravity moment ``M g n . x`` (the axis turned by -90 deg about z) (tilts x 2).
     """
 
     tilts: tuple[int, ...]
@@ -90,6 +92,7 @@ class SupportAxis:
     origin: np.ndarray
     roll: int = -1
     roll_dir: np.ndarray | None = None
+    lever: np.ndarray | None = None
 
 
 def support_axis(setup: Any) -> SupportAxis:
@@ -98,9 +101,11 @@ def support_axis(setup: Any) -> SupportAxis:
     origin = np.array(stage.placement.translation)
     R = stage.placement.rotation
     if getattr(support, "name", "") == "board" and hasattr(support, "tilt_indices"):
+        axes = [R @ np.array(stage.joints[i].axis) for i in support.tilt_indices]
+        lever = np.array([[a[1], -a[0]] for a in axes])
         if support.kind == "rolling":
-            return SupportAxis(support.tilt_indices, "rolling", R[:2, 1], origin, 0, R[:2, 0])
-        return SupportAxis(support.tilt_indices, support.kind, R[:2, 1], origin)
+            return SupportAxis(support.tilt_indices, "rolling", R[:2, 1], origin, 0, R[:2, 0], lever)
+        return SupportAxis(support.tilt_indices, support.kind, R[:2, 1], origin, lever=lever)
     return SupportAxis((), "feet", np.array([0.0, 1.0]), origin)
 
 
