@@ -20,7 +20,8 @@ minimises its squared residual over the optimum set of the levels above it: afte
 variables are :math:`x = x_k + Z_k\xi` with :math:`Z_k` a basis of the null space of the task matrices so
 far (the earlier optima as equalities), and each level is one ProxQP problem in :math:`\xi`. When the
 unconstrained ranked solution satisfies every inequality it is the answer (no QP is solved): it is
-``inertial-coupling``'s closed form.
+``inertial-coupling``'s closed form. The levels go to ProxQP (the plain build) through ProxSuite's own
+interface, with tight infeasibility thresholds (:func:`solve_level`).
 """
 
 from __future__ import annotations
@@ -43,6 +44,43 @@ from uneven.model.spatial.robot import GRAVITY
 FEASIBILITY_TOL = 1e-9
 #: the proximal term of every level on the directions its task leaves free [-]
 REGULARIZATION = 1e-4
+
+
+#: the QP levels keep every (unit-norm) inequality row this far inside its bound [units of the row]
+INNER = 1e-6
+#: ProxQP's absolute tolerances for the levels, tried in turn while it reports MAX_ITER_REACHED [units of the
+#: whitened problem]
+LEVEL_EPS = (1e-9, 1e-7)
+#: ProxQP's infeasibility thresholds: far below its default (1e-4), which calls some feasible levels (Talos on a
+#: ball board) primal infeasible
+INFEASIBILITY_EPS = 1e-14
+
+
+def solve_level(P: np.ndarray, q: np.ndarray, G: np.ndarray, h: np.ndarray, t: float, what: str) -> np.ndarray:
+    """``min 1/2 y^T P y + q^T y`` s.t. ``G y <= h`` by ProxQP (its plain build), or :class:`QPError`.
+
+    ProxSuite's own interface rather than qpsolvers', which does not pass the infeasibility thresholds.
+    """
+    qp._qpsolvers()  # loads ProxSuite's plain build
+    import proxsuite
+
+    n, m = P.shape[0], G.shape[0]
+    if not all(np.all(np.isfinite(a)) for a in (P, q, G, h)):
+        raise QPError(t, "QP", what, "the problem has non-finite entries (state or model diverged)")
+    for eps in LEVEL_EPS:
+        solver = proxsuite.proxqp.dense.QP(n, 0, m)
+        st = solver.settings
+        st.eps_abs, st.eps_rel, st.max_iter = eps, 0.0, qp.MAX_ITER
+        st.eps_primal_inf, st.eps_dual_inf = INFEASIBILITY_EPS, INFEASIBILITY_EPS
+        solver.init(P, q, None, None, G if m else None, np.full(m, -1e20) if m else None, h if m else None)
+        solver.solve()
+        status = str(solver.results.info.status).split(".")[-1]
+        if "MAX_ITER" not in status:
+            break
+    y = np.asarray(solver.results.x, dtype=float)
+    if status != "PROXQP_SOLVED" or not np.all(np.isfinite(y)):
+        raise QPError(t, "QP", what, f"ProxQP found no solution (status {status})")
+    return y
 
 
 class Inequalities:
@@ -155,7 +193,11 @@ class SpatialInertialCouplingQP:
         t0 = red.b[j] - red.f[j]
         ineq = Inequalities()
         fin = np.isfinite(self.tau_max)
-        ineq.add("torque limits", np.vstack([T[fin], -T[fin]]), np.concatenate([self.tau_max[fin] - t0[fin]] * 2))
+        ineq.add(
+            "torque limits",
+            np.vstack([T[fin], -T[fin]]),
+            np.concatenate([self.tau_max[fin] - t0[fin], self.tau_max[fin] + t0[fin]]),
+        )
         if self.q_lo is not None:
             dt = self.period
             qj, vj = inp.q[m.nq - m.n_joints :], inp.v[j]
@@ -225,7 +267,8 @@ class SpatialInertialCouplingQP:
         C, d = ineq.stacked()
         nrm = np.linalg.norm(C, axis=1)
         nrm[nrm == 0.0] = 1.0
-        C, d = C / nrm[:, None], d / nrm
+        # rows of unit norm, each moved inside by INNER so that the solver's tolerance stays within the limits
+        C, d = C / nrm[:, None], d / nrm - INNER
         x = x0.copy()
         for name, G, r in levels:
             if Z.shape[1] == 0:
@@ -238,8 +281,13 @@ class SpatialInertialCouplingQP:
             P = np.diag(np.concatenate([np.ones(rank), np.full(k - rank, REGULARIZATION)]))
             q = np.concatenate([-(U[:, :rank].T @ b), np.zeros(k - rank)])
             CZW = C @ Z @ W
+            # the earlier level's point is feasible up to the solver's tolerance: FEASIBILITY_TOL of slack;
+            # rows of unit norm in the level's own coordinates (ProxQP's infeasibility test is scale-dependent)
+            h = d - C @ x + FEASIBILITY_TOL
+            rn = np.linalg.norm(CZW, axis=1)
+            live = rn > 0.0
             try:
-                y = qp.solve(P, q, t=t, what=f"{self.name} ({name} level)", G=CZW, h=d - C @ x)
+                y = solve_level(P, q, CZW[live] / rn[live, None], h[live] / rn[live], t, f"{self.name} ({name} level)")
             except QPError as exc:
                 raise self._diagnose(exc, x, Z, ineq, t, name) from None
             x = x + Z @ (W @ y)
@@ -252,8 +300,14 @@ class SpatialInertialCouplingQP:
         k = Z.shape[1]
         for family in dict.fromkeys(f for f, _, _ in ineq.rows):
             C, d = ineq.stacked({family})
+            Cz, hz = C @ Z, d - C @ x
+            rn = np.linalg.norm(Cz, axis=1)
+            live = rn > 0.0
+            if np.any(hz[~live] < -FEASIBILITY_TOL):
+                bad.append(family)
+                continue
             try:
-                qp.solve(np.eye(k) * 1e-9, np.zeros(k), t=t, what=family, G=C @ Z, h=d - C @ x)
+                solve_level(np.eye(k), np.zeros(k), Cz[live] / rn[live, None], hz[live] / rn[live], t, family)
             except QPError:
                 bad.append(family)
         families = ", ".join(bad) if bad else "torque limits, joint ranges and contact wrench cones together"
