@@ -344,8 +344,9 @@ def test_full_disk_when_a_sweep_starts_is_one_line(tmp_path, capsys, monkeypatch
     assert outdir.sweep_locked(out) is None  # the lock was released
 
 
-def test_exit_codes_are_documented_in_help_and_readme(capsys) -> None:
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+def test_exit_codes_are_documented_in_help_and_docs(capsys) -> None:
+    # the exit-code table moved from the README to the outputs page of the documentation
+    readme = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "outputs.md").read_text()
     for argv in (["--help"], ["run", "--help"], ["validate", "--help"], ["export-mjcf", "--help"], ["sweep", "--help"]):
         with pytest.raises(SystemExit):
             main(argv)
@@ -368,5 +369,5 @@ def test_animation_in_a_run_directory_joins_its_manifest(tmp_path, capsys) -> No
     (out / "talk.gif").write_bytes(b"GIF89a mine")
     capsys.readouterr()
     assert main(["animate", str(out), "--out", str(out / "talk.gif"), "--overwrite"]) == 2
-    assert "is not listed in uneven-manifest.json as written by uneven" in one_error_line(capsys.readouterr().err)
+    assert "was not written by uneven, or was edited since" in one_error_line(capsys.readouterr().err)
     assert (out / "talk.gif").read_bytes() == b"GIF89a mine"

@@ -9,7 +9,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from uneven.controllers.registry import SPATIAL_CONTROLLER_TYPES, SPATIAL_DEFAULT_TYPE
+from uneven.controllers.base import SpatialControllerType
+from uneven.controllers.spatial_registry import DEFAULT_TYPE as SPATIAL_DEFAULT_TYPE
+from uneven.controllers.spatial_registry import SPATIAL_CONTROLLER_TYPES
 from uneven.controllers.spatial_gains import axis_scales
 from uneven.controllers.spatial_inertial_coupling import gains_of
 from uneven.controllers.spatial_inertial_coupling_qp import SpatialInertialCouplingQP
@@ -56,13 +58,13 @@ def test_registry_declares_spatial_models():
     assert SPATIAL_DEFAULT_TYPE in SPATIAL_CONTROLLER_TYPES
     assert {"inertial-coupling", "inertial-coupling-qp", "joint-pd"} <= set(SPATIAL_CONTROLLER_TYPES)
     for t in SPATIAL_CONTROLLER_TYPES.values():
-        assert t.models == ("spatial",)
+        assert isinstance(t, SpatialControllerType)
 
 
 def test_empty_controller_gets_the_default_with_automatic_gains():
     b = built("hinge")
-    assert b.controller_keys["type"] == SPATIAL_DEFAULT_TYPE
-    assert all(b.controller_keys[k] is not None and b.controller_keys[k] > 0 for k in ("kpx", "kpphi", "kLx"))
+    assert b.controller_record["type"] == SPATIAL_DEFAULT_TYPE
+    assert all(b.controller_record[k] is not None and b.controller_record[k] > 0 for k in ("kpx", "kpphi", "kLx"))
 
 
 @pytest.mark.parametrize("support", list(SUPPORTS))
@@ -124,7 +126,7 @@ def test_qp_with_inactive_limits_is_the_closed_form(support, always_qp):
     ball board: a CoP at the sole's edge) the QP is solved."""
     b = built(support)
     s = b.setup
-    qpc = SpatialInertialCouplingQP(gains_of(b.controller_keys), s, 0.002, math.inf, False, always_qp=always_qp)
+    qpc = SpatialInertialCouplingQP(gains_of(b.controller_record), s, 0.002, math.inf, False, always_qp=always_qp)
     a = b.controller.compute(sample(b)).tau
     c = qpc.compute(sample(b)).tau
     inside = closed_form_in_cones(b)
@@ -189,7 +191,7 @@ def test_automatic_gains_follow_the_rule():
     assert sc.inertia == pytest.approx(J, rel=1e-9)
     lam = math.sqrt(sc.mass * GRAVITY * sc.height / J)
     wn = min(2.0 * lam, 0.1 / 0.002)
-    k = b.controller_keys
+    k = b.controller_record
     assert k["natural_frequency"] == pytest.approx(wn, rel=1e-12)
     assert k["kpphi"] == pytest.approx(wn * wn) and k["kdphi"] == pytest.approx(2 * wn)
     assert k["kpx"] == pytest.approx(3 * wn * wn) and k["kdx"] == pytest.approx(3 * wn) and k["kLx"] == pytest.approx(wn**3)

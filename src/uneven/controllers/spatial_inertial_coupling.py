@@ -35,7 +35,7 @@ import numpy as np
 import pinocchio as pin
 
 from uneven.controllers import spatial_gains as auto
-from uneven.controllers.base import ControllerType, ControlOutput
+from uneven.controllers.base import ControlOutput, SpatialControllerType
 from uneven.controllers.spatial_tasks import (
     SpatialContext,
     acceleration_map,
@@ -201,16 +201,20 @@ def resolve(c: dict[str, Any], ctx: SpatialContext) -> dict[str, Any]:
     return auto.fill(c, ctx.setup, ctx.control_period)
 
 
-def make(c: dict[str, Any], ctx: SpatialContext) -> SpatialInertialCoupling:
-    """The controller from resolved keys."""
-    return SpatialInertialCoupling(gains_of(c), ctx.setup)
+def record(c: dict[str, Any]) -> dict[str, Any]:
+    """What ``run.json`` keeps: the resolved keys (the automatic gains filled in)."""
+    return {k: v for k, v in c.items() if k != "type"}
 
 
-TYPE = ControllerType(
+def make(c: dict[str, Any], ctx: SpatialContext) -> tuple[SpatialInertialCoupling, dict[str, Any]]:
+    """The controller from its keys (automatic gains filled), and its record."""
+    c = resolve(dict(c), ctx)
+    return SpatialInertialCoupling(gains_of(c), ctx.setup), record(c)
+
+
+TYPE = SpatialControllerType(
     "inertial-coupling",
     "the paper's law on a whole robot: CoM and board tilt through the coupling inertia, torso and posture below",
     KEYS,
     make,
-    resolve,
-    models=("spatial",),
 )

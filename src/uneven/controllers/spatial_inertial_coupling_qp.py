@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 
 from uneven.controllers import qp
-from uneven.controllers.base import ControllerType, ControlOutput
+from uneven.controllers.base import ControlOutput, SpatialControllerType
 from uneven.controllers.spatial_inertial_coupling import KEYS as IC_KEYS
-from uneven.controllers.spatial_inertial_coupling import SpatialTasks, gains_of, resolve
+from uneven.controllers.spatial_inertial_coupling import SpatialTasks, gains_of, record, resolve
 from uneven.controllers.spatial_tasks import NULL_TOL, SpatialContext, com_terms, null_basis, reduce
 from uneven.core.errors import QPError
 from uneven.core.fields import POSITIVE, Field
@@ -324,19 +324,19 @@ KEYS = {
 }
 
 
-def make(c: dict[str, Any], ctx: SpatialContext) -> SpatialInertialCouplingQP:
-    """The controller from resolved keys."""
-    return SpatialInertialCouplingQP(
+def make(c: dict[str, Any], ctx: SpatialContext) -> tuple[SpatialInertialCouplingQP, dict[str, Any]]:
+    """The controller from its keys (automatic gains filled), and its record."""
+    c = resolve(dict(c), ctx)
+    ctrl = SpatialInertialCouplingQP(
         gains_of(c), ctx.setup, ctx.control_period, float(c["torque_limit_scale"]), bool(c["joint_ranges"])
     )
+    return ctrl, record(c)
 
 
-TYPE = ControllerType(
+TYPE = SpatialControllerType(
     "inertial-coupling-qp",
     "the spatial inertial-coupling tasks ranked (CoM > tilt > torso > posture) as a QP with torque limits, "
     "joint ranges and contact wrench cones (ProxQP)",
     KEYS,
     make,
-    resolve,
-    models=("spatial",),
 )

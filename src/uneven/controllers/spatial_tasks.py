@@ -55,19 +55,25 @@ def null_basis(A: np.ndarray, cols: int | None = None) -> np.ndarray:
     return Vt[rank:].T.copy()
 
 
-class SpatialContext(NamedTuple):
-    """What a spatial controller is built from, besides its own keys.
+class SpatialContext:
+    """What a spatial controller is built from: the run's setup, with the control period and the support table.
 
-    Attributes:
-        setup: the run's :class:`~uneven.simulation.spatial.setup.SpatialSetup` (scene, model, support, ``q0``,
-            first mode).
+    Attribute access falls through to the setup (``model``, ``q0``, ``mode0``, ``support``, ...), so a factory
+    of :class:`~uneven.controllers.base.SpatialControllerType` that takes a setup takes this too.
+
+    Args:
+        setup: the run's :class:`~uneven.simulation.spatial.setup.SpatialSetup`.
         control_period: [s].
-        support: the resolved ``[support]`` table.
+        support_table: the resolved ``[support]`` table.
     """
 
-    setup: Any
-    control_period: float
-    support: dict[str, Any]
+    def __init__(self, setup: Any, control_period: float, support_table: dict[str, Any] | None = None) -> None:
+        self.setup = setup
+        self.control_period = control_period
+        self.support_table = dict(support_table or {})
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.__dict__["setup"], name)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from uneven.controllers.base import Controller, ControllerContext
-from uneven.controllers.registry import CONTROLLER_TYPES
+from uneven.controllers.registry import controller_type
 from uneven.core.errors import InputError
 from uneven.disturbances import support_motion
 from uneven.disturbances.measured import active, controller_robot, pushes, wrap
@@ -41,12 +41,12 @@ class Setup:
 
 
 def make_controller(resolved: dict[str, Any], context: ControllerContext) -> Controller:
-    """The controller object of a resolved ``[controller]`` table (through the registry).
+    """The controller object of a resolved ``[controller]`` table (through the registry; its type is canonical).
 
     Raises:
         InputError: the controller type does not serve the kind of model the scenario has.
     """
-    kind = CONTROLLER_TYPES[resolved["type"]]
+    kind = controller_type(resolved["type"])
     model_kind = getattr(context.model, "kind", "planar")
     if model_kind not in kind.models:
         raise InputError(

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from uneven.controllers.base import ControllerContext
-from uneven.controllers.registry import CONTROLLER_TYPES, DEFAULT_TYPE
+from uneven.controllers.registry import DEFAULT_TYPE, controller_type
 from uneven.core import config as cfg
 from uneven.core.errors import InputError
 from uneven.core.fields import REQUIRED, Field, FieldProblem
@@ -22,10 +22,9 @@ from uneven.disturbances.measured import controller_robot
 from uneven.disturbances.registry import DISTURBANCE_TYPES
 from uneven.model.planar import NB, PHI, PlanarModel
 from uneven.model.robot import Robot
-from uneven.scenarios.files import input_file, load_named_robot, scenario_dir
+from uneven.scenarios.files import input_file, load_named_robot, reference_dir, scenario_dir
 from uneven.scenarios.keys import (
     CONTACT,
-    CONTROLLERS,
     DISTURBANCES,
     FAILURE,
     INITIAL,
@@ -161,6 +160,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         initial["dtheta_deg_s"] = [0.0] * n
     if "solve" in data["initial"]:
         initial["solve"] = _parse_solve(source, data["initial"]["solve"], robot)
+    _check_initial_range(source, initial, robot)
 
     disturbance = _parse_disturbances(source, data.get("disturbance", []), robot, top["control_period"])
     ctrl_robot = controller_robot(disturbance, robot)
@@ -190,6 +190,26 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
     }
     label = source if isinstance(source, str) else source("")
     return Scenario(resolved=resolved, robot=robot, source=label)
+
+
+def _check_initial_range(source: cfg.Source, initial: dict[str, Any], robot: Robot) -> None:
+    """Every initial joint angle (but those [initial.solve] frees) within its range: bad input, not a fall."""
+    free = set(initial.get("solve", {}).get("free", []))
+    for i, joint in enumerate(robot.joints):
+        theta = math.radians(initial["theta_deg"][i])
+        low = joint.lower is not None and theta < joint.lower
+        high = joint.upper is not None and theta > joint.upper
+        if joint.name in free or not (low or high):
+            continue
+        lo = "-inf" if joint.lower is None else f"{math.degrees(joint.lower):g}"
+        hi = "inf" if joint.upper is None else f"{math.degrees(joint.upper):g}"
+        raise cfg.fail(
+            source,
+            "initial.theta_deg",
+            initial["theta_deg"],
+            f"angles within each joint's range: entry {i} ({joint.name}) = {initial['theta_deg'][i]:g} deg is outside "
+            f"[{lo}, {hi}] deg (the robot's range, or robot_options.angle_lower_deg / angle_upper_deg)",
+        )
 
 
 def _parse_contact(source: cfg.Source, table: Any, top: dict[str, Any], n: int) -> dict[str, Any]:
@@ -347,19 +367,69 @@ def _parse_controller(
     """
     if isinstance(table, dict) and "type" not in table:
         table = {"type": DEFAULT_TYPE, **table}
-    controller = _parse_typed(source, table, "controller", CONTROLLERS, robot.n_joints)
+    if not isinstance(table, dict):
+        raise cfg.fail(source, "controller", table, "a table")
+    try:  # a built-in name, or a controller of the user's own (resolved relative to where the type was given)
+        ctype = controller_type(table["type"], reference_dir(source, "controller.type"))
+    except FieldProblem as exc:
+        raise InputError(cfg.where(source, "controller.type"), "controller.type", exc.value, exc.expected) from None
+    table = {**table, "type": ctype.name}
+    controller = _parse_typed(source, table, "controller", {ctype.name: dict(ctype.keys)}, robot.n_joints)
     model = PlanarModel(robot)
     q0 = np.zeros(model.nv)
     q0[PHI] = math.radians(initial["phi_deg"])
     q0[NB:] = np.radians(initial["theta_deg"])
     context = ControllerContext(robot, model, q0, support, top["control_period"], disturbances=disturbances)
     try:
-        return CONTROLLER_TYPES[controller["type"]].resolve(controller, context)
+        resolved = ctype.resolve(controller, context)
     except FieldProblem as exc:
         key = f"controller.{exc.key}"
         # a default the type brought (the key is not written anywhere) is blamed on where the type came from
         origin = cfg.where(source, key if exc.key in table else "controller.type")
         raise InputError(origin, key, exc.value, exc.expected) from None
+    except (OverflowError, FloatingPointError):
+        resolved = None
+    _check_computed(source, table, controller, resolved, dict(ctype.keys))
+    return resolved
+
+
+def _check_computed(
+    source: cfg.Source, table: Any, given: dict[str, Any], resolved: dict[str, Any] | None, fields: dict[str, Any]
+) -> None:
+    """Every computed controller value (automatic gains) a finite number: derived quantities checked where computed.
+
+    A computed value that overflowed is blamed on the key it was computed from
+    (``natural_frequency``, or ``damping_ratio`` if that is the larger), as given.
+    """
+    bad = None
+    if resolved is None:
+        bad = "(the computation overflowed)"
+    else:
+        for key, value in resolved.items():
+            if key in table or key not in fields or fields[key].allow_inf:
+                continue
+            values = value if isinstance(value, list) else [value]
+            if any(isinstance(v, float) and not math.isfinite(v) for v in values):
+                bad = f"({key} = {value!r})"
+                break
+    if bad is None:
+        return
+    wn = given.get("natural_frequency") or (resolved or {}).get("natural_frequency")
+    zeta = given.get("damping_ratio")
+    written = [
+        k
+        for k in ("natural_frequency", "damping_ratio")
+        if k in table or cfg.where(source, f"controller.{k}") != cfg.where(source, "")
+    ]
+    key = "damping_ratio" if isinstance(zeta, float) and isinstance(wn, float) and zeta > wn else "natural_frequency"
+    key = key if key in written else (written[0] if written else "type")
+    origin = cfg.where(source, f"controller.{key}" if key in table else "controller.type")
+    raise InputError(
+        origin,
+        f"controller.{key}",
+        given.get(key),
+        f"a value whose computed gains are finite numbers {bad}; lower it, or give the gains themselves",
+    )
 
 
 def _apply_robot_options(source: cfg.Source, robot: Robot, opts: dict[str, Any]) -> tuple[Robot, dict[str, Any]]:

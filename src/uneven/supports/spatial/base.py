@@ -27,12 +27,14 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-import pinocchio as pin
 
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.constraints import ConstraintSet
 from uneven.model.spatial.posture import FrameTarget
 from uneven.model.spatial.scene import Scene, Stage
 from uneven.supports.base import Event
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +76,10 @@ class SpatialSupport(Protocol):
 
     def foot_targets(self, scene: Scene, q: np.ndarray, reference: np.ndarray) -> list[FrameTarget]:
         """Every foot frame's placement at the start (``q``: stage coordinates set; ``reference``: the posture)."""
+        ...
+
+    def com_default(self, scene: Scene, q: np.ndarray, targets: list[FrameTarget]) -> tuple[float, float]:
+        """Where the CoM's ``x, y`` goes in the top frame when the scenario does not say [m]."""
         ...
 
     def initial_mode(self, scene: Scene, q0: np.ndarray, dynamics: object) -> SpatialMode:
