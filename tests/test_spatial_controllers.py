@@ -10,12 +10,12 @@ import pinocchio as pin
 import pytest
 
 from uneven.controllers.base import SpatialControllerType
-from uneven.controllers.spatial_registry import DEFAULT_TYPE as SPATIAL_DEFAULT_TYPE
-from uneven.controllers.spatial_registry import SPATIAL_CONTROLLER_TYPES
 from uneven.controllers.spatial_gains import axis_scales
 from uneven.controllers.spatial_inertial_coupling import gains_of
 from uneven.controllers.spatial_inertial_coupling_qp import SpatialInertialCouplingQP
 from uneven.controllers.spatial_joint_pd import SpatialControlInput
+from uneven.controllers.spatial_registry import DEFAULT_TYPE as SPATIAL_DEFAULT_TYPE
+from uneven.controllers.spatial_registry import SPATIAL_CONTROLLER_TYPES
 from uneven.core.errors import QPError
 from uneven.model.spatial.robot import GRAVITY
 from uneven.scenarios.load import load_scenario
@@ -26,7 +26,10 @@ from uneven.simulation.spatial.simulate import simulate_spatial
 SUPPORTS = {
     "hinge": ("talos-seesaw", []),
     "hinge-roll": ("talos-seesaw-roll", []),
-    "ball": ("talos-seesaw", ["support.kind='ball'", "support.tilt_deg=[1.0, 0.5]", "support.tilt_rate_deg_s=[0.0, 0.0]"]),
+    "ball": (
+        "talos-seesaw",
+        ["support.kind='ball'", "support.tilt_deg=[1.0, 0.5]", "support.tilt_rate_deg_s=[0.0, 0.0]"],
+    ),
     "rolling": ("icub-seesaw", []),
     "toes": ("talos-toes", []),
     "deck": ("talos-deck", []),
@@ -149,7 +152,8 @@ def in_cone(force, moment, sole, mu, tol=1e-6):
 
 
 def test_saturated_qp_keeps_torques_and_wrenches_inside_at_every_period():
-    """Torque limits at 25 % of Talos's (the knees need 32 % at the start): the QP saturates, and every period stays within limits and cones."""
+    """Torque limits at 25 % of Talos's (the knees need 32 % at the start): the QP saturates, and every period
+    stays within limits and cones."""
     scale = 0.25
     b = built("hinge", "inertial-coupling-qp", (f"controller.torque_limit_scale={scale}",))
     s = b.setup
@@ -194,7 +198,11 @@ def test_automatic_gains_follow_the_rule():
     k = b.controller_record
     assert k["natural_frequency"] == pytest.approx(wn, rel=1e-12)
     assert k["kpphi"] == pytest.approx(wn * wn) and k["kdphi"] == pytest.approx(2 * wn)
-    assert k["kpx"] == pytest.approx(3 * wn * wn) and k["kdx"] == pytest.approx(3 * wn) and k["kLx"] == pytest.approx(wn**3)
+    assert (
+        k["kpx"] == pytest.approx(3 * wn * wn)
+        and k["kdx"] == pytest.approx(3 * wn)
+        and k["kLx"] == pytest.approx(wn**3)
+    )
     assert k["kp_posture"] == pytest.approx(wn * wn / 4) and k["kd_posture"] == pytest.approx(wn)
 
 

@@ -19,7 +19,8 @@ pseudo-inverse of
     \dot w_1 = A^+ r
 
 (the first block is the passive rows with the tilt reference: the spatial eq. 14), then the torso's
-orientation (the torso body's angular acceleration, :math:`k_{p,t} \log(R^T R_d) - k_{d,t}\omega`, :func:`torso_joint`) and the
+orientation (the torso body's angular acceleration, :math:`k_{p,t} \log(R^T R_d) - k_{d,t}\omega`,
+:func:`torso_joint`) and the
 posture with the self-motion damper (:math:`k_{p,post}(q_d - q) - k_{d,post}\dot q`) in the remaining null
 spaces (:func:`~uneven.controllers.spatial_tasks.task_solve`), and computed torque
 (:func:`~uneven.controllers.spatial_tasks.inverse_dynamics`). Without a tilt (toes, a deck) the passive
@@ -57,7 +58,8 @@ class SpatialCouplingGains:
     """Gains of the spatial inertial-coupling laws [s^-2, s^-1].
 
     Attributes:
-        kpx, kdx: CoM; kLx: CoM feedback on the momentum about the support's axis [s^-3]; kpphi, kdphi: tilt; kp_torso, kd_torso: torso orientation; kp_posture, kd_posture:
+        kpx, kdx: CoM; kLx: CoM feedback on the momentum about the support's axis [s^-3]; kpphi, kdphi: tilt;
+        kp_torso, kd_torso: torso orientation; kp_posture, kd_posture:
         posture and self-motion damper; rank_tol: the level-1 matrix counts as singular below it [-].
     """
 
@@ -129,7 +131,16 @@ class SpatialTasks:
             ("torso", J_t @ aff.B, a_torso - J_t @ aff.a0 - alpha0),
             ("posture", aff.B[self.act], a_post - aff.a0[self.act]),
         ]
-        refs = {"torso_jacobian": J_t, "torso_drift": alpha0, "com": a_com, "tilt": tilt_ref, "torso": a_torso, "posture": a_post, "com_target": x_d, "momentum": p_s}
+        refs = {
+            "torso_jacobian": J_t,
+            "torso_drift": alpha0,
+            "com": a_com,
+            "tilt": tilt_ref,
+            "torso": a_torso,
+            "posture": a_post,
+            "com_target": x_d,
+            "momentum": p_s,
+        }
         return levels, aff, tilt_ref, refs
 
 
@@ -158,7 +169,9 @@ class SpatialInertialCoupling:
         first = [lv for lv in levels if lv[0] in ("tilt", "com")]
         A = np.vstack([lv[1] for lv in first])
         check_rank(A, tk.gains.rank_tol, inp.t, "CoM and tilt rows of the coupling inertia")
-        ranked = [(A, np.concatenate([lv[2] for lv in first]))] + [(G, r) for name, G, r in levels if name not in ("tilt", "com")]
+        ranked = [(A, np.concatenate([lv[2] for lv in first]))] + [
+            (G, r) for name, G, r in levels if name not in ("tilt", "com")
+        ]
         wdot = task_solve(ranked, red.Z.shape[1])
         vdot = accelerations(red, wdot)
         tau, lam = inverse_dynamics(tk.model, red, vdot)

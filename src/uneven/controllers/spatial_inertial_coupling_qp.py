@@ -121,7 +121,7 @@ def cone_rows(scene: Any, mode: Any, mu: float, nv: int, m: int) -> tuple[np.nda
         for r, comp in enumerate(c.selection):
             col[comp] = where.get(start + r)
 
-        def vec(coeffs: dict[int, float]) -> np.ndarray:
+        def vec(coeffs: dict[int, float], col: dict = col) -> np.ndarray:
             row = np.zeros(nv + m)
             for comp, a in coeffs.items():
                 if col.get(comp) is not None:
@@ -157,8 +157,9 @@ class SpatialInertialCouplingQP:
 
     name = "inertial-coupling-qp"
 
-    def __init__(self, gains: Any, setup: Any, period: float, torque_scale: float, ranges: bool,
-                 always_qp: bool = False) -> None:
+    def __init__(
+        self, gains: Any, setup: Any, period: float, torque_scale: float, ranges: bool, always_qp: bool = False
+    ) -> None:
         self.tasks = SpatialTasks(gains, setup)
         self.period = period
         m = setup.model
@@ -205,16 +206,22 @@ class SpatialInertialCouplingQP:
             A[:, j] = 0.5 * dt * dt * np.eye(len(j))
             pred = qj + dt * vj
             lo, hi = np.isfinite(self.q_lo), np.isfinite(self.q_hi)
-            ineq.add("joint ranges", np.vstack([A[hi], -A[lo]]), np.concatenate([(self.q_hi - pred)[hi], (pred - self.q_lo)[lo]]))
+            ineq.add(
+                "joint ranges",
+                np.vstack([A[hi], -A[lo]]),
+                np.concatenate([(self.q_hi - pred)[hi], (pred - self.q_lo)[lo]]),
+            )
         Cc, dc = cone_rows(m.scene, inp.mode, self.mu, nv, nc)
         ineq.add("contact wrench cones", Cc, dc)
         # tasks
         _c, _vc, Jg, dg = com_terms(m, inp.q, inp.v)
         _levels, _aff, tilt_ref, refs = tk.levels(inp, red)
+
         def task(J: np.ndarray) -> np.ndarray:
             G = np.zeros((J.shape[0], nv + nc))
             G[:, :nv] = J
             return G
+
         levels = [("com", task(Jg[:2]), refs["com"] - dg[:2])]
         if tilt_ref is not None:
             sel = np.eye(nv)[list(tk.axis.tilts)]
@@ -246,7 +253,9 @@ class SpatialInertialCouplingQP:
         nv = red.M.shape[0]
         tau = T @ x + t0
         self.last = {"vdot": x[:nv], "force": x[nv:] * scale[nv:], "qp": used_qp}
-        return ControlOutput(tau=tau, thdd_ref=x[:nv][self.act], base_ref=tilt_ref if tilt_ref is not None else np.zeros(0))
+        return ControlOutput(
+            tau=tau, thdd_ref=x[:nv][self.act], base_ref=tilt_ref if tilt_ref is not None else np.zeros(0)
+        )
 
     @staticmethod
     def _closed(x0: np.ndarray, Z: np.ndarray, levels: list) -> np.ndarray:
@@ -260,10 +269,13 @@ class SpatialInertialCouplingQP:
         return x
 
     def _ranked_qp(self, x0: np.ndarray, Z: np.ndarray, levels: list, ineq: Inequalities, t: float) -> np.ndarray:
-        """Eq. 3D-8, each level in whitened coordinates: with ``G Z = U S V^T`` (rank ``r`` by
+        """Eq. 3D-8, each level in whitened coordinates.
+
+        With ``G Z = U S V^T`` (rank ``r`` by
         :data:`~uneven.controllers.spatial_tasks.NULL_TOL`), ``xi = V_r S_r^-1 eta + V_n zeta``, so the level's
         objective is ``1/2 |eta - U_r^T b|^2`` (identity Hessian) plus the proximal ``1/2 eps |zeta|^2``
-        (:data:`REGULARIZATION`; ``zeta`` is chosen again by the later levels)."""
+        (:data:`REGULARIZATION`; ``zeta`` is chosen again by the later levels).
+        """
         C, d = ineq.stacked()
         nrm = np.linalg.norm(C, axis=1)
         nrm[nrm == 0.0] = 1.0
@@ -294,7 +306,9 @@ class SpatialInertialCouplingQP:
             Z = Z @ Vt[rank:].T
         return x
 
-    def _diagnose(self, exc: QPError, x: np.ndarray, Z: np.ndarray, ineq: Inequalities, t: float, level: str) -> QPError:
+    def _diagnose(
+        self, exc: QPError, x: np.ndarray, Z: np.ndarray, ineq: Inequalities, t: float, level: str
+    ) -> QPError:
         """The error naming the constraint families that cannot hold (alone, or only together)."""
         bad = []
         k = Z.shape[1]
@@ -317,8 +331,10 @@ class SpatialInertialCouplingQP:
 KEYS = {
     **IC_KEYS,
     "torque_limit_scale": Field(
-        "the torque limits are the URDF's effort limits times this [-] (inf: unlimited)", default=1.0,
-        allow_inf=True, **POSITIVE
+        "the torque limits are the URDF's effort limits times this [-] (inf: unlimited)",
+        default=1.0,
+        allow_inf=True,
+        **POSITIVE,
     ),
     "joint_ranges": Field("keep every joint within the URDF's position limits (a constraint)", "bool", default=True),
 }

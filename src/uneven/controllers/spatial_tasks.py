@@ -142,8 +142,9 @@ class Reduction(NamedTuple):
     tilt_task: bool
 
 
-def reduce(model: SpatialModel, support: Any, axis: SupportAxis, q: np.ndarray, v: np.ndarray, mode: Any,
-           t: float) -> Reduction:
+def reduce(
+    model: SpatialModel, support: Any, axis: SupportAxis, q: np.ndarray, v: np.ndarray, mode: Any, t: float
+) -> Reduction:
     """The :class:`Reduction` at ``(q, v, t)`` in ``mode``."""
     M = model.dynamics.mass_matrix(q)
     b = pin.nonLinearEffects(model.model, model.data, q, v).copy()
@@ -217,8 +218,11 @@ def passive_rows(model: SpatialModel) -> list[int]:
 
 
 def inverse_dynamics(model: SpatialModel, red: Reduction, vdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    r"""``(tau, lambda)`` realising ``vdot``: :math:`\lambda` of least norm carrying the passive rows
-    :math:`J_{c,p}^T\lambda = (M\dot v + b - f)_p`, then :math:`\tau = (M\dot v + b - f)_j - J_{c,j}^T\lambda`."""
+    r"""``(tau, lambda)`` realising ``vdot``.
+
+    :math:`\lambda` of least norm carrying the passive rows :math:`J_{c,p}^T\lambda = (M\dot v + b - f)_p`,
+    then :math:`\tau = (M\dot v + b - f)_j - J_{c,j}^T\lambda`.
+    """
     h = red.M @ vdot + red.b - red.f
     p, j = passive_rows(model), list(model.actuated)
     if red.Jc.shape[0] == 0:
@@ -227,9 +231,12 @@ def inverse_dynamics(model: SpatialModel, red: Reduction, vdot: np.ndarray) -> t
     return h[j] - red.Jc[:, j].T @ lam, lam
 
 
-def com_terms(model: SpatialModel, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    r"""The robot's CoM (the board excluded): position, velocity, Jacobian (3 x nv) and drift
-    :math:`\dot J v` (world) [m, m/s, m, m/s^2].
+def com_terms(
+    model: SpatialModel, q: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    r"""The robot's CoM (the board excluded): position, velocity, Jacobian (3 x nv) and drift (world).
+
+    Units [m, m/s, m, m/s^2]; the drift is :math:`\dot J v`.
 
     The drift sums every body's CoM point acceleration at zero ``vdot``,
     :math:`R(a + \alpha \times c + \omega \times (v + \omega \times c))` (body twist ``(v, omega)``
@@ -270,9 +277,12 @@ def com_target(axis: SupportAxis, model: SpatialModel, q: np.ndarray) -> np.ndar
 
 
 def task_solve(levels: list[tuple[np.ndarray, np.ndarray]], dim: int, rcond: float = 1e-10) -> np.ndarray:
-    r"""Ranked tasks by null-space projection: :math:`x_k = x_{k-1} + (G_k P_{k-1})^+ (r_k - G_k x_{k-1})`,
+    r"""Ranked tasks by null-space projection.
+
+    :math:`x_k = x_{k-1} + (G_k P_{k-1})^+ (r_k - G_k x_{k-1})`,
     :math:`P_k = P_{k-1} - (G_k P_{k-1})^+ (G_k P_{k-1})` (each level the least-squares optimum in the null
-    space of the ones above it)."""
+    space of the ones above it).
+    """
     x = np.zeros(dim)
     P = np.eye(dim)
     for G, r in levels:
@@ -290,5 +300,8 @@ def check_rank(A: np.ndarray, rank_tol: float, t: float, what: str) -> None:
     s = np.linalg.svd(A, compute_uv=False)
     if not np.all(np.isfinite(s)) or s[-1] < rank_tol * s[0]:
         raise SingularCouplingError(
-            t, "coupling inertia", what, f"smallest singular value {s[-1]:.3e} < rank_tol {rank_tol:g} x largest {s[0]:.3e}"
+            t,
+            "coupling inertia",
+            what,
+            f"smallest singular value {s[-1]:.3e} < rank_tol {rank_tol:g} x largest {s[0]:.3e}",
         )
