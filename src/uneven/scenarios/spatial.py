@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from uneven.controllers.spatial_registry import DEFAULT_TYPE, SPATIAL_CONTROLLER_TYPES
+from uneven.controllers.spatial_tasks import SpatialContext
 from uneven.core import config as cfg
 from uneven.core.fields import REQUIRED, Field
 from uneven.core.files import read_time_table
@@ -250,7 +251,8 @@ def build_spatial(scenario: Any) -> SpatialBuild:
     support = SUPPORT_TYPES[r["support"]["type"]].make(dict(r["support"]))
     com = None if r["initial"]["com"] is None else tuple(r["initial"]["com"])
     setup = prepare(scenario.robot, support, com, where=scenario.label)
-    controller, record = SPATIAL_CONTROLLER_TYPES[r["controller"]["type"]].make(r["controller"], setup)
+    ctx = SpatialContext(setup, r["control_period"], r["support"])
+    controller, record = SPATIAL_CONTROLLER_TYPES[r["controller"]["type"]].make(r["controller"], ctx)
     f = r["failure"]
     falls = None
     if f["enabled"]:
