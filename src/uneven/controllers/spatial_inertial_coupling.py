@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from uneven.controllers import spatial_gains as auto
 from uneven.controllers.base import ControlOutput, SpatialControllerType
@@ -50,7 +49,10 @@ from uneven.controllers.spatial_tasks import (
     task_solve,
 )
 from uneven.core.fields import POSITIVE, Field
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.robot import GRAVITY
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 
 @dataclass(frozen=True)

@@ -36,10 +36,12 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from uneven.core.errors import SingularCouplingError
+from uneven.core.lazy import lazy_module
 from uneven.model.spatial.model import SpatialModel
+
+pin = lazy_module("pinocchio")  # imported on first use
 
 #: a singular value below this times the largest counts as zero in the null-space bases [-]
 NULL_TOL = 1e-10
