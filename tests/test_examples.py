@@ -32,6 +32,8 @@ RUN_BY = {
     "bound.sh": "test_bound_script",
     "rotating-surface-mpc.toml": "tests/test_mpc.py",
     "jointed-toe-mpc.toml": "tests/test_mpc.py",
+    "own-controller/my_controller.py": "tests/test_own_controller.py",
+    "own-controller/own-controller.toml": "tests/test_own_controller.py",
 }
 
 
@@ -95,10 +97,11 @@ def test_python_api_script(tmp_path):
 def test_sweep_script_without_a_cluster(tmp_path):
     printed = run([sys.executable, str(EXAMPLES / "sweep_on_ray.py"), "--out", "s", "--points", "3"], tmp_path)
     assert "ran on: this machine (local" in printed
-    assert "3 runs: 1 recovered, 2 not recovered, 0 failed" in printed  # 90.2 deg recovered; 90.8, 91.4 not
+    assert "3 runs: 1 recovered, 1 not recovered, 1 failed" in printed  # 90.2 deg recovered; 90.8 not; 91.4 fell
     assert "largest recovered initial tilt: 90.2 deg" in printed
     table = pq.read_table(tmp_path / "s" / "results.parquet").to_pylist()
     assert [row["initial.phi_deg"] for row in table] == pytest.approx([90.2, 90.8, 91.4])
+    assert [row["status"] for row in table] == ["recovered", "not recovered", "failed"]
 
 
 @pytest.mark.ray
@@ -127,8 +130,8 @@ def test_sweep_script_on_ray(tmp_path):
 @pytest.mark.slow
 def test_compare_script(tmp_path):
     printed = run(["bash", str(EXAMPLES / "compare.sh"), "c"], tmp_path)
-    assert "inertial-coupling  90.5  90.5  0.3333  3" in printed
-    assert "inertial-coupling-qp  91.5  90.5  1  3" in printed
+    assert "inertial-coupling  90.5  90.5  90.5  90.5  90.5  0.3333  3" in printed
+    assert "inertial-coupling-qp  90.5  90.5  90.5  90.5  90.5  0.3333  3" in printed
     for name in ("results.parquet", "basin.csv", "compare.json", "compare.png"):
         assert (tmp_path / "c" / name).is_file(), name
 
