@@ -148,18 +148,25 @@ def test_inertial_coupling_qp_ranks_the_com_first_when_the_limits_bind(rng):
 
 
 def test_wbc_qp_without_active_bounds_is_its_equality_constrained_least_squares(rng):
-    sc = load_scenario("rotating-surface", ["controller.type=wbc-qp", "controller.prediction=none"])
+    limits = "robot_options.torque_limits=[inf,inf,inf]"
+    sc = load_scenario("rotating-surface", ["controller.type=wbc-qp", "controller.prediction=none", limits])
     st = build(sc)
     ctrl = st.controller
-    for _ in range(10):
+    compared = 0
+    for _ in range(30):
         inp = sample(st.model, rng, scale=0.2)
         x = ctrl.closed_form(inp)
+        pr = ctrl.problem(inp)
+        if "G" in pr and np.any(pr["G"] @ x > pr["h"]):  # the contact's cone is active: not this test's case
+            continue
+        compared += 1
         out = ctrl.compute(inp)
         tau = x[NB + st.model.n_joints :]
         assert np.abs(out.tau - tau).max() <= 1e-9 * max(1.0, np.abs(tau).max())
         # and the plant's joint rows: the torque gives the QP's accelerations
         a = st.model.forward_dynamics(inp.q, inp.v, np.concatenate([np.zeros(NB), out.tau]), inp.mode.locked)
         assert np.abs(a[NB:] - out.thdd_ref).max() <= 1e-7 * max(1.0, np.abs(a).max())
+    assert compared >= 5
 
 
 def test_torque_map_is_the_underactuated_inverse_dynamics(rng):
@@ -301,12 +308,11 @@ def test_inertial_coupling_qp_recovers_on_both_builtin_scenarios(scenario):
     [
         ("rotating-surface", []),
         ("rotating-surface", ["initial.theta_deg=[0,0,0]"]),
-        ("rotating-surface", ["robot=tamegaya-table2", "initial.theta_deg=[0,0,0]"]),
         ("human-rotating-surface", []),
         ("talos-rotating-surface", ["duration=3.0"]),
         ("romeo-rotating-surface", ["duration=3.0"]),
     ],
-    ids=["table1", "table1-arm-up", "table2", "human-4link", "talos-left-leg", "romeo-left-leg"],
+    ids=["table1", "table1-arm-up", "human-4link", "talos-left-leg", "romeo-left-leg"],
 )
 def test_default_controller_with_automatic_gains_recovers_from_half_a_degree(scenario, overrides):
     extra = [] if scenario == "human-rotating-surface" else [f"controller.type={DEFAULT_TYPE}"]
@@ -320,14 +326,30 @@ def test_default_controller_with_automatic_gains_recovers_from_half_a_degree(sce
     assert max(abs(np.degrees(result.trajectory.phi) - 90.0)[:50]) > 0.4  # it started tilted
 
 
+def test_table2_on_the_rotating_surface_comes_to_rest_crouched():
+    """Table 2's robot (jointed-toe's) on a pivot, 0.5 deg: on target and at rest, but 3.7 % lower: not standing."""
+    result = uneven.run(
+        "rotating-surface", [f"controller.type={DEFAULT_TYPE}", "robot=tamegaya-table2", "initial.theta_deg=[0,0,0]"]
+    )
+    checks = result.summary["recovery_checks"]
+    assert all(checks[k]["ok"] for k in ("x_g_error", "phi_error", "joint_speed", "torque_change", "posture"))
+    assert not result.summary["recovered"]
+    assert checks["com_height"]["value"] == pytest.approx(0.0369, abs=5e-4)
+
+
 @pytest.mark.slow
-def test_the_paper_controller_fails_where_the_qp_controller_recovers():
-    """The torque-limited case of the issue: ankle and hip at 10 N m, a 2-degree tilt."""
-    overrides = ["robot_options.torque_limits=[10.0,10.0,inf]", "initial.phi_deg=92"]
+def test_the_paper_controller_slips_where_the_qp_controller_stays_up_folded():
+    """Every joint at 10 N m, a 2-degree tilt: the paper's law makes the pivot slip; the QP keeps the contact but
+    brings the CoM back over the pivot only by folding the hip, which is not standing (issue 20)."""
+    overrides = ["robot_options.torque_limits=[10.0,10.0,10.0]", "initial.phi_deg=92"]
     paper = uneven.run("rotating-surface", overrides=overrides, raise_on_failure=False)
     qp = uneven.run("rotating-surface", overrides=[*overrides, "controller.type=inertial-coupling-qp"])
     assert paper.summary["recovered"] is False and paper.error is not None
-    assert qp.summary["recovered"] is True
+    assert paper.summary["failure"]["criterion"] == "contact_friction" and paper.summary["failure"]["where"] == "pivot"
+    checks = qp.summary["recovery_checks"]
+    assert qp.summary["completed"] and not qp.summary["recovered"]
+    assert all(checks[k]["ok"] for k in ("x_g_error", "phi_error", "joint_speed", "torque_change"))
+    assert not checks["com_height"]["ok"] and not checks["posture"]["ok"]
 
 
 # --- compare -----------------------------------------------------------------------

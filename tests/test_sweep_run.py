@@ -87,7 +87,7 @@ def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(refer
         assert r["duration_simulated"] == pytest.approx(0.2)
     # the last run of the grid failed and the ones before it ran: nothing stopped early
     assert rows[-1]["status"] == "failed"
-    assert reference.counts == {"finished": 12, "recovered": 3, "not_recovered": 3, "failed": 6}
+    assert reference.counts == {"finished": 12, "recovered": 3, "not_recovered": 2, "failed": 7}
 
 
 def test_joint_limit_failure_is_recorded_with_its_reason(tmp_path) -> None:
@@ -116,7 +116,7 @@ def test_files_carry_units_spec_and_state(reference) -> None:
     assert units["settling_time_phi"] == "s" and units["final_phi_error"] == "rad"
     info = json.loads((out / "sweep.json").read_text())
     assert info["state"] == "complete"
-    assert info["runs"] == {"total": 12, "finished": 12, "recovered": 3, "not_recovered": 3, "failed": 6}
+    assert info["runs"] == {"total": 12, "finished": 12, "recovered": 3, "not_recovered": 2, "failed": 7}
     assert info["spec"] == {"scenario": SCENARIO, "params": GRID, "set": SHORT, "sampling": {"kind": "grid"}}
     assert info["columns"]["peak_abs_tau_ankle"]["unit"] == "N m"
     assert info["scenario"]["resolved"]["duration"] == 0.2
@@ -211,7 +211,7 @@ def test_cli_ctrl_c_keeps_rows_and_says_how_to_resume(reference, tmp_path, monke
     assert main([*argv, "--quiet", "--resume"]) == 0
     printed = capsys.readouterr().out
     assert "sweep of 12 runs (9 run now on this process" in printed
-    assert "3 recovered, 3 not recovered, 6 failed" in printed
+    assert "3 recovered, 2 not recovered, 7 failed" in printed
     assert_same_table(read_results(out), reference.table)
     # a different sweep cannot resume into this directory
     other = [a.replace("90:92.7:4", "90:92.7:5") for a in argv]

@@ -193,10 +193,13 @@ class InertialCouplingQPController:
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """Torques for the sample (at the predicted mid-period state, if set; the contact kept at the sample)."""
-        self._sample = inp
-        if self.predictor is not None:
-            inp = self.predictor.predict(inp, self._warm)
-        return self.solve(inp)
+        self._sample = inp  # the contact is kept at the sample (solve() at the predicted state)
+        try:
+            if self.predictor is not None:
+                inp = self.predictor.predict(inp, self._warm)
+            return self.solve(inp)
+        finally:
+            self._sample = None
 
     def solve(self, inp: ControlInput) -> ControlOutput:
         """Closed form if within the limits, else the ranked QPs."""

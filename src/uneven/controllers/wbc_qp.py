@@ -174,10 +174,13 @@ class WbcQPController:
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """Torques for the sample (at the predicted mid-period state, if set)."""
-        self._sample = inp
-        if self.predictor is not None:
-            inp = self.predictor.predict(inp, None if self._warm is None else self._warm[NB + self.n :])
-        return self.solve(inp)
+        self._sample = inp  # the contact is kept at the sample (problem() at the predicted state)
+        try:
+            if self.predictor is not None:
+                inp = self.predictor.predict(inp, None if self._warm is None else self._warm[NB + self.n :])
+            return self.solve(inp)
+        finally:
+            self._sample = None
 
     def solve(self, inp: ControlInput) -> ControlOutput:
         """Solve this sample's QP."""
