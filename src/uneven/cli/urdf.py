@@ -32,19 +32,23 @@ def parse_locks(items: list[str] | None) -> dict[str, float]:
 
 def cmd_import_urdf(args: argparse.Namespace) -> int:
     """Reduce a URDF to a planar chain and write it as a robot TOML."""
-    from uneven.model.urdf import AXIS_TOL, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
+    from uneven.core import config as cfg
+    from uneven.core.textsafe import one_line
+    from uneven.model.urdf import AXIS_TOL, check_robot_target, reduce_urdf, resolve_urdf, robot_toml, write_robot_file
 
     joints = [j.strip() for j in args.joints.split(",") if j.strip()]
+    cfg.text("--name", "--name", args.name)
+    out = Path(args.out)
+    check_robot_target(out, overwrite=args.overwrite)  # every refusal before the work
     path = resolve_urdf(args.urdf)
     axis_tol = AXIS_TOL if args.axis_tol is None else args.axis_tol
     if not (math.isfinite(axis_tol) and axis_tol >= 0.0):
         raise InputError("--axis-tol", "--axis-tol", axis_tol, "a finite angle >= 0 [rad]")
     red = reduce_urdf(path, args.contact, joints, args.name, parse_locks(args.lock), axis_tol=axis_tol)
-    out = Path(args.out)
     write_robot_file(robot_toml(red, args.urdf), out, overwrite=args.overwrite)
     r = red.robot
     print(
-        f"wrote {out}: robot {r.name}, {r.n_joints} joints ({', '.join(joints)}) on {args.contact}, "
+        f"wrote {out}: robot {one_line(r.name)}, {r.n_joints} joints ({', '.join(joints)}) on {args.contact}, "
         f"{r.total_mass:.6g} kg, foot flat at phi = {math.degrees(r.foot_flat_phi):.6g} deg"
     )
     worst = max(red.misalignment, default=0.0)
