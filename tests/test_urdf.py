@@ -384,18 +384,22 @@ def test_imported_talos_file_exports_to_mjcf_and_balances(tmp_path, capsys):
         assert np.abs(M - H).max() < 1e-12 * np.abs(H).max()
         bias = model.inverse_dynamics(q, v, np.zeros(model.nv))
         assert np.abs(d.qfrc_bias - bias).max() < 1e-12 * np.abs(bias).max()
-    result = run(sc)
+    # the scenario's paper controller asks the pivot to pull at t = 0 (test below); the default controller stands
+    result = run(sc, ["controller.type=inertial-coupling-qp"])
     assert result.summary["recovered"] is True
 
 
 @pytest.mark.slow
-def test_talos_scenario_recovers_on_mujoco():
+def test_talos_scenario_asks_the_pivot_to_pull_on_both_plants():
+    """The paper's controller with Talos's gains: its first torque needs -1302 N at the pivot (weight 886 N)."""
     from uneven.scenarios.load import load_scenario
     from uneven.studies.run import run
 
-    s = run(load_scenario("talos-rotating-surface", ["plant=mujoco"])).summary
-    assert s["recovered"] is True
-    assert abs(s["final"]["x_g_error"]) < 1e-5
+    for plant in ("pinocchio", "mujoco"):
+        s = run(load_scenario("talos-rotating-surface", [f"plant={plant}"]), raise_on_failure=False).summary
+        f = s["failure"]
+        assert (f["criterion"], f["where"], f["time"]) == ("contact_normal", "pivot", 0.0), f
+        assert f["value"] == pytest.approx(-1301.57, abs=0.01)
 
 
 @pytest.mark.slow
@@ -405,12 +409,14 @@ def test_real_robots_command(tmp_path, capsys):
     from uneven.cli import main
 
     out = tmp_path / "real"
-    assert main(["real-robots", "--out", str(out), "--quiet"]) == 0
+    assert main(["real-robots", "--out", str(out), "--quiet"]) == 1  # Talos stops at t = 0: a row, not an abort
     printed = capsys.readouterr().out
-    assert "2 of 2 real-robot scenarios recovered" in printed
+    assert "1 of 2 real-robot scenarios recovered" in printed
     rows = json.loads((out / "summary.json").read_text())["scenarios"]
     assert [r["scenario"] for r in rows] == ["talos-rotating-surface", "romeo-rotating-surface"]
-    for r in rows:
+    assert rows[0]["recovered"] is False and rows[0]["failure"]["criterion"] == "contact_normal"
+    assert (out / rows[0]["scenario"] / "run.json").is_file()
+    for r in rows[1:]:
         assert r["recovered"] is True
         assert abs(r["final_x_g_error_m"]) < 1e-5 and abs(r["final_phi_error_deg"]) < 1e-4
         assert r["max_peak_torque_over_limit"] <= 1.0

@@ -85,6 +85,7 @@ def real_robot_row(result: Any) -> dict[str, Any]:
         "final_max_joint_speed_rad_s": s["final"]["max_abs_joint_velocity"],
         "max_peak_torque_over_limit": max(ratios) if ratios else None,
         "settling_time_s": s["settling_time"],
+        "failure": s["failure"],
     }
 
 
@@ -101,7 +102,7 @@ def cmd_real_robots(args: argparse.Namespace) -> int:
         for name in REAL_ROBOT_SCENARIOS:
             progress, close = progress_bar(name, args.quiet)
             try:
-                result = run(name, progress=progress)
+                result = run(name, progress=progress, raise_on_failure=False)  # a failed run is a row
             finally:
                 close()
             outputs.write_run(result, tmp / name)
