@@ -15,9 +15,13 @@ __all__ = ["DEFAULT_TYPE", "MODULES", "SPATIAL_CONTROLLER_TYPES", "SpatialContro
 
 
 #: every spatial controller's module
-MODULES = ("uneven.controllers.spatial_joint_pd",)
+MODULES = (
+    "uneven.controllers.spatial_inertial_coupling",
+    "uneven.controllers.spatial_inertial_coupling_qp",
+    "uneven.controllers.spatial_joint_pd",
+)
 #: the type a spatial scenario gets without ``controller.type``
-DEFAULT_TYPE = "joint-pd"
+DEFAULT_TYPE = "inertial-coupling"
 
 
 def _load() -> dict[str, SpatialControllerType]:
