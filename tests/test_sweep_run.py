@@ -65,15 +65,22 @@ def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(refer
     assert len(rows) == 12
     by_status = {s: [r for r in rows if r["status"] == s] for s in ("recovered", "not recovered", "failed")}
     assert [r["initial.phi_deg"] for r in by_status["recovered"]] == [90.0, 90.0, 90.0]
-    assert len(by_status["failed"]) == 6
+    assert len(by_status["failed"]) == 7
     for r in by_status["failed"]:
-        # they fall (a physical criterion) before any number becomes NaN
+        # they fall (a physical criterion; most of them: the pivot slips) before any number becomes NaN
         assert r["failure_reason"] == "fell"
         assert r["recovered"] is False
-        assert 0.0 < r["failure_time"] < 0.2
+        assert 0.0 <= r["failure_time"] < 0.2
         assert r["duration_simulated"] == r["failure_time"]
-        assert r["failure_criterion"] in {"foot_angle", "com_height", "joint_speed", "torque"}
-        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder"}
+        assert r["failure_criterion"] in {
+            "foot_angle",
+            "com_height",
+            "joint_speed",
+            "torque",
+            "contact_normal",
+            "contact_friction",
+        }
+        assert r["failure_where"] in {"phi", "com", "ankle", "hip", "shoulder", "pivot"}
         assert abs(r["failure_value"]) > abs(r["failure_bound"]) or r["failure_criterion"] in {
             "foot_angle",
             "com_height",
@@ -84,7 +91,7 @@ def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(refer
         assert r["duration_simulated"] == pytest.approx(0.2)
     # the last run of the grid failed and the ones before it ran: nothing stopped early
     assert rows[-1]["status"] == "failed"
-    assert reference.counts == {"finished": 12, "recovered": 3, "not_recovered": 3, "failed": 6}
+    assert reference.counts == {"finished": 12, "recovered": 3, "not_recovered": 2, "failed": 7}
 
 
 def test_joint_limit_failure_is_recorded_with_its_reason(tmp_path) -> None:
@@ -113,7 +120,7 @@ def test_files_carry_units_spec_and_state(reference) -> None:
     assert units["settling_time_phi"] == "s" and units["final_phi_error"] == "rad"
     info = json.loads((out / "sweep.json").read_text())
     assert info["state"] == "complete"
-    assert info["runs"] == {"total": 12, "finished": 12, "recovered": 3, "not_recovered": 3, "failed": 6}
+    assert info["runs"] == {"total": 12, "finished": 12, "recovered": 3, "not_recovered": 2, "failed": 7}
     assert info["spec"] == {"scenario": SCENARIO, "params": GRID, "set": SHORT, "sampling": {"kind": "grid"}}
     assert info["columns"]["peak_abs_tau_ankle"]["unit"] == "N m"
     assert info["scenario"]["resolved"]["duration"] == 0.2
@@ -160,7 +167,7 @@ def test_interrupt_at_a_deterministic_point_then_resume(reference, tmp_path) -> 
     with pytest.raises(SweepInterrupted) as exc:
         run_sweep(grid_spec(), out, workers=2, progress=False, on_outcome=stop_after_five)
     assert (exc.value.finished, exc.value.total) == (5, 12)
-    assert exc.value.resume_command.endswith(f"--out {out} --resume")
+    assert exc.value.resume_command.endswith(f"--out {out} --workers 2 --resume")
     assert json.loads((out / "sweep.json").read_text())["state"] == "interrupted"
     kept = read_results(out)
     assert sorted(kept.column("run_index").to_pylist()) == sorted(seen)
@@ -203,12 +210,12 @@ def test_cli_ctrl_c_keeps_rows_and_says_how_to_resume(reference, tmp_path, monke
     assert main([*argv, "--quiet"]) == 130
     err = capsys.readouterr().err
     assert f"uneven: sweep interrupted: 3 of 12 runs finished and kept in {out}; complete it with:" in err
-    assert f"--set duration=0.2 --out {out} --resume" in err
+    assert f"--set duration=0.2 --out {out} --workers 1 --resume" in err  # how it ran, kept
     monkeypatch.setattr(runner, "run_task", real)
     assert main([*argv, "--quiet", "--resume"]) == 0
     printed = capsys.readouterr().out
     assert "sweep of 12 runs (9 run now on this process" in printed
-    assert "3 recovered, 3 not recovered, 6 failed" in printed
+    assert "3 recovered, 2 not recovered, 7 failed" in printed
     assert_same_table(read_results(out), reference.table)
     # a different sweep cannot resume into this directory
     other = [a.replace("90:92.7:4", "90:92.7:5") for a in argv]
