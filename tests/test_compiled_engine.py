@@ -402,8 +402,8 @@ def random_sweep_points() -> list[SweepPoint]:
     deviation of the run from itself under initial-tilt perturbations of +-1e-12 and +-2e-12 deg (1.7e-14 and
     3.5e-14 rad). Where that exceeds STATE_TOL the perturbation grew by 1e5 or more: some points saturate the
     torques, which then flip sign every sample, and no two floating-point evaluations of such a run agree to 1e-9.
-    On the seed below 135 points are not chaotic (largest spread 4.6e-10) and 65 are (smallest 1.0e-9); the
-    engines' own difference is at most about 1.4x the spread.
+    Measured on the seed below (before the contact criteria ended many runs earlier): 135 points not chaotic
+    (largest spread 4.6e-10), 65 chaotic (smallest 1.0e-9); the engines' own difference at most 1.4x the spread.
     """
     points = []
     for name, overrides in random_points(200, 20261214):
@@ -420,23 +420,23 @@ def test_200_random_sweep_points(random_sweep_points):
     at every point that is not chaotic (``SweepPoint.chaotic``: measured, not picked); the chaotic ones are
     held to their own sensitivity in test_chaotic_sweep_points_within_their_own_sensitivity.
     """
-    counts: dict[str, int] = {}
+    counts: dict[str, int] = {}  # the outcomes of all 200 points (equal on both engines where not chaotic)
     strict = strict_failed = 0
     for point in random_sweep_points:
+        row = flatten(point.compiled.summary, point.compiled.trajectory.failure)
+        key = row["failure_reason"] or row["status"]
+        counts[key] = counts.get(key, 0) + 1
         if point.chaotic:
             continue
         py = run(point.name, point.overrides + ["engine=python"], raise_on_failure=False)
         assert_equal_runs(py, point.compiled)
-        row = flatten(py.summary, py.trajectory.failure)
-        key = row["failure_reason"] or row["status"]
-        counts[key] = counts.get(key, 0) + 1
         strict += 1
         strict_failed += py.trajectory.failure is not None
-    # the points held to 1e-9 include failing runs and runs to the end, and are most of the 200
+    # the points include failing runs and runs to the end; those held to 1e-9 are most of the 200
     assert counts.get("joint_limit", 0) >= 20, counts
     assert counts.get("recovered", 0) + counts.get("not recovered", 0) >= 20, counts
     assert strict >= 100 and strict_failed >= 20, (strict, strict_failed, counts)
-    print(f"200 points: {strict} not chaotic, within 1e-9 of the reference ({strict_failed} of them failing): {counts}")
+    print(f"200 points: {counts}; {strict} not chaotic, within 1e-9 of the reference ({strict_failed} failing)")
 
 
 @pytest.mark.slow
