@@ -170,10 +170,10 @@ def read_rows(out: Path, columns: list[Column] | None = None) -> tuple[pa.Table,
     rows.update((r["run_index"], r) for r in journal)
     if columns is not None:
         target = schema(columns)
+    elif table is not None:
+        target = table.schema  # the table's own schema, with its units and the sweep's metadata
     elif declared is not None:
         target = schema([Column(name, c["type"], c["unit"], c.get("meaning", "")) for name, c in declared.items()])
-    elif table is not None:
-        target = table.schema
     else:
         raise InputError(str(out), "sweep.json", None, "a sweep directory with its sweep.json (none found)")
     if not rows and table is None and not journal and info is None:
