@@ -170,13 +170,13 @@ def read_rows(out: Path, columns: list[Column] | None = None) -> tuple[pa.Table,
     rows.update((r["run_index"], r) for r in journal)
     if columns is not None:
         target = schema(columns)
+    elif table is not None:
+        target = table.schema  # the table's own schema, with its units and the sweep's metadata
     elif declared is not None:
         # the schema the writer gave the table: its columns and the sweep's spec and definitions
         meta = {"sweep": info["spec"], "definitions": info["definitions"]} if "definitions" in info else None
         cols = [Column(name, c["type"], c["unit"], c.get("meaning", "")) for name, c in declared.items()]
         target = schema(cols, meta)
-    elif table is not None:
-        target = table.schema
     else:
         raise InputError(str(out), "sweep.json", None, "a sweep directory with its sweep.json (none found)")
     if not rows and table is None and not journal and info is None:
