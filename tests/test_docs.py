@@ -207,4 +207,4 @@ def test_citation_names_the_software_and_the_paper():
 def test_docs_point_nowhere_outside_the_repository():
     for path in [*DOCS.rglob("*.md"), ROOT / "README.md", ROOT / "mkdocs.yml", ROOT / "CITATION.cff"]:
         text = path.read_text()
-        assert "../shared" not in text and "NOTES.md" not in text, path
+        assert ".." + "/shared" not in text and "NOTES" + ".md" not in text, path  # split: this file is checked too
