@@ -17,11 +17,17 @@ from uneven.simulation.falls import FallCriteria, FellError, check
 from uneven.studies.run import run
 from uneven.studies.sweep.row import flatten
 
+#: the contact criteria off (the pivot may pull and slip): these tests are about the other criteria,
+#: which the paper's controller at these tilts reaches only once the pivot is allowed to slip (it asks the
+#: pivot for more than mu F_n at t = 0: tests/test_contact_force.py)
+#: and the Table-1 robot without its torque limits (as in the paper): the torque criterion watches unlimited joints
+NO_CONTACT = ["failure.mu=inf", "failure.min_normal_force=-inf", "robot_options.torque_limits=[inf,inf,inf]"]
+
 
 # --- defect 11: falls are detected when they happen -------------------------------------------
 def test_a_fall_stops_the_run_when_it_happens_not_at_nan():
     with pytest.raises(FellError) as info:
-        run("rotating-surface", overrides=["initial.phi_deg=95"])
+        run("rotating-surface", overrides=["initial.phi_deg=95", *NO_CONTACT])
     exc = info.value
     assert exc.reason == "fell" and exc.criterion == "torque" and exc.where == "hip"
     assert exc.value > exc.bound == pytest.approx(10 * 7.075 * 9.81 * 0.5712)
@@ -36,7 +42,7 @@ def test_a_fall_stops_the_run_when_it_happens_not_at_nan():
 
 def test_without_failure_criteria_the_same_run_diverges_late():
     with pytest.raises(DivergenceError) as info:
-        run("rotating-surface", overrides=["initial.phi_deg=95", "failure.enabled=false"])
+        run("rotating-surface", overrides=["initial.phi_deg=95", "failure.enabled=false", *NO_CONTACT])
     assert info.value.reason == "diverged" and info.value.time > 0.06
 
 
@@ -49,7 +55,7 @@ def test_without_failure_criteria_the_same_run_diverges_late():
     ],
 )
 def test_each_criterion_is_a_scenario_key(overrides, criterion, where):
-    result = run("rotating-surface", overrides=overrides, raise_on_failure=False)
+    result = run("rotating-surface", overrides=[*overrides, *NO_CONTACT], raise_on_failure=False)
     failure = result.summary["failure"]
     assert failure["reason"] == "fell" and failure["criterion"] == criterion
     assert where is None or failure["where"] == where
@@ -86,7 +92,10 @@ def test_failure_keys_are_validated():
 
 def test_cli_writes_a_fallen_run_with_its_reason(tmp_path, capsys):
     out = tmp_path / "o"
-    assert main(["run", "rotating-surface", "--set", "initial.phi_deg=95", "--out", str(out), "--quiet"]) == 1
+    no_contact = [a for o in NO_CONTACT for a in ("--set", o)]
+    assert (
+        main(["run", "rotating-surface", "--set", "initial.phi_deg=95", *no_contact, "--out", str(out), "--quiet"]) == 1
+    )
     err = capsys.readouterr().err
     assert "simulation stopped (fell)" in err and "Traceback" not in err
     summary = json.loads((out / "run.json").read_text())["summary"]
@@ -111,7 +120,7 @@ def test_sweep_row_has_the_fall():
 def test_recovered_needs_the_joints_at_rest():
     # 92.6 deg: CoM and foot angle back on target (the old definition said recovered) but the
     # joints still move 0.088 rad/s and the torques change 0.059 N m over the last 0.5 s
-    result = run("rotating-surface", overrides=["initial.phi_deg=92.6"])
+    result = run("rotating-surface", overrides=["initial.phi_deg=92.6", *NO_CONTACT])
     s = result.summary
     checks = s["recovery_checks"]
     assert checks["x_g_error"]["ok"] and checks["phi_error"]["ok"]
@@ -120,7 +129,16 @@ def test_recovered_needs_the_joints_at_rest():
     assert s["recovered"] is False and s["status"] == "not recovered"
     # the thresholds are scenario keys
     lenient = run(
-        "rotating-surface", overrides=["initial.phi_deg=92.6", "recovery.joint_speed=0.1", "recovery.torque_change=0.1"]
+        "rotating-surface",
+        # (and the standing checks: at 92.6 deg the robot ends crouched, its CoM low and its posture off)
+        overrides=[
+            "initial.phi_deg=92.6",
+            "recovery.joint_speed=0.1",
+            "recovery.torque_change=0.1",
+            "recovery.com_height_fraction=1",
+            "recovery.posture_tolerance_deg=360",
+            *NO_CONTACT,
+        ],
     )
     assert lenient.summary["recovered"] is True
 
