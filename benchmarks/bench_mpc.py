@@ -28,13 +28,19 @@ from uneven.core.errors import SimulationError
 from uneven.scenarios.build import build
 from uneven.scenarios.load import load_scenario
 from uneven.simulation.metrics import summarize
+from uneven.simulation.engine import simulate_compiled
 from uneven.studies.run import make_plant, simulate_setup
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rotating-surface-mpc.toml"
 
 
-def timed_run(scenario: str | Path, overrides: list[str]) -> tuple[np.ndarray, np.ndarray, object, dict]:
-    """Run once in uneven's simulator with every compute call timed: wall and CPU times [s], controller, summary."""
+def timed_run(
+    scenario: str | Path, overrides: list[str], engine: str = "compiled"
+) -> tuple[np.ndarray, np.ndarray, object, dict]:
+    """Run once in uneven's closed loop (``engine``) with every compute call timed: wall and CPU [s], controller, summary.
+
+    On the compiled engine the controller is called from C++ once per control period.
+    """
     sc = load_scenario(scenario, overrides)
     setup = build(sc)
     controller = setup.controller
@@ -52,7 +58,12 @@ def timed_run(scenario: str | Path, overrides: list[str]) -> tuple[np.ndarray, n
             return out
 
     try:
-        traj = simulate_setup(sc, setup, make_plant(sc, setup), controller=Timed())
+        if engine == "compiled":
+            traj = simulate_compiled(
+                setup, sc.duration, sc.control_period, sc.resolved["substeps"], controller=Timed()
+            )
+        else:
+            traj = simulate_setup(sc, setup, make_plant(sc, setup), controller=Timed())
     except SimulationError as exc:
         traj = exc.trajectory
     summary = summarize(
@@ -70,15 +81,18 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=3.0, help="simulated time of each run [s]")
     ap.add_argument("--phi", type=float, default=90.6, help="initial foot angle [deg]")
     ap.add_argument("--limit", type=float, default=10.0, help="ankle and hip torque limit [N m]")
+    ap.add_argument("--engine", choices=("compiled", "python"), default="compiled", help="closed loop to time on")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="extra override of the mpc run")
     args = ap.parse_args()
     over = [f"initial.phi_deg={args.phi}", f"robot_options.torque_limits=[{args.limit},{args.limit},inf]"]
     over.append(f"duration={args.duration}")
-    base, base_cpu, _, base_summary = timed_run("rotating-surface", over)
-    t, t_cpu, mpc, summary = timed_run(EXAMPLE, over)
-    every = mpc.every
+    base, base_cpu, _, base_summary = timed_run("rotating-surface", over, args.engine)
+    t, t_cpu, mpc, summary = timed_run(EXAMPLE, [*over, *args.set], args.engine)
+    every = mpc.every * mpc.settings.knot_periods
     ms = 1e3
     print(
-        f"{len(t)} control periods of {mpc.settings.control_period * ms:g} ms; horizon {mpc.settings.horizon} s, "
+        f"{args.engine} engine; {len(t)} control periods of {mpc.settings.control_period * ms:g} ms; horizon "
+        f"{mpc.settings.horizon} s in knots of {mpc.settings.knot_periods} periods, "
         f"re-solve every {every} periods, {mpc.settings.iterations} iterations per solve"
     )
     for label, w in (("wall", t), ("CPU", t_cpu)):

@@ -79,7 +79,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     controllers = parse_controllers(args.controllers)
     bound = None
     if args.bound is not None:
-        from uneven.ocp import reference
+        from uneven.studies import reference
 
         bound = reference.parse_against([f"bound={args.bound}"])["bound"]  # checked before any run
     try:
@@ -115,7 +115,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(f"{args.criterion} fraction of the grid: " + ", ".join(f"{c} {f:.3f}" for c, f in result.fractions.items()))
     extra = ""
     if bound is not None:
-        from uneven.ocp import reference
+        from uneven.studies import reference
         from uneven.studies.sweep.params import parse_param
         from uneven.studies.sweep.store import read_results
 

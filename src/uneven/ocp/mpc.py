@@ -3,8 +3,9 @@ r"""``mpc``: receding-horizon balance control on Crocoddyl (box-FDDP), warm-star
 Every ``replan_period`` the controller sets the measured state as the
 initial state of the balance problem of :mod:`uneven.ocp.problem` over
 ``horizon`` seconds (the same costs, torque limits as control bounds, joint
-ranges as barriers and the passive foot channel bounded to 0 as
-``uneven bound``; knots at the control period) and runs ``iterations``
+ranges as barriers, the passive foot channel bounded to 0 and the contact's
+friction cone ``F_z >= 0``, ``|F_x| <= mu F_z`` as a barrier as
+``uneven bound --solver box-fddp``; knots ``knot_periods`` control periods apart) and runs ``iterations``
 box-FDDP iterations, warm-started from the previous solution shifted by the
 time elapsed: its policy (feed-forward plus feedback, the last knot's past
 its end) rolled out from the measured state, a feasible trajectory close to
@@ -17,7 +18,8 @@ Riccati feedback of the problem linearised about it
 
     u_k = \bar u_k - K_k (x - \bar x_k)
 
-(joint rows; the simulator holds it over the period and saturates it). The
+(joint rows), computed at the first sample of each knot and held until the next, as the problem's
+zero-order hold assumes; the simulator saturates it. The
 first sample in a contact mode is a cold start (the measured state held with
 its gravity torques, gaps allowed, ``first_iterations``); a change of contact mode (e.g. a heel strike)
 rebuilds the problem for the new mode.
@@ -43,7 +45,7 @@ import numpy as np
 from uneven.controllers.base import ControlInput, ControllerContext, ControllerType, ControlOutput
 from uneven.core.errors import DivergenceError
 from uneven.core.fields import POSITIVE, Field
-from uneven.model.planar import NB, PlanarModel, build_pinocchio_model
+from uneven.model.planar import NB, PlanarModel
 
 #: how far a locked coordinate may move from the value its problem's goal was built at before the problem is
 #: rebuilt (warm) at the measured value [m or rad]; below it only the model's fixed placement follows
@@ -67,6 +69,8 @@ class MpcSettings:
             (with ``terminal = "weights"``).
         terminal: terminal cost: ``"lqr"``, the stationary LQR's value function at the goal (the cost-to-go
             of the infinite horizon, so a short horizon is not myopic), or ``"weights"``.
+        knot_periods: knot spacing in control periods [-].
+        friction: friction coefficient of the contact's cone the problem keeps to [-]; ``None``: no cone.
     """
 
     x_gd: float
@@ -79,6 +83,13 @@ class MpcSettings:
     torque_weight: float = 1e-3
     terminal_weight: float = 100.0
     terminal: str = "lqr"
+    knot_periods: int = 5
+    friction: float | None = 0.8
+
+    @property
+    def knot_dt(self) -> float:
+        """Knot spacing [s]."""
+        return self.control_period * self.knot_periods
 
 
 class _ModeProblem:
@@ -94,7 +105,7 @@ class _ModeProblem:
         self.chain = ModeChain(model, mode, q)
         theta = balanced_posture(model, q, settings.x_gd, settings.phi_d)
         goal = Goal(settings.x_gd, settings.phi_d, tuple(theta))
-        self.knots = max(1, int(round(settings.horizon / settings.control_period)))
+        self.knots = max(1, int(round(settings.horizon / settings.knot_dt)))
         x0 = self.chain.to_x(q, np.zeros(model.nv))
         value = None
         if settings.terminal == "lqr":
@@ -106,12 +117,10 @@ class _ModeProblem:
             qg[NB:] = theta
             rest = np.zeros(model.nv)
             tau_g = underactuated_torque(model.terms(qg, rest), mode, np.zeros(model.n_joints))
-            running, _ = action_models(self.chain, goal, weights, limits, settings.control_period)
+            running, _ = action_models(self.chain, goal, weights, limits, settings.knot_dt)
             x_goal = self.chain.to_x(qg, rest)
             value = (x_goal, stationary_lqr(self.chain, running, x_goal, tau_g)[1])
-        self.problem = shooting_problem(
-            self.chain, x0, goal, weights, limits, settings.control_period, self.knots, value
-        )
+        self.problem = shooting_problem(self.chain, x0, goal, weights, limits, settings.knot_dt, self.knots, value)
         self.solver = crocoddyl.SolverBoxFDDP(self.problem)
         #: the lock values the goal was built at [m, rad]
         self.built = dict(self.chain.lock_values)
@@ -133,7 +142,7 @@ class _ModeProblem:
         values = {i: float(q[i]) for i in self.chain.lock_values}
         if values == self.chain.lock_values:
             return
-        fresh = build_pinocchio_model(self.chain.model.robot, fixed=values)
+        fresh = self.chain.build(values)
         for j in range(fresh.njoints):
             self.chain.pin_model.jointPlacements[j] = fresh.jointPlacements[j]
         self.chain.lock_values.update(values)
@@ -187,13 +196,14 @@ class MpcController:
         require_crocoddyl()
         self.settings = settings
         self.model = model
-        self.limits = Limits.of(limits, falls)
+        self.limits = Limits.of(limits, falls, settings.friction)
         self.weights = replace(Weights(), torque=settings.torque_weight, terminal=settings.terminal_weight)
-        self.every = max(1, int(round(settings.replan_period / settings.control_period)))
+        self.every = max(1, int(round(settings.replan_period / settings.knot_dt)))  # in knots
         self._problems: dict[tuple, _ModeProblem] = {}
         self._active: _ModeProblem | None = None
         #: box-FDDP iterations of each solve (for benchmarks)
         self.iterations_run: list[int] = []
+        self._held: tuple[int, np.ndarray] | None = None
 
     def _problem(self, inp: ControlInput) -> _ModeProblem:
         """The problem of this sample's mode (its locked coordinates), built at the measured lock values."""
@@ -225,7 +235,7 @@ class MpcController:
             p.us = None
             shift = 0
         else:
-            shift = int(round((inp.t - p.t_solved) / self.settings.control_period))
+            shift = int(round((inp.t - p.t_solved) / self.settings.knot_dt))
         lb, ub = p.chain.control_bounds(self.limits.torque)
         tau_hold = np.clip(inp.terms.g[NB:], lb[p.chain.joints], ub[p.chain.joints])
         us = p.warm_controls(shift, tau_hold)
@@ -245,14 +255,19 @@ class MpcController:
         """Joint torques [N m]: re-solve when due, then the current solution's policy at this sample."""
         p = self._problem(inp)
         x = p.chain.to_x(inp.q, inp.v)
-        k = 0 if p.t_solved is None else int(round((inp.t - p.t_solved) / self.settings.control_period))
+        k = 0 if p.t_solved is None else int(np.floor((inp.t - p.t_solved) / self.settings.knot_dt + 1e-6))
         if p is not self._active or p.us is None or k >= self.every or k >= p.knots:
             if p is self._active:
                 p = self._follow_locks(p, inp)
             self._solve(p, inp, x)
             k = 0
-        u = p.us[k] - p.K[k] @ (x - p.xs[k])
-        tau = p.chain.joint_torque(u)
+            self._held = None
+        if self._held is not None and self._held[0] == k:
+            tau = self._held[1]
+        else:
+            u = p.us[k] - p.K[k] @ (x - p.xs[k])
+            tau = p.chain.joint_torque(u)
+            self._held = (k, tau)
         if not np.all(np.isfinite(tau)):
             raise DivergenceError(inp.t, "torque", "mpc", f"box-FDDP returned {tau}")
         n = len(tau)
@@ -266,13 +281,24 @@ KEYS = {
         "foot-angle target phi_d [deg] (default: 90 on a rotating surface, none - the foot free - on a jointed toe)",
         default=None,
     ),
-    "horizon": Field("receding horizon; knots at the control period [s]", default=0.3, **POSITIVE),
+    "horizon": Field("receding horizon; knots knot_periods control periods apart [s]", default=0.3, **POSITIVE),
     "replan_period": Field(
-        "time between solves (Riccati feedback in between); a whole number of control periods [s]",
+        "time between solves (the policy in between); a whole number of knots (knot_periods control periods) [s]",
         default=0.01,
         **POSITIVE,
     ),
-    "iterations": Field("box-FDDP iterations per solve [-]", "integer", default=3, low=1),
+    "iterations": Field("box-FDDP iterations per solve [-]", "integer", default=1, low=1),
+    "knot_periods": Field(
+        "knot spacing of the horizon, in control periods (the torque is held over a knot) [-]",
+        "integer",
+        default=5,
+        low=1,
+    ),
+    "friction": Field(
+        "friction coefficient mu of the contact's cone F_z >= 0, |F_x| <= mu F_z (a barrier cost) [-]",
+        default=0.8,
+        **POSITIVE,
+    ),
     "first_iterations": Field(
         "box-FDDP iterations of the cold start, the first sample in a contact mode [-]",
         "integer",
@@ -311,6 +337,8 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> MpcController:
         c["torque_weight"],
         c["terminal_weight"],
         c["terminal"],
+        c["knot_periods"],
+        c["friction"],
     )
     return MpcController(settings, ctx.model, JointLimits.from_model(ctx.model), ctx.falls)
 

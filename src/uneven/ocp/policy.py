@@ -7,9 +7,11 @@ joint rows of
 
     u_k = \bar u_k - K_k (x - \bar x_k)
 
-(feed-forward torque plus the solver's time-varying feedback gains), which the
-simulator holds over the period like any controller's torque and saturates
-at the torque limits. After the last knot the policy is the stationary LQR
+(feed-forward torque plus the solver's time-varying feedback gains). The
+knots may be several control periods apart (``solution.dt``): the torque is
+computed at the first sample of each knot and held until the next, as the
+problem's zero-order hold assumes; the simulator saturates it at the torque
+limits like any controller's. After the last knot the policy is the stationary LQR
 of the running cost about the goal (the balanced posture at rest, held by
 its gravity torques; the discrete algebraic Riccati equation of the mode's
 Crocoddyl linearisation there, joint torques only), so that a run longer
@@ -53,14 +55,21 @@ def stationary_lqr(
     u = chain.control(tau)
     running_model.calc(data, x, u)
     running_model.calcDiff(data, x, u)
-    A = np.array(data.Fx)
-    B = np.array(data.Fu)[:, chain.joints]
-    Q = np.array(data.Lxx)
+    # the contact's coordinates (held: constant, neither controllable nor costed) are left out
+    nx = len(x)
+    keep = np.array([i for i in range(nx) if i % chain.nq >= chain.offset])
+    A = np.array(data.Fx)[np.ix_(keep, keep)]
+    B = np.array(data.Fu)[np.ix_(keep, chain.joints)]
+    Q = np.array(data.Lxx)[np.ix_(keep, keep)]
     R = np.array(data.Luu)[np.ix_(chain.joints, chain.joints)]
-    S = np.array(data.Lxu)[:, chain.joints]
-    Q = 0.5 * (Q + Q.T) + 1e-12 * np.eye(len(x))
-    P = scipy.linalg.solve_discrete_are(A, B, Q, R, s=S)
-    return np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A + S.T), 0.5 * (P + P.T)
+    S = np.array(data.Lxu)[np.ix_(keep, chain.joints)]
+    Q = 0.5 * (Q + Q.T) + 1e-12 * np.eye(len(keep))
+    P_keep = scipy.linalg.solve_discrete_are(A, B, Q, R, s=S)
+    K = np.zeros((len(chain.joints), nx))
+    K[:, keep] = np.linalg.solve(R + B.T @ P_keep @ B, B.T @ P_keep @ A + S.T)
+    P = np.zeros((nx, nx))
+    P[np.ix_(keep, keep)] = 0.5 * (P_keep + P_keep.T)
+    return K, P
 
 
 class PolicyController:
@@ -96,6 +105,7 @@ class PolicyController:
         self.tau_end = underactuated_torque(terms, self.chain.mode, np.zeros(len(self.chain.joints)))
         self.K_end = stationary_gain(self.chain, running_model, self.x_end, self.tau_end)
         self._next: PolicyController | None = None
+        self._held: tuple[int, np.ndarray] | None = None
 
     def compute(self, inp: ControlInput) -> ControlOutput:
         """Joint torques [N m] of the policy at this sample."""
@@ -109,12 +119,16 @@ class PolicyController:
             self._next = self.replan(inp)
             return self._next.compute(inp)
         sol = self.solution
-        x = self.chain.to_x(inp.q, inp.v)
-        k = int(round((inp.t - self.t0) / sol.dt))
-        if k < len(sol.us):
-            u = sol.us[k] - sol.K[k] @ (x - sol.xs[k])
-            tau = self.chain.joint_torque(u)
+        k = int(np.floor((inp.t - self.t0) / sol.dt + 1e-6))
+        if self._held is not None and self._held[0] == k:
+            tau = self._held[1]
         else:
-            tau = self.tau_end - self.K_end @ (x - self.x_end)
+            x = self.chain.to_x(inp.q, inp.v)
+            if k < len(sol.us):
+                u = sol.us[k] - sol.K[k] @ (x - sol.xs[k])
+                tau = self.chain.joint_torque(u)
+            else:
+                tau = self.tau_end - self.K_end @ (x - self.x_end)
+            self._held = (k, tau)
         n = len(self.chain.joints)
         return ControlOutput(tau=tau, thdd_ref=np.full(n, np.nan), base_ref=np.full(2, np.nan))

@@ -22,6 +22,20 @@ control bounds of box-FDDP (the passive channel bounded to 0). Balance is
 ``x_g = x_gd`` (the CoM over the contact), ``phi = phi_d`` (where the foot is
 passive and the scenario has a foot target) and ``v = 0`` (joints at rest);
 ``theta_ref`` only regularises which of the balanced postures is reached.
+
+Contact: the chain's contact point is held by a 2-D contact
+(:mod:`uneven.ocp.chain`) whose force ``F = (F_x, F_z)`` the ground exerts on the robot must push and stay
+in the friction cone:
+
+.. math::
+
+    F_z \ge 0, \qquad |F_x| \le \mu F_z
+
+(:class:`crocoddyl.ResidualModelContactFrictionCone`, four facets, exact in the plane). With
+``constrained=True`` (mim-solvers' CSQP) these are constraints of the problem at every running knot; for
+box-FDDP, which takes only control bounds, they are a quadratic barrier cost (weight
+:attr:`Weights.contact`), so its solutions may violate them slightly: uneven's simulator checks the force
+of every verification run either way.
 """
 
 from __future__ import annotations
@@ -70,6 +84,7 @@ class Weights:
         limits: joint-range barrier weight [1/(rad^2 s)].
         terminal: multiplier of the CoM, foot, posture and velocity weights at the last knot [s].
         range_margin: the barrier acts this far inside each joint range [rad].
+        contact: weight of the friction-cone barrier where the cone is a cost (box-FDDP) [1/(N^2 s)].
     """
 
     com: float = 1e4
@@ -80,6 +95,7 @@ class Weights:
     limits: float = 1e5
     terminal: float = 100.0
     range_margin: float = field(default=math.radians(0.5))
+    contact: float = 1e2
 
     def as_dict(self) -> dict[str, float]:
         """JSON form for ``bound.json``."""
@@ -99,16 +115,18 @@ class Limits:
         lower: per-joint lower angle [rad]; ``None``: none.
         upper: per-joint upper angle [rad]; ``None``: none.
         joint_speed: bound on every ``|dtheta_i|`` [rad/s] (a barrier, like the ranges); ``None``: none.
+        friction: friction coefficient ``mu`` of the contact's cone [-]; ``None``: no contact-force bound.
     """
 
     torque: tuple[float | None, ...]
     lower: tuple[float | None, ...]
     upper: tuple[float | None, ...]
     joint_speed: float | None = None
+    friction: float | None = None
 
     @staticmethod
-    def of(joint_limits: Any, falls: Any = None) -> Limits:
-        """The limits of a run: its :class:`~uneven.simulation.simulate.JointLimits` and its fall criteria.
+    def of(joint_limits: Any, falls: Any = None, friction: float | None = None) -> Limits:
+        """The limits of a run: its :class:`~uneven.simulation.simulate.JointLimits`, fall criteria and contact.
 
         A run that exceeds a fall criterion fails, so the problem keeps within
         :data:`FALL_MARGIN` of them: the joint speed bound, and the torque bound of
@@ -122,7 +140,7 @@ class Limits:
                     torque[i] = FALL_MARGIN * bound
             if math.isfinite(falls.max_joint_speed):
                 speed = FALL_MARGIN * falls.max_joint_speed
-        return Limits(tuple(torque), tuple(joint_limits.lower), tuple(joint_limits.upper), speed)
+        return Limits(tuple(torque), tuple(joint_limits.lower), tuple(joint_limits.upper), speed, friction)
 
 
 def balanced_posture(model: PlanarModel, q: np.ndarray, x_gd: float, phi_d: float | None) -> np.ndarray:
@@ -149,13 +167,13 @@ def _state_weights(chain: ModeChain, goal: Goal, w: Weights, scale: float) -> tu
     nq = chain.nq
     xref = np.zeros(2 * nq)
     weights = np.zeros(2 * nq)
-    for k, i in enumerate(chain.free):
+    for k, i in enumerate(chain.free, start=chain.offset):
         if i == PHI:
             if goal.phi_d is not None:
                 xref[k], weights[k] = goal.phi_d, w.foot * scale
         elif i >= NB:
             xref[k], weights[k] = goal.theta_ref[i - NB], w.posture * scale
-    weights[nq:] = w.velocity * scale
+    weights[nq + chain.offset :] = w.velocity * scale
     return xref, weights
 
 
@@ -179,7 +197,16 @@ def value_residual(chain: ModeChain, x_goal: np.ndarray, P: np.ndarray) -> Any:
     return ValueResidual()
 
 
-def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: bool, value: tuple | None = None) -> Any:
+def _costs(
+    chain: ModeChain,
+    goal: Goal,
+    w: Weights,
+    limits: Limits,
+    terminal: bool,
+    value: tuple | None = None,
+    cone: Any = None,
+    constrained: bool = False,
+) -> Any:
     crocoddyl = require_crocoddyl()
     state, nu = chain.state, chain.nu
     scale = w.terminal if terminal else 1.0
@@ -199,7 +226,7 @@ def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: b
     costs.addCost("state", crocoddyl.CostModelResidual(state, crocoddyl.ActivationModelWeightedQuad(weights), res), 1.0)
     lb = np.full(2 * chain.nq, -_FAR)
     ub = np.full(2 * chain.nq, _FAR)
-    for k, i in enumerate(chain.free):
+    for k, i in enumerate(chain.free, start=chain.offset):
         if i >= NB:
             lo, hi = limits.lower[i - NB], limits.upper[i - NB]
             if lo is not None:
@@ -207,7 +234,7 @@ def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: b
             if hi is not None:
                 ub[k] = hi - w.range_margin
     if limits.joint_speed is not None:
-        for k, i in enumerate(chain.free):
+        for k, i in enumerate(chain.free, start=chain.offset):
             if i >= NB:
                 lb[chain.nq + k], ub[chain.nq + k] = -limits.joint_speed, limits.joint_speed
     if np.any(lb > -_FAR) or np.any(ub < _FAR):
@@ -217,24 +244,82 @@ def _costs(chain: ModeChain, goal: Goal, w: Weights, limits: Limits, terminal: b
         costs.addCost("joint_range", crocoddyl.CostModelResidual(state, barrier, res), w.limits)
     if not terminal:
         costs.addCost("torque", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)), w.torque)
+        if cone is not None and not constrained:
+            bounds = crocoddyl.ActivationBounds(cone_lb(cone), cone_ub(cone))
+            barrier = crocoddyl.ActivationModelQuadraticBarrier(bounds)
+            costs.addCost("contact", crocoddyl.CostModelResidual(state, barrier, friction_residual(chain, cone)), w.contact)
     return costs
 
 
+def friction_cone(mu: float) -> Any:
+    """The contact's cone: four facets about the world's ``z`` (exact in the x-z plane), ``F_z >= 0``."""
+    crocoddyl = require_crocoddyl()
+    return crocoddyl.FrictionCone(np.eye(3), float(mu), 4, False, 0.0, np.inf)
+
+
+def cone_lb(cone: Any) -> np.ndarray:
+    """Lower bounds of the cone's rows (finite: Crocoddyl's barrier needs them) [N]."""
+    return np.maximum(np.array(cone.lb), -_FAR)
+
+
+def cone_ub(cone: Any) -> np.ndarray:
+    """Upper bounds of the cone's rows [N]."""
+    return np.minimum(np.array(cone.ub), _FAR)
+
+
+def friction_residual(chain: ModeChain, cone: Any) -> Any:
+    """``A f``: the cone's rows applied to the contact force (within ``[lb, ub]`` inside the cone)."""
+    crocoddyl = require_crocoddyl()
+    return crocoddyl.ResidualModelContactFrictionCone(chain.state, chain.contact_id, cone, chain.nu)
+
+
 def action_models(
-    chain: ModeChain, goal: Goal, weights: Weights, limits: Limits, dt: float, value: tuple | None = None
+    chain: ModeChain,
+    goal: Goal,
+    weights: Weights,
+    limits: Limits,
+    dt: float,
+    value: tuple | None = None,
+    constrained: bool = False,
 ) -> tuple[Any, Any]:
     """Running and terminal integrated action models at time step ``dt`` [s], with the control bounds set.
 
     ``value = (x_goal, P)`` replaces the terminal cost by the quadratic value function
     ``0.5 (x - x_goal)^T P (x - x_goal)`` (e.g. the stationary LQR's, for a short receding horizon).
+    ``constrained``: the friction cone as constraints (for CSQP) rather than a barrier cost.
     """
     crocoddyl = require_crocoddyl()
     lb, ub = chain.control_bounds(limits.torque)
+    cone = friction_cone(limits.friction) if (chain.contact and limits.friction is not None) else None
     models = []
     for terminal in (False, True):
-        diff = crocoddyl.DifferentialActionModelFreeFwdDynamics(
-            chain.state, chain.actuation, _costs(chain, goal, weights, limits, terminal, value)
-        )
+        costs = _costs(chain, goal, weights, limits, terminal, value, cone, constrained)
+        if chain.contact:
+            args = [chain.state, chain.actuation, chain.contacts(), costs]
+            if constrained and not terminal:
+                # CSQP does not read the action models' control bounds: they are constraints too
+                constraints = crocoddyl.ConstraintModelManager(chain.state, chain.nu)
+                constraints.addConstraint(
+                    "control",
+                    crocoddyl.ConstraintModelResidual(
+                        chain.state,
+                        crocoddyl.ResidualModelControl(chain.state, chain.nu),
+                        np.maximum(lb, -_FAR),
+                        np.minimum(ub, _FAR),
+                    ),
+                )
+            if cone is not None and constrained and not terminal:
+                constraints.addConstraint(
+                    "contact",
+                    crocoddyl.ConstraintModelResidual(
+                        chain.state, friction_residual(chain, cone), cone_lb(cone), cone_ub(cone)
+                    ),
+                )
+            if constrained and not terminal:
+                args.append(constraints)
+            diff = crocoddyl.DifferentialActionModelContactFwdDynamics(*args, 0.0, True)
+        else:
+            diff = crocoddyl.DifferentialActionModelFreeFwdDynamics(chain.state, chain.actuation, costs)
         diff.u_lb, diff.u_ub = lb, ub
         control = crocoddyl.ControlParametrizationModelPolyZero(chain.nu)
         model = crocoddyl.IntegratedActionModelRK(diff, control, crocoddyl.RKType.four, 0.0 if terminal else dt)
@@ -252,8 +337,9 @@ def shooting_problem(
     dt: float,
     knots: int,
     value: tuple | None = None,
+    constrained: bool = False,
 ) -> Any:
-    """The problem from ``x0`` over ``knots`` control periods of ``dt`` [s] (``value``: see :func:`action_models`)."""
+    """The problem from ``x0`` over ``knots`` knots ``dt`` [s] apart (``value``, ``constrained``: :func:`action_models`)."""
     crocoddyl = require_crocoddyl()
-    running, terminal = action_models(chain, goal, weights, limits, dt, value)
+    running, terminal = action_models(chain, goal, weights, limits, dt, value, constrained)
     return crocoddyl.ShootingProblem(np.asarray(x0, dtype=float), [running] * knots, terminal)

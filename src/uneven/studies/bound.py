@@ -1,42 +1,39 @@
-"""One point of ``uneven bound``: search for a recovering trajectory, then verify it in uneven's simulator.
+"""One point of ``uneven bound``: an optimal-control certificate of its own, or an outer argument, or "unknown".
 
 For a scenario (one point of the grid) :func:`bound_point`:
 
 1. builds the balance problem (:mod:`uneven.ocp.problem`) in the initial
-   contact mode, with the scenario's torque limits, joint ranges and targets
-   (``x_gd`` and, where the scenario's controller has one, ``phi_d``);
-2. for each horizon of :data:`HORIZONS` and each initial guess (the initial
-   state held with its gravity torques; the run of the scenario's own
-   controller, as simulated), solves it with box-FDDP (at most
-   :data:`MAX_ITER` iterations); then, if none verified, from the run of every
-   other registered controller type (``mpc`` excepted) that recovers the
-   point (a controller's recovery is a certificate the search must not
-   miss): first its run as it is, over the whole duration, with the
-   problem's Riccati gains about it (0 iterations: box-FDDP's backward pass
-   only), then replayed as it is (its torques as a feed-forward policy, no
-   feedback: status ``replay``; it recovers whenever the controller's run
-   does, since both run on the same plant), and later optimised from it over
-   each horizon of :data:`CERTIFICATE_HORIZONS`;
-3. runs uneven's own simulator (same plant, period, saturation, joint
-   ranges, fall criteria) with the solution's policy
-   (:class:`~uneven.ocp.policy.PolicyController`), and stops at the first
-   attempt whose run is *recovered* in the scenario's strict sense.
+   contact mode, with the scenario's torque limits, joint ranges, targets
+   (``x_gd`` and, where the scenario's controller has one, ``phi_d``) and the
+   contact's friction cone (``F_z >= 0``, ``|F_x| <= mu F_z`` with ``mu`` the
+   scenario's ``contact.friction``), knots :data:`KNOT_PERIODS` control periods apart;
+2. solves it with the constrained solver (mim-solvers' CSQP; ``--solver box-fddp`` for Crocoddyl's
+   box-FDDP, the cone then a barrier cost) from the seeds of :func:`_attempts`, in order: the initial
+   state held with its gravity torques; the solution at a neighbouring, easier tilt (continuation:
+   :func:`ladder`, from the upright side in steps of :data:`LADDER_STEP`); the run of the scenario's own
+   controller (a seed only: at least one iteration is run from it and the result must converge); then
+   the longer horizons of :data:`HORIZONS`, each seeded by the previous horizon's best solution;
+3. runs uneven's own closed loop (same plant, period, saturation, joint
+   ranges, fall criteria) with each *converged* solution's policy
+   (:class:`~uneven.ocp.policy.PolicyController`) and stops at the first whose
+   run is *recovered* in the scenario's strict sense and whose contact force
+   pushes and stays in the friction cone at every sample (:func:`contact_check`).
 
-A point is **recoverable** only if such a verified run exists: a found
-trajectory proves recoverability, a failed search proves nothing, so the
-recoverable set is an inner estimate. When the robot changes contact mode
-during the verification (the jointed toe's heel strike), the policy
-re-plans from the state after the event in the new mode (hold guess, the
-longest horizon, at most the time left).
+The point is then ``recoverable``: certified by its own solution. A point no attempt certifies is
+``unknown``: an unconverged or unverified solve is never evidence, and ``not recoverable`` needs a sound
+outer argument, none of which was found to hold on this problem (docs/method.md, "The outer estimate",
+says what was tried). A controller's run is never a certificate, only a seed, and the table names the
+seed of the recorded attempt.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import resource
 import time
 from collections.abc import Iterator
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -45,41 +42,62 @@ from uneven.controllers.base import ControlInput
 from uneven.core.errors import PostureError, SimulationError, UnevenError
 from uneven.model.planar import NB, PHI
 from uneven.ocp import require_crocoddyl
-from uneven.ocp.chain import ModeChain
+from uneven.ocp.chain import ModeChain, contact_force
 from uneven.ocp.policy import PolicyController
 from uneven.ocp.problem import Goal, Limits, Weights, balanced_posture, shooting_problem
-from uneven.ocp.solve import Guess, Solution, hold_guess, solve, trajectory_guess
+from uneven.ocp.solve import Guess, Solution, hold_guess, solution_guess, solve, trajectory_guess
 from uneven.scenarios.build import Setup, build
 from uneven.scenarios.schema import Scenario
 from uneven.simulation.metrics import summarize, targets
 from uneven.studies.sweep.row import Column, Outcome, flatten
 from uneven.studies.sweep.spec import Task
 
-#: horizons tried, in order [s]
+#: horizons tried, in order [s]; each longer one is seeded by the previous one's best solution
 HORIZONS = (0.8, 1.6)
-#: horizons tried from another controller's recovering run [s]
-CERTIFICATE_HORIZONS = (1.6, 2.4)
-#: box-FDDP iterations per attempt
-MAX_ITER = 100
+#: knot spacing in control periods (the 2-ms period: at 4 and 10 ms box-FDDP diverges from 92 deg; docs/method.md)
+KNOT_PERIODS = 1
+#: solver iterations per attempt
+MAX_ITER = 60
+#: CSQP iterations of the polish of a box-FDDP solution
+POLISH_ITER = 10
+#: step of the continuation in the initial tilt [deg] (the README grid's)
+LADDER_STEP = 0.25
 #: the weights of every attempt
 WEIGHTS = Weights()
+#: the solver settings ``uneven bound --solver`` knows: box-FDDP, then CSQP from its result where it stalls or
+#: its policy breaks the contact (default); one of them alone
+SOLVER_CHOICES = ("box-fddp+csqp", "box-fddp", "csqp")
+#: the default solver
+SOLVER = "box-fddp+csqp"
+#: the three answers of the map
+RECOVERABLE, NOT_RECOVERABLE, UNKNOWN = "recoverable", "not recoverable", "unknown"
 
 #: columns ``uneven bound`` adds to a sweep's
 BOUND_COLUMNS = [
-    Column("recoverable", "bool", "-", "a solution's policy recovered in uneven's simulator (inner estimate)"),
-    Column("solver_status", "str", "-", "box-FDDP of the recorded attempt: converged | not converged | error"),
-    Column("solver_iterations", "int", "-", "box-FDDP iterations of the recorded attempt"),
+    Column("bound", "str", "-", "recoverable (own certificate) | unknown (no certificate; no outer argument holds)"),
+    Column("recoverable", "bool", "-", "certified: a converged solution's policy recovered in uneven's closed loop"),
+    Column("solver", "str", "-", "solver of the recorded attempt: box-fddp | csqp (from box-FDDP's result: "
+           "the seed is still named)"),
+    Column("solver_status", "str", "-", "how it stopped: converged | not converged | error"),
+    Column("solver_iterations", "int", "-", "solver iterations of the recorded attempt"),
     Column("solver_cost", "float", "-", "final cost of the recorded attempt"),
     Column("solver_gap", "float", "-", "largest gap between knots (dynamic infeasibility) at the end"),
-    Column("solver_guess", "str", "-", "initial guess of the recorded attempt: hold | controller:<type>"),
+    Column("solver_violation", "float", "N", "largest contact-constraint violation at the end (csqp)"),
+    Column("seed", "str", "-", "initial guess of the recorded attempt: hold | tilt:<deg> | controller:<type> | "
+           "horizon:<s>"),
     Column("solver_horizon", "float", "s", "horizon of the recorded attempt"),
-    Column("attempts", "int", "-", "(horizon, guess) attempts solved and verified until one recovered"),
-    Column("verification", "str", "-", "status of the verification run: recovered | not recovered | failed"),
+    Column("attempts", "int", "-", "(horizon, seed) attempts solved until one was certified"),
+    Column("verification", "str", "-", "the closed loop of the recorded attempt: recovered | not recovered | "
+           "failed | contact | not run"),
+    Column("min_contact_fz", "float", "N", "smallest normal contact force of the verification run"),
+    Column("max_friction_ratio", "float", "-", "largest |F_x| / F_z of the verification run"),
+    Column("cpu_s", "float", "s", "CPU time of the point (process time of its worker)"),
 ]
 
 
-def _limits(setup: Setup) -> Limits:
-    return Limits.of(setup.limits, setup.falls)
+def friction_of(scenario: Scenario) -> float:
+    """The contact's friction coefficient [-]: the scenario's ``contact.friction``."""
+    return float(scenario.resolved["contact"]["friction"])
 
 
 def goal_of(scenario: Scenario, setup: Setup, q: np.ndarray) -> Goal:
@@ -98,15 +116,49 @@ def goal_state(chain: ModeChain, q: np.ndarray, goal: Goal) -> np.ndarray:
     return chain.to_x(qg, np.zeros_like(qg))
 
 
-class Planner:
-    """Solves the balance problem of one scenario and wraps solutions as policies."""
+@dataclass
+class Attempt:
+    """One solve: its horizon [s], seed name, solution and policy (``None`` if the solve raised)."""
 
-    def __init__(self, scenario: Scenario, setup: Setup, weights: Weights = WEIGHTS) -> None:
+    horizon: float
+    seed: str
+    solution: Solution | None
+    policy: PolicyController | None
+    error: str | None = None
+
+
+class Planner:
+    """Solves the balance problem of one scenario and wraps solutions as policies.
+
+    Args:
+        scenario: the point.
+        setup: its built objects.
+        weights: the cost weights.
+        solver: one of :data:`SOLVER_CHOICES`.
+        knot_periods: knot spacing in control periods.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        setup: Setup,
+        weights: Weights = WEIGHTS,
+        solver: str = SOLVER,
+        knot_periods: int = KNOT_PERIODS,
+    ) -> None:
         self.scenario = scenario
         self.setup = setup
         self.weights = weights
-        self.limits = _limits(setup)
-        self.dt = scenario.control_period
+        self.solver = solver
+        #: the solver of a first solve
+        self.first = "csqp" if solver == "csqp" else "box-fddp"
+        self.limits = Limits.of(setup.limits, setup.falls, friction_of(scenario))
+        self.stride = knot_periods
+        self.dt = scenario.control_period * knot_periods
+
+    def knots(self, horizon: float) -> int:
+        """Knots of a horizon [s]."""
+        return max(1, int(round(horizon / self.dt)))
 
     def attempt(
         self,
@@ -114,83 +166,105 @@ class Planner:
         v: np.ndarray,
         mode: Any,
         horizon: float,
-        guess: str,
+        seed: str,
+        guess: Guess | None = None,
         t0: float = 0.0,
-        traj: Any = None,
-        max_iter: int = MAX_ITER,
+        max_iter: int | None = None,
+        method: str | None = None,
     ) -> tuple[Solution, PolicyController]:
-        """Solve from ``(q, v)`` in ``mode`` over ``horizon`` [s] from guess ``hold`` or a recorded run."""
+        """Solve from ``(q, v)`` in ``mode`` over ``horizon`` [s] from ``guess`` (``None``: the hold).
+
+        ``method``: the solver (default: the first of this planner's setting); ``max_iter``: default :data:`MAX_ITER`.
+        """
+        max_iter = MAX_ITER if max_iter is None else max_iter
         chain = ModeChain(self.setup.model, mode, q)
         x0 = chain.to_x(q, v)
-        knots = max(1, int(round(horizon / self.dt)))
+        knots = self.knots(horizon)
         goal = goal_of(self.scenario, self.setup, q)
-        problem = shooting_problem(chain, x0, goal, self.weights, self.limits, self.dt, knots)
-        if traj is None:
+        method = self.first if method is None else method
+        problem = shooting_problem(
+            chain, x0, goal, self.weights, self.limits, self.dt, knots, constrained=method == "csqp"
+        )
+        if guess is None:
             g = self.setup.model.terms(q, np.zeros_like(v)).g[NB:]
-            initial: Guess = hold_guess(chain, x0, g, knots, self.limits.torque)
-        else:
-            initial = trajectory_guess(guess, chain, traj, knots)
-        solution = solve(problem, chain, initial, max_iter, self.dt)
+            guess = hold_guess(chain, x0, g, knots, self.limits.torque)
+        solution = solve(problem, chain, replace(guess, name=seed), max_iter, self.dt, method)
         policy = PolicyController(
             solution, problem.runningModels[0], goal_state(chain, q, goal), replan=self.replan, t0=t0
         )
         return solution, policy
 
-    def replay(self, traj: Any, guess: str) -> tuple[Solution, PolicyController]:
-        """A recorded run as a feed-forward policy (its torques, no feedback; 0 iterations, status ``replay``)."""
-        setup = self.setup
-        chain = ModeChain(setup.model, setup.mode0, setup.q0)
-        knots = max(1, int(round(self.scenario.duration / self.dt)))
-        initial = trajectory_guess(guess, chain, traj, knots)
-        goal = goal_of(self.scenario, setup, setup.q0)
-        problem = shooting_problem(chain, initial.xs[0], goal, self.weights, self.limits, self.dt, knots)
-        # one knot more: the run's own torque at its last sample (the one it would apply next), so that the
-        # replay's last row is the run's too
-        last = chain.control(traj.tau[min(knots, len(traj.tau) - 1)])
-        solution = Solution(
-            chain=chain,
-            guess=guess,
-            xs=np.vstack([initial.xs, initial.xs[-1:]]),
-            us=np.vstack([initial.us, last]),
-            K=np.zeros((knots + 1, chain.nu, 2 * chain.nq)),
-            converged=False,
-            iterations=0,
-            cost=float(problem.calc(list(initial.xs), list(initial.us))),
-            gap=0.0,
-            dt=self.dt,
-            status_text="replay",
-        )
-        policy = PolicyController(solution, problem.runningModels[0], goal_state(chain, setup.q0, goal), t0=0.0)
-        return solution, policy
+    def chain0(self) -> ModeChain:
+        """The chain of the initial mode."""
+        return ModeChain(self.setup.model, self.setup.mode0, self.setup.q0)
 
     def replan(self, inp: ControlInput) -> PolicyController:
         """A new policy from the sample after a mode change, in the new mode."""
         left = self.scenario.duration - inp.t
-        horizon = max(self.dt, min(max(HORIZONS), left))
+        horizon = max(self.dt, min(HORIZONS[0], left))
         return self.attempt(inp.q, inp.v, inp.mode, horizon, "hold", t0=inp.t)[1]
 
 
-def verify(scenario: Scenario, setup: Setup, policy: PolicyController) -> tuple[dict[str, Any], dict | None]:
-    """Run uneven's simulator with ``policy``; the summary and the failure (if the run stopped)."""
+def contact_check(setup: Setup, traj: Any, mu: float) -> tuple[float, float, str | None]:
+    """The contact force along a run: smallest ``F_z`` [N], largest ``|F_x| / F_z``, and the first violation.
+
+    At every sample, the force :func:`uneven.ocp.chain.contact_force` of the accelerations the plant's
+    dynamics give with the torque applied over the period that starts there; a violation is ``F_z < 0``
+    or ``|F_x| > mu F_z``, named with its time.
+    """
+    model = setup.model
+    fz_min, ratio_max, first = math.inf, 0.0, None
+    for k in range(len(traj.tau)):
+        q, v = traj.q[k], traj.v[k]
+        tau = np.concatenate([np.zeros(NB), traj.tau[k]])
+        locked = setup.mode0.locked if traj.mode[k] == setup.mode0.name else _mode_locked(setup, traj.mode[k])
+        a = model.forward_dynamics(q, v, tau, locked)
+        fx, fz = contact_force(model, q, v, a)
+        fz_min = min(fz_min, fz)
+        ratio = abs(fx) / fz if fz > 0 else math.inf
+        ratio_max = max(ratio_max, ratio)
+        if first is None and (fz < 0.0 or abs(fx) > mu * fz):
+            first = f"t={traj.t[k]:.3f} s: F_x={fx:.2f} N, F_z={fz:.2f} N (mu={mu:g})"
+    return fz_min, ratio_max, first
+
+
+def _mode_locked(setup: Setup, name: str) -> tuple[int, ...]:
+    flat = getattr(setup.support, "flat_mode", None)
+    if flat is not None and flat().name == name:
+        return flat().locked
+    return setup.mode0.locked
+
+
+def verify(
+    scenario: Scenario, setup: Setup, policy: PolicyController
+) -> tuple[dict[str, Any], dict | None, tuple[float, float, str | None]]:
+    """Run uneven's closed loop with ``policy``: the summary, the failure (if it stopped) and the contact check."""
+    from uneven.simulation.engine import setup_unsupported, simulate_compiled
     from uneven.simulation.simulate import simulate
     from uneven.studies.run import make_plant
 
     s = replace(setup, controller=policy)
     failure = None
+    compiled = scenario.resolved.get("engine") == "compiled" and setup_unsupported(s) is None
     try:
-        traj = simulate(
-            s.model,
-            s.controller,
-            make_plant(scenario, s),
-            s.q0,
-            s.v0,
-            s.mode0,
-            scenario.duration,
-            scenario.control_period,
-            s.limits,
-            None,
-            s.falls,
-        )
+        if compiled:
+            traj = simulate_compiled(
+                s, scenario.duration, scenario.control_period, scenario.resolved["substeps"], controller=policy
+            )
+        else:
+            traj = simulate(
+                s.model,
+                s.controller,
+                make_plant(scenario, s),
+                s.q0,
+                s.v0,
+                s.mode0,
+                scenario.duration,
+                scenario.control_period,
+                s.limits,
+                None,
+                s.falls,
+            )
     except SimulationError as exc:
         traj, failure = exc.trajectory, exc.as_dict()
     summary = summarize(
@@ -200,125 +274,202 @@ def verify(scenario: Scenario, setup: Setup, policy: PolicyController) -> tuple[
         scenario.resolved["robot_options"]["torque_limits"],
         scenario.resolved["recovery"],
     )
-    return summary, failure
+    return summary, failure, contact_check(setup, traj, friction_of(scenario))
 
 
-def _controller_runs(scenario: Scenario) -> Iterator[tuple[str, Any]]:
-    """The recovering runs of every other registered controller type on this point (slowest last, mpc never)."""
-    from uneven.controllers.registry import CONTROLLER_TYPES
+#: solutions of the continuation, per process: (scenario file, other overrides, horizon, solver, tilt) -> Solution
+_LADDER: dict[tuple, Solution] = {}
+
+
+def _tilt_overrides(scenario: Scenario) -> tuple[str, ...]:
+    return tuple(o for o in scenario.overrides if not o.replace(" ", "").startswith("initial.phi_deg="))
+
+
+def _ladder_key(scenario: Scenario, horizon: float, solver: str, tilt: float) -> tuple:
+    return (str(scenario.source), _tilt_overrides(scenario), horizon, solver, round(tilt, 9))
+
+
+def ladder(scenario: Scenario, horizon: float, solver: str) -> tuple[str, Solution] | None:
+    """The continuation's seed: the solution at the tilt one :data:`LADDER_STEP` easier than this point's.
+
+    The ladder's tilts are ``phi_d + j LADDER_STEP`` [deg] (``j = 1, 2, ...``, on this point's side, short
+    of its tilt): the first solved from the hold, each next one from the previous one's solution. Its
+    solutions are kept for the process (a point on the ladder keeps its own tilt-seeded solution there
+    too), so the points of a grid share them; the result is the same whichever point computed them
+    first. ``None`` where this point is within one step of upright.
+    """
     from uneven.scenarios.load import load_scenario
+
+    phi_d = targets(scenario.resolved["controller"], [j.name for j in scenario.robot.joints])["phi_d"]
+    if phi_d is None:
+        return None
+    target = float(scenario.resolved["initial"]["phi_deg"])
+    upright = math.degrees(phi_d)
+    side = math.copysign(1.0, target - upright)
+    steps = int(math.ceil(abs(target - upright) / LADDER_STEP - 1e-9)) - 1
+    if steps < 1:
+        return None
+    previous: Solution | None = None
+    for k in range(1, steps + 1):
+        tilt = round(upright + side * LADDER_STEP * k, 9)
+        key = _ladder_key(scenario, horizon, solver, tilt)
+        sol = _LADDER.get(key)
+        if sol is None:
+            sc = load_scenario(scenario.source, [*_tilt_overrides(scenario), f"initial.phi_deg={tilt}"])
+            setup = build(sc)
+            planner = Planner(sc, setup, solver=solver)
+            x0 = planner.chain0().to_x(setup.q0, setup.v0)
+            guess = None if previous is None else solution_guess("ladder", previous, x0, planner.knots(horizon))
+            sol = planner.attempt(setup.q0, setup.v0, setup.mode0, horizon, "ladder", guess)[0]
+            _LADDER[key] = sol
+        previous = sol
+    return f"tilt:{tilt:g}", previous
+
+
+def _on_ladder(scenario: Scenario) -> float | None:
+    """This point's tilt [deg] if it is one of the ladder's, else ``None``."""
+    phi_d = targets(scenario.resolved["controller"], [j.name for j in scenario.robot.joints])["phi_d"]
+    if phi_d is None:
+        return None
+    tilt = float(scenario.resolved["initial"]["phi_deg"])
+    j = abs(tilt - math.degrees(phi_d)) / LADDER_STEP
+    return tilt if abs(j - round(j)) < 1e-9 and round(j) >= 1 else None
+
+
+def _own_run(scenario: Scenario) -> Any:
     from uneven.studies.run import run
 
-    own = scenario.resolved["controller"]["type"]
-    for name in CONTROLLER_TYPES:
-        if name in (own, "mpc"):
+    return run(scenario, raise_on_failure=False).trajectory
+
+
+def _attempts(planner: Planner, scenario: Scenario, solved: list[Attempt]) -> Iterator[tuple[float, str, Any]]:
+    """(horizon [s], seed name, guess or None for the hold), in the order tried; ``solved`` holds the results.
+
+    The continuation's seed where there is one (else the hold), the scenario's own controller's run, then
+    each longer horizon from the best solution of the previous one.
+    """
+    setup = planner.setup
+    x0 = planner.chain0().to_x(setup.q0, setup.v0)
+    h0 = HORIZONS[0]
+    step = ladder(scenario, h0, planner.solver)
+    if step is not None:
+        yield h0, step[0], solution_guess(step[0], step[1], x0, planner.knots(h0))
+    else:
+        yield h0, "hold", None
+    own = f"controller:{scenario.resolved['controller']['type']}"
+    yield h0, own, trajectory_guess(own, planner.chain0(), _own_run(scenario), planner.knots(h0), planner.stride)
+    for shorter, horizon in zip(HORIZONS, HORIZONS[1:], strict=False):
+        done = [a for a in solved if a.solution is not None and a.horizon == shorter]
+        if not done:
             continue
-        try:
-            # on the Python engine, the one the verification runs on, so that a replay is exact
-            overrides = [*scenario.overrides, f"controller.type={name}", "engine=python"]
-            other = load_scenario(scenario.source, overrides)
-            result = run(other, raise_on_failure=False)
-        except UnevenError:
-            continue
-        if result.summary.get("recovered"):
-            yield f"controller:{name}", result.trajectory
+        best = min(done, key=lambda a: (not a.solution.converged, a.solution.cost))
+        name = f"horizon:{shorter:g}"
+        yield horizon, name, solution_guess(name, best.solution, x0, planner.knots(horizon))
 
 
-def _attempts(scenario: Scenario, own: Any) -> Iterator[tuple[float, str, Any, int]]:
-    """(horizon [s], guess name, trajectory or None, iterations), in the order tried."""
-    own_name = f"controller:{scenario.resolved['controller']['type']}"
-    yield HORIZONS[0], "hold", None, MAX_ITER
-    yield HORIZONS[0], own_name, own, MAX_ITER
-    # every point another controller recovers is a certificate: its run itself with the problem's
-    # Riccati gains about it (0 iterations, the whole run), then (below) optimised from it
-    certificates = list(_controller_runs(scenario))
-    for name, traj in certificates:
-        yield scenario.duration + scenario.control_period, name, traj, 0  # one knot past the last sample
-        yield scenario.duration, name.replace("controller:", "replay:"), traj, -1
-    for horizon in HORIZONS[1:]:
-        yield horizon, "hold", None, MAX_ITER
-        yield horizon, own_name, own, MAX_ITER
-    for name, traj in certificates:
-        for horizon in CERTIFICATE_HORIZONS:
-            yield horizon, name, traj, MAX_ITER
-
-
-def bound_point(scenario: Scenario) -> dict[str, Any]:
-    """Search and verify one point; the row's metric columns (those of the recorded verification run)."""
-    from uneven.studies.run import run
-
+def bound_point(scenario: Scenario, solver: str = SOLVER) -> dict[str, Any]:
+    """Certify one point, or bound it from outside, or leave it unknown; the row's columns."""
+    start = time.process_time()
     setup = build(scenario)
-    planner = Planner(scenario, setup)
-    own = run(scenario, raise_on_failure=False).trajectory
+    planner = Planner(scenario, setup, solver=solver)
     record: dict[str, Any] = {}
-    attempts = 0
-    for horizon, name, traj, max_iter in _attempts(scenario, own):
-        attempts += 1
+    solved: list[Attempt] = []
+    for horizon, seed, guess in _attempts(planner, scenario, solved):
         try:
-            if max_iter < 0:
-                solution, policy = planner.replay(traj, name)
-            else:
-                solution, policy = planner.attempt(
-                    setup.q0, setup.v0, setup.mode0, horizon, name, traj=traj, max_iter=max_iter
-                )
+            solution, policy = planner.attempt(setup.q0, setup.v0, setup.mode0, horizon, seed, guess)
         except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception) as exc:
-            record = {
-                **flatten({}, None),
-                "solver_status": "error",
-                "solver_guess": name,
-                "solver_horizon": horizon,
-                "verification": f"not run: {type(exc).__name__}: {exc}"[:200],
-            }
+            solved.append(Attempt(horizon, seed, None, None, f"{type(exc).__name__}: {exc}"))
+            if not record:
+                record = {**_solver_columns(None, planner.first, seed, horizon), "verification": "not run: solver error"}
             continue
-        summary, failure = verify(scenario, setup, policy)
-        metrics = flatten(summary, failure)
-        record = {
-            **metrics,
-            "solver_status": solution.status,
-            "solver_iterations": solution.iterations,
-            "solver_cost": solution.cost,
-            "solver_gap": solution.gap,
-            "solver_guess": name,
-            "solver_horizon": horizon,
-            "verification": metrics["status"],
-        }
-        if metrics["status"] == "recovered":
-            record["recoverable"] = True
-            record["attempts"] = attempts
-            return record
-    record["recoverable"] = False
-    record["attempts"] = attempts
+        solved.append(Attempt(horizon, seed, solution, policy))
+        if seed.startswith("tilt:") and _on_ladder(scenario) is not None:
+            _LADDER[_ladder_key(scenario, horizon, solver, _on_ladder(scenario))] = solution
+        candidates = [(solution, policy)]
+        while candidates:
+            solution, policy = candidates.pop()
+            if solution.converged:
+                row = _verified(scenario, setup, solution, policy, seed, horizon)
+                record = row
+                if row["verification"] == "recovered":
+                    break
+            elif not record or record.get("verification", "").startswith("not run"):
+                record = {
+                    **flatten({}, None),
+                    **_solver_columns(solution, solution.method, seed, horizon),
+                    "verification": "not run: not converged",
+                }
+            if solver == "box-fddp+csqp" and solution.method == "box-fddp" and solution.converged:
+                # the constrained solver from box-FDDP's solution, whose policy did not certify (e.g. it broke
+                # the contact: the cone is only a barrier for box-FDDP)
+                x0 = solution.xs[0]
+                polish = solution_guess(seed, solution, x0, len(solution.us))
+                try:
+                    candidates.append(
+                        planner.attempt(
+                            setup.q0, setup.v0, setup.mode0, horizon, seed, polish, max_iter=POLISH_ITER, method="csqp"
+                        )
+                    )
+                except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception):
+                    pass
+        if record.get("verification") == "recovered":
+            break
+    record["attempts"] = len(solved)
+    certified = record.get("verification") == "recovered"
+    record["recoverable"] = certified
+    # no sound argument that proves a point of this problem not recoverable was found (docs/method.md,
+    # "The outer estimate"): a point without a certificate is unknown
+    record["bound"] = RECOVERABLE if certified else UNKNOWN
+    record["cpu_s"] = time.process_time() - start
     return record
 
 
-def bound_task(task: Task) -> Outcome:
+def _verified(
+    scenario: Scenario, setup: Setup, solution: Solution, policy: PolicyController, seed: str, horizon: float
+) -> dict[str, Any]:
+    """The row of a converged solution's verification run."""
+    summary, failure, (fz_min, ratio, violation) = verify(scenario, setup, policy)
+    metrics = flatten(summary, failure)
+    return {
+        **metrics,
+        **_solver_columns(solution, solution.method, seed, horizon),
+        "verification": metrics["status"] if violation is None else f"contact: {violation}",
+        "min_contact_fz": fz_min,
+        "max_friction_ratio": ratio,
+    }
+
+
+def _solver_columns(solution: Solution | None, solver: str, seed: str, horizon: float) -> dict[str, Any]:
+    if solution is None:
+        return {"solver": solver, "solver_status": "error", "seed": seed, "solver_horizon": horizon}
+    return {
+        "solver": solution.method,
+        "solver_status": solution.status,
+        "solver_iterations": solution.iterations,
+        "solver_cost": solution.cost,
+        "solver_gap": solution.gap,
+        "solver_violation": solution.violation,
+        "seed": seed,
+        "solver_horizon": horizon,
+    }
+
+
+def bound_task(task: Task, solver: str = SOLVER) -> Outcome:
     """One point of ``uneven bound`` (a sweep task): :func:`bound_point` on the task's scenario."""
     from uneven.scenarios.load import load_scenario
 
     start = time.perf_counter()
     try:
-        metrics = bound_point(load_scenario(task.scenario, list(task.overrides)))
-    except PostureError as exc:
+        metrics = bound_point(load_scenario(task.scenario, list(task.overrides)), solver)
+    except UnevenError as exc:
+        reason = "posture" if isinstance(exc, PostureError) else "error"
         metrics = {
             **flatten(
                 {},
-                {
-                    "reason": "posture",
-                    "time": 0.0,
-                    "quantity": "initial posture",
-                    "where": "initial.solve",
-                    "detail": str(exc),
-                },
+                {"reason": reason, "time": 0.0, "quantity": type(exc).__name__, "where": "", "detail": str(exc)},
             ),
             "recoverable": False,
-            "verification": "not run",
-        }
-    except UnevenError as exc:
-        metrics = {
-            **flatten(
-                {}, {"reason": "error", "time": 0.0, "quantity": type(exc).__name__, "where": "", "detail": str(exc)}
-            ),
-            "recoverable": False,
+            "bound": UNKNOWN,
             "verification": "not run",
         }
     wall = time.perf_counter() - start
@@ -327,4 +478,17 @@ def bound_task(task: Task) -> Outcome:
     return Outcome(row, os.getpid(), wall, None, peak)
 
 
-__all__ = ["BOUND_COLUMNS", "HORIZONS", "MAX_ITER", "Planner", "bound_point", "bound_task", "goal_of", "verify"]
+__all__ = [
+    "BOUND_COLUMNS",
+    "HORIZONS",
+    "MAX_ITER",
+    "NOT_RECOVERABLE",
+    "RECOVERABLE",
+    "UNKNOWN",
+    "Planner",
+    "bound_point",
+    "bound_task",
+    "contact_check",
+    "goal_of",
+    "verify",
+]

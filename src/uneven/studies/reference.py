@@ -1,12 +1,17 @@
-"""The recoverable set as every controller's reference: basin fractions and ``bound.png`` with overlays.
+"""The bound as every controller's reference: basin fractions and ``bound.png`` with overlays.
 
-``uneven bound ... --against LABEL=DIR`` reads the results table of a sweep
-(``uneven sweep`` of the same grid with some controller) and reports, for
-each, the points it recovers, the fraction of the recoverable set that is
-(``recovered and recoverable / recoverable``) and the points it recovers that
-``bound`` did not find recoverable (each one is a certificate the search
-missed: the consistency test requires none). ``bound.png`` then draws every
-controller's recovered extent over the recoverable one.
+A bound's table says for every point ``recoverable`` (certified by its own
+optimal-control solution), ``not recoverable`` (the outer estimate) or
+``unknown`` (column ``bound``; :func:`verdicts`). ``uneven bound ... --against
+LABEL=DIR`` reads the results table of a sweep (``uneven sweep`` of the same
+grid with some controller) and reports, for each, the points it recovers,
+the fraction of the certified set it recovers (``recovered and certified /
+certified``), its robust basin on a one-parameter grid (the largest value up
+to which every point is recovered), the recovered points outside the
+certified set (``outside_recoverable``: in the unknown band, which a
+controller's run does not certify) and the recovered points the bound calls
+not recoverable (``contradictions``: the consistency test requires none).
+``bound.png`` then draws the three regions and every controller's recovered extent.
 """
 
 from __future__ import annotations
@@ -26,6 +31,41 @@ from uneven.core.errors import InputError  # noqa: E402
 from uneven.studies.sweep.store import read_results  # noqa: E402
 
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown")
+#: the bound's answers, in order
+VERDICTS = ("recoverable", "not recoverable", "unknown")
+#: colour of each answer in bound.png
+VERDICT_COLORS = {"recoverable": "tab:green", "not recoverable": "tab:red", "unknown": "0.6"}
+
+
+def verdicts(table: pa.Table, columns: list[str]) -> dict[tuple[float, ...], str]:
+    """The bound's answer at every point: its ``bound`` column (a table without one: ``recoverable`` or unknown)."""
+    cols = [table.column(c).to_pylist() for c in columns]
+    if "bound" in table.column_names:
+        answer = [v or "unknown" for v in table.column("bound").to_pylist()]
+    else:
+        answer = ["recoverable" if r else "unknown" for r in table.column("recoverable").to_pylist()]
+    return {tuple(round(float(v), 9) for v in vals): a for *vals, a in zip(*cols, answer, strict=True)}
+
+
+def ranges(points: list[float]) -> str:
+    """Sorted values as text, e.g. ``90.25-92 (8 points)`` or ``none``."""
+    if not points:
+        return "none"
+    if len(points) == 1:
+        return f"{points[0]:g} (1 point)"
+    return f"{points[0]:g}-{points[-1]:g} ({len(points)} points)" + (
+        "" if len(points) > 2 else f": {', '.join(f'{p:g}' for p in points)}"
+    )
+
+
+def robust_extent(recovered: dict[tuple[float, ...], bool]) -> float | None:
+    """One parameter: the largest value up to which every point (in grid order) is recovered; ``None``: not the first."""
+    best = None
+    for p in sorted(recovered):
+        if not recovered[p]:
+            break
+        best = p[-1]
+    return best
 
 
 def parse_against(texts: list[str] | None) -> dict[str, Path]:
@@ -50,15 +90,16 @@ def _points(table: pa.Table, columns: list[str]) -> dict[tuple[float, ...], bool
 
 
 def compare(bound: pa.Table, others: dict[str, pa.Table], columns: list[str]) -> list[dict[str, Any]]:
-    """Per controller: recovered points, fraction of the recoverable set, and recovered points outside it."""
-    ref = _points(bound, columns)
-    recoverable = {p for p, ok in ref.items() if ok}
+    """Per controller: recovered points, fraction of the certified set, robust basin, points outside it."""
+    ref = verdicts(bound, columns)
+    certified = {p for p, v in ref.items() if v == "recoverable"}
+    refuted = {p for p, v in ref.items() if v == "not recoverable"}
     rows = []
     for label, table in others.items():
-        pts = _points(table, columns)
         missing = [c for c in columns if c not in table.column_names]
         if missing:
             raise InputError(label, "columns", missing, f"a sweep over the same parameters ({', '.join(columns)})")
+        pts = _points(table, columns)
         shared = set(pts) & set(ref)
         recovered = {p for p in shared if pts[p]}
         rows.append(
@@ -66,8 +107,10 @@ def compare(bound: pa.Table, others: dict[str, pa.Table], columns: list[str]) ->
                 "controller": label,
                 "points": len(shared),
                 "recovered": len(recovered),
-                "fraction_of_recoverable": (len(recovered & recoverable) / len(recoverable)) if recoverable else None,
-                "outside_recoverable": sorted(recovered - recoverable),
+                "fraction_of_recoverable": (len(recovered & certified) / len(certified)) if certified else None,
+                "robust": robust_extent({p: pts[p] for p in shared}) if len(columns) == 1 else None,
+                "outside_recoverable": sorted(recovered - certified),
+                "contradictions": sorted(recovered & refuted),
                 "largest": max((p[-1] for p in recovered), default=None),
             }
         )
@@ -76,47 +119,68 @@ def compare(bound: pa.Table, others: dict[str, pa.Table], columns: list[str]) ->
 
 def print_table(rows: list[dict[str, Any]]) -> None:
     """The rows of :func:`compare`, one line per controller."""
-    print(f"{'controller':22s} {'recovered':>9s} {'of recoverable':>15s} {'largest':>9s}  outside the recoverable set")
+    print(
+        f"{'controller':22s} {'recovered':>9s} {'of certified':>13s} {'robust':>8s} {'largest':>9s}  "
+        "recovered, not certified (unknown band) | recovered where the bound says not recoverable"
+    )
     for r in rows:
         frac = "-" if r["fraction_of_recoverable"] is None else f"{r['fraction_of_recoverable']:.0%}"
         largest = "none" if r["largest"] is None else f"{r['largest']:g}"
-        outside = ", ".join(str(p) for p in r["outside_recoverable"]) or "none"
-        print(f"{r['controller']:22s} {r['recovered']:9d} {frac:>15s} {largest:>9s}  {outside}")
+        robust = "none" if r.get("robust") is None else f"{r['robust']:g}"
+        outside = ", ".join(f"{p[-1]:g}" if len(p) == 1 else str(p) for p in r["outside_recoverable"]) or "none"
+        contra = ", ".join(str(p) for p in r["contradictions"]) or "none"
+        print(f"{r['controller']:22s} {r['recovered']:9d} {frac:>13s} {robust:>8s} {largest:>9s}  {outside} | {contra}")
 
 
 def draw(bound: pa.Table, others: dict[str, pa.Table], columns: list[str], title: str, path: Path) -> None:
-    """``bound.png``: the recoverable points and every controller's recovered points (written atomically)."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
-    sources = {"recoverable (bound, inner estimate)": bound, **others}
+    """``bound.png``: the bound's three regions and every controller's recovered points (written atomically)."""
+    fig, ax = plt.subplots(figsize=(7.5, 1.6 + 0.55 * (len(others) + 1)), constrained_layout=True)
+    ref = verdicts(bound, columns)
     if len(columns) == 1:
-        for row, table in enumerate(sources.values()):
+        x = np.array([p[0] for p in ref])
+        v = np.array(list(ref.values()))
+        step = np.min(np.diff(np.sort(x))) if len(x) > 1 else 0.25
+        for verdict in VERDICTS:
+            sel = v == verdict
+            for xv in x[sel]:
+                ax.axvspan(xv - step / 2, xv + step / 2, ymin=0.0, ymax=1.0, color=VERDICT_COLORS[verdict], alpha=0.18)
+            ax.scatter(x[sel], np.zeros(sel.sum()), color=VERDICT_COLORS[verdict], marker="s", s=44,
+                       label=f"{verdict} ({sel.sum()})")
+        for row, (_label, table) in enumerate(others.items(), start=1):
             pts = _points(table, columns)
-            x = np.array([p[0] for p in pts])
+            xs = np.array([p[0] for p in pts])
             ok = np.array(list(pts.values()))
-            color = "black" if row == 0 else COLORS[(row - 1) % len(COLORS)]
-            ax.scatter(x[ok], np.full(ok.sum(), row), color=color, marker="o", s=40)
-            ax.scatter(x[~ok], np.full((~ok).sum(), row), color=color, marker="x", s=30, alpha=0.5)
-            if ok.any():
-                ax.plot([x.min(), x[ok].max()], [row, row], color=color, lw=6, alpha=0.25, solid_capstyle="butt")
-                ax.annotate(f"{x[ok].max():g}", (x[ok].max(), row), textcoords="offset points", xytext=(6, 6))
-        ax.set_yticks(range(len(sources)), list(sources))
+            color = COLORS[(row - 1) % len(COLORS)]
+            ax.scatter(xs[ok], np.full(ok.sum(), row), color=color, marker="o", s=36)
+            ax.scatter(xs[~ok], np.full((~ok).sum(), row), color=color, marker="x", s=28, alpha=0.6)
+            robust = robust_extent(pts)
+            if robust is not None:
+                ax.plot([xs.min(), robust], [row, row], color=color, lw=6, alpha=0.3, solid_capstyle="butt")
+                ax.annotate(f"robust to {robust:g}", (robust, row), textcoords="offset points", xytext=(6, 6),
+                            fontsize=8)
+        ax.set_yticks(range(len(others) + 1), ["bound", *others])
         ax.set_xlabel(columns[0])
-        ax.set_ylim(-0.6, len(sources) - 0.4)
+        ax.set_ylim(-0.6, len(others) + 0.6)
         ax.invert_yaxis()
-        ax.set_title(f"{Path(title).stem}: recovered (o), not (x); bar to the largest recovered", fontsize=10)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.35 if others else -0.6), ncol=3, fontsize=8,
+                  frameon=False)
+        ax.set_title(f"{Path(title).stem}: bound (certified / outer estimate / unknown); controllers: "
+                     "recovered (o), not (x)", fontsize=9)
     else:
-        for row, (label, table) in enumerate(sources.items()):
+        xs = sorted({p[0] for p in ref})
+        for verdict in VERDICTS:
+            pts = [p for p, a in ref.items() if a == verdict]
+            ax.scatter([p[0] for p in pts], [p[1] for p in pts], color=VERDICT_COLORS[verdict], marker="s", s=30,
+                       label=verdict)
+        for row, (label, table) in enumerate(others.items()):
             pts = _points(table, columns)
-            xs = sorted({p[0] for p in pts})
             best = [max((p[1] for p, ok in pts.items() if ok and p[0] == xv), default=np.nan) for xv in xs]
-            color = "black" if row == 0 else COLORS[(row - 1) % len(COLORS)]
-            if row == 0:
-                ax.fill_between(xs, min(p[1] for p in pts), best, step="mid", color="0.85", label=label)
-            ax.step(xs, best, where="mid", color=color, lw=2.2 if row == 0 else 1.6, label=label if row else None)
+            ax.step(xs, best, where="mid", color=COLORS[row % len(COLORS)], lw=1.6, label=label)
         ax.set_xlabel(columns[0])
         ax.set_ylabel(columns[1])
         ax.legend(loc="best", fontsize=8)
-        ax.set_title(f"{Path(title).stem}: largest recovered {columns[1]} per {columns[0]}", fontsize=10)
+        ax.set_title(f"{Path(title).stem}: bound per point; largest recovered {columns[1]} per {columns[0]}",
+                     fontsize=10)
     ax.grid(True, alpha=0.3)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     fig.savefig(tmp, dpi=120)
