@@ -71,6 +71,9 @@ class MpcSettings:
             of the infinite horizon, so a short horizon is not myopic), or ``"weights"``.
         knot_periods: knot spacing in control periods [-].
         friction: friction coefficient of the contact's cone the problem keeps to [-]; ``None``: no cone.
+        warm_start: ``"shift"``, the previous solution shifted by the time elapsed from the measured state
+            (box-FDDP closes the gap), or ``"rollout"``, its policy rolled out from the measured state (feasible,
+            one more pass over the horizon).
     """
 
     x_gd: float
@@ -85,6 +88,7 @@ class MpcSettings:
     terminal: str = "lqr"
     knot_periods: int = 5
     friction: float | None = 0.8
+    warm_start: str = "rollout"
 
     @property
     def knot_dt(self) -> float:
@@ -242,11 +246,17 @@ class MpcController:
         p.problem.x0 = x
         if cold:  # the measured state held (infeasible; FDDP closes the gaps): a rollout of a hold would fall
             p.solver.solve([x.copy() for _ in range(p.knots + 1)], us, self.settings.first_iterations, False, 1e-9)
-        else:
+        elif self.settings.warm_start == "rollout":
             xs, us = p.closed_loop_rollout(x, shift)
             p.solver.solve(xs, us, self.settings.iterations, True, 1e-9)
+        else:  # "shift": the previous trajectory shifted, from the measured state (FDDP closes the gap at knot 0)
+            xs = list(p.xs[shift:]) + [p.xs[-1]] * min(shift, p.knots)
+            xs = [x.copy(), *(np.array(v) for v in xs[1 : p.knots + 1])]
+            p.solver.solve(xs, us, self.settings.iterations, False, 1e-9)
         p.xs, p.us = np.array(p.solver.xs), np.array(p.solver.us)
-        p.K = riccati_gains(p.solver)
+        # the solver's own gains where its last backward pass ran at the smallest regularisation (the usual
+        # case of a warm start); recomputed without regularisation otherwise (riccati_gains)
+        p.K = np.array(p.solver.K) if p.solver.preg <= p.solver.reg_min else riccati_gains(p.solver)
         p.t_solved = inp.t
         self._active = p
         self.iterations_run.append(int(p.solver.iter))
@@ -294,6 +304,12 @@ KEYS = {
         default=5,
         low=1,
     ),
+    "warm_start": Field(
+        "warm start of a solve: the previous solution shifted (gaps closed by box-FDDP), or its policy rolled out",
+        "choice",
+        default="rollout",
+        options=("rollout", "shift"),
+    ),
     "friction": Field(
         "friction coefficient mu of the contact's cone F_z >= 0, |F_x| <= mu F_z (a barrier cost) [-]",
         default=0.8,
@@ -339,6 +355,7 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> MpcController:
         c["terminal"],
         c["knot_periods"],
         c["friction"],
+        c["warm_start"],
     )
     return MpcController(settings, ctx.model, JointLimits.from_model(ctx.model), ctx.falls)
 

@@ -43,8 +43,8 @@ from uneven.core.errors import PostureError, SimulationError, UnevenError
 from uneven.model.planar import NB, PHI
 from uneven.ocp import require_crocoddyl
 from uneven.ocp.chain import ModeChain, contact_force
-from uneven.ocp.policy import PolicyController
-from uneven.ocp.problem import Goal, Limits, Weights, balanced_posture, shooting_problem
+from uneven.ocp.policy import PolicyController, stationary_lqr
+from uneven.ocp.problem import Goal, Limits, Weights, action_models, balanced_posture, shooting_problem
 from uneven.ocp.solve import Guess, Solution, hold_guess, solution_guess, solve, trajectory_guess
 from uneven.scenarios.build import Setup, build
 from uneven.scenarios.schema import Scenario
@@ -182,16 +182,19 @@ class Planner:
         knots = self.knots(horizon)
         goal = goal_of(self.scenario, self.setup, q)
         method = self.first if method is None else method
+        x_goal = goal_state(chain, q, goal)
+        # the terminal cost is the stationary LQR's value function at the goal: the policy hands over to that
+        # LQR after the last knot, so the plan ends where the LQR's cost-to-go is least
+        running, _ = action_models(chain, goal, self.weights, self.limits, self.dt)
+        P = stationary_lqr(chain, running, x_goal, _rest_torque(chain, x_goal))[1]
         problem = shooting_problem(
-            chain, x0, goal, self.weights, self.limits, self.dt, knots, constrained=method == "csqp"
+            chain, x0, goal, self.weights, self.limits, self.dt, knots, (x_goal, P), constrained=method == "csqp"
         )
         if guess is None:
             g = self.setup.model.terms(q, np.zeros_like(v)).g[NB:]
             guess = hold_guess(chain, x0, g, knots, self.limits.torque)
         solution = solve(problem, chain, replace(guess, name=seed), max_iter, self.dt, method)
-        policy = PolicyController(
-            solution, problem.runningModels[0], goal_state(chain, q, goal), replan=self.replan, t0=t0
-        )
+        policy = PolicyController(solution, problem.runningModels[0], x_goal, replan=self.replan, t0=t0)
         return solution, policy
 
     def chain0(self) -> ModeChain:
@@ -203,6 +206,14 @@ class Planner:
         left = self.scenario.duration - inp.t
         horizon = max(self.dt, min(HORIZONS[0], left))
         return self.attempt(inp.q, inp.v, inp.mode, horizon, "hold", t0=inp.t)[1]
+
+
+def _rest_torque(chain: ModeChain, x_goal: np.ndarray) -> np.ndarray:
+    """The joint torques [N m] that hold the goal at rest (its gravity torques, the passive coordinates free)."""
+    from uneven.controllers.base import underactuated_torque
+
+    q, v = chain.from_x(x_goal)
+    return underactuated_torque(chain.model.terms(q, v), chain.mode, np.zeros(len(chain.joints)))
 
 
 def contact_check(setup: Setup, traj: Any, mu: float) -> tuple[float, float, str | None]:
