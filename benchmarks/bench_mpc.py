@@ -27,8 +27,8 @@ import numpy as np
 from uneven.core.errors import SimulationError
 from uneven.scenarios.build import build
 from uneven.scenarios.load import load_scenario
-from uneven.simulation.metrics import summarize
 from uneven.simulation.engine import simulate_compiled
+from uneven.simulation.metrics import summarize
 from uneven.studies.run import make_plant, simulate_setup
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rotating-surface-mpc.toml"
@@ -37,7 +37,7 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rotating-surface-m
 def timed_run(
     scenario: str | Path, overrides: list[str], engine: str = "compiled"
 ) -> tuple[np.ndarray, np.ndarray, object, dict]:
-    """Run once in uneven's closed loop (``engine``) with every compute call timed: wall and CPU [s], controller, summary.
+    """One run in uneven's closed loop (``engine``), every compute call timed: wall and CPU [s], controller, summary.
 
     On the compiled engine the controller is called from C++ once per control period.
     """
@@ -59,9 +59,7 @@ def timed_run(
 
     try:
         if engine == "compiled":
-            traj = simulate_compiled(
-                setup, sc.duration, sc.control_period, sc.resolved["substeps"], controller=Timed()
-            )
+            traj = simulate_compiled(setup, sc.duration, sc.control_period, sc.resolved["substeps"], controller=Timed())
         else:
             traj = simulate_setup(sc, setup, make_plant(sc, setup), controller=Timed())
     except SimulationError as exc:

@@ -22,7 +22,7 @@ def _point(phi: float, *extra: str):
 
 @pytest.mark.slow
 def test_a_recoverable_point_carries_its_own_converged_certificate_and_it_replays():
-    """The row's certificate: a converged solve whose policy, simulated again here, recovers with the contact pushing."""
+    """The row's certificate: a converged solve whose policy, simulated again, recovers with the contact pushing."""
     sc = _point(90.5)
     row = bound.bound_point(sc)
     assert row["bound"] == "recoverable" and row["recoverable"]
@@ -80,7 +80,7 @@ def test_a_controller_seeded_point_records_its_seed(monkeypatch):
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["inertial-coupling", "inertial-coupling-qp"])
 def test_a_point_the_scenarios_own_controller_recovers_is_never_not_recoverable(controller, monkeypatch):
-    """Where the scenario's own controller recovers, the bound's answer is recoverable or unknown, whatever the solver does."""
+    """Where the scenario's own controller recovers, the bound says recoverable or unknown, whatever the solver does."""
     sc = _point(90.5, f"controller.type={controller}")
     assert uneven.run(sc, raise_on_failure=False).summary["recovered"]
     monkeypatch.setattr(bound, "HORIZONS", (0.8,))
@@ -107,8 +107,11 @@ def test_the_contact_check_names_a_pulling_and_a_slipping_contact():
 
     def check(*torques):
         traj = SimpleNamespace(
-            t=0.002 * np.arange(len(torques)), q=rows[: len(torques)], v=np.zeros((len(torques), len(q))),
-            tau=np.array(torques), mode=["pivot"] * len(torques),
+            t=0.002 * np.arange(len(torques)),
+            q=rows[: len(torques)],
+            v=np.zeros((len(torques), len(q))),
+            tau=np.array(torques),
+            mode=["pivot"] * len(torques),
         )
         return bound.contact_check(setup, traj, 0.8)
 

@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("crocoddyl")
 
 from uneven.model.planar import NB, PHI, PlanarModel  # noqa: E402
-from uneven.ocp.chain import ModeChain  # noqa: E402
+from uneven.ocp.chain import ModeChain, contact_force, contact_possible  # noqa: E402
 from uneven.ocp.problem import Goal, Limits, Weights, action_models, shooting_problem  # noqa: E402
 from uneven.ocp.solve import hold_guess, solve  # noqa: E402
 from uneven.scenarios.build import build
@@ -25,8 +25,16 @@ def _modes(model: PlanarModel):
     return [RotatingSurface().initial_mode(model), toe.initial_mode(model), toe.flat_mode()]
 
 
+@pytest.mark.parametrize("contact", [False, True], ids=["fixed-placements", "contact"])
 @pytest.mark.parametrize("scenario", ["rotating-surface", "jointed-toe"])
-def test_crocoddyl_dynamics_equal_uneven_forward_dynamics(scenario):
+def test_crocoddyl_dynamics_equal_uneven_forward_dynamics(scenario, contact):
+    """Both chains give uneven's accelerations; the contact chain's force is Newton's ``M (a_g + g e_z)``.
+
+    The fixed-placement chain is the same ABA on the same model (1e-12 absolute); the contact chain is
+    Pinocchio's KKT solve (a Cholesky factorisation of ``J M^-1 J^T``) of a model with two more coordinates:
+    1e-12 relative to the largest acceleration (which reaches 7e3 rad/s^2 at these random states: the
+    foot is light and short), its contact coordinates not accelerating.
+    """
     setup = build(load_scenario(scenario))
     model = setup.model
     rng = np.random.default_rng(12)
@@ -37,15 +45,27 @@ def test_crocoddyl_dynamics_equal_uneven_forward_dynamics(scenario):
             v = rng.normal(size=model.nv)
             v[list(mode.locked)] = 0.0
             tau = rng.normal(scale=5.0, size=model.n_joints)
-            chain = ModeChain(model, mode, q)
+            if contact and not contact_possible(model, mode):
+                continue  # a massless passive foot: the contact chain is singular, the problem keeps fixed placements
+            chain = ModeChain(model, mode, q, contact=contact)
             limits = Limits((None,) * model.n_joints, (None,) * model.n_joints, (None,) * model.n_joints)
             goal = Goal(0.0, math.radians(90.0), tuple(q[NB:]))
             running, _ = action_models(chain, goal, Weights(), limits, 0.002)
             diff = running.differential
             data = diff.createData()
             diff.calc(data, chain.to_x(q, v), chain.control(tau))
-            expected = model.forward_dynamics(q, v, np.concatenate([np.zeros(NB), tau]), mode.locked)
-            assert np.max(np.abs(np.array(data.xout) - expected[chain.free])) < 1e-12
+            full_tau = np.concatenate([np.zeros(NB), tau])
+            expected = model.forward_dynamics(q, v, full_tau, mode.locked)
+            xout = np.array(data.xout)
+            tol = 1e-12 * (max(1.0, np.abs(expected).max()) if contact else 1.0)
+            assert np.max(np.abs(xout[chain.offset :] - expected[chain.free])) < tol
+            assert np.max(np.abs(xout[: chain.offset]), initial=0.0) < tol
+            if contact:
+                force = data.multibody.contacts.contacts["pivot"].f.linear[[0, 2]]
+                if PHI in mode.locked:  # a locked foot is part of the ground: its weight is not in the model's force
+                    force = force + np.array([0.0, model.robot.links[0].effective_mass * 9.81])
+                newton = contact_force(model, q, v, expected)
+                assert np.max(np.abs(force - newton)) < 1e-12 * model.total_mass * max(1.0, np.abs(expected).max())
 
 
 def test_chain_state_round_trip():
@@ -56,7 +76,9 @@ def test_chain_state_round_trip():
     q2, v2 = chain.from_x(chain.to_x(q, v))
     assert np.array_equal(q2, q) and np.array_equal(v2, v)
     assert list(chain.free) == [PHI, *range(NB, setup.model.nv)]
-    assert list(chain.passive) == [0]
+    # the contact coordinates x_f, z_f and the foot angle are passive; the joints follow
+    assert list(chain.passive) == [0, 1, 2]
+    assert list(chain.joints) == list(range(3, 3 + setup.model.n_joints))
 
 
 @pytest.mark.parametrize("phi_deg", [90.5, 91.5])
@@ -91,8 +113,8 @@ def test_policy_recovers_in_uneven_simulator_beyond_paper_controller():
     sc = load_scenario("rotating-surface", over)
     setup = build(sc)
     solution, policy = Planner(sc, setup).attempt(setup.q0, setup.v0, setup.mode0, 0.8, "hold")
-    summary, failure = verify(sc, setup, policy)
-    assert failure is None
+    summary, failure, (fz_min, ratio, violation) = verify(sc, setup, policy)
+    assert failure is None and violation is None and fz_min > 0.0 and ratio <= 0.8
     assert summary["recovered"], summary["recovery_checks"]
     assert summary["joints"]["ankle"]["peak_abs_tau"] <= 10.0 + 1e-9
 
@@ -122,19 +144,22 @@ def test_compare_with_a_bound_reports_each_controllers_share_of_the_recoverable_
     assert main([*argv, "--bound", str(tmp_path / "b"), "--out", str(tmp_path / "c")]) == 0
     printed = capsys.readouterr().out
     bound = read_results(tmp_path / "b").to_pylist()
-    recoverable = {r["initial.phi_deg"] for r in bound if r["recoverable"]}
+    recoverable = {r["initial.phi_deg"] for r in bound if r["bound"] == "recoverable"}
+    refuted = {r["initial.phi_deg"] for r in bound if r["bound"] == "not recoverable"}
     assert recoverable  # the check below is not vacuous
+    assert all(r["recoverable"] == (r["bound"] == "recoverable") for r in bound)
     record = {
         r["controller"]: r for r in json.loads((tmp_path / "c" / "compare.json").read_text())["bound"]["controllers"]
     }
     for c in controllers:
         runs = read_results(tmp_path / "c" / "runs" / c).to_pylist()
         recovered = {r["initial.phi_deg"] for r in runs if r["status"] == "recovered"}
-        assert recovered <= recoverable  # every recovered point is a certificate the bound must hold too
+        assert not recovered & refuted  # a recovered point is never called not recoverable
         share = len(recovered & recoverable) / len(recoverable)
         assert record[c]["recovered"] == len(recovered)
         assert record[c]["fraction_of_recoverable"] == pytest.approx(share)
-        assert record[c]["outside_recoverable"] == []
+        assert record[c]["outside_recoverable"] == [[p] for p in sorted(recovered - recoverable)]
+        assert record[c]["contradictions"] == []
         line = next(x for x in printed.splitlines() if x.split()[:1] == [c] and "%" in x)
-        assert f"{share:.0%}" in line and line.endswith("none")
+        assert f"{share:.0%}" in line and line.endswith("| none")
     assert (tmp_path / "c" / "bound.png").stat().st_size > 0

@@ -65,8 +65,10 @@ def register(subparsers: Any) -> None:
         "drawn on bound.png (repeatable)",
     )
     p.add_argument(
-        "--solver", choices=("box-fddp+csqp", "box-fddp", "csqp"), default="box-fddp+csqp",
-        help="box-FDDP, then CSQP from its solution where that does not certify (default); or either alone"
+        "--solver",
+        choices=("box-fddp+csqp", "box-fddp", "csqp"),
+        default="box-fddp+csqp",
+        help="box-FDDP, then CSQP from its solution where that does not certify (default); or either alone",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_bound)

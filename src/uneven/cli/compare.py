@@ -139,10 +139,19 @@ def _record_bound(path: Path, bound_dir: str, rows: list[dict]) -> None:
     record = json.loads(path.read_text(encoding="utf-8"))
     record["bound"] = {
         "dir": bound_dir,
-        "definition": "fraction_of_recoverable: the controller's recovered grid points that the bound shows "
-        "recoverable, over all points it shows recoverable (an inner estimate); outside_recoverable: recovered "
-        "points the bound did not show recoverable (each a certificate the bound missed)",
-        "controllers": [{**r, "outside_recoverable": [list(p) for p in r["outside_recoverable"]]} for r in rows],
+        "definition": "fraction_of_recoverable: the controller's recovered grid points that the bound certifies "
+        "recoverable, over all points it certifies; robust: the largest value up to which every point is "
+        "recovered; outside_recoverable: recovered points the bound does not certify (its unknown band: a "
+        "controller's run is no certificate); contradictions: recovered points the bound calls not recoverable "
+        "(must be none)",
+        "controllers": [
+            {
+                **r,
+                "outside_recoverable": [list(p) for p in r["outside_recoverable"]],
+                "contradictions": [list(p) for p in r["contradictions"]],
+            }
+            for r in rows
+        ],
     }
     record["files"]["bound.png"] = "each controller's recovered points over the recoverable set of --bound"
     write_file_atomic(path, json.dumps(record, indent=2) + "\n")

@@ -2,7 +2,7 @@ r"""The chain in one contact mode, as Crocoddyl sees it, with the force of its c
 
 The locked base coordinates of a mode are held in one of two ways:
 
-- ``contact=True`` (every problem of ``uneven bound`` and ``mpc``): the
+- ``contact=True`` (the problems of ``uneven bound`` and ``mpc`` wherever it is well posed): the
   contact point is carried by two prismatic coordinates, horizontal ``x_f``
   and vertical ``z_f`` (:func:`contact_pinocchio_model`), held at the pinned
   point by a 2-D contact (:class:`crocoddyl.ContactModel2D` on the
@@ -14,8 +14,11 @@ The locked base coordinates of a mode are held in one of two ways:
   accelerations equal those of the chain with the point fixed (equal to
   uneven's forward dynamics within 1e-9, tested) and
   :math:`F = M(\ddot{\mathbf{x}}_g + g\,\mathbf{e}_z)`, the rate of the linear momentum minus gravity.
-  A locked foot angle (the flat foot) is a fixed placement at its value.
-- ``contact=False``: every locked coordinate is a fixed placement at its value
+  A locked foot angle (the flat foot) is a fixed placement at its value: the foot is then part of the
+  ground, and the model's force leaves out its weight (its ``F_z`` is the true one minus the foot's
+  weight, so ``F_z >= 0`` is the more demanding).
+- ``contact=False`` (where the contact chain is not well posed, :func:`contact_possible`: a massless
+  passive foot): every locked coordinate is a fixed placement at its value
   (:func:`uneven.model.planar.build_pinocchio_model` with ``fixed``), exactly
   the model :meth:`uneven.model.planar.PlanarModel.forward_dynamics` integrates
   in that mode; no contact force.
@@ -93,7 +96,8 @@ class ModeChain:
         model: the robot's model (all coordinates).
         mode: the contact mode; its locked coordinates are held at their values in ``q_locked``.
         q_locked: a configuration whose locked entries give the lock values [m, rad].
-        contact: hold the contact point by a 2-D contact (its force available), see the module docstring.
+        contact: hold the contact point by a 2-D contact (its force available), see the module docstring;
+            ``None``: where :func:`contact_possible`.
 
     Attributes:
         free: indices in ``uneven``'s ``q`` of the chain's coordinates other than ``x_f``, ``z_f``.
@@ -105,8 +109,10 @@ class ModeChain:
         contact_id: the contact frame's id (``None`` without the contact).
     """
 
-    def __init__(self, model: PlanarModel, mode: Mode, q_locked: np.ndarray, contact: bool = True) -> None:
+    def __init__(self, model: PlanarModel, mode: Mode, q_locked: np.ndarray, contact: bool | None = None) -> None:
         crocoddyl = require_crocoddyl()
+        if contact is None:
+            contact = contact_possible(model, mode)
         self.model = model
         self.mode = mode
         self.contact = contact
@@ -180,6 +186,18 @@ class ModeChain:
         u = np.zeros(self.nu)
         u[self.joints] = tau
         return u
+
+
+def contact_possible(model: PlanarModel, mode: Mode) -> bool:
+    """Whether the contact chain is well posed: the contact pinned, and the foot not massless where it is free.
+
+    With a massless passive foot the chain of ``x_f``, ``z_f``, ``phi`` and the ankle can move the foot alone,
+    which has no inertia: the mass matrix is singular (condition number 1e17 on tamegaya-table2) and the
+    contact dynamics meaningless. Those modes keep the fixed placements (no contact force in the problem).
+    """
+    if XF not in mode.locked:
+        return False
+    return PHI in mode.locked or model.robot.links[0].effective_mass > 0.0
 
 
 def contact_force(model: PlanarModel, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:

@@ -247,7 +247,9 @@ def _costs(
         if cone is not None and not constrained:
             bounds = crocoddyl.ActivationBounds(cone_lb(cone), cone_ub(cone))
             barrier = crocoddyl.ActivationModelQuadraticBarrier(bounds)
-            costs.addCost("contact", crocoddyl.CostModelResidual(state, barrier, friction_residual(chain, cone)), w.contact)
+            costs.addCost(
+                "contact", crocoddyl.CostModelResidual(state, barrier, friction_residual(chain, cone)), w.contact
+            )
     return costs
 
 
@@ -339,7 +341,7 @@ def shooting_problem(
     value: tuple | None = None,
     constrained: bool = False,
 ) -> Any:
-    """The problem from ``x0`` over ``knots`` knots ``dt`` [s] apart (``value``, ``constrained``: :func:`action_models`)."""
+    """The problem from ``x0`` over ``knots`` knots ``dt`` [s] apart (``value``, ``constrained``: see action_models)."""
     crocoddyl = require_crocoddyl()
     running, terminal = action_models(chain, goal, weights, limits, dt, value, constrained)
     return crocoddyl.ShootingProblem(np.asarray(x0, dtype=float), [running] * knots, terminal)

@@ -93,10 +93,9 @@ def hold_guess(chain: ModeChain, x0: np.ndarray, tau: np.ndarray, knots: int, to
 
 
 def trajectory_guess(name: str, chain: ModeChain, traj: Trajectory, knots: int, stride: int = 1) -> Guess:
-    """A recorded run as a guess: every ``stride``-th row (knots ``stride`` control periods apart) in ``chain``'s
-    mode, then its last state held.
+    """A recorded run as a guess: its rows in ``chain``'s mode, every ``stride``-th, then its last state held.
 
-    Rows after the run left ``chain``'s mode, or after it stopped, are replaced by its last valid state
+    The knots are ``stride`` control periods apart. Rows after the run left ``chain``'s mode, or after it stopped, are replaced by its last valid state
     with the last torque; the solver closes the gap.
     """
     rows = []

@@ -76,19 +76,28 @@ RECOVERABLE, NOT_RECOVERABLE, UNKNOWN = "recoverable", "not recoverable", "unkno
 BOUND_COLUMNS = [
     Column("bound", "str", "-", "recoverable (own certificate) | unknown (no certificate; no outer argument holds)"),
     Column("recoverable", "bool", "-", "certified: a converged solution's policy recovered in uneven's closed loop"),
-    Column("solver", "str", "-", "solver of the recorded attempt: box-fddp | csqp (from box-FDDP's result: "
-           "the seed is still named)"),
+    Column(
+        "solver",
+        "str",
+        "-",
+        "solver of the recorded attempt: box-fddp | csqp (from box-FDDP's result: the seed is still named)",
+    ),
     Column("solver_status", "str", "-", "how it stopped: converged | not converged | error"),
     Column("solver_iterations", "int", "-", "solver iterations of the recorded attempt"),
     Column("solver_cost", "float", "-", "final cost of the recorded attempt"),
     Column("solver_gap", "float", "-", "largest gap between knots (dynamic infeasibility) at the end"),
     Column("solver_violation", "float", "N", "largest contact-constraint violation at the end (csqp)"),
-    Column("seed", "str", "-", "initial guess of the recorded attempt: hold | tilt:<deg> | controller:<type> | "
-           "horizon:<s>"),
+    Column(
+        "seed", "str", "-", "initial guess of the recorded attempt: hold | tilt:<deg> | controller:<type> | horizon:<s>"
+    ),
     Column("solver_horizon", "float", "s", "horizon of the recorded attempt"),
     Column("attempts", "int", "-", "(horizon, seed) attempts solved until one was certified"),
-    Column("verification", "str", "-", "the closed loop of the recorded attempt: recovered | not recovered | "
-           "failed | contact | not run"),
+    Column(
+        "verification",
+        "str",
+        "-",
+        "the closed loop of the recorded attempt: recovered | not recovered | failed | contact | not run",
+    ),
     Column("min_contact_fz", "float", "N", "smallest normal contact force of the verification run"),
     Column("max_friction_ratio", "float", "-", "largest |F_x| / F_z of the verification run"),
     Column("cpu_s", "float", "s", "CPU time of the point (process time of its worker)"),
@@ -391,7 +400,10 @@ def bound_point(scenario: Scenario, solver: str = SOLVER) -> dict[str, Any]:
         except (ValueError, np.linalg.LinAlgError, RuntimeError, require_crocoddyl().Exception) as exc:
             solved.append(Attempt(horizon, seed, None, None, f"{type(exc).__name__}: {exc}"))
             if not record:
-                record = {**_solver_columns(None, planner.first, seed, horizon), "verification": "not run: solver error"}
+                record = {
+                    **_solver_columns(None, planner.first, seed, horizon),
+                    "verification": "not run: solver error",
+                }
             continue
         solved.append(Attempt(horizon, seed, solution, policy))
         if seed.startswith("tilt:") and _on_ladder(scenario) is not None:

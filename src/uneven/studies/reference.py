@@ -59,7 +59,7 @@ def ranges(points: list[float]) -> str:
 
 
 def robust_extent(recovered: dict[tuple[float, ...], bool]) -> float | None:
-    """One parameter: the largest value up to which every point (in grid order) is recovered; ``None``: not the first."""
+    """One parameter: the largest value up to which every point (grid order) is recovered; ``None``: not the first."""
     best = None
     for p in sorted(recovered):
         if not recovered[p]:
@@ -144,8 +144,14 @@ def draw(bound: pa.Table, others: dict[str, pa.Table], columns: list[str], title
             sel = v == verdict
             for xv in x[sel]:
                 ax.axvspan(xv - step / 2, xv + step / 2, ymin=0.0, ymax=1.0, color=VERDICT_COLORS[verdict], alpha=0.18)
-            ax.scatter(x[sel], np.zeros(sel.sum()), color=VERDICT_COLORS[verdict], marker="s", s=44,
-                       label=f"{verdict} ({sel.sum()})")
+            ax.scatter(
+                x[sel],
+                np.zeros(sel.sum()),
+                color=VERDICT_COLORS[verdict],
+                marker="s",
+                s=44,
+                label=f"{verdict} ({sel.sum()})",
+            )
         for row, (_label, table) in enumerate(others.items(), start=1):
             pts = _points(table, columns)
             xs = np.array([p[0] for p in pts])
@@ -156,22 +162,27 @@ def draw(bound: pa.Table, others: dict[str, pa.Table], columns: list[str], title
             robust = robust_extent(pts)
             if robust is not None:
                 ax.plot([xs.min(), robust], [row, row], color=color, lw=6, alpha=0.3, solid_capstyle="butt")
-                ax.annotate(f"robust to {robust:g}", (robust, row), textcoords="offset points", xytext=(6, 6),
-                            fontsize=8)
+                ax.annotate(
+                    f"robust to {robust:g}", (robust, row), textcoords="offset points", xytext=(6, 6), fontsize=8
+                )
         ax.set_yticks(range(len(others) + 1), ["bound", *others])
         ax.set_xlabel(columns[0])
         ax.set_ylim(-0.6, len(others) + 0.6)
         ax.invert_yaxis()
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.35 if others else -0.6), ncol=3, fontsize=8,
-                  frameon=False)
-        ax.set_title(f"{Path(title).stem}: bound (certified / outer estimate / unknown); controllers: "
-                     "recovered (o), not (x)", fontsize=9)
+        ax.legend(
+            loc="upper center", bbox_to_anchor=(0.5, -0.35 if others else -0.6), ncol=3, fontsize=8, frameon=False
+        )
+        ax.set_title(
+            f"{Path(title).stem}: bound (certified / outer estimate / unknown); controllers: recovered (o), not (x)",
+            fontsize=9,
+        )
     else:
         xs = sorted({p[0] for p in ref})
         for verdict in VERDICTS:
             pts = [p for p, a in ref.items() if a == verdict]
-            ax.scatter([p[0] for p in pts], [p[1] for p in pts], color=VERDICT_COLORS[verdict], marker="s", s=30,
-                       label=verdict)
+            ax.scatter(
+                [p[0] for p in pts], [p[1] for p in pts], color=VERDICT_COLORS[verdict], marker="s", s=30, label=verdict
+            )
         for row, (label, table) in enumerate(others.items()):
             pts = _points(table, columns)
             best = [max((p[1] for p, ok in pts.items() if ok and p[0] == xv), default=np.nan) for xv in xs]
@@ -179,8 +190,9 @@ def draw(bound: pa.Table, others: dict[str, pa.Table], columns: list[str], title
         ax.set_xlabel(columns[0])
         ax.set_ylabel(columns[1])
         ax.legend(loc="best", fontsize=8)
-        ax.set_title(f"{Path(title).stem}: bound per point; largest recovered {columns[1]} per {columns[0]}",
-                     fontsize=10)
+        ax.set_title(
+            f"{Path(title).stem}: bound per point; largest recovered {columns[1]} per {columns[0]}", fontsize=10
+        )
     ax.grid(True, alpha=0.3)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     fig.savefig(tmp, dpi=120)
