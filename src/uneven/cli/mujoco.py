@@ -25,6 +25,11 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     outdir.check_target(out, args.overwrite)  # refuse before simulating, not after
+    from uneven.scenarios.load import load_scenario
+
+    scenario = load_scenario(args.scenario, list(args.set or []))
+    if scenario.resolved.get("model") == "spatial":
+        return _validate_spatial(scenario, out, args)
 
     bars = []
 
@@ -62,8 +67,45 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 1 if data["stopped"] else 0
 
 
+def _validate_spatial(scenario: Any, out: Path, args: argparse.Namespace) -> int:
+    """``uneven validate`` on a spatial scenario: the ideal run and MuJoCo's real contact from the same start."""
+    from uneven.reports import outdir, outputs, spatial_outputs
+    from uneven.studies.run import run
+    from uneven.studies.spatial_validate import contact_scene, spatial_plot, spatial_report, validate_spatial
+
+    result = run(scenario, raise_on_failure=False)
+    contact_scene(result)  # a support without a real-contact scene: refused before MuJoCo runs
+    v = validate_spatial(result)
+    data = spatial_report(v)
+    with outdir.atomic_directory(out, overwrite=args.overwrite, command="validate") as tmp:
+        outputs.write_json(tmp / "validation.json", {**data, "versions_software": outputs.versions(("mujoco",))})
+        spatial_plot(v, tmp / "validation.png")
+        spatial_outputs.write_run(result, tmp / "ideal")
+    d = data["departure"]
+    if data["real_contact"]["diverged_at_s"] is not None:
+        print(
+            f"real contact: MuJoCo's step was unstable at t = {data['real_contact']['diverged_at_s']:.4f} s "
+            "(mjWARN_BADQACC) and the run stopped there; compared up to that time"
+        )
+    print(
+        f"real contact - ideal: max |board tilt| {d['board_tilt_rad']:.3e} rad, max |CoM| {d['com_m']:.3e} m, "
+        f"max |base position| {d['base_position_m']:.3e} m, max base orientation {d['base_orientation_rad']:.3e} rad"
+    )
+    print(f"wrote {out}/: validation.json, validation.png, ideal/")
+    stopped = data["ideal"]["failure"] is not None or data["real_contact"]["diverged_at_s"] is not None
+    return 1 if stopped else 0
+
+
+def _written(path: Path) -> bool:
+    """Whether ``path`` is an MJCF file export-mjcf wrote and nobody edited since (its first line's hash)."""
+    from uneven.core.files import is_signed
+
+    return is_signed(path, MARKER)
+
+
 def cmd_export_mjcf(args: argparse.Namespace) -> int:
     """Write a scenario's MJCF (idealised support, or the real-contact scene)."""
+    from uneven.core.files import signed_text
     from uneven.model.planar_mjcf import contact_mjcf, ideal_mjcf, viewing_extras
     from uneven.reports import outdir
     from uneven.scenarios.build import build
@@ -75,7 +117,7 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
     if args.real_contact:
         overrides += ["plant=mujoco", "contact.model=real"]
     path = Path(args.file)
-    outdir.check_file_target(path, args.overwrite, MARKER)
+    outdir.check_file_target(path, args.overwrite, _written)
     sc = load_scenario(args.scenario, overrides)
     r = sc.resolved
     if args.real_contact:
@@ -90,9 +132,9 @@ def cmd_export_mjcf(args: argparse.Namespace) -> int:
         xml = ideal_mjcf(sc.robot, sc.control_period / r["substeps"], heel, initial=setup.q0)
         qpos, qvel = setup.q0, setup.v0
     xml = viewing_extras(xml, sc.robot, qpos, qvel)
-    outdir.check_file_target(path, args.overwrite, MARKER)  # again: it may have appeared meanwhile
-    header = f"<!-- {MARKER} uneven replaces this file only when asked (its overwrite option) -->"
-    outdir.write_file_atomic(path, f"{header}\n{xml}\n")
+    outdir.check_file_target(path, args.overwrite, _written)  # again: it may have appeared meanwhile
+    header = f"<!-- {MARKER} {{sha256}} of the lines below; replaced only when asked (its overwrite option) -->"
+    outdir.write_file_atomic(path, signed_text(header, f"{xml}\n"))
     print(f"wrote {path} ({'real-contact scene' if args.real_contact else 'idealised support'}, robot {sc.robot.name})")
     return 0
 

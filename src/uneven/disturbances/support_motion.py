@@ -79,15 +79,13 @@ csv of zeros) is not applied: the run is the undisturbed one bit for bit.
 
 from __future__ import annotations
 
-import csv
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uneven.core.errors import InputError
 from uneven.core.fields import NONNEG, REQUIRED, Field, FieldProblem
 from uneven.core.timeline import Segment
 from uneven.disturbances.base import DisturbanceType
@@ -345,7 +343,7 @@ class MotionOnSegment:
             return mode
         key = (id(mode), self.pieces, id(inertia))
         if key not in self.motion._moving:
-            moving = Mode(mode.name, mode.locked, tuple(self._event(e, inertia) for e in mode.events))
+            moving = replace(mode, events=tuple(self._event(e, inertia) for e in mode.events))
             self.motion._moving[key] = (moving, inertia)  # (keeps the plant's inertia function alive: its id)
             self.motion._support_mode[id(moving)] = mode
         return self.motion._moving[key][0]
@@ -381,36 +379,10 @@ class MotionOnSegment:
 
 # --- the scenario table ------------------------------------------------------------
 def _read_csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Times [s] and values of a support-motion csv; a bad row is an InputError naming the file and row."""
-    where = str(path)
-    try:
-        with open(path, encoding="utf-8", newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as exc:
-        raise InputError(where, "<file>", str(path), f"a readable csv file ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(where, "<file>", str(path), "a UTF-8 text csv file") from None
-    rows = [r for r in rows if any(c.strip() for c in r)]
-    header = [c.strip() for c in rows[0]] if rows else []
-    if header != ["t", "value"]:
-        raise InputError(where, "row 1", ",".join(header), "the header t,value (time [s], value [m or deg])")
-    t, value = [], []
-    for i, row in enumerate(rows[1:], start=2):
-        try:
-            if len(row) != 2:
-                raise ValueError
-            a, b = float(row[0]), float(row[1])
-        except ValueError:
-            raise InputError(where, f"row {i}", ",".join(row), "two numbers: t [s], value [m or deg]") from None
-        if not (math.isfinite(a) and math.isfinite(b)):
-            raise InputError(where, f"row {i}", ",".join(row), "finite numbers")
-        if t and a <= t[-1]:
-            raise InputError(where, f"row {i}", ",".join(row), f"a time after the previous row's ({t[-1]:g} s)")
-        t.append(a)
-        value.append(b)
-    if len(t) < 2:
-        raise InputError(where, "<file>", f"{len(t)} data rows", "at least 2 rows of t,value")
-    return np.array(t), np.array(value)
+    """Times [s] and values of a support-motion csv (:func:`uneven.core.files.read_time_table`)."""
+    from uneven.core.files import read_time_table
+
+    return read_time_table(path)
 
 
 def resolve(d: dict[str, Any], robot: Robot, period: float) -> dict[str, Any]:
