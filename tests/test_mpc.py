@@ -47,29 +47,27 @@ def test_mpc_respects_torque_limits_and_recovers_the_paper_controllers_largest_p
 
 
 @pytest.mark.slow
-def test_every_point_a_controller_recovers_is_recoverable():
-    """Consistency: a recovered run is a certificate, so ``bound`` must find the point recoverable too.
+def test_every_point_a_controller_recovers_is_certified_or_unknown():
+    """Consistency: a point some controller recovers is never called not recoverable by ``bound``.
 
-    On a small grid at 10 N m: 90.4 deg (the paper's controller and mpc recover it) and 93.0 deg (only
-    the QP controllers do, by folding the body: bound needs their runs as certificates).
+    A controller's run is no certificate (the bound certifies a point only by its own solution), so such a
+    point may be unknown; at 90.5 deg (the paper's controller recovers it at 10 N m) the bound certifies it.
     """
     from uneven.controllers.registry import CONTROLLER_TYPES
     from uneven.studies.bound import bound_point
 
-    for phi in (90.4, 93.0):
-        over = [f"initial.phi_deg={phi}", "robot_options.torque_limits=[10.0,10.0,inf]"]
-        recovered = {
-            name: uneven.run(
-                "rotating-surface", overrides=[*over, f"controller.type={name}"], raise_on_failure=False
-            ).summary["recovered"]
-            for name in CONTROLLER_TYPES
-            if name not in ("mpc", "com-knee")
-        }
-        if phi < 91.0:
-            recovered["mpc"] = uneven.run(RS_MPC, overrides=over, raise_on_failure=False).summary["recovered"]
-        row = bound_point(load_scenario("rotating-surface", over))
-        assert any(recovered.values()), (phi, recovered)  # the check is not vacuous
-        assert row["recoverable"], (phi, recovered, row)
+    over = ["initial.phi_deg=90.5", "robot_options.torque_limits=[10.0,10.0,inf]"]
+    recovered = {
+        name: uneven.run("rotating-surface", overrides=[*over, f"controller.type={name}"], raise_on_failure=False)
+        .summary["recovered"]
+        for name in CONTROLLER_TYPES
+        if name not in ("mpc", "com-knee")
+    }
+    recovered["mpc"] = uneven.run(RS_MPC, overrides=over, raise_on_failure=False).summary["recovered"]
+    row = bound_point(load_scenario("rotating-surface", over))
+    assert any(recovered.values()), recovered  # the check is not vacuous
+    assert row["bound"] != "not recoverable"
+    assert row["bound"] == "recoverable", row
 
 
 def _rss_mb() -> float:

@@ -12,7 +12,7 @@ Same grid, --set, backends, --resume and Parquet as `uneven sweep` (see its
 state to balance (CoM over the contact, foot at its target, joints at rest)
 under the scenario's torque limits and joint ranges, the foot's passive
 coordinate unactuated, and the contact's friction cone (F_z >= 0,
-|F_x| <= mu F_z, mu = contact.friction), knots at the control period. Solved
+|F_x| <= mu F_z, mu = failure.mu), knots at the control period. Solved
 by box-FDDP (the cone a barrier cost) and, where its converged solution does
 not certify, by CSQP (mim-solvers; the cone and the torque limits as
 constraints) from it; --solver box-fddp or csqp alone. Seeds, in order: the

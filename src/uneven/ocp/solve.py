@@ -95,8 +95,8 @@ def hold_guess(chain: ModeChain, x0: np.ndarray, tau: np.ndarray, knots: int, to
 def trajectory_guess(name: str, chain: ModeChain, traj: Trajectory, knots: int, stride: int = 1) -> Guess:
     """A recorded run as a guess: its rows in ``chain``'s mode, every ``stride``-th, then its last state held.
 
-    The knots are ``stride`` control periods apart. Rows after the run left ``chain``'s mode, or after it stopped, are replaced by its last valid state
-    with the last torque; the solver closes the gap.
+    The knots are ``stride`` control periods apart. Rows after the run left ``chain``'s mode, or after it
+    stopped, are replaced by its last valid state with the last torque; the solver closes the gap.
     """
     rows = []
     k = 0

@@ -6,7 +6,7 @@ For a scenario (one point of the grid) :func:`bound_point`:
    contact mode, with the scenario's torque limits, joint ranges, targets
    (``x_gd`` and, where the scenario's controller has one, ``phi_d``) and the
    contact's friction cone (``F_z >= 0``, ``|F_x| <= mu F_z`` with ``mu`` the
-   scenario's ``contact.friction``), knots :data:`KNOT_PERIODS` control periods apart;
+   scenario's ``failure.mu``, the closed loop's contact criterion), knots :data:`KNOT_PERIODS` control periods apart;
 2. solves it with the constrained solver (mim-solvers' CSQP; ``--solver box-fddp`` for Crocoddyl's
    box-FDDP, the cone then a barrier cost) from the seeds of :func:`_attempts`, in order: the initial
    state held with its gravity torques; the solution at a neighbouring, easier tilt (continuation:
@@ -104,9 +104,10 @@ BOUND_COLUMNS = [
 ]
 
 
-def friction_of(scenario: Scenario) -> float:
-    """The contact's friction coefficient [-]: the scenario's ``contact.friction``."""
-    return float(scenario.resolved["contact"]["friction"])
+def friction_of(scenario: Scenario) -> float | None:
+    """The passive contact's friction coefficient [-]: the fall criterion's ``failure.mu`` (``None``: inf, no cone)."""
+    mu = float(scenario.resolved["failure"]["mu"])
+    return mu if math.isfinite(mu) else None
 
 
 def goal_of(scenario: Scenario, setup: Setup, q: np.ndarray) -> Goal:
@@ -225,12 +226,13 @@ def _rest_torque(chain: ModeChain, x_goal: np.ndarray) -> np.ndarray:
     return underactuated_torque(chain.model.terms(q, v), chain.mode, np.zeros(len(chain.joints)))
 
 
-def contact_check(setup: Setup, traj: Any, mu: float) -> tuple[float, float, str | None]:
+def contact_check(setup: Setup, traj: Any, mu: float | None) -> tuple[float, float, str | None]:
     """The contact force along a run: smallest ``F_z`` [N], largest ``|F_x| / F_z``, and the first violation.
 
     At every sample, the force :func:`uneven.ocp.chain.contact_force` of the accelerations the plant's
     dynamics give with the torque applied over the period that starts there; a violation is ``F_z < 0``
-    or ``|F_x| > mu F_z``, named with its time.
+    or ``|F_x| > mu F_z`` (``mu`` ``None``: no friction bound), named with its time. The closed loop stops
+    a run on the same criteria (``failure.min_normal_force``, ``failure.mu``); this records the extremes.
     """
     model = setup.model
     fz_min, ratio_max, first = math.inf, 0.0, None
@@ -243,7 +245,7 @@ def contact_check(setup: Setup, traj: Any, mu: float) -> tuple[float, float, str
         fz_min = min(fz_min, fz)
         ratio = abs(fx) / fz if fz > 0 else math.inf
         ratio_max = max(ratio_max, ratio)
-        if first is None and (fz < 0.0 or abs(fx) > mu * fz):
+        if first is None and (fz < 0.0 or (mu is not None and abs(fx) > mu * fz)):
             first = f"t={traj.t[k]:.3f} s: F_x={fx:.2f} N, F_z={fz:.2f} N (mu={mu:g})"
     return fz_min, ratio_max, first
 
