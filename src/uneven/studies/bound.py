@@ -7,12 +7,13 @@ For a scenario (one point of the grid) :func:`bound_point`:
    (``x_gd`` and, where the scenario's controller has one, ``phi_d``) and the
    contact's friction cone (``F_z >= 0``, ``|F_x| <= mu F_z`` with ``mu`` the
    scenario's ``failure.mu``, the closed loop's contact criterion), knots :data:`KNOT_PERIODS` control periods apart;
-2. solves it with the constrained solver (mim-solvers' CSQP; ``--solver box-fddp`` for Crocoddyl's
-   box-FDDP, the cone then a barrier cost) from the seeds of :func:`_attempts`, in order: the initial
-   state held with its gravity torques; the solution at a neighbouring, easier tilt (continuation:
-   :func:`ladder`, from the upright side in steps of :data:`LADDER_STEP`); the run of the scenario's own
-   controller (a seed only: at least one iteration is run from it and the result must converge); then
-   the longer horizons of :data:`HORIZONS`, each seeded by the previous horizon's best solution;
+2. solves it with box-FDDP (the cone a barrier cost) from the seeds of :func:`_attempts`, in order: the
+   solution at the next easier tilt (continuation: :func:`ladder`, from upright in steps of
+   :data:`LADDER_STEP`; the hold of the initial state with its gravity torques at the first step); the run
+   of the scenario's own controller (a seed only: the result must converge); then the longer horizons of
+   :data:`HORIZONS`, each seeded by the previous horizon's best solution. Where a converged box-FDDP
+   solution does not certify, mim-solvers' CSQP (the cone and the torque limits as constraints) runs
+   from it for :data:`POLISH_ITER` iterations (``--solver box-fddp`` or ``csqp``: one of them alone);
 3. runs uneven's own closed loop (same plant, period, saturation, joint
    ranges, fall criteria) with each *converged* solution's policy
    (:class:`~uneven.ocp.policy.PolicyController`) and stops at the first whose
