@@ -71,6 +71,7 @@ class MpcSettings:
             of the infinite horizon, so a short horizon is not myopic), or ``"weights"``.
         knot_periods: knot spacing in control periods [-].
         friction: friction coefficient of the contact's cone the problem keeps to [-]; ``None``: no cone.
+        contact_weight: weight of the friction-cone barrier [1/(N^2 s)].
         warm_start: ``"shift"``, the previous solution shifted by the time elapsed from the measured state
             (box-FDDP closes the gap), or ``"rollout"``, its policy rolled out from the measured state (feasible,
             one more pass over the horizon).
@@ -87,8 +88,9 @@ class MpcSettings:
     terminal_weight: float = 100.0
     terminal: str = "lqr"
     knot_periods: int = 5
-    friction: float | None = 0.8
+    friction: float | None = 0.9
     warm_start: str = "rollout"
+    contact_weight: float = 1e4
 
     @property
     def knot_dt(self) -> float:
@@ -201,7 +203,12 @@ class MpcController:
         self.settings = settings
         self.model = model
         self.limits = Limits.of(limits, falls, settings.friction)
-        self.weights = replace(Weights(), torque=settings.torque_weight, terminal=settings.terminal_weight)
+        self.weights = replace(
+            Weights(),
+            torque=settings.torque_weight,
+            terminal=settings.terminal_weight,
+            contact=settings.contact_weight,
+        )
         self.every = max(1, int(round(settings.replan_period / settings.knot_dt)))  # in knots
         self._problems: dict[tuple, _ModeProblem] = {}
         self._active: _ModeProblem | None = None
@@ -304,6 +311,9 @@ KEYS = {
         default=5,
         low=1,
     ),
+    "contact_weight": Field(
+        "weight of the barrier that keeps the contact force in its cone [1/(N^2 s)]", default=1e4, **POSITIVE
+    ),
     "warm_start": Field(
         "warm start of a solve: the previous solution shifted (gaps closed by box-FDDP), or its policy rolled out",
         "choice",
@@ -311,8 +321,9 @@ KEYS = {
         options=("rollout", "shift"),
     ),
     "friction": Field(
-        "friction coefficient mu of the contact's cone F_z >= 0, |F_x| <= mu F_z (a barrier cost) [-]",
-        default=0.8,
+        "friction coefficient mu of the contact's cone F_z >= 0, |F_x| <= mu F_z (a barrier cost; 0.9: inside the "
+        "closed loop's default failure.mu = 1) [-]",
+        default=0.9,
         **POSITIVE,
     ),
     "first_iterations": Field(
@@ -356,6 +367,7 @@ def make(c: dict[str, Any], ctx: ControllerContext) -> MpcController:
         c["knot_periods"],
         c["friction"],
         c["warm_start"],
+        c["contact_weight"],
     )
     return MpcController(settings, ctx.model, JointLimits.from_model(ctx.model), ctx.falls)
 
