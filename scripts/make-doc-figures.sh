@@ -35,10 +35,10 @@ sweep() {
 # extra) with the paper's controller and mpc on the same map
 bound() {
   local limits='robot_options.torque_limits=[10.0,10.0,inf]'
-  uneven sweep rotating-surface --param 'initial.phi_deg=90.2:93.0:15' --set "$limits" --out "$out/tilt10-paper" --quiet
-  uneven sweep examples/rotating-surface-mpc.toml --param 'initial.phi_deg=90.4:91.6:4' --set "$limits" \
+  uneven sweep rotating-surface --param 'initial.phi_deg=90.25:97:28' --set "$limits" --out "$out/tilt10-paper" --quiet
+  uneven sweep examples/rotating-surface-mpc.toml --param 'initial.phi_deg=90.25:92.5:10' --set "$limits" \
     --out "$out/tilt10-mpc" --quiet
-  uneven bound rotating-surface --param 'initial.phi_deg=90.4:94.8:12' --set "$limits" --out "$out/tilt10-bound" \
+  uneven bound rotating-surface --param 'initial.phi_deg=90.25:97:28' --set "$limits" --out "$out/tilt10-bound" \
     --against paper="$out/tilt10-paper" --against mpc="$out/tilt10-mpc" --quiet
   cp "$out/tilt10-bound/bound.png" "$fig/bound-tilt-10Nm.png"
 }
