@@ -139,8 +139,9 @@ def test_compare_script(tmp_path):
 def test_bound_script(tmp_path):
     pytest.importorskip("crocoddyl")
     printed = run(["bash", str(EXAMPLES / "bound.sh"), "b"], tmp_path)
-    assert "largest recoverable initial.phi_deg (inner estimate): 90.4" in printed
-    assert "inertial-coupling-qp           1            100%      90.4  none" in printed
+    # 1-s runs: no certificate of its own within 1 s, so the point is unknown (never "not recoverable")
+    assert "0 recoverable (certified), 0 not recoverable (outer estimate), 1 unknown" in printed
     row = pq.read_table(tmp_path / "b" / "bound" / "results.parquet").to_pylist()[0]
-    assert row["recoverable"] is True and row["verification"] == "recovered"
+    assert row["bound"] == "unknown" and row["recoverable"] is False
+    assert row["seed"] and row["solver_status"] in ("converged", "not converged", "error")
     assert (tmp_path / "b" / "against" / "bound.png").is_file()
