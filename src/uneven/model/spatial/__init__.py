@@ -7,4 +7,5 @@
 - :mod:`~uneven.model.spatial.contact`: constrained dynamics, impacts, projection.
 - :mod:`~uneven.model.spatial.posture`: the initial posture solve.
 - :mod:`~uneven.model.spatial.model`: :class:`SpatialModel`, the model protocol.
+- :mod:`~uneven.model.spatial.mjcf`, :mod:`~uneven.model.spatial.coordinates`: MJCF export and coordinate maps.
 """
