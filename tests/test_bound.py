@@ -22,7 +22,7 @@ def _point(phi: float, *extra: str):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open (issue 20 item 3): the first point is now certified from the continuation seed (tilt:90.25), not from hold; the test's seed expectation predates the continuation",
+    reason="open (issue 20 item 3): the first point is now certified from the continuation seed (tilt:90.25), not from hold; the test's seed expectation predates the continuation",  # noqa: E501
 )
 @pytest.mark.slow
 def test_a_recoverable_point_carries_its_own_converged_certificate_and_it_replays():

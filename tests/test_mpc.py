@@ -124,7 +124,7 @@ def test_mpc_runs_on_a_tilting_deck_following_the_locked_foot_with_flat_memory(m
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open: since the contact model (the pivot on sliding coordinates) the in-place placement differs from a fresh build; not yet investigated",
+    reason="open: since the contact model (the pivot on sliding coordinates) the in-place placement differs from a fresh build; not yet investigated",  # noqa: E501
 )
 def test_move_locks_gives_the_model_built_at_the_new_value():
     """Setting the fixed placement in place equals a fresh build at that value, to the last bit."""
@@ -163,7 +163,7 @@ def test_move_locks_gives_the_model_built_at_the_new_value():
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open (issue 20 item 5): on the deck mpc asks the toe to pull (-4.6 N at 0.01 s), the contact barrier does not hold it yet",
+    reason="open (issue 20 item 5): on the deck mpc asks the toe to pull (-4.6 N at 0.01 s), the contact barrier does not hold it yet",  # noqa: E501
 )
 @pytest.mark.slow
 def test_mpc_untilted_deck_is_unchanged_by_following_the_locks(monkeypatch):

@@ -105,7 +105,7 @@ def test_passive_channel_torque_exactly_zero_in_every_solution(phi_deg):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open (issue 20 item 3): under the contact criterion the converged policy makes the pivot slip at 0.8 s, when it hands over to the stationary LQR, which knows no contact",
+    reason="open (issue 20 item 3): under the contact criterion the converged policy makes the pivot slip at 0.8 s, when it hands over to the stationary LQR, which knows no contact",  # noqa: E501
 )
 @pytest.mark.slow
 def test_policy_recovers_in_uneven_simulator_beyond_paper_controller():
@@ -135,7 +135,7 @@ def test_missing_crocoddyl_names_the_extra(monkeypatch, capsys):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="open (issue 20 item 3): with contact-checked certificates the bound certifies no point of this grid yet (the LQR hand-over breaks the contact)",
+    reason="open (issue 20 item 3): with contact-checked certificates the bound certifies no point of this grid yet (the LQR hand-over breaks the contact)",  # noqa: E501
 )
 def test_compare_with_a_bound_reports_each_controllers_share_of_the_recoverable_set(tmp_path, capsys):
     """`uneven compare --bound DIR` end to end: the shares printed and recorded equal those counted from the tables."""
