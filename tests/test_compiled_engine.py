@@ -186,6 +186,11 @@ def test_failures_equal(name, overrides, reason):
     assert type(py.error) is type(cc.error)
 
 
+#: the contact criteria off and the Table-1 robot without torque limits, as in the paper: the tests of the other
+#: criteria and of divergence were written for it (the pivot otherwise slips first: tests/test_contact_force.py)
+PAPER_ROBOT = ["failure.mu=inf", "failure.min_normal_force=-inf", "robot_options.torque_limits=[inf,inf,inf]"]
+
+
 @pytest.mark.parametrize(
     "name, overrides",
     [
@@ -196,7 +201,7 @@ def test_failures_equal(name, overrides, reason):
     ],
 )
 def test_divergence_is_reported_as_the_python_engine_does(name, overrides):
-    py, cc = both(name, overrides + ["duration=0.2", "failure.enabled=false"])
+    py, cc = both(name, overrides + ["duration=0.2", "failure.enabled=false", *PAPER_ROBOT])
     assert py.trajectory.failure is not None and py.trajectory.failure["reason"] == "diverged"
     assert_same_outcome(py, cc)
     assert len(py.trajectory.t) == len(cc.trajectory.t)
@@ -215,7 +220,8 @@ def test_divergence_is_reported_as_the_python_engine_does(name, overrides):
     ],
 )
 def test_falls_equal(name, overrides, criterion):
-    py, cc = both(name, overrides + ["duration=1.0"])
+    # the criteria other than the contact's, on the robot they were written for (see PAPER_ROBOT)
+    py, cc = both(name, overrides + ["duration=1.0", *(PAPER_ROBOT if name == "rotating-surface" else [])])
     assert py.trajectory.failure["reason"] == "fell" and py.trajectory.failure["criterion"] == criterion
     assert_equal_runs(py, cc)
     assert str(py.error) == str(cc.error)
