@@ -226,7 +226,11 @@ def simulate(
             rows_tau.append(tau)
             force = None
             if contact_of is not None:
-                force = contact_of(state, tau, t)
+                try:
+                    force = contact_of(state, tau, t)
+                except np.linalg.LinAlgError as exc:  # the same failed solve as the plant's, reported as it is
+                    rows_contact.append(NO_CONTACT)  # the row is kept, as for any stop at a sample
+                    raise DivergenceError(t, "plant", "linear algebra", str(exc)) from None
                 rows_contact.append(NO_CONTACT if force is None else force[1:])
             if falls is not None:
                 fell = check(falls, t, q[PHI], float(com[1]), height0, v[NB:], tau)
