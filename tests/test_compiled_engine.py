@@ -128,6 +128,10 @@ def _controller_types() -> list[str]:
 #: engine, 1e-11); joint-pd on the toe falls within 0.04 s, its gains multiplying any difference ~10x a period.
 #: For these only the outcome (status, failure reason, quantity, where, time within a period) is held equal.
 KNOWN_GAPS = {("jointed-toe", "wbc-qp"), ("jointed-toe", "joint-pd")}
+#: joint-pd on the rotating surface saturates the ankle at its 10 N m limit from 0.076 s and switches it between
+#: +-10 N m every period (torque change 20 N m): a 1.5e-9 difference at 0.076 s grows to 29 rad/s by 0.2 s. Without
+#: the limits the same run (it then falls) agrees to 1.1e-11, which is what is compared here.
+UNLIMITED = {("rotating-surface", "joint-pd"): ["robot_options.torque_limits=[inf,inf,inf]"]}
 
 
 @pytest.mark.parametrize("controller", _controller_types())
@@ -141,7 +145,7 @@ def test_every_registered_controller_gives_the_same_run_on_both_engines(name, co
     # the contact criteria off: automatic gains of mpc, joint-pd and inertial-coupling on these robots ask the
     # ideal contact to pull or slip within 0-32 ms (tests/test_contact_force.py); here the engines are compared
     off = ["failure.mu=inf", "failure.min_normal_force=-inf"]
-    py, cc = both(name, [f"controller.type={controller}", "duration=0.2", *off])
+    py, cc = both(name, [f"controller.type={controller}", "duration=0.2", *off, *UNLIMITED.get((name, controller), [])])
     assert py.scenario.resolved["controller"]["type"] == controller
     assert len(py.trajectory.t) > 1
     if (name, controller) in KNOWN_GAPS:

@@ -222,7 +222,9 @@ def test_the_same_seed_reproduces_the_noisy_run_and_another_seed_differs(eng) ->
 
 def test_the_noise_is_the_seeded_draws_and_the_plant_is_unaffected() -> None:
     """What the controller saw minus the truth is exactly the generator's draws times the deviations."""
-    result = run("rotating-surface", [*SHORT, *NOISE, "disturbance[0].seed=7"])
+    # this noise makes the pivot slip at 0.206 s (|F_t| 44 N > mu F_n 12 N): the samples up to there are checked
+    result = run("rotating-surface", [*SHORT, *NOISE, "disturbance[0].seed=7"], raise_on_failure=False)
+    assert len(result.trajectory.t) > 50
     n = result.scenario.robot.n_joints
     err = np.array(result.setup.controller.errors)
     k = len(result.trajectory.t)

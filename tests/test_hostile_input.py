@@ -287,7 +287,7 @@ def test_every_reader_goes_through_read_input():
         "studies/sweep/row.py",  # /proc/self/statm: memory of this process
     }
     readers = re.compile(
-        r"read_text\(|read_bytes\(|tomllib\.load\(|json\.load\(|np\.loadtxt|buildModelFromUrdf|from_xml_path"
+        r"read_text\(|read_bytes\(|tomllib\.load\(|json\.load\(|np\.loadtxt|buildModelFromUrdf|buildGeomFromUrdf\(|from_xml_path"
     )
     write_mode = re.compile(r"""["'](w|wb|a|ab|x|w\+|r\+b)["']""")
     found = []
@@ -835,7 +835,8 @@ def test_a_refused_ray_token_is_one_line(monkeypatch):
     monkeypatch.setattr(ray, "init", refuse)
     with pytest.raises(BackendError) as exc:
         RayBackend("127.0.0.1:6379")
-    assert "refused this client's authentication: set RAY_AUTH_TOKEN" in str(exc.value)
+    assert "refused this client's authentication (Token authentication is enabled but" in str(exc.value)
+    assert "): set RAY_AUTH_TOKEN to the cluster's token" in str(exc.value)
     assert "--ray local" in str(exc.value) and "\n" not in str(exc.value)
 
 

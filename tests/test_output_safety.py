@@ -293,7 +293,9 @@ def test_full_disk_during_a_sweep_is_one_line_and_keeps_the_journal(tmp_path, ca
 @pytest.mark.slow
 @pytest.mark.parametrize(
     "extra, reason",
-    [([], "fell"), (["--set", "failure.enabled=false"], "diverged")],
+    # at 95 deg the ideal pivot's force leaves the friction cone at once (t = 0); without the criteria and the 10 N m
+    # torque limits the computed torques grow until the state is NaN (0.061 s)
+    [([], "fell"), (["--set", "failure.enabled=false", "--set", "robot_options.torque_limits=[inf,inf,inf]"], "diverged")],
     ids=["fall-detected", "diverged"],
 )
 def test_validate_reports_a_stopped_ideal_run_and_writes_nothing_outside_out(
@@ -305,7 +307,7 @@ def test_validate_reports_a_stopped_ideal_run_and_writes_nothing_outside_out(
     printed = capsys.readouterr().out
     data = json.loads((tmp_path / "v" / "validation.json").read_text())
     stop = data["stopped"]["ideal"]
-    assert stop["reason"] == reason and 0.0 < stop["time"] < 0.1
+    assert stop["reason"] == reason and 0.0 <= stop["time"] < 0.1
     line = f"ideal: THE SIMULATION STOPPED at t = {stop['time']:.4f} s of 3 s ({reason}: {stop['detail']})"
     assert line in printed.splitlines() and line in data["verdict"]
     assert f"ideal       : stopped at t = {stop['time']:.4f} s: x_g error" in printed

@@ -159,12 +159,20 @@ def test_a_push_that_topples_the_robot_is_a_fall_with_when_where_and_why() -> No
     base = ["duration=1.0", "controller.type=inertial-coupling-qp", *REAL]
     survived = run("rotating-surface", [*base, *push(0, "body", 5.0, 0.0, 0.3, 0.0, 0.10013, 0.05)])
     assert survived.error is None and survived.summary.get("failure") is None
-    fell = run("rotating-surface", [*base, *push(0, "body", 40.0, 0.0, 0.3, 0.0, 0.10013, 0.1)], raise_on_failure=False)
-    failure = fell.summary["failure"]
-    assert fell.error is not None and failure["reason"] == "fell"
-    assert 0.10013 < failure["time"] < 0.5 and failure["time"] == pytest.approx(fell.trajectory.t[-1])
-    assert failure["where"] and failure["quantity"] and failure["detail"] and failure["criterion"]
-    assert f"t = {failure['time']:.6f} s" in str(fell.error)
+    hard = push(0, "body", 40.0, 0.0, 0.3, 0.0, 0.10013, 0.1)
+    # the plain law keeps computing torques and the robot falls (CoM height, 0.218 s); the QP, whose constraints
+    # (joint ranges, the pivot's force in its cone) cannot all hold any more, stops first with qp_failed (0.12 s)
+    plain = ["duration=1.0", "controller.type=inertial-coupling", *REAL]
+    for overrides, reason in ((plain, "fell"), (base, "qp_failed")):
+        stopped = run("rotating-surface", [*overrides, *hard], raise_on_failure=False)
+        failure = stopped.summary["failure"]
+        assert stopped.error is not None and failure["reason"] == reason
+        # a fall is the recorded state; a failed QP leaves the last sample whose command it computed, one period before
+        last = stopped.trajectory.t[-1] + (PERIOD if reason == "qp_failed" else 0.0)
+        assert 0.10013 < failure["time"] < 0.5 and failure["time"] == pytest.approx(last)
+        assert failure["where"] and failure["quantity"] and failure["detail"]
+        assert f"t = {failure['time']:.6f} s" in str(stopped.error)
+    assert failure["where"] == "inertial-coupling-qp level CoM" and "PRIMAL_INFEASIBLE" in failure["detail"]
 
 
 NOISE = [

@@ -59,10 +59,10 @@ def test_indexed_list_key_sets_the_selected_entries_only() -> None:
     s = spec(["robot_options.torque_limits[0,1]=5:10:2", "controller.kdtheta[2]=0.5:0.5:1"])
     tasks = plan(s).tasks
     assert [t.values["robot_options.torque_limits[0,1]"] for t in tasks] == [5.0, 10.0]
-    sc = load_scenario("rotating-surface", list(tasks[1].overrides))
-    assert sc.resolved["robot_options"]["torque_limits"] == [10.0, 10.0, float("inf")]
+    sc = load_scenario("rotating-surface", list(tasks[0].overrides))
+    assert sc.resolved["robot_options"]["torque_limits"] == [5.0, 5.0, 10.0]  # the third one stays at its 10 N m
     assert sc.resolved["controller"]["kdtheta"] == [1.0, 1.0, 0.5]
-    assert [j.torque_limit for j in sc.robot.joints] == [10.0, 10.0, None]
+    assert [j.torque_limit for j in sc.robot.joints] == [5.0, 5.0, 10.0]
 
 
 @pytest.mark.parametrize(

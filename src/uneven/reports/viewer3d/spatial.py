@@ -50,13 +50,15 @@ def robot_geometry(scene: Any, support: Any = None) -> tuple[Any, Any, str]:
     """
     from uneven.model.spatial.scene import stage_model
 
+    from uneven.core.files import read_input_text
+
     robot = scene.robot
-    urdf = str(robot.files.urdf)
-    full = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
+    urdf = read_input_text(robot.files.urdf, "urdf", source=robot.files.label, key="robot.urdf")  # bounded, regular
+    full = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
     geometries = {}
     for kind, label in ((pin.GeometryType.VISUAL, "visual meshes"), (pin.GeometryType.COLLISION, "collision geometry")):
         try:
-            geometries[label] = pin.buildGeomFromUrdf(full, urdf, kind, package_dirs=_package_dirs(robot.files.urdf))
+            geometries[label] = pin.buildGeomFromUrdfString(full, urdf, kind, package_dirs=_package_dirs(robot.files.urdf))
         except (RuntimeError, ValueError, OSError):
             geometries[label] = None
     ids = sorted(full.getJointId(name) for name in robot.locked)

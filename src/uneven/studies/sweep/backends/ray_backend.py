@@ -163,16 +163,16 @@ class RayBackend:
             target = self._head.address
             os.environ["RAY_AUTH_TOKEN"] = self._head.token  # this process's client only; put back by close()
         try:
-            ray.init(address=target, log_to_driver=False, logging_level=logging.WARNING)
+            self._connect(target)
         except Exception as exc:  # noqa: BLE001 - Ray raises many kinds; each becomes one line
             self._stop_head()
+            reason = " ".join(str(exc).split())[:300]
             if _auth_failed(exc):
                 raise BackendError(
-                    f"the Ray cluster at {address!r} refused this client's authentication: set RAY_AUTH_TOKEN to "
-                    "the cluster's token (`ray get-auth-token` on its head prints it), or use --ray local for a "
-                    "private cluster uneven starts and stops"
+                    f"the Ray cluster at {address!r} refused this client's authentication ({reason}): set "
+                    "RAY_AUTH_TOKEN to the cluster's token (`ray get-auth-token` on its head prints it), or use "
+                    "--ray local for a private cluster uneven starts and stops"
                 ) from None
-            reason = " ".join(str(exc).split())[:300]
             raise BackendError(
                 f"cannot connect to a Ray cluster at {address!r}: {reason}; use --ray local (a private cluster), "
                 "start one with `ray start --head --num-cpus=N`, or pass --ray HOST:PORT"
@@ -181,6 +181,22 @@ class RayBackend:
         where = f"private Ray head at {target}" if self._head else f"Ray cluster at {address}"
         self.name = f"{where} ({self.workers} CPUs)"
         self._pending: list[Any] = []
+
+    def _connect(self, target: str) -> None:
+        """``ray.init`` on ``target``; a private head still coming up (its GCS answering before it is ready, on a
+        loaded machine) is tried again every second until :data:`START_TIMEOUT`."""
+        ray = self._ray
+        deadline = time.monotonic() + START_TIMEOUT
+        while True:
+            try:
+                ray.init(address=target, log_to_driver=False, logging_level=logging.WARNING)
+                return
+            except Exception:
+                with contextlib.suppress(Exception):
+                    ray.shutdown()
+                if self._head is None or self._head.proc.poll() is not None or time.monotonic() > deadline:
+                    raise
+                time.sleep(1.0)
 
     def _stop_head(self) -> None:
         if self._head is not None:
