@@ -141,9 +141,10 @@ def test_compare_script(tmp_path):
 def test_bound_script(tmp_path):
     pytest.importorskip("crocoddyl")
     printed = run(["bash", str(EXAMPLES / "bound.sh"), "b"], tmp_path)
-    # 1-s runs: no certificate of its own within 1 s, so the point is unknown (never "not recoverable")
-    assert "0 recoverable (certified), 0 not recoverable (outer estimate), 1 unknown" in printed
+    # certified by its own converged solution, verified by a strict recovery in the simulator
+    assert "1 recoverable (certified), 0 not recoverable (outer estimate), 0 unknown" in printed
     row = pq.read_table(tmp_path / "b" / "bound" / "results.parquet").to_pylist()[0]
-    assert row["bound"] == "unknown" and row["recoverable"] is False
-    assert row["seed"] and row["solver_status"] in ("converged", "not converged", "error")
+    assert row["bound"] == "recoverable" and row["recoverable"] is True
+    assert row["seed"] == "hold" and row["solver_status"] == "converged" and row["verification"] == "recovered"
+    assert "inertial-coupling              1          100%" in printed
     assert (tmp_path / "b" / "against" / "bound.png").is_file()

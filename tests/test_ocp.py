@@ -133,10 +133,6 @@ def test_missing_crocoddyl_names_the_extra(monkeypatch, capsys):
     assert len(err) == 1 and "pip install 'uneven[ocp]'" in err[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 20 item 3): with contact-checked certificates the bound certifies no point of this grid yet (the LQR hand-over breaks the contact)",  # noqa: E501
-)
 def test_compare_with_a_bound_reports_each_controllers_share_of_the_recoverable_set(tmp_path, capsys):
     """`uneven compare --bound DIR` end to end: the shares printed and recorded equal those counted from the tables."""
     import json
@@ -144,7 +140,7 @@ def test_compare_with_a_bound_reports_each_controllers_share_of_the_recoverable_
     from uneven.cli import main
     from uneven.studies.sweep import read_results
 
-    grid = ["--param", "initial.phi_deg=90.4:90.8:2", "--set", "duration=1.0", "--quiet"]
+    grid = ["--param", "initial.phi_deg=90.25:90.5:2", "--workers", "1", "--quiet"]  # both certified (3-s runs)
     assert main(["bound", "rotating-surface", *grid, "--out", str(tmp_path / "b")]) == 0
     controllers = ["inertial-coupling", "inertial-coupling-qp"]
     argv = ["compare", "rotating-surface", "--controllers", ",".join(controllers), *grid]
