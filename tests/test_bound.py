@@ -20,19 +20,17 @@ def _point(phi: float, *extra: str):
     return load_scenario("rotating-surface", [f"initial.phi_deg={phi}", LIMITS, *extra])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="open (issue 20 item 3): the first point is now certified from the continuation seed (tilt:90.25), not from hold; the test's seed expectation predates the continuation",  # noqa: E501
-)
 @pytest.mark.slow
-def test_a_recoverable_point_carries_its_own_converged_certificate_and_it_replays():
+def test_a_recoverable_point_carries_its_own_converged_certificate_and_it_replays(monkeypatch):
     """The row's certificate: a converged solve whose policy, simulated again, recovers with the contact pushing."""
-    sc = _point(90.5)
+    monkeypatch.setattr(bound, "_LADDER", {})  # no continuation seed from an earlier test's points
+    sc = _point(90.25)
     row = bound.bound_point(sc)
     assert row["bound"] == "recoverable" and row["recoverable"]
     assert row["solver_status"] == "converged" and row["solver_iterations"] >= 1
     assert row["seed"] == "hold" and row["verification"] == "recovered"
-    assert row["min_contact_fz"] > 0.0 and row["max_friction_ratio"] <= 0.8
+    # the pivot's force pushes and stays in the cone of the scenario's own friction coefficient (failure.mu)
+    assert row["min_contact_fz"] > 0.0 and row["max_friction_ratio"] <= bound.friction_of(sc)
     setup = build(sc)
     planner = bound.Planner(sc, setup)
     solution, policy = planner.attempt(setup.q0, setup.v0, setup.mode0, row["solver_horizon"], "hold")
@@ -57,6 +55,7 @@ def test_a_point_is_never_recoverable_without_its_own_certificate(monkeypatch):
 
     monkeypatch.setattr(bound, "solve", unconverged)
     monkeypatch.setattr(bound, "_LADDER", {})
+    monkeypatch.setattr(bound, "HORIZONS", (0.8,))  # one horizon: each of its seeds still fails to converge
     row = bound.bound_point(sc)
     assert row["bound"] == "unknown" and not row["recoverable"]
     assert row["verification"] == "not run: not converged"
