@@ -15,6 +15,26 @@ from uneven.reports.outdir import atomic_directory
 from uneven.reports.outputs import event_dict, versions, write_json
 
 SIDES = ("left", "right")
+#: the balance indicators' columns (:mod:`uneven.simulation.spatial.indicators`): (name, unit, meaning)
+TOP = "support's top frame, on its plane"
+INDICATOR_COLUMNS = (
+    [(f"cop_top_{a}", "m", f"centre of pressure of the whole contact {a}, {TOP}") for a in "xy"]
+    + [(f"zmp_top_{a}", "m", f"zero-moment point {a} of the gravito-inertial wrench, {TOP}") for a in "xy"]
+    + [(f"capture_point_top_{a}", "m", f"capture point x + xdot/omega, omega = sqrt(g/z_c), {a}, {TOP}") for a in "xy"]
+    + [("capture_margin", "m", "signed distance of the capture point to the support polygon (positive inside)")]
+    + [
+        (f"{side}_{name}", unit, f"{side} foot: {meaning} (NaN: not in contact)")
+        for side in SIDES
+        for name, unit, meaning in (
+            ("friction_margin", "N", "mu f_z - |f_t|, margin to the friction cone"),
+            ("cop_margin", "m", "signed distance of its CoP to its contact area (sole or toe line), positive inside"),
+            ("wrench_cone_margin", "N", "normal force beyond the least that keeps its wrench in the contact wrench cone"),
+        )
+    ]
+    + [(f"ang_mom_{a}", "kg m^2/s", f"centroidal angular momentum {a} of the robot, world axes") for a in "xyz"]
+    + [(f"ang_mom_norm_{a}", "1/s", f"centroidal angular momentum {a} / (m l^2), l the leg length") for a in "xyz"]
+    + [(f"base_orient_err_{a}", "rad", f"base orientation error (rotation vector) {a}, reference base axes") for a in "xyz"]
+)
 
 
 def columns(result: Any) -> list[tuple[str, str, str]]:
@@ -42,6 +62,7 @@ def columns(result: Any) -> list[tuple[str, str, str]]:
             (f"{side}_m{a}", "N m", f"{side} foot contact moment {a} at the sole origin, sole frame") for a in "xyz"
         ]
         cols += [(f"{side}_cop_{a}", "m", f"{side} foot centre of pressure {a}, sole frame") for a in "xy"]
+    cols += INDICATOR_COLUMNS
     for name in result.trajectory.drift_position:
         cols += [
             (f"drift_pos_{name}", "m|rad", f"largest position error of the {name} constraint rows (logged state)"),
@@ -71,6 +92,10 @@ def values(result: Any) -> np.ndarray:
     parts += [tr.q[:, b + 7 :], tr.v[:, ns + 6 :], tr.tau.reshape(-1, n), tr.com, tr.com_in_top]
     for i in range(2):
         parts += [tr.force[:, i], tr.moment[:, i], tr.cop[:, i]]
+    ind = result.indicators
+    parts += [ind.cop, ind.zmp, ind.capture_point, ind.capture_margin[:, None]]
+    parts += [m[:, i, None] for i in range(2) for m in (ind.friction_margin, ind.cop_margin, ind.wrench_cone_margin)]
+    parts += [ind.angular_momentum, ind.normalised_angular_momentum, ind.base_orientation_error]
     for name in tr.drift_position:
         parts += [
             tr.drift_position[name][:, None],

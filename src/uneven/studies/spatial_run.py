@@ -8,7 +8,10 @@ the largest joint speed [rad/s]), ``max_abs_tilt`` [rad], the drift
 [m/s or rad/s] error of the logged states and before each projection), and
 ``status``: ``recovered`` (completed, and at the end every joint speed and
 every stage rate at most :data:`REST_SPEED`), ``not recovered`` (completed
-otherwise) or ``failed`` (stopped early).
+otherwise) or ``failed`` (stopped early); ``indicators``: the balance
+indicators' extremes and final values
+(:func:`uneven.simulation.spatial.indicators.summarize`), whose time series
+are :attr:`SpatialRunResult.indicators`.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numpy as np
 
 from uneven.core.errors import SimulationError
 from uneven.scenarios.spatial import SpatialBuild, build_spatial
+from uneven.simulation.spatial import indicators as balance
 from uneven.simulation.spatial.simulate import SpatialTrajectory, simulate_spatial
 
 #: joint speeds and stage rates at most this at the end [rad/s, m/s]: at rest
@@ -39,6 +43,7 @@ class SpatialRunResult:
         summary: outcome (module docstring).
         wall_time: wall-clock time of the simulation [s].
         error: the error that stopped the run, if any.
+        indicators: the balance indicators of every logged sample.
     """
 
     scenario: Any
@@ -47,6 +52,7 @@ class SpatialRunResult:
     summary: dict[str, Any]
     wall_time: float
     error: SimulationError | None = None
+    indicators: balance.Indicators | None = None
 
     @property
     def setup(self) -> Any:
@@ -54,7 +60,9 @@ class SpatialRunResult:
         return self.build.setup
 
 
-def summarize_spatial(traj: SpatialTrajectory, build: SpatialBuild) -> dict[str, Any]:
+def summarize_spatial(
+    traj: SpatialTrajectory, build: SpatialBuild, indicators: balance.Indicators | None = None
+) -> dict[str, Any]:
     """The summary of a spatial run (module docstring)."""
     setup = build.setup
     ns = setup.scene.nq_stage
@@ -88,6 +96,8 @@ def summarize_spatial(traj: SpatialTrajectory, build: SpatialBuild) -> dict[str,
         for name in traj.drift_position
         if name in {c.name for c in setup.mode0.constraints.constraints}
     }
+    if indicators is not None:
+        out["indicators"] = balance.summarize(traj.t, indicators)
     ok = traj.complete and joint_speed <= REST_SPEED and stage_speed <= REST_SPEED
     out["recovered"] = bool(ok)
     out["status"] = ("recovered" if ok else "not recovered") if traj.complete else "failed"
@@ -118,4 +128,5 @@ def run_spatial(
             raise
         error, traj = exc, exc.trajectory
     wall = time.perf_counter() - start
-    return SpatialRunResult(scenario, build, traj, summarize_spatial(traj, build), wall, error)
+    ind = balance.indicators(build.setup.scene, traj, build.setup.support.mu)
+    return SpatialRunResult(scenario, build, traj, summarize_spatial(traj, build, ind), wall, error, ind)

@@ -41,6 +41,9 @@ class SpatialTrajectory:
         force: per foot (left, right) the contact force in the sole frame [N] (N + 1, 2, 3).
         moment: per foot the moment at the sole origin [N m] (N + 1, 2, 3).
         cop: per foot the CoP in the sole frame [m] (N + 1, 2, 2).
+        acceleration: the constrained accelerations ``dv/dt`` at the sample with the torque held over the
+            next period (N + 1, nv) [m/s^2, rad/s^2] (the ones the wrenches go with).
+        contact: per row, each foot's contact (``flat``, ``toe`` or ``none``), left then right.
         drift_position: per constraint, ``max |e|`` of the logged state [m or rad].
         drift_velocity: per constraint, ``max |J v - w|`` of the logged state [m/s or rad/s].
         step_drift_position: per constraint, the largest ``|e|`` before projection over the period
@@ -61,6 +64,8 @@ class SpatialTrajectory:
     force: np.ndarray
     moment: np.ndarray
     cop: np.ndarray
+    acceleration: np.ndarray
+    contact: list[tuple[str, str]]
     drift_position: dict[str, np.ndarray]
     drift_velocity: dict[str, np.ndarray]
     step_drift_position: dict[str, np.ndarray]
@@ -131,7 +136,7 @@ def simulate_spatial(
     act = list(model.actuated)
     ns = scene.nq_stage
     lim = np.full(n, np.inf) if torque_limits is None else np.asarray(torque_limits, dtype=float)
-    rows: dict[str, list] = {k: [] for k in ("q", "v", "tau", "cmd", "com", "vcom", "ctop", "f", "m", "cop", "mode")}
+    rows: dict[str, list] = {k: [] for k in ("q", "v", "tau", "cmd", "com", "vcom", "ctop", "f", "m", "cop", "a", "contact", "mode")}
     drift = {k: {name: [] for name in DRIFT_NAMES} for k in ("p", "v", "sp", "sv")}
     events: list[EventRecord] = []
     q, v, mode = setup.q0.copy(), setup.v0.copy(), setup.mode0
@@ -162,6 +167,8 @@ def simulate_spatial(
             force=np.array(rows["f"][:k]).reshape(k, 2, 3),
             moment=np.array(rows["m"][:k]).reshape(k, 2, 3),
             cop=np.array(rows["cop"][:k]).reshape(k, 2, 2),
+            acceleration=np.array(rows["a"][:k]).reshape(k, model.nv),
+            contact=rows["contact"][:k],
             drift_position={s: np.array(x[:k]) for s, x in drift["p"].items()},
             drift_velocity={s: np.array(x[:k]) for s, x in drift["v"].items()},
             step_drift_position={s: np.array(x[:k]) for s, x in drift["sp"].items()},
@@ -202,6 +209,8 @@ def simulate_spatial(
             rows["f"].append(np.array([w.force for w in wrenches]))
             rows["m"].append(np.array([w.moment for w in wrenches]))
             rows["cop"].append(np.array([w.cop for w in wrenches]))
+            rows["a"].append(sol.a.copy())
+            rows["contact"].append((wrenches[0].contact, wrenches[1].contact))
             slices = mode.constraints.slices()
             full_p = np.zeros(mode.constraints.size)
             full_v = np.zeros(mode.constraints.size)
