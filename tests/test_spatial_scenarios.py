@@ -119,6 +119,30 @@ def test_uneven_run_on_a_spatial_scenario_writes_named_columns_with_units(tmp_pa
     fz = np.array([float(r[header.index("left_fz")]) + float(r[header.index("right_fz")]) for r in rows[1:]])
     weight = 90.272192 * 9.81
     assert np.all(fz > 0.8 * weight) and abs(fz[-1] - weight) < 0.02 * weight  # the board carries the robot
+    # the balance indicators, each a column with its unit, and their extremes in the summary
+    units = {
+        "cop_top_x": "m",
+        "zmp_top_y": "m",
+        "capture_point_top_x": "m",
+        "capture_margin": "m",
+        "left_friction_margin": "N",
+        "right_cop_margin": "m",
+        "left_wrench_cone_margin": "N",
+        "ang_mom_y": "kg m^2/s",
+        "ang_mom_norm_y": "1/s",
+        "base_orient_err_x": "rad",
+    }
+    for name, unit in units.items():
+        assert name in header and record["columns"][name]["unit"] == unit, name
+    col = {name: np.array([float(r[header.index(name)]) for r in rows[1:]]) for name in header[:-1]}
+    # no push: the ZMP (Pinocchio's centroidal momentum rate) is the CoP (the contact forces), Newton-Euler
+    for a in "xy":
+        assert np.abs(col[f"zmp_top_{a}"] - col[f"cop_top_{a}"]).max() < 1e-9
+    assert np.all(np.isfinite(col["left_wrench_cone_margin"])) and np.all(col["capture_margin"] > 0)
+    summary = record["summary"]["indicators"]
+    assert summary["max_zmp_cop_distance"]["value"] < 1e-9
+    assert summary["min_capture_margin"]["value"] == pytest.approx(col["capture_margin"].min(), abs=1e-12)
+    assert summary["units"]["min_friction_margin"] == "N" and summary["leg_length"] == pytest.approx(0.748, abs=1e-3)
 
 
 @pytest.mark.slow

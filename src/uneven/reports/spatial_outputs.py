@@ -28,12 +28,12 @@ INDICATOR_COLUMNS = (
         for name, unit, meaning in (
             ("friction_margin", "N", "mu f_z - |f_t|, margin to the friction cone"),
             ("cop_margin", "m", "signed distance of its CoP to its contact area (sole or toe line), positive inside"),
-            ("wrench_cone_margin", "N", "normal force beyond the least that keeps its wrench in the contact wrench cone"),
+            ("wrench_cone_margin", "N", "normal force beyond the least that keeps its wrench in its wrench cone"),
         )
     ]
     + [(f"ang_mom_{a}", "kg m^2/s", f"centroidal angular momentum {a} of the robot, world axes") for a in "xyz"]
     + [(f"ang_mom_norm_{a}", "1/s", f"centroidal angular momentum {a} / (m l^2), l the leg length") for a in "xyz"]
-    + [(f"base_orient_err_{a}", "rad", f"base orientation error (rotation vector) {a}, reference base axes") for a in "xyz"]
+    + [(f"base_orient_err_{a}", "rad", f"base orientation error (rotation vector) {a}, reference axes") for a in "xyz"]
 )
 
 
@@ -271,6 +271,15 @@ def format_summary(result: Any, out: Path | None) -> str:
                 f"(before projection {d['position_before_projection']:.2e}), "
                 f"velocity {d['velocity']:.2e} (before {d['velocity_before_projection']:.2e}) [m or rad, /s]"
             )
+    ind = s.get("indicators")
+    if ind and ind.get("min_capture_margin"):
+        margin = ind["min_capture_margin"]["value"]
+        am = ind["max_normalised_angular_momentum"]["value"]
+        err = ind["max_base_orientation_error"]["value"]
+        lines.append(
+            f"indicators: capture point at least {margin:+.4f} m inside the support polygon (negative: outside), "
+            f"normalised angular momentum at most {am:.2e} /s, base orientation error at most {err:.2e} rad"
+        )
     for e in tr.events:
         lines.append(f"event: {e.name} at t = {e.time:.9f} s ({e.mode_before} -> {e.mode_after})")
     if s.get("failure"):

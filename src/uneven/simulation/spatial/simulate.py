@@ -136,7 +136,9 @@ def simulate_spatial(
     act = list(model.actuated)
     ns = scene.nq_stage
     lim = np.full(n, np.inf) if torque_limits is None else np.asarray(torque_limits, dtype=float)
-    rows: dict[str, list] = {k: [] for k in ("q", "v", "tau", "cmd", "com", "vcom", "ctop", "f", "m", "cop", "a", "contact", "mode")}
+    rows: dict[str, list] = {
+        k: [] for k in ("q", "v", "tau", "cmd", "com", "vcom", "ctop", "f", "m", "cop", "a", "contact", "mode")
+    }
     drift = {k: {name: [] for name in DRIFT_NAMES} for k in ("p", "v", "sp", "sv")}
     events: list[EventRecord] = []
     q, v, mode = setup.q0.copy(), setup.v0.copy(), setup.mode0
