@@ -17,6 +17,7 @@ from uneven.simulation.spatial import indicators as ind
 from uneven.simulation.spatial.setup import prepare
 from uneven.simulation.spatial.simulate import simulate_spatial
 from uneven.supports.spatial.deck import Deck
+from uneven.supports.spatial.toes import Toes
 
 RECT = (-0.1, 0.2, -0.05, 0.07)  # a sole rectangle x_min, x_max, y_min, y_max [m]
 
@@ -166,6 +167,16 @@ def test_the_distance_of_a_point_to_a_rectangle():
     assert math.isnan(ind.polygon_margin(np.array([math.nan, 0.0]), square))
 
 
+def test_the_cop_margin_of_a_sole_and_of_a_toe_line():
+    """A sole: the CoP's distance to the nearest edge (negative outside); a toe line: to the nearer end of the line."""
+    assert ind.area_margin(np.array([0.15, 0.0]), RECT) == pytest.approx(0.05, abs=1e-15)
+    assert ind.area_margin(np.array([0.25, 0.0]), RECT) == pytest.approx(-0.05, abs=1e-15)
+    toe = ind.contact_rectangle(talos().feet[0], "toe")
+    assert toe[0] == toe[1] == talos().feet[0].toe_x
+    assert ind.area_margin(np.array([toe[0], toe[2] + 0.01]), toe) == pytest.approx(0.01, abs=1e-15)
+    assert ind.area_margin(np.array([toe[0], toe[3] + 0.02]), toe) == pytest.approx(-0.02, abs=1e-15)
+
+
 def test_a_wrench_on_the_cone_boundary_has_margin_0():
     """Friction cone: |f_t| = mu f_z gives 0; the wrench cone: a wrench on each of its faces gives 0 (the friction
     pyramid, the CoP on the sole's edge, the largest yaw moment), one inside a positive margin."""
@@ -253,3 +264,37 @@ def test_the_zmp_of_the_cart_table_model():
     rate = pin.Force(np.array([m * ax, 0.0, 0.0]), np.zeros(3))
     z = ind.zmp(com, rate, m, pin.SE3.Identity())
     assert z == pytest.approx([0.1 - h * ax / GRAVITY, -0.2], abs=1e-15)
+
+
+def test_on_the_toes_the_indicators_read_the_toe_lines():
+    """Talos with its left heel raised 3 deg (on its toe line) and the right foot flat, 3 samples under the joint PD:
+    the left foot's CoP margin is its distance to the nearer end of the toe line, its wrench-cone margin finite and
+    at most its friction rows allow; the support polygon is the hull of the toe line and the right sole, so the ZMP
+    (= the CoP, no push, 1e-9 m) is inside it."""
+    setup = prepare(talos(), Toes(heel=(math.radians(3.0), 0.0)), com=None)
+    n = setup.model.n_joints
+    joints = setup.q0[setup.model.nq - n :]
+    controller = SpatialJointPD(SpatialPDGains((0.0,) * n, (0.0,) * n, tuple(joints)))
+    traj = simulate_spatial(setup, controller, 0.004, 0.002)
+    assert [c for c in traj.contact] == [("toe", "flat")] * 3
+    x = ind.indicators(setup.scene, traj, 1.0)
+    _, _, y0, y1 = talos().feet[0].rectangle
+    py = traj.cop[:, 0, 1]
+    assert np.allclose(x.cop_margin[:, 0], np.minimum(py - y0, y1 - py), rtol=0, atol=1e-15)
+    f = traj.force[:, 0]
+    assert np.all(np.isfinite(x.wrench_cone_margin[:, 0]))
+    assert np.all(x.wrench_cone_margin[:, 0] <= f[:, 2] - np.maximum(abs(f[:, 0]), abs(f[:, 1])) + 1e-9)
+    assert np.abs(x.zmp - x.cop).max() < 1e-9
+    data = setup.scene.model.createData()
+    for row in range(3):
+        pin.framesForwardKinematics(setup.scene.model, data, traj.q[row])
+        toe, heel = [data.oMf[setup.scene.model.getFrameId(f"left_{e}")].translation for e in ("toe", "heel")]
+        assert toe[2] == pytest.approx(0.0, abs=1e-9) and heel[2] > 0.005  # the left heel is up
+        hull = []
+        for k, f in enumerate(setup.scene.sole_frames):
+            x0_, x1_, y0_, y1_ = ind.contact_rectangle(talos().feet[k], traj.contact[row][k])
+            hull += [data.oMf[f].act(np.array([a, b, 0.0]))[:2] for a in (x0_, x1_) for b in (y0_, y1_)]
+        polygon = ind.convex_hull(np.array(hull))
+        assert len(polygon) >= 5  # the toe line's two ends and the flat sole's corners (some inside the hull)
+        assert x.capture_margin[row] == pytest.approx(ind.polygon_margin(x.capture_point[row], polygon), abs=1e-15)
+        assert ind.polygon_margin(x.cop[row], polygon) > 0.0  # positive normal forces: the CoP is inside

@@ -126,6 +126,18 @@ def polygon_margin(point: np.ndarray, polygon: np.ndarray) -> float:
     return distance if inside else -distance
 
 
+def area_margin(cop: np.ndarray, rectangle: tuple[float, float, float, float]) -> float:
+    """Signed distance [m] of a foot's CoP to its contact area (:func:`contact_rectangle`), positive inside.
+
+    A toe line (``x_min = x_max``) is an interval in ``y``: the CoP is on the line by construction, and its margin is
+    its distance to the nearer end, negative beyond it.
+    """
+    x0, x1, y0, y1 = rectangle
+    if x0 == x1:
+        return float(min(cop[1] - y0, y1 - cop[1]))
+    return polygon_margin(cop, convex_hull(np.array([(x, y) for x in (x0, x1) for y in (y0, y1)])))
+
+
 def friction_margin(force: np.ndarray, mu: float) -> float:
     """``mu f_z - sqrt(f_x^2 + f_y^2)`` [N]: 0 on the friction cone, negative outside."""
     return float(mu * force[2] - math.hypot(force[0], force[1]))
@@ -274,7 +286,7 @@ def indicators(scene: Scene, traj: Any, mu: float) -> Indicators:
             area = np.array([(x, y) for x in rect[:2] for y in rect[2:]])
             corners += [in_top.act(np.array([x, y, 0.0]))[:2] for x, y in area]
             margins[0].append(friction_margin(force, mu))
-            margins[1].append(polygon_margin(traj.cop[row, i], convex_hull(area)))
+            margins[1].append(area_margin(traj.cop[row, i], rect))
             margins[2].append(wrench_cone_margin(force, moment, rect, mu))
         dh = pin.computeCentroidalMomentumTimeVariation(rmodel, rdata, q[b:], v[bv:], a[bv:])
         com, vcom = rdata.com[0].copy(), rdata.vcom[0].copy()
