@@ -40,6 +40,11 @@ def test_a_spatial_sweep_has_the_spatial_columns(reference):
     tilt = table.column("max_abs_tilt").to_pylist()
     assert tilt[0] == pytest.approx(0.5 * 3.141592653589793 / 180, rel=1e-9)  # the initial tilt, the largest
     assert max(table.column("max_drift_position").to_pylist()) < 1e-9
+    # the balance indicators' extremes, as each run's summary has them
+    margin = table.column("min_capture_margin").to_pylist()
+    assert all(0.0 < m < 0.2 for m in margin)
+    assert all(m > 0.0 for m in table.column("min_wrench_cone_margin").to_pylist())
+    assert all(e > 0.0 for e in table.column("max_base_orientation_error").to_pylist())
 
 
 def test_a_spatial_sweep_gives_the_same_table_on_two_workers(reference, tmp_path):

@@ -21,7 +21,8 @@ Columns (units in brackets; also in the parquet schema metadata and ``sweep.json
 A spatial scenario's table (:func:`spatial_columns`) has, instead of the
 ``x_g`` and per-joint columns, ``final_com_top_x|y|z`` [m],
 ``final_max_abs_joint_velocity`` [rad/s], ``final_max_abs_stage_rate``,
-``max_abs_tilt`` [rad] and ``max_drift_position|velocity`` [m or rad, per s].
+``max_abs_tilt`` [rad] and ``max_drift_position|velocity`` [m or rad, per s],
+and the balance indicators' extremes (:data:`SPATIAL_INDICATORS`).
 
 A failed run's metrics are over the part simulated before it stopped. Wall
 time is not in the table (it differs between machines and backends); workers
@@ -115,6 +116,17 @@ def _common(params: list[str], recovered: str, criteria: str) -> list[Column]:
     ]
 
 
+#: the balance indicators of a spatial sweep's table: (column, unit, meaning, summary key, extreme over the feet)
+SPATIAL_INDICATORS = (
+    ("min_capture_margin", "m", "least signed distance of the capture point to the support polygon", None),
+    ("min_friction_margin", "N", "least mu f_z - |f_t| over the feet in contact", min),
+    ("min_cop_margin", "m", "least signed distance of a foot's CoP to its contact area", min),
+    ("min_wrench_cone_margin", "N", "least margin of a foot's wrench to its contact wrench cone", min),
+    ("max_normalised_angular_momentum", "1/s", "largest |L_G| / (m l^2), l the leg length", None),
+    ("max_base_orientation_error", "rad", "largest base orientation error (angle)", None),
+)
+
+
 def spatial_columns(base: Scenario, params: list[str]) -> list[Column]:
     """The columns of a sweep of a spatial scenario (``model = "spatial"``; :mod:`uneven.studies.spatial_run`)."""
     from uneven.studies.spatial_run import REST_SPEED
@@ -134,12 +146,13 @@ def spatial_columns(base: Scenario, params: list[str]) -> list[Column]:
         Column("max_drift_position", "float", "m or rad", "largest constraint position error, logged states"),
         Column("max_drift_velocity", "float", "m/s or rad/s", "largest constraint velocity error, logged states"),
     ]
+    cols += [Column(name, "float", unit, meaning) for name, unit, meaning, _ in SPATIAL_INDICATORS]
     return cols
 
 
 def flatten_spatial(summary: dict[str, Any], failure: dict[str, Any] | None) -> dict[str, Any]:
     """The metric columns of one spatial run (its summary nests the stage and the drift per constraint)."""
-    flat = {k: v for k, v in summary.items() if k not in ("final", "max_drift", "max_abs_tilt")}
+    flat = {k: v for k, v in summary.items() if k not in ("final", "max_drift", "max_abs_tilt", "indicators")}
     row = flatten(flat, failure)
     for k in ("max_abs_x_g_error",):
         row.pop(k, None)
@@ -152,6 +165,14 @@ def flatten_spatial(summary: dict[str, Any], failure: dict[str, Any] | None) -> 
     drift = summary.get("max_drift", {})
     row["max_drift_position"] = max((d["position"] for d in drift.values()), default=None)
     row["max_drift_velocity"] = max((d["velocity"] for d in drift.values()), default=None)
+    indicators = summary.get("indicators", {})
+    for name, _, _, over_feet in SPATIAL_INDICATORS:
+        entry = indicators.get(name)
+        if over_feet is not None and entry is not None:
+            values = [e["value"] for e in entry.values() if e is not None]
+            row[name] = over_feet(values) if values else None
+        else:
+            row[name] = entry["value"] if entry is not None else None
     return row
 
 
