@@ -69,18 +69,18 @@ def test_the_zero_of_the_cop_margin_and_the_contact_margins_of_a_static_posture(
         assert x.wrench_cone_margin[0, i] <= f[2] - max(abs(f[0]), abs(f[1])) / 0.7 + 1e-9
 
 
-def _one_row(setup, q, v, static_traj):
-    """A one-sample trajectory at ``(q, v)`` with zero acceleration and the static run's wrenches."""
-    t = static_traj
+def _rows(setup, q, v, static_traj):
+    """A trajectory of the given rows of ``(q, v)`` with zero acceleration and the static run's wrenches."""
+    t, k = static_traj, len(q)
     return SimpleNamespace(
-        t=np.zeros(1),
-        q=q[None],
-        v=v[None],
-        acceleration=np.zeros((1, setup.model.nv)),
-        force=t.force[:1],
-        moment=t.moment[:1],
-        cop=t.cop[:1],
-        contact=t.contact[:1],
+        t=np.arange(k) * 0.002,
+        q=np.array(q),
+        v=np.array(v),
+        acceleration=np.zeros((k, setup.model.nv)),
+        force=t.force[[0] * k],
+        moment=t.moment[[0] * k],
+        cop=t.cop[[0] * k],
+        contact=t.contact[:1] * k,
     )
 
 
@@ -100,7 +100,7 @@ def test_a_pure_rotation_about_the_com_has_the_angular_momentum_i_omega(static):
     v = np.zeros(setup.model.nv)
     v[bv + 3 : bv + 6] = omega
     v[bv : bv + 3] = -np.cross(omega, R.T @ (c - p))  # the CoM (in base axes from the base origin) at rest
-    x = ind.indicators(scene, _one_row(setup, q, v, traj), 0.7)
+    x = ind.indicators(scene, _rows(setup, [q], [v], traj), 0.7)
     pin.forwardKinematics(model, data, q[b:])
     I_G = np.zeros((3, 3))
     for j in range(1, model.njoints):
@@ -136,16 +136,24 @@ def test_a_single_box_turning_about_its_com_has_the_angular_momentum_of_its_prin
     assert np.allclose(h.angular, R @ np.diag(diag) @ R.T @ omega_world, rtol=0, atol=1e-15)
 
 
-def test_a_known_base_rotation_gives_its_rotation_vector_as_the_orientation_error(static):
-    """The base turned from its reference orientation by 0.2 rad about a unit axis u: the error is 0.2 u (1e-12)."""
+@pytest.mark.parametrize("heading", [0.0, 1.2])
+def test_a_known_base_rotation_gives_its_rotation_vector_as_the_orientation_error(static, heading):
+    """The first sample's base level in its reference posture, turned about the vertical by a heading (0 or 1.2 rad:
+    a stance's heading is no error), the second turned from it by 0.2 rad about a unit axis u: the errors are 0 and
+    0.2 u (1e-12)."""
     setup, traj, _ = static
     b = setup.scene.base_q
-    q = traj.q[0].copy()
     u = np.array([2.0, -1.0, 0.5]) / np.linalg.norm([2.0, -1.0, 0.5])
-    R = ind.base_rotation(talos().reference[:7]) @ pin.exp3(0.2 * u)
-    q[b + 3 : b + 7] = pin.Quaternion(R).coeffs()
-    x = ind.indicators(setup.scene, _one_row(setup, q, np.zeros(setup.model.nv), traj), 0.7)
-    assert np.abs(x.base_orientation_error[0] - 0.2 * u).max() < 1e-12
+    level = pin.rpy.rpyToMatrix(0.0, 0.0, heading) @ ind.base_rotation(talos().reference[:7])
+    rows = []
+    for R in (level, level @ pin.exp3(0.2 * u)):
+        q = traj.q[0].copy()
+        q[b + 3 : b + 7] = pin.Quaternion(R).coeffs()
+        rows.append(q)
+    zero = np.zeros(setup.model.nv)
+    x = ind.indicators(setup.scene, _rows(setup, rows, [zero, zero], traj), 0.7)
+    assert np.abs(x.base_orientation_error[0]).max() < 1e-12
+    assert np.abs(x.base_orientation_error[1] - 0.2 * u).max() < 1e-12
 
 
 def test_the_distance_of_a_point_to_a_rectangle():

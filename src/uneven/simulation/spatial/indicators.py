@@ -27,8 +27,10 @@ plane ``z = 0`` of that frame, where the soles stand:
   humanoid indicators do, ``L_G / (m l^2)`` [1/s] with ``m`` the robot's mass
   and ``l`` its leg length (:func:`leg_length`).
 - **Base orientation error**: ``log3(R_ref^T R)`` [rad], the rotation vector
-  from the base's orientation in the robot's reference posture (standing
-  level) to its orientation now, in the reference base axes.
+  from the upright orientation ``R_ref`` (:func:`upright_reference`: the
+  base's orientation in the robot's level reference posture, turned about the
+  vertical to the base's heading at the first sample) to its orientation now,
+  in the reference base axes.
 """
 
 from __future__ import annotations
@@ -258,13 +260,26 @@ def base_rotation(q_base: np.ndarray) -> np.ndarray:
     return pin.Quaternion(np.asarray(q_base[3:7], dtype=float)).normalized().toRotationMatrix()
 
 
+def upright_reference(robot: SpatialRobot, q_base0: np.ndarray) -> np.ndarray:
+    """``R_ref = R_z(psi_0) R_posture`` with ``psi_0`` the heading of ``R_0 R_posture^T`` (its yaw about the vertical).
+
+    Args:
+        robot: its reference posture gives ``R_posture``, the base's orientation standing level.
+        q_base0: the base's ``(x, y, z, qx, qy, qz, qw)`` at the first sample (gives ``R_0``).
+    """
+    posture = base_rotation(robot.reference[:7])
+    turned = base_rotation(q_base0) @ posture.T
+    psi = math.atan2(turned[1, 0], turned[0, 0])
+    return pin.rpy.rpyToMatrix(0.0, 0.0, psi) @ posture
+
+
 def indicators(scene: Scene, traj: Any, mu: float) -> Indicators:
     """The indicators of every row of a :class:`~uneven.simulation.spatial.simulate.SpatialTrajectory`."""
     robot = scene.robot
     rmodel, rdata, data = robot.model, robot.model.createData(), scene.model.createData()
     mass, length = robot.mass, leg_length(robot)
-    r_ref = base_rotation(robot.reference[:7])
     b, bv = scene.base_q, scene.base_v
+    r_ref = upright_reference(robot, traj.q[0][b : b + 7]) if len(traj.t) else np.eye(3)
     k = len(traj.t)
     out = {n: [] for n in ("cop", "zmp", "cp", "cpm", "fm", "pm", "wm", "L", "err")}
     for row in range(k):
