@@ -136,6 +136,21 @@ def test_a_single_box_turning_about_its_com_has_the_angular_momentum_of_its_prin
     assert np.allclose(h.angular, R @ np.diag(diag) @ R.T @ omega_world, rtol=0, atol=1e-15)
 
 
+def test_a_robot_translating_has_its_capture_point_ahead_by_its_velocity_over_omega(static):
+    """Every body moving at one world velocity w (the base's linear velocity R^T w, every joint still): the capture
+    point is c + w / omega, omega = sqrt(g / z_c), z_c the CoM's height above the (ground) top frame (1e-12 m)."""
+    setup, traj, _ = static
+    b, bv = setup.scene.base_q, setup.scene.base_v
+    q = traj.q[0]
+    w = np.array([0.12, -0.05, 0.03])
+    v = np.zeros(setup.model.nv)
+    v[bv : bv + 3] = ind.base_rotation(q[b : b + 7]).T @ w
+    x = ind.indicators(setup.scene, _rows(setup, [q], [v], traj), 0.7)
+    c = traj.com[0]
+    assert np.abs(x.capture_point[0] - (c[:2] + w[:2] / math.sqrt(GRAVITY / c[2]))).max() < 1e-12
+    assert np.abs(x.angular_momentum[0]).max() < 1e-12  # a translation has no angular momentum about the CoM
+
+
 @pytest.mark.parametrize("heading", [0.0, 1.2])
 def test_a_known_base_rotation_gives_its_rotation_vector_as_the_orientation_error(static, heading):
     """The first sample's base level in its reference posture, turned about the vertical by a heading (0 or 1.2 rad:
