@@ -35,6 +35,7 @@ LIMITS = {
     "sweep spec": 1 * MIB,
     "run.json": 64 * MIB,
     "timeseries.csv": 256 * MIB,
+    "viewer3d.html": 64 * MIB,
     "sweep.json": 64 * MIB,
     "rows.jsonl": 1024 * MIB,
     "results.parquet": 1024 * MIB,

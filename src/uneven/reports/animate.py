@@ -24,6 +24,7 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -273,28 +274,44 @@ def load_run_dir(directory: Path) -> RecordedRun:
     return _record(model, support, resolved, list(overrides), t, q, com_x, mode, foot_locked, events)
 
 
-def frame_rows(t: np.ndarray, fps: float) -> np.ndarray:
-    """Row shown in each frame: the last sample at or before ``k / fps`` [s]."""
-    n = int(math.floor((t[-1] - t[0]) * fps + 1e-9)) + 1
+def frame_times(start: float, end: float, fps: float, speed: float = 1.0) -> np.ndarray:
+    """Simulated time shown in each frame [s]: ``start + k * speed / fps`` up to ``end``.
+
+    Args:
+        start: first sample's time [s].
+        end: last sample's time [s].
+        fps: frames per second of the video [1/s].
+        speed: simulated seconds per second of video [-] (1: real time).
+
+    Raises:
+        InputError: more than :data:`MAX_FRAMES` frames.
+    """
+    n = int(math.floor((end - start) * fps / speed + 1e-9)) + 1
     if n > MAX_FRAMES:
-        raise InputError("--fps", "fps", fps, f"at most {MAX_FRAMES} frames ({n} asked: lower --fps)")
-    times = t[0] + np.arange(n) / fps
+        raise InputError("--fps", "fps", fps, f"at most {MAX_FRAMES} frames ({n} asked: lower --fps or raise --speed)")
+    return start + np.arange(n) * speed / fps
+
+
+def frame_rows(t: np.ndarray, fps: float, speed: float = 1.0) -> np.ndarray:
+    """Row shown in each frame: the last sample at or before its :func:`frame_times` time [s]."""
+    times = frame_times(float(t[0]), float(t[-1]), fps, speed)
     return np.clip(np.searchsorted(t, times + 1e-9, side="right") - 1, 0, len(t) - 1)
 
 
-def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEFAULT_FPS, dpi: int = 80) -> int:
+def write_video(
+    run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEFAULT_FPS, dpi: int = 80, speed: float = 1.0
+) -> int:
     """Write the animation; return the number of frames.
 
     The static parts are drawn once; each frame redraws only what moves
-    (matplotlib blitting on the Agg canvas). The file is written beside
-    ``path`` under a temporary name and renamed when complete, so a failure
-    leaves no partial file.
+    (matplotlib blitting on the Agg canvas). The file is written by
+    :func:`encode_video`.
     """
     import matplotlib
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    rows = frame_rows(run.t, fps)
+    rows = frame_rows(run.t, fps, speed)
     # 832 x 336 px at 80 dpi: multiples of 16, as H.264 encoders want; no pyplot, no global backend
     fig = Figure(figsize=(10.4, 4.2), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
@@ -369,22 +386,36 @@ def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEF
         artist.set_animated(True)
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
-    frames = []
-    for r in rows:
-        canvas.restore_region(background)
-        update(r)
-        for artist in moving:
-            artist.axes.draw_artist(artist)
-        frames.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
 
+    def frames():
+        for r in rows:
+            canvas.restore_region(background)
+            update(r)
+            for artist in moving:
+                artist.axes.draw_artist(artist)
+            yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    return encode_video(frames(), path, fmt, fps)
+
+
+def encode_video(frames: Iterable[np.ndarray], path: Path, fmt: str, fps: float) -> int:
+    """Write RGB frames (each ``(height, width, 3)`` of ``uint8``, all the same size) as a GIF or MP4.
+
+    GIF with Pillow (an adaptive palette per frame), MP4 (H.264, yuv420p) with the
+    ffmpeg of ``imageio-ffmpeg``, frames streamed to it; both carry :data:`MARKER`.
+    The file is written beside ``path`` under a temporary name and renamed when
+    complete, so a failure leaves no partial file. Returns the number of frames.
+    """
     path = Path(path)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.tmp-", suffix=f".{fmt}", dir=path.parent)
     os.close(fd)
+    count = 0
     try:
         if fmt == "gif":
             from PIL import Image
 
             images = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]
+            count = len(images)
             duration = round(1000.0 / fps)  # [ms] per frame
             images[0].save(
                 tmp_name,
@@ -398,20 +429,26 @@ def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEF
         else:
             import imageio_ffmpeg
 
-            height, width = frames[0].shape[:2]
-            writer = imageio_ffmpeg.write_frames(
-                tmp_name,
-                (width, height),
-                fps=fps,
-                codec="libx264",
-                pix_fmt_out="yuv420p",
-                macro_block_size=16,
-                output_params=["-metadata", f"comment={MARKER}"],
-            )
-            writer.send(None)
-            for f in frames:
-                writer.send(np.ascontiguousarray(f))
-            writer.close()
+            writer = None
+            try:
+                for f in frames:
+                    if writer is None:
+                        height, width = f.shape[:2]
+                        writer = imageio_ffmpeg.write_frames(
+                            tmp_name,
+                            (width, height),
+                            fps=fps,
+                            codec="libx264",
+                            pix_fmt_out="yuv420p",
+                            macro_block_size=16,
+                            output_params=["-metadata", f"comment={MARKER}"],
+                        )
+                        writer.send(None)
+                    writer.send(np.ascontiguousarray(f))
+                    count += 1
+            finally:
+                if writer is not None:
+                    writer.close()  # also when a frame failed: ffmpeg is ended, the partial file removed below
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp_name, 0o666 & ~umask)
@@ -419,7 +456,7 @@ def write_video(run: RecordedRun, path: Path, fmt: str = "gif", fps: float = DEF
     finally:
         if os.path.exists(tmp_name):
             os.unlink(tmp_name)
-    return len(rows)
+    return count
 
 
 # --- the command ----------------------------------------------------------------

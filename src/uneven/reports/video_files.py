@@ -14,6 +14,14 @@ MARKER = "written by uneven animate"
 DEFAULT_FPS = 25
 #: bounds of --fps [1/s]
 FPS_RANGE = (1, 120)
+#: bounds of --speed: simulated seconds per second of video [-]
+SPEED_RANGE = (0.01, 100.0)
+#: cameras of a spatial run's video: the viewer's, or the viewer's turning about the vertical through its target
+CAMERAS = ("fixed", "orbit")
+#: default turn of the orbiting camera over the whole video [deg], and its bounds
+DEFAULT_ORBIT_DEG, ORBIT_RANGE = 360.0, (-3600.0, 3600.0)
+#: default size of a spatial run's video [px] (width, height), and the bounds of each side (multiples of 16)
+DEFAULT_SIZE, SIZE_RANGE = (960, 720), (160, 3840)
 
 
 #: bytes searched for :data:`MARKER` at each end of a video [bytes]
