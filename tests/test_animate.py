@@ -132,3 +132,42 @@ def test_a_failed_write_leaves_no_file(run_dir, monkeypatch):
     with pytest.raises(OSError):
         animate.write_video(animate.load_run_dir(d), d / "y.gif", "gif", 5)
     assert sorted(p.name for p in d.iterdir()) == before
+
+
+def test_speed_plays_simulated_seconds_per_second_of_video(run_dir, capsys):
+    _, d = run_dir
+    out = d / "fast.gif"
+    assert main(["animate", str(d), "--fps", "5", "--speed", "3", "--out", str(out)]) == 0
+    assert capsys.readouterr().out.startswith(f"wrote {out}: 2 frames at 5 fps")  # t = 0 and 0.6 s of 0.9 s
+    with Image.open(out) as im:
+        assert im.n_frames == 2
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (
+            ["--camera", "orbit"],
+            "--camera: key 'camera': value 'orbit' is invalid: an option of a spatial run's video only "
+            "({d} holds a planar run, drawn at 832x336 px)",
+        ),
+        (
+            ["--size", "640x479"],
+            "--size: key 'size': value '640x479' is invalid: WIDTHxHEIGHT in pixels, each a multiple of 16 "
+            "(as H.264 wants) from 160 to 3840",
+        ),
+        (
+            ["--speed", "0"],
+            "--speed: key 'speed': value 0.0 is invalid: simulated seconds per second of video in [0.01, 100.0]",
+        ),
+        (
+            ["--orbit-deg", "1e9"],
+            "--orbit-deg: key 'orbit_deg': value 1000000000.0 is invalid: a turn in [-3600, 3600] deg",
+        ),
+    ],
+)
+def test_video_options_are_checked(run_dir, capsys, extra, message):
+    _, d = run_dir
+    assert main(["animate", str(d), "--out", str(d / "never.gif"), *extra]) == 2
+    assert capsys.readouterr().err == f"uneven: error: {message.format(d=d)}\n"
+    assert not (d / "never.gif").exists()

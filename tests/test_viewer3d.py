@@ -224,3 +224,94 @@ def test_browser_replays_a_spatial_run(spatial_runs, page, name):
     readback = "GL Driver Message (OpenGL, Performance, GL_CLOSE_PATH_NV, High): GPU stall due to ReadPixels"
     assert [e for e in page.errors() if readback not in e] == []
     assert all(url.startswith(("file:", "data:", "about:")) for url in page.requests()), page.requests()
+
+
+# --- uneven animate on a spatial run: the viewer filmed by Chromium ----------------
+#: the scene between the page's title and its time bar in a 320x240 frame [rows]
+SCENE_ROWS = slice(30, 195)
+
+
+def video_frames(path, size=(320, 240)) -> list[np.ndarray]:
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    assert tuple(meta["size"]) == size and meta["fps"] == pytest.approx(10)
+    return [np.frombuffer(f, np.uint8).reshape(size[1], size[0], 3).astype(int) for f in reader]
+
+
+def changed(a: np.ndarray, b: np.ndarray, beyond: int = 30) -> np.ndarray:
+    """Pixels of the scene that differ beyond the H.264 noise (channel sum above ``beyond`` of 765)."""
+    return (np.abs(a - b).sum(axis=2) > beyond)[SCENE_ROWS]
+
+
+@pytest.fixture(scope="module")
+def fixed_video(spatial_runs):
+    from uneven.cli import main
+
+    d = spatial_runs["talos-seesaw"]
+    assert main(["animate", str(d), "--format", "mp4", "--fps", "10", "--size", "320x240"]) == 0
+    return d / "animation.mp4"
+
+
+@browser
+def test_animate_films_a_spatial_run_into_an_mp4(spatial_runs, fixed_video):
+    import json
+
+    from uneven.reports.video_files import written_by_uneven
+
+    assert fixed_video.read_bytes()[4:8] == b"ftyp" and written_by_uneven(fixed_video)
+    manifest = json.loads((spatial_runs["talos-seesaw"] / "uneven-manifest.json").read_text())
+    assert "animation.mp4" in manifest["files"]
+    frames = video_frames(fixed_video)
+    assert len(frames) == 4  # t = 0, 0.1, 0.2, 0.3 s of the 0.3 s run
+    assert frames[0].std() > 5  # something is drawn
+    moved = changed(frames[0], frames[-1])
+    assert moved.sum() > 50  # the robot and its board moved between 0 and 0.3 s
+    # ... and only there: the camera is fixed, the robot (the camera's target) is in the middle third
+    width = moved.shape[1]
+    assert moved[:, : width // 3].sum() == 0 and moved[:, 2 * width // 3 :].sum() == 0
+
+
+@browser
+def test_animate_orbits_the_camera_about_the_robot(spatial_runs, fixed_video, tmp_path):
+    from uneven.cli import main
+
+    out = tmp_path / "orbit.mp4"
+    d = spatial_runs["talos-seesaw"]
+    args = ["animate", str(d), "--format", "mp4", "--fps", "10", "--size", "320x240", "--camera", "orbit"]
+    assert main([*args, "--orbit-deg", "90", "--out", str(out)]) == 0
+    fixed, orbit = video_frames(fixed_video), video_frames(out)
+    assert len(orbit) == 4
+    # both start from the viewer's camera: the same picture up to the encoder (x264 codes a first frame after
+    # looking ahead, so the two first frames differ by a few grey levels: 5 pixels beyond 90 measured)
+    assert changed(fixed[0], orbit[0], beyond=90).sum() < 50
+    # 67.5 deg later the ground's grid, left and right of the robot, is seen from another side (about 1500
+    # pixels of each outer third changed measured; 115 and 77 between the two first frames)
+    turned = changed(fixed[-1], orbit[-1])
+    third = turned.shape[1] // 3
+    assert turned[:, :third].sum() > 1000 and turned[:, 2 * third :].sum() > 1000
+
+
+def test_animate_without_a_browser_says_how_to_install_one(spatial_runs, tmp_path, monkeypatch, capsys):
+    from uneven.cli import main
+
+    monkeypatch.setenv("PATH", str(tmp_path))  # no chromium on it
+    out = tmp_path / "x.mp4"
+    assert main(["animate", str(spatial_runs["icub-seesaw"]), "--format", "mp4", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        "uneven: error: headless Chromium is needed to capture the 3D viewer and none is on PATH "
+        "(chromium, chromium-browser, google-chrome, google-chrome-stable): "
+        "install it (Debian/Ubuntu: apt-get install chromium)\n"
+    )
+    assert not out.exists()
+
+
+def test_animate_refuses_a_spatial_run_without_its_viewer(tmp_path, capsys):
+    from uneven.cli import main
+
+    (tmp_path / "run.json").write_text('{"model": "spatial"}')
+    assert main(["animate", str(tmp_path), "--format", "mp4"]) == 2
+    assert capsys.readouterr().err == (
+        f"uneven: error: {tmp_path}: key 'DIR': value '{tmp_path}' is invalid: "
+        "a spatial run directory written by `uneven run` (no viewer3d.html in it)\n"
+    )
