@@ -3,7 +3,7 @@
 # Usage (from the repository root, with uneven installed):
 #   bash scripts/make-doc-figures.sh            # every figure
 #   bash scripts/make-doc-figures.sh eq18 ...   # only the named groups: paper validate sweep bound eq18 viewer animations
-#                                               #   compare real disturbances spatial
+#                                               #   compare real disturbances spatial viewer3d
 set -euo pipefail
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
@@ -165,11 +165,17 @@ spatial() {
   done
 }
 
+# README and docs/guide/spatial.md: the 3D viewer's screenshot (talos-seesaw, headless Chromium) and the viewer's
+# size for every built-in spatial scenario (printed as the Markdown table the pages show)
+viewer3d() {
+  nice python scripts/viewer3d-figures.py --out "$out/viewer3d"
+}
+
 groups=("$@")
-[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep bound eq18 viewer animations compare real disturbances spatial)
+[ ${#groups[@]} -eq 0 ] && groups=(paper validate sweep bound eq18 viewer animations compare real disturbances spatial viewer3d)
 for g in "${groups[@]}"; do
   case "$g" in
-    paper | validate | sweep | bound | eq18 | viewer | animations | compare | real | disturbances | spatial) "$g" ;;
-    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep bound eq18 viewer animations compare real disturbances spatial)" >&2; exit 2 ;;
+    paper | validate | sweep | bound | eq18 | viewer | animations | compare | real | disturbances | spatial | viewer3d) "$g" ;;
+    *) echo "make-doc-figures.sh: unknown group '$g' (valid: paper validate sweep bound eq18 viewer animations compare real disturbances spatial viewer3d)" >&2; exit 2 ;;
   esac
 done

@@ -52,7 +52,7 @@ def test_readme_is_short_and_has_the_two_set_up_commands():
 def test_readme_and_doc_figures_exist():
     pages = [ROOT / "README.md", *sorted(DOCS.rglob("*.md"))]
     figures = [fig for page in pages for fig in figures_of(page)]
-    assert len(figures_of(ROOT / "README.md")) == 1  # one minute of use, one figure
+    assert len(figures_of(ROOT / "README.md")) == 2  # one minute of use, one figure; the 3D viewer, its screenshot
     assert len(figures) >= 6
     for fig in figures:
         assert fig.is_file(), fig
