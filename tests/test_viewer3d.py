@@ -272,6 +272,7 @@ def test_animate_films_a_spatial_run_into_an_mp4(spatial_runs, fixed_video):
     assert moved[:, : width // 3].sum() == 0 and moved[:, 2 * width // 3 :].sum() == 0
 
 
+@pytest.mark.slow  # a second Chromium capture (about 6 s of CPU); the fast subset films the fixed camera
 @browser
 def test_animate_orbits_the_camera_about_the_robot(spatial_runs, fixed_video, tmp_path):
     from uneven.cli import main
