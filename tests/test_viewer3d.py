@@ -316,3 +316,19 @@ def test_animate_refuses_a_spatial_run_without_its_viewer(tmp_path, capsys):
         f"uneven: error: {tmp_path}: key 'DIR': value '{tmp_path}' is invalid: "
         "a spatial run directory written by `uneven run` (no viewer3d.html in it)\n"
     )
+
+
+@pytest.mark.slow  # a Chromium start for one refusal
+@browser
+def test_animate_refuses_a_page_that_is_not_the_viewer(tmp_path, capsys):
+    from uneven.cli import main
+
+    (tmp_path / "run.json").write_text('{"model": "spatial"}')
+    (tmp_path / "viewer3d.html").write_text("<!DOCTYPE html><title>not a viewer</title><p>edited")
+    assert main(["animate", str(tmp_path), "--format", "mp4", "--size", "160x160"]) == 2
+    page = tmp_path / "viewer3d.html"
+    assert capsys.readouterr().err == (
+        f"uneven: error: {page}: key 'viewer3d.html': value '<damaged>' is invalid: a 3D viewer page as "
+        "`uneven run` writes it (in Chromium: no window.unevenViewer3d; rerun the scenario)\n"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json", "viewer3d.html"]

@@ -127,7 +127,9 @@ def register(sub: Any) -> None:
         "DIR's manifest) unless --out says otherwise; replaces an existing file only with --overwrite, and only "
         "one uneven animate wrote.",
     )
-    p.add_argument("dir", metavar="DIR", help="run directory (has run.json and timeseries.csv)")
+    p.add_argument(
+        "dir", metavar="DIR", help="run directory (has run.json and timeseries.csv; a spatial run also viewer3d.html)"
+    )
     p.add_argument("--format", choices=FORMATS, default="gif", help="gif (Pillow) or mp4 (H.264, imageio-ffmpeg)")
     p.add_argument(
         "--fps",

@@ -109,6 +109,8 @@ class Browser:
                 pass_fds=(to_browser_r, from_browser_w),
             )
         except OSError as exc:
+            os.close(self._to_browser)
+            os.close(self._from_browser)
             shutil.rmtree(self.profile, ignore_errors=True)
             raise BrowserError(f"cannot start {executable}: {exc.strerror or exc}") from None
         finally:
