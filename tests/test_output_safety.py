@@ -295,7 +295,10 @@ def test_full_disk_during_a_sweep_is_one_line_and_keeps_the_journal(tmp_path, ca
     "extra, reason",
     # at 95 deg the ideal pivot's force leaves the friction cone at once (t = 0); without the criteria and the 10 N m
     # torque limits the computed torques grow until the state is NaN (0.061 s)
-    [([], "fell"), (["--set", "failure.enabled=false", "--set", "robot_options.torque_limits=[inf,inf,inf]"], "diverged")],
+    [
+        ([], "fell"),
+        (["--set", "failure.enabled=false", "--set", "robot_options.torque_limits=[inf,inf,inf]"], "diverged"),
+    ],
     ids=["fall-detected", "diverged"],
 )
 def test_validate_reports_a_stopped_ideal_run_and_writes_nothing_outside_out(

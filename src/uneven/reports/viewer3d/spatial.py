@@ -48,9 +48,8 @@ def robot_geometry(scene: Any, support: Any = None) -> tuple[Any, Any, str]:
     Falls back to the collision geometry, then to capsules from the inertias, and to the scene's own
     model (capsules) if the rebuilt model's joints differ from the scene's.
     """
-    from uneven.model.spatial.scene import stage_model
-
     from uneven.core.files import read_input_text
+    from uneven.model.spatial.scene import stage_model
 
     robot = scene.robot
     urdf = read_input_text(robot.files.urdf, "urdf", source=robot.files.label, key="robot.urdf")  # bounded, regular
@@ -58,7 +57,9 @@ def robot_geometry(scene: Any, support: Any = None) -> tuple[Any, Any, str]:
     geometries = {}
     for kind, label in ((pin.GeometryType.VISUAL, "visual meshes"), (pin.GeometryType.COLLISION, "collision geometry")):
         try:
-            geometries[label] = pin.buildGeomFromUrdfString(full, urdf, kind, package_dirs=_package_dirs(robot.files.urdf))
+            geometries[label] = pin.buildGeomFromUrdfString(
+                full, urdf, kind, package_dirs=_package_dirs(robot.files.urdf)
+            )
         except (RuntimeError, ValueError, OSError):
             geometries[label] = None
     ids = sorted(full.getJointId(name) for name in robot.locked)

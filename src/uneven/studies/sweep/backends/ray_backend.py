@@ -183,8 +183,10 @@ class RayBackend:
         self._pending: list[Any] = []
 
     def _connect(self, target: str) -> None:
-        """``ray.init`` on ``target``; a private head still coming up (its GCS answering before it is ready, on a
-        loaded machine) is tried again every second until :data:`START_TIMEOUT`."""
+        """``ray.init`` on ``target``, a private head tried again every second until :data:`START_TIMEOUT`.
+
+        A head still coming up on a loaded machine may answer before it is ready.
+        """
         ray = self._ray
         deadline = time.monotonic() + START_TIMEOUT
         while True:
