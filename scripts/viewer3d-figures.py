@@ -62,7 +62,7 @@ def main() -> None:
         faces = sum(s.get("faces_count", 0) for s in scene.shapes)
         print(f"| `{name}` | {scene.geometry_source} | {len(scene.shapes)} | {faces} | {size / 1e6:.2f} |", flush=True)
     with Browser(width, height) as browser:
-        browser.open(out / "talos-seesaw.html")
+        browser.navigate(out / "talos-seesaw.html")
         browser.js("window.unevenViewer3d.setTime(1e300)")  # the last frame
         browser.js("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         pixels = browser.screenshot()

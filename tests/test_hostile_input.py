@@ -300,7 +300,10 @@ def test_every_reader_goes_through_read_input():
             if "``" in code:  # a docstring naming a function
                 continue
             opens = (
-                re.search(r"(?<![.\w])open\(|\.open\(", code) and "os.open(" not in code and not write_mode.search(code)
+                re.search(r"(?<![.\w])open\(|\.open\(", code)
+                and "os.open(" not in code
+                and "BytesIO(" not in code  # bytes in memory
+                and not write_mode.search(code)
             )
             table = "pq.read_table(" in code and "BufferReader" not in code
             if readers.search(code) or opens or table:

@@ -186,7 +186,7 @@ class Browser:
             if event.get("method") == method:
                 return event
 
-    def open(self, path: Path, settle: bool = True) -> None:
+    def navigate(self, path: Path, settle: bool = True) -> None:
         """Load the page at ``path`` (file system, offline); with ``settle``, wait until it has drawn twice."""
         self.events.clear()
         self.call("Page.navigate", url=Path(path).resolve().as_uri())

@@ -75,7 +75,7 @@ class ViewerCapture:
         try:
             self.browser = Browser(*size)
             self.browser.call("Page.addScriptToEvaluateOnNewDocument", source=STOP_PLAYBACK)
-            self.browser.open(copy, settle=False)  # no animation frames: setTime draws
+            self.browser.navigate(copy, settle=False)  # no animation frames: setTime draws
             api = "typeof window.unevenViewer3d === 'object' && typeof window.unevenViewer3d.setTime === 'function'"
             if not self.browser.js(api) or self.browser.errors():
                 raise InputError(
