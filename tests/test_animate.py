@@ -23,6 +23,7 @@ def run_dir(tmp_path_factory):
     return result, d
 
 
+@pytest.mark.slow
 def test_run_directory_gives_the_geometry_of_the_run(run_dir):
     result, d = run_dir
     from_dir, direct = animate.load_run_dir(d), animate.from_result(result)
@@ -33,6 +34,7 @@ def test_run_directory_gives_the_geometry_of_the_run(run_dir):
     assert from_dir.title == direct.title == "jointed-toe: controller com-knee, plant pinocchio, --set duration=0.9"
 
 
+@pytest.mark.slow
 def test_contact_position_is_recovered_from_x_g(tmp_path):
     """A run whose contact is not at the origin (a shifted start) is drawn where it was."""
     result = uneven.run("rotating-surface", overrides=["duration=0.1"])
@@ -43,6 +45,7 @@ def test_contact_position_is_recovered_from_x_g(tmp_path):
     assert np.abs(pts[:, 0, 0] - 0.25).max() <= 1e-12
 
 
+@pytest.mark.slow
 def test_gif_frames_follow_the_clock(run_dir, capsys):
     _, d = run_dir
     out = d / "x.gif"
@@ -58,6 +61,7 @@ def test_gif_frames_follow_the_clock(run_dir, capsys):
     assert (np.abs(first - last).sum(axis=2) > 0).sum() > 500  # the robot and the cursors moved
 
 
+@pytest.mark.slow
 def test_mp4_is_h264_with_every_frame(run_dir):
     imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
     _, d = run_dir
@@ -70,6 +74,7 @@ def test_mp4_is_h264_with_every_frame(run_dir):
     assert sum(1 for _ in reader) == 19  # t = 0, 0.05, ..., 0.9 s
 
 
+@pytest.mark.slow
 def test_refuses_to_replace_a_file_without_overwrite_or_not_written_by_uneven(run_dir, capsys):
     _, d = run_dir
     mine = d.parent / "notes.gif"
@@ -88,6 +93,7 @@ def test_refuses_to_replace_a_file_without_overwrite_or_not_written_by_uneven(ru
         assert im.n_frames == 4 and animate.MARKER.encode() in im.info["comment"]
 
 
+@pytest.mark.slow
 def test_the_run_directory_stays_all_uneven(run_dir):
     """The animation is listed in the run's manifest, so --overwrite of the run still works."""
     from uneven.reports.outdir import foreign_files
@@ -121,6 +127,7 @@ def test_not_a_run_directory(tmp_path, capsys):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_a_failed_write_leaves_no_file(run_dir, monkeypatch):
     _, d = run_dir
     before = sorted(p.name for p in d.iterdir())
@@ -134,6 +141,7 @@ def test_a_failed_write_leaves_no_file(run_dir, monkeypatch):
     assert sorted(p.name for p in d.iterdir()) == before
 
 
+@pytest.mark.slow
 def test_speed_plays_simulated_seconds_per_second_of_video(run_dir, capsys):
     _, d = run_dir
     out = d / "fast.gif"

@@ -33,6 +33,7 @@ FALLING = push(0, "body", 0.3, 0.0, 0.0507, force_x=150.0, duration=0.04)
 
 #: each run lasts until its push has acted: 0.3 s past the push's end or more (0.5 s on the rotating surface, whose
 #: pushes end by 0.15 s), and on the toe past the heel strike
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, overrides, duration",
     [
@@ -74,6 +75,7 @@ def test_a_push_that_makes_the_robot_fall_fails_the_same_way(controller):
     assert str(py.error) == str(cc.error)
 
 
+@pytest.mark.slow
 def test_a_push_with_noise_and_delay_through_the_callback():
     """The measured controller (a Python controller on the compiled engine) and a push natively."""
     noisy = [
@@ -116,6 +118,7 @@ QP = ["controller.type=inertial-coupling-qp"]
 #: each run lasts until its motion has acted: 0.4 s past its start, and on the toe 0.1 s past the heel strike
 #: (0.80 s on the deck at rest, 0.82 s on the moving deck, 0.69 s on the floor moving from 0.4 s); those that fall
 #: (FLOOR_LATER and FLOOR_RAMP without the QP, at 0.21-0.32 s) fall well within it
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, overrides, native, duration",
     [
@@ -170,6 +173,7 @@ def test_a_support_motion_with_noise_through_the_callback():
     assert_equal_runs(py, cc)
 
 
+@pytest.mark.slow
 def test_a_csv_support_motion_gives_the_same_run_on_both_engines(tmp_path):
     """The clamped cubic spline evaluated in C++ from scipy's piecewise polynomial."""
     times = np.linspace(0.1033, 0.9, 9)
@@ -280,6 +284,7 @@ def test_native_runs_with_disturbances_release_the_gil_for_the_whole_run():
 TORQUE_LIMITED = ["controller.type=joint-pd", "robot_options.torque_limits=[3.0,3.0,3.0]"]  # falls at about 0.7 s
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, base, table, start",
     [
@@ -349,6 +354,7 @@ def test_a_failed_solve_on_a_moving_support_is_the_same_divergence_on_both_engin
     assert len(compiled.value.trajectory.t) == len(python.value.trajectory.t) == 1
 
 
+@pytest.mark.slow
 def test_the_rows_before_a_push_are_the_run_without_it_on_both_engines():
     """An unsplit period keeps its own length (split_period), so a push changes nothing before it starts."""
     for eng in ("python", "compiled"):

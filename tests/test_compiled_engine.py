@@ -109,6 +109,7 @@ def _planar_builtins() -> list[str]:
     return [n for n in builtin_scenarios() if model(n) == "planar"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in _planar_builtins() if n not in ("rotating-surface", "jointed-toe")])
 def test_other_builtin_scenarios_equal(name):
     """The URDF-reduced robots (CoM off the link axis), the disturbed scenarios (push-recovery, moving-floor,
@@ -134,6 +135,7 @@ KNOWN_GAPS = {("jointed-toe", "wbc-qp"), ("jointed-toe", "joint-pd")}
 UNLIMITED = {("rotating-surface", "joint-pd"): ["robot_options.torque_limits=[inf,inf,inf]"]}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", _controller_types())
 @pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
 def test_every_registered_controller_gives_the_same_run_on_both_engines(name, controller):
@@ -154,6 +156,7 @@ def test_every_registered_controller_gives_the_same_run_on_both_engines(name, co
         assert_equal_runs(py, cc)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, overrides",
     [
@@ -173,6 +176,7 @@ def test_options_equal(name, overrides):
     assert_equal_runs(py, cc)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, overrides, reason",
     [
@@ -212,6 +216,7 @@ def test_divergence_is_reported_as_the_python_engine_does(name, overrides):
     assert str(py.error) == str(cc.error)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, overrides, criterion",
     [
@@ -247,6 +252,7 @@ class WrappedA:
         return self.inner.compute(inp)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
 def test_python_controller_on_the_compiled_plant(name):
     from uneven.simulation.plants.pinocchio_plant import PinocchioPlant
@@ -476,6 +482,7 @@ def test_chaotic_sweep_points_within_their_own_sensitivity(random_sweep_points):
         assert (rc["status"], rc["failure_reason"]) in outcomes, (overrides, outcomes, rc)
 
 
+@pytest.mark.slow
 def test_engine_selection_and_run_json(tmp_path, capsys):
     from uneven.reports import outputs
 

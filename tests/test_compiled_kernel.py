@@ -106,6 +106,7 @@ def robots(draw):
     return Robot("random", tuple(out), tuple(Joint(f"j{i}") for i in range(n)))
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(robots(), st.integers(min_value=0, max_value=2**32 - 1))
 def test_random_link_tables_match_pinocchio(robot, seed):

@@ -104,6 +104,7 @@ def stopped(name: str, overrides: list[str]) -> SimulationError:
     return info.value
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 @pytest.mark.parametrize("where", ["python", "compiled", "mujoco"])
 def test_a_pulling_or_slipping_contact_stops_the_run_as_fell(case, where):
@@ -120,6 +121,7 @@ def test_a_pulling_or_slipping_contact_stops_the_run_as_fell(case, where):
     assert np.isfinite(contact_row[:3]).all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(CASES))
 def test_both_engines_and_both_plants_compute_the_same_contact_force(case):
     name, overrides, *_ = CASES[case]
@@ -155,6 +157,7 @@ def test_the_paper_scenarios_never_pull_or_slip_and_the_criteria_can_be_turned_o
     assert np.nanmin(result.trajectory.contact[:, 0]) < 0.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", ["inertial-coupling-qp", "wbc-qp"])
 def test_the_qp_controllers_keep_the_contact_inside_its_cone(controller):
     # the shoulder unlimited: the tasks then ask for more than the cone gives

@@ -326,6 +326,7 @@ def test_default_controller_with_automatic_gains_recovers_from_half_a_degree(sce
     assert max(abs(np.degrees(result.trajectory.phi) - 90.0)[:50]) > 0.4  # it started tilted
 
 
+@pytest.mark.slow
 def test_table2_on_the_rotating_surface_comes_to_rest_crouched():
     """Table 2's robot (jointed-toe's) on a pivot, 0.5 deg: on target and at rest, but 3.7 % lower: not standing."""
     result = uneven.run(
@@ -353,6 +354,7 @@ def test_the_paper_controller_slips_where_the_qp_controller_stays_up_folded():
 
 
 # --- compare -----------------------------------------------------------------------
+@pytest.mark.slow
 def test_compare_runs_each_controller_into_one_table(tmp_path, capsys):
     import pyarrow.parquet as pq
 
@@ -400,6 +402,7 @@ def test_compare_rejects_unknown_controllers(capsys):
     assert "distinct controller types out of" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", NEW)
 def test_sweep_with_a_controller_type_set_keeps_working(tmp_path, capsys, controller):
     import pyarrow.parquet as pq

@@ -45,6 +45,7 @@ def test_the_qp_controllers_use_proxsuites_plain_build() -> None:
     assert proxsuite_build.BUILD == proxsuite_build.PLAIN == proxsuite._submodule.__name__
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("scenario", "controller", "eng"),
     [*[(*case, "default") for case in CASES], ("rotating-surface", "wbc-qp", "python")],
@@ -83,6 +84,7 @@ print(fingerprint(sys.argv[2], sys.argv[3], float(sys.argv[4])))
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("scenario", "controller", "duration"),
     [(*CASES[0], 1.0), (*CASES[3], 1.0), ("rotating-surface", "mpc", 0.2)],
@@ -122,6 +124,7 @@ def test_proxsuite_imported_before_uneven_keeps_its_build_and_says_so() -> None:
         assert "ProxSuite was imported before uneven" in out.stderr and "import uneven first" in out.stderr
 
 
+@pytest.mark.slow
 def test_run_json_names_the_proxsuite_build(tmp_path) -> None:
     import json
 

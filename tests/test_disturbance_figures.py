@@ -45,6 +45,7 @@ def pushed():
     return uneven.run("push-recovery", overrides=PUSH, raise_on_failure=False)
 
 
+@pytest.mark.slow
 def test_undisturbed_run_has_the_four_panels_only():
     result = uneven.run("rotating-surface", overrides=["duration=0.1"])
     assert plots.disturbance_traces(result) is None
@@ -53,6 +54,7 @@ def test_undisturbed_run_has_the_four_panels_only():
     assert all(not _spans(ax) for ax in fig.axes)
 
 
+@pytest.mark.slow
 def test_push_interval_shaded_on_every_panel_and_force_drawn(pushed):
     push = pushed.setup.pushes[0]
     assert (push.start, push.stop) == pytest.approx((0.5, 0.51))
@@ -70,6 +72,7 @@ def test_push_interval_shaded_on_every_panel_and_force_drawn(pushed):
     assert np.all(f[on] == 30.0) and np.all(f[~on] == 0.0)
 
 
+@pytest.mark.slow
 def test_two_pushes_give_two_spans(pushed):
     result = uneven.run(
         "push-recovery",
@@ -130,6 +133,7 @@ def test_support_motion_panel_draws_the_displacement_and_tilt():
     assert len(panels) == 5 and sum(not ax.get_visible() for ax in fig.axes) == 1  # the empty sixth cell hidden
 
 
+@pytest.mark.slow
 def test_moving_floor_and_tilting_deck_figures_draw_the_support_motion_of_the_run():
     """Real runs: the panel's curves are the run's support_x / support_tilt columns, the targets move with them."""
     for name, column, label, factor in (

@@ -22,6 +22,7 @@ def test_outcome_classes_follow_status_and_reason():
     assert [label for label, _ in OUTCOMES][:3] == ["recovered", "not recovered", "fell"]
 
 
+@pytest.mark.slow
 def test_status_map_colours_each_cell_by_its_outcome(tmp_path, monkeypatch):
     """A 2 x 2 push sweep (impulse x height): the drawn cell classes are the table's outcomes, cell by cell."""
     import matplotlib.axes
@@ -81,6 +82,7 @@ def test_all_is_every_registered_controller():
     assert parse_controllers("all") == list(CONTROLLER_TYPES)
 
 
+@pytest.mark.slow
 def test_compare_says_which_controller_cannot_run_and_runs_the_others(tmp_path, capsys):
     out = tmp_path / "cmp"
     argv = [

@@ -148,6 +148,7 @@ def test_sweep_rows_are_the_values_of_their_runs() -> None:
 
 
 # --- measurement-side types on both engines ------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("eng", ENGINES)
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_zero_noise_zero_delay_unit_scales_reproduce_the_undisturbed_run_bit_for_bit(eng, controller) -> None:
@@ -158,6 +159,7 @@ def test_zero_noise_zero_delay_unit_scales_reproduce_the_undisturbed_run_bit_for
     assert np.array_equal(rows(plain), rows(same))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("eng", ENGINES)
 def test_the_wrapper_with_identity_stages_is_exact(eng) -> None:
     """The wrapper path itself (terms recomputed by the controller's own model) changes nothing on the Python engine.
@@ -186,6 +188,7 @@ def trajectory(sc, setup, eng):
     return simulate_setup(sc, setup, make_plant(sc, setup))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(engine.UNAVAILABLE is not None, reason=str(engine.UNAVAILABLE))
 @pytest.mark.parametrize("controller", CONTROLLERS)
 @pytest.mark.parametrize("disturbance", [NOISE, DELAY, MODEL_ERROR], ids=["noise", "delay", "model-error"])
@@ -207,6 +210,7 @@ def test_compiled_and_python_engines_agree(disturbance, controller) -> None:
     assert np.abs(tp.tau - tc.tau).max() <= 1e-6 * scale
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("eng", [*ENGINES, "mujoco"])
 def test_the_same_seed_reproduces_the_noisy_run_and_another_seed_differs(eng) -> None:
     base = [*SHORT, "plant=mujoco" if eng == "mujoco" else f"engine={eng}", *NOISE]
@@ -262,6 +266,7 @@ class Recorder:
         return self.inner.compute(inp)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("eng", [*ENGINES, "mujoco"])
 @pytest.mark.parametrize("periods", [1, 3])
 def test_a_delay_of_k_shifts_what_the_controller_sees_by_exactly_k_rows(eng, periods) -> None:
@@ -309,6 +314,7 @@ def test_model_error_gives_the_controller_the_scaled_robot_and_the_plant_the_tru
 
 
 # --- outputs ---------------------------------------------------------------------
+@pytest.mark.slow
 def test_timeseries_and_run_json_carry_the_disturbance_and_measured_minus_true(tmp_path) -> None:
     import csv
     import json
@@ -343,6 +349,7 @@ def test_timeseries_and_run_json_carry_the_disturbance_and_measured_minus_true(t
     assert np.abs(phi[k:] - phi[:-k]).max() > 1e-6  # the shift is visible
 
 
+@pytest.mark.slow
 def test_an_undisturbed_run_writes_no_measurement_columns(tmp_path) -> None:
     import json
 

@@ -63,6 +63,7 @@ def test_pendulum_released_from_rest_reaches_the_stop_at_the_elliptic_time():
     assert v_end[0] == 0.0  # the locked coordinate keeps zero velocity
 
 
+@pytest.mark.slow
 def test_event_fires_once_per_crossing_and_only_in_its_direction():
     """Harmonic oscillator q = cos(w t): the guard q - 0.5 is crossed upwards once per period."""
     w = 2 * math.pi * 3.0  # 3 Hz, 1 s

@@ -90,6 +90,7 @@ def test_failure_keys_are_validated():
     assert sc.resolved["failure"]["max_torque"] == pytest.approx(10 * sc.robot.total_mass * 9.81 * 0.5712)
 
 
+@pytest.mark.slow
 def test_cli_writes_a_fallen_run_with_its_reason(tmp_path, capsys):
     out = tmp_path / "o"
     no_contact = [a for o in NO_CONTACT for a in ("--set", o)]
@@ -405,6 +406,7 @@ def test_a_huge_sweep_is_refused_before_it_is_expanded(tmp_path, capsys):
         SweepSpec.from_options("rotating-surface", ["initial.phi_deg=90:91"], random=200000, seed=1)
 
 
+@pytest.mark.slow
 def test_a_large_sweep_is_validated_representatively(monkeypatch):
     from uneven.studies.sweep import SweepSpec
     from uneven.studies.sweep import spec as spec_module

@@ -178,6 +178,7 @@ def test_import_urdf_with_hostile_names_writes_a_file_that_reads_back(tmp_path):
             assert [link.mass for link in robot.links] == [1.0, 3.0, 5.0, 22.0]
 
 
+@pytest.mark.slow
 def test_hostile_scenario_name_in_the_viewer_and_figures(tmp_path):
     from uneven.reports.viewer import document
 
@@ -261,6 +262,7 @@ def test_secrets_are_never_quoted(tmp_path):
     assert "and-more-and-more-and-more-and-more-and-more" not in line
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["FIFO", "device", "link to a device"])
 def test_special_files_as_out_are_refused(tmp_path, specials, kind):
     path = specials[kind][0]
@@ -356,6 +358,29 @@ def test_robot_file_numbers_out_of_range(tmp_path):
         refused(["run", str(scenario), "--out", str(tmp_path / "o")], str(robot), key)
 
 
+def _choice_keys(model: str) -> list[str]:
+    """Every choice-valued key of a model's plain sections, with the type selectors of support and controller."""
+    from uneven.scenarios.keys import SCHEMA
+
+    keys = {"model", "support.type", "controller.type"}
+    for section, fields in SCHEMA.items():
+        plain = section.split(" (")[0]
+        applies = ("model = 'spatial'" in section) == (model == "spatial") or " (" not in section
+        if applies and " (type" not in section and ", type" not in section and "|" not in section:
+            keys |= {f"{plain}.{k}".lstrip(".") for k, f in fields.items() if f.kind == "choice"}
+    return sorted(keys)
+
+
+@pytest.mark.parametrize("scenario, model", [("rotating-surface", "planar"), ("talos-seesaw", "spatial")])
+def test_a_list_or_table_where_a_name_is_chosen_is_one_line(scenario, model):
+    """A choice key given a list or a table (unhashable: a registry lookup would raise TypeError) is refused."""
+    keys = _choice_keys(model)
+    assert {"model", "support.type", "controller.type", "engine" if model == "planar" else "robot.urdf"} & set(keys)
+    for key in keys:
+        for value in ("[0,0,170]", "{a = 1}"):
+            refused(["run", scenario, "--set", f"{key}={value}", "--out", "/nonexistent/never", "--quiet"], key)
+
+
 # --- rule 4: structure has bounds ----------------------------------------------------------------
 @pytest.mark.parametrize(
     "text",
@@ -375,6 +400,7 @@ def test_nesting_is_bounded_before_parsing(tmp_path, text):
     refused(["run", "rotating-surface", "--set", text.replace("\n", " ").replace("x = ", "initial.phi_deg=", 1)])
 
 
+@pytest.mark.slow
 def test_links_workers_and_sweep_sizes_are_bounded(tmp_path):
     links = "".join(
         f'[[links]]\nname = "l{i}"\nmass = 1.0\nlength = 0.1\ncom = 0.05\ninertia = 0.01\n' for i in range(3000)
@@ -426,6 +452,7 @@ def run_dir(tmp_path_factory):
 DELETE = object()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("path", "value", "needle"),
     [
@@ -526,6 +553,7 @@ def _interrupted_copy(sweep_dir, tmp_path):
     return d
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("damage", "resumable", "needle"),
     [
@@ -579,6 +607,7 @@ def test_sweep_resume_on_damaged_files(tmp_path, sweep_dir, damage, resumable, n
 
 
 # --- rule 6: only what uneven provably wrote is replaced -----------------------------------------
+@pytest.mark.slow
 def test_overwrite_refuses_links_empty_directories_and_look_alike_temporaries(tmp_path):
     out = tmp_path / "run"
     base = ["run", "rotating-surface", "--set", "duration=0.02", "--out", str(out), "--quiet"]
@@ -614,6 +643,7 @@ def test_overwrite_refuses_links_empty_directories_and_look_alike_temporaries(tm
             (out / name).write_bytes(saved)
 
 
+@pytest.mark.slow
 def test_single_output_files_are_replaced_only_unchanged(tmp_path):
     run_dir = tmp_path / "run"
     assert run_cli(["run", "rotating-surface", "--set", "duration=0.02", "--out", str(run_dir), "--quiet"])[0] == 0
@@ -824,6 +854,7 @@ def test_known_bad_combinations_are_refused(monkeypatch):
 
 
 # --- rule 10: Ray for a user --------------------------------------------------------------------
+@pytest.mark.slow
 def test_a_refused_ray_token_is_one_line(monkeypatch):
     ray = pytest.importorskip("ray")
     from uneven.studies.sweep.backends.base import BackendError

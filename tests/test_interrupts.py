@@ -159,6 +159,7 @@ def same_rows(a, b) -> None:
         assert json.dumps(x, sort_keys=True) == json.dumps(y, sort_keys=True)
 
 
+@pytest.mark.slow
 def test_second_writer_is_refused_while_the_lock_is_held(tmp_path, capsys, whole) -> None:
     out = tmp_path / "s"
     spec = SweepSpec.from_options(SCENARIO, ["initial.phi_deg=90:90.78:3"], SET)

@@ -103,6 +103,7 @@ def test_the_aliases_are_the_real_modules():
         assert f'sys.modules[__name__] = importlib.import_module("{real}")' in text
 
 
+@pytest.mark.slow
 def test_no_module_imports_a_higher_layer():
     upward = [
         f"{a} (layer {LAYERS[layer_of(a)] if layer_of(a) < len(LAYERS) else FACADE}) imports {b} "
@@ -114,6 +115,7 @@ def test_no_module_imports_a_higher_layer():
     assert not upward, "upward imports:\n" + "\n".join(sorted(upward))
 
 
+@pytest.mark.slow
 def test_no_module_imports_the_facade():
     # the facade imports every layer lazily; a layer importing it would import everything above itself
     users = sorted(a for a, deps in graph().items() if deps & ({FACADE} | set(ALIASES)))
@@ -145,6 +147,7 @@ def find_cycle(g: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
+@pytest.mark.slow
 def test_no_import_circle():
     g = graph()
     # a package's __init__ re-exporting its modules, and those modules importing siblings by

@@ -64,6 +64,7 @@ def test_mjcf_generated_for_every_builtin_robot(name: str, massless: bool) -> No
         assert mc.nv == robot.n_joints + 3 + (support["type"] == "rotating-surface")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "massless"), ROBOTS)
 def test_mass_matrix_bias_and_accelerations_agree(name: str, massless: bool) -> None:
     model, plant = plant_for(name, massless)
@@ -129,6 +130,7 @@ def test_jointed_toe_on_mujoco_follows_pinocchio() -> None:
     assert rel_err(eb.v_after, ea.v_after) < 1e-6
 
 
+@pytest.mark.slow
 def test_cli_plant_option_gives_the_same_outputs(tmp_path) -> None:
     """`uneven run ... --plant mujoco` writes the same files, columns and (to 1e-6) values as the default plant."""
     import csv

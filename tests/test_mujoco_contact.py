@@ -83,6 +83,7 @@ def test_contact_keys_are_validated(overrides: list[str], key: str, message: str
     assert str(info.value) == f"--set {overrides[-1]}: key '{key}': {message}"
 
 
+@pytest.mark.slow
 def test_validate_command_writes_json_and_figure(tmp_path, capsys) -> None:
     out = tmp_path / "val"
     assert main(["validate", "jointed-toe", "--out", str(out), "--set", "duration=0.3"]) == 0

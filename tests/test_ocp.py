@@ -25,6 +25,7 @@ def _modes(model: PlanarModel):
     return [RotatingSurface().initial_mode(model), toe.initial_mode(model), toe.flat_mode()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("contact", [False, True], ids=["fixed-placements", "contact"])
 @pytest.mark.parametrize("scenario", ["rotating-surface", "jointed-toe"])
 def test_crocoddyl_dynamics_equal_uneven_forward_dynamics(scenario, contact):
@@ -81,6 +82,7 @@ def test_chain_state_round_trip():
     assert list(chain.joints) == list(range(3, 3 + setup.model.n_joints))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("phi_deg", [90.5, 91.5])
 def test_passive_channel_torque_exactly_zero_in_every_solution(phi_deg):
     sc = load_scenario(
@@ -133,6 +135,7 @@ def test_missing_crocoddyl_names_the_extra(monkeypatch, capsys):
     assert len(err) == 1 and "pip install 'uneven[ocp]'" in err[0]
 
 
+@pytest.mark.slow
 def test_compare_with_a_bound_reports_each_controllers_share_of_the_recoverable_set(tmp_path, capsys):
     """`uneven compare --bound DIR` end to end: the shares printed and recorded equal those counted from the tables."""
     import json

@@ -45,6 +45,7 @@ def one_error_line(err: str) -> str:
 
 
 # --- defect 1: user files deleted -------------------------------------------------------------
+@pytest.mark.slow
 def test_second_run_refuses_a_directory_with_a_user_file(tmp_path, capsys) -> None:
     out = tmp_path / "d"
     assert run(out) == 0
@@ -69,6 +70,7 @@ def test_second_run_refuses_a_directory_with_a_user_file(tmp_path, capsys) -> No
     assert hidden(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_overwrite_replaces_an_earlier_uneven_output_but_not_an_edited_one(tmp_path, capsys) -> None:
     out = tmp_path / "d"
     assert run(out) == 0
@@ -88,6 +90,7 @@ def test_overwrite_replaces_an_earlier_uneven_output_but_not_an_edited_one(tmp_p
     assert (out / "timeseries.csv").read_text() == "my edits\n"
 
 
+@pytest.mark.slow
 def test_empty_directory_is_used_and_a_file_is_refused(tmp_path, capsys) -> None:
     empty = tmp_path / "empty"
     empty.mkdir()
@@ -111,6 +114,7 @@ def test_earlier_output_without_manifest_is_not_replaced(tmp_path, capsys) -> No
     assert (out / "run.json").read_text() == "{}"
 
 
+@pytest.mark.slow
 def test_fresh_sweep_on_a_sweep_directory_refuses_and_keeps_results(tmp_path, capsys) -> None:
     out = tmp_path / "S"
     assert main([*SWEEP, "--out", str(out), "--quiet"]) == 0
@@ -224,6 +228,7 @@ def _disk_full(*args, **kwargs):
     raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), kwargs.get("path", args[0] if args else None))
 
 
+@pytest.mark.slow
 def test_full_disk_during_a_run_keeps_the_earlier_output_and_no_temp_dir(tmp_path, capsys, monkeypatch) -> None:
     out = tmp_path / "d"
     assert run(out) == 0
@@ -243,6 +248,7 @@ def test_full_disk_during_a_run_keeps_the_earlier_output_and_no_temp_dir(tmp_pat
     assert hidden(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_failed_final_rename_leaves_no_temporary_directory(tmp_path, capsys, monkeypatch) -> None:
     out = tmp_path / "d"
     assert run(out) == 0
@@ -277,6 +283,7 @@ def test_failed_export_leaves_no_empty_file(tmp_path, capsys, monkeypatch) -> No
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_full_disk_during_a_sweep_is_one_line_and_keeps_the_journal(tmp_path, capsys, monkeypatch) -> None:
     out = tmp_path / "S"
     monkeypatch.setattr(store, "_write_parquet", _disk_full)
@@ -320,6 +327,7 @@ def test_validate_reports_a_stopped_ideal_run_and_writes_nothing_outside_out(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["v"]
 
 
+@pytest.mark.slow
 def test_validate_of_a_run_that_completes_exits_0(tmp_path, capsys) -> None:
     assert main(["validate", "rotating-surface", *QUICK, "--out", str(tmp_path / "v"), "--quiet"]) == 0
     data = json.loads((tmp_path / "v" / "validation.json").read_text())
@@ -328,6 +336,7 @@ def test_validate_of_a_run_that_completes_exits_0(tmp_path, capsys) -> None:
     assert names == ["animation.html", outdir.MANIFEST, "validation.json", "validation.png"]
 
 
+@pytest.mark.slow
 def test_a_symbolic_link_as_out_is_refused(tmp_path, capsys) -> None:
     real = tmp_path / "real"
     assert run(real) == 0
@@ -362,6 +371,7 @@ def test_exit_codes_are_documented_in_help_and_docs(capsys) -> None:
         assert code in readme
 
 
+@pytest.mark.slow
 def test_animation_in_a_run_directory_joins_its_manifest(tmp_path, capsys) -> None:
     out = tmp_path / "d"
     assert run(out) == 0

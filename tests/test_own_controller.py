@@ -38,6 +38,7 @@ def run(overrides: list[str], scenario: str = "rotating-surface") -> uneven.RunR
 
 
 # --- uneven run: both engines ----------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["python", "compiled"])
 def test_the_plugin_is_the_paper_controller_on_both_engines(engine):
     """Same law, same gains: the plug-in (a Python callback on the compiled engine) equals the built-in."""
@@ -51,6 +52,7 @@ def test_the_plugin_is_the_paper_controller_on_both_engines(engine):
     assert mine.scenario.resolved["controller"]["type"] == SPEC  # canonical: the absolute path
 
 
+@pytest.mark.slow
 def test_uneven_run_of_the_example_scenario_recovers_and_records_the_absolute_path(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)  # the type is relative to the scenario file, not to the current directory
     assert main(["run", str(EXAMPLE / "own-controller.toml"), "--out", "o", "--quiet"]) == 0

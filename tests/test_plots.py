@@ -79,6 +79,7 @@ def test_snapshots_include_every_event_with_distinct_link_colours(jointed):
     assert fig._suptitle.get_text().startswith("jointed-toe: controller com-knee, plant pinocchio")
 
 
+@pytest.mark.slow
 def test_real_contact_snapshots_draw_the_step(tmp_path):
     result = uneven.run("jointed-toe", overrides=["plant=mujoco", "contact.model=real", "duration=0.2"])
     fig = plots.snapshots(result, tmp_path / "s.png", count=3)
@@ -88,6 +89,7 @@ def test_real_contact_snapshots_draw_the_step(tmp_path):
     assert (tmp_path / "s.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_animation_and_viewer_from_a_result(tmp_path):
     result = uneven.run("rotating-surface", overrides=["duration=0.2"])
     assert plots.animation(result, tmp_path / "a.gif", fps=10) == 3
@@ -98,6 +100,7 @@ def test_animation_and_viewer_from_a_result(tmp_path):
         plots.animation(result, tmp_path / "a.avi")
 
 
+@pytest.mark.slow
 def test_importing_plots_keeps_the_users_backend():
     code = "import matplotlib; matplotlib.use('svg'); import uneven.plots; print(matplotlib.get_backend())"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -58,6 +58,7 @@ def test_ten_percent_steps_once_a_second_apart() -> None:
     assert LINE_EVERY == 10.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [["run", "rotating-surface", "--set", "duration=0.2"]])
 def test_run_off_a_terminal_prints_lines_not_a_bar(tmp_path, capsys, argv) -> None:
     assert main([*argv, "--out", str(tmp_path / "d")]) == 0

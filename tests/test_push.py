@@ -43,6 +43,7 @@ def test_segments_split_the_period_at_start_and_stop() -> None:
     assert segments(0.012, PERIOD, SUBSTEPS, (p,))[0] == (pytest.approx(0.0017), 9, (p,))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("controller", "case"),
     [
@@ -112,6 +113,7 @@ def test_the_compiled_engine_runs_a_push_itself(capsys) -> None:
     assert "Python engine" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("eng", ["python", "compiled"] if engine.UNAVAILABLE is None else ["python"])
 def test_a_zero_push_reproduces_the_undisturbed_run_bit_for_bit(eng) -> None:
     base = ["duration=0.3", f"engine={eng}"]
@@ -134,6 +136,7 @@ def test_bad_push_keys_name_the_key_and_what_is_valid() -> None:
         )
 
 
+@pytest.mark.slow
 def test_timeseries_has_the_push_force(tmp_path) -> None:
     import csv
     import json

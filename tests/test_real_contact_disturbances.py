@@ -135,6 +135,7 @@ def test_the_default_integrators_momentum_error_is_first_order_in_the_time_step(
     assert errors[0][0] <= 1e-2 * 7.0 * 2e-4  # horizontal: far below F h, a push's end rounded to a whole step
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("scenario", "controller", "fx"),
     [("rotating-surface", ["controller.type=inertial-coupling-qp"], 5.0), ("jointed-toe", [], -5.0)],
@@ -155,6 +156,7 @@ def test_a_push_moves_the_standing_robot_and_a_zero_push_changes_nothing(scenari
     assert [e.name for e in pushed.trajectory.events] == [e.name for e in plain.trajectory.events]
 
 
+@pytest.mark.slow
 def test_a_push_that_topples_the_robot_is_a_fall_with_when_where_and_why() -> None:
     base = ["duration=1.0", "controller.type=inertial-coupling-qp", *REAL]
     survived = run("rotating-surface", [*base, *push(0, "body", 5.0, 0.0, 0.3, 0.0, 0.10013, 0.05)])
@@ -184,6 +186,7 @@ NOISE = [
 ]
 
 
+@pytest.mark.slow
 def test_sensor_noise_on_real_contact_same_seed_same_run() -> None:
     base = ["duration=0.3", "controller.type=inertial-coupling-qp", *REAL]
     plain = run("rotating-surface", base)
@@ -213,6 +216,7 @@ class Recorder:
         return self.inner.compute(inp)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("periods", [1, 3])
 def test_a_delay_on_real_contact_shows_the_controller_the_state_k_periods_old(periods: int) -> None:
     sc = load_scenario(
@@ -232,6 +236,7 @@ def test_a_delay_on_real_contact_shows_the_controller_the_state_k_periods_old(pe
     assert not np.array_equal(seen_q[periods + 1 :], tr.q[periods + 1 :])
 
 
+@pytest.mark.slow
 def test_model_error_on_real_contact_scales_the_controllers_robot_not_the_scene() -> None:
     error = [
         "disturbance[0].type=model-error",
@@ -273,6 +278,7 @@ class JacobianPushes(MujocoContactPlant):
         self._added, self._left = added, d.qfrc_applied.copy()
 
 
+@pytest.mark.slow
 def test_the_wrench_at_the_body_com_is_the_points_jacobian_force_in_closed_loop_on_contact() -> None:
     """xfrc_applied (force at xipos plus the moment (p - xipos) x f) against J(p)^T f, standing on the board.
 

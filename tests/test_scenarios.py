@@ -60,6 +60,7 @@ def last_window(data, seconds=0.5):
     return data["t"] >= data["t"][-1] - seconds - 1e-12
 
 
+@pytest.mark.slow
 def test_rotating_surface_reproduces_the_paper(rotating):
     header, d = read_csv(rotating / "timeseries.csv")
     assert header[: len(LEADING)] == LEADING
@@ -92,6 +93,7 @@ def test_run_json_records_scenario_units_versions_summary(rotating):
     assert info["events"] == []
 
 
+@pytest.mark.slow
 def test_jointed_toe_reproduces_the_paper(toe):
     header, d = read_csv(toe / "timeseries.csv")
     info = json.loads((toe / "run.json").read_text())
@@ -147,6 +149,7 @@ def test_landing_time_converges_with_the_substep():
     assert abs(default.trajectory.events[0].time - finer.trajectory.events[0].time) < 1e-7
 
 
+@pytest.mark.slow
 def test_same_inputs_give_identical_outputs(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     args = ["run", "jointed-toe", "--set", "duration=0.9", "--quiet"]

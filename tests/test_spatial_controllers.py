@@ -70,6 +70,7 @@ def test_empty_controller_gets_the_default_with_automatic_gains():
     assert all(b.controller_record[k] is not None and b.controller_record[k] > 0 for k in ("kpx", "kpphi", "kLx"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("support", list(SUPPORTS))
 def test_the_plant_realises_the_commanded_accelerations(support):
     """The reduction is the plant's dynamics: the torque gives exactly the accelerations the law chose."""
@@ -121,6 +122,7 @@ def closed_form_in_cones(b) -> bool:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("support", [pytest.param(s, marks=BALL_QP) if s == "ball" else s for s in SUPPORTS])
 @pytest.mark.parametrize("always_qp", [False, True])
 def test_qp_with_inactive_limits_is_the_closed_form(support, always_qp):
@@ -151,6 +153,7 @@ def in_cone(force, moment, sole, mu, tol=1e-6):
     )
 
 
+@pytest.mark.slow
 def test_saturated_qp_keeps_torques_and_wrenches_inside_at_every_period():
     """Torque limits at 25 % of Talos's (the knees need 32 % at the start): the QP saturates, and every period
     stays within limits and cones."""
@@ -206,6 +209,7 @@ def test_automatic_gains_follow_the_rule():
     assert k["kp_posture"] == pytest.approx(wn * wn / 4) and k["kd_posture"] == pytest.approx(wn)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("support", "ctype"),
     [

@@ -105,6 +105,7 @@ def test_contact_wrench_equals_the_newton_euler_residual(support, rng):
     assert np.abs(newton_euler - sol.force).max() < 1e-9 * np.abs(sol.force).max()
 
 
+@pytest.mark.slow
 def test_heel_strike_velocity_satisfies_the_new_constraints_and_the_impulse_is_the_momentum_jump():
     """At each heel strike: ``J v+ = 0`` and ``M (v+ - v-) = J^T Lambda``; with both feet flat after the second
     strike, ``v+`` equals Pinocchio's ``impulseDynamics`` on two 6D contacts."""
@@ -185,6 +186,7 @@ def _energy(setup, traj):
     )
 
 
+@pytest.mark.slow
 def test_without_gravity_and_torques_energy_and_the_axial_angular_momentum_are_conserved(rng):
     """Robot + board on a hinge, gravity and torques off: energy constant and the angular momentum about the
     hinge axis (the only component the hinge cannot change) conserved, to integrator error."""
@@ -213,6 +215,7 @@ def test_without_gravity_and_torques_energy_and_the_axial_angular_momentum_are_c
     assert np.ptp(axial) < 1e-8 * max(1.0, np.abs(axial).max())
 
 
+@pytest.mark.slow
 def test_with_torques_off_on_level_ground_energy_change_equals_the_work_of_gravity():
     """Feet flat on the fixed ground, no torque: the robot sags; kinetic energy gained = potential energy lost."""
     setup = prepare(talos(), Toes(heel=(0.0, 0.0)))
@@ -244,6 +247,7 @@ def _momentum(m, q, v) -> np.ndarray:
     return np.concatenate([h.linear, h.angular + np.cross(data.com[0], h.linear)])
 
 
+@pytest.mark.slow
 def test_a_free_floating_robot_without_gravity_conserves_momentum_and_energy(rng):
     """No contact, no gravity, no torque: all six components of the momentum and the energy are constant."""
     from dataclasses import replace
@@ -267,6 +271,7 @@ def test_a_free_floating_robot_without_gravity_conserves_momentum_and_energy(rng
     assert np.ptp(energy) < 1e-8 * energy[0]
 
 
+@pytest.mark.slow
 def test_on_a_ball_board_without_gravity_the_energy_is_constant(rng):
     """Robot + board on the Cardan ball (two tilts), gravity and torques off: energy constant; both tilts move."""
     from dataclasses import replace
@@ -287,6 +292,7 @@ def test_on_a_ball_board_without_gravity_the_energy_is_constant(rng):
     assert np.ptp(energy) < 1e-8 * energy[0]
 
 
+@pytest.mark.slow
 def test_the_deck_follows_its_prescribed_csv_and_sine_motions(tmp_path):
     """A csv x motion (through the registry's factory) and a sine pitch: the deck coordinates and rates equal the
     spline and the sine at every sample to 1e-12."""

@@ -45,6 +45,7 @@ def test_a_push_lifting_a_foot_stops_the_run_when_it_starts_with_normal_force():
     assert len(traj.t) == 6 and traj.force[-1, 0, 2] == f["value"] and traj.force[-2, 0, 2] > 0.0
 
 
+@pytest.mark.slow
 def test_a_surging_deck_with_low_friction_slips_at_the_first_sample_beyond_the_cone():
     """The deck surges 5 cm at 1 Hz from rest acceleration; with mu = 0.05 the feet slip when the tangential
     force first exceeds mu f_z: the run stops at that sample (the one before was inside the cone)."""
@@ -60,6 +61,7 @@ def test_a_surging_deck_with_low_friction_slips_at_the_first_sample_beyond_the_c
     assert f["time"] > 0.0
 
 
+@pytest.mark.slow
 def test_a_deck_tilting_under_the_robot_moves_the_centre_of_pressure_off_the_soles():
     """The deck pitches up at 40 deg/s; the joint PD holds the posture relative to the feet, the CoM leaves the
     region over the soles and the CoP reaches a sole's edge: the run stops at the first sample outside."""

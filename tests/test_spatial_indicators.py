@@ -227,6 +227,7 @@ def test_a_wrench_on_the_cone_boundary_has_margin_0():
     assert ind.wrench_cone_margin(f, at_origin(f, [0.0, 0.0, 0.0]), RECT, mu) == pytest.approx(fz)
 
 
+@pytest.mark.slow
 def test_the_wrench_cone_margin_agrees_with_the_wrenches_corner_forces_can_make():
     """The closed-form cone is the set of wrenches four corner forces in their friction pyramids make: for 200
     seeded random wrenches, a linear program finds such forces exactly when the margin is >= 0 (margins within

@@ -177,6 +177,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_mass_matrix_and_bias_agree(case: str) -> None:
     worst_m, worst_b = worst_disagreement(CASES[case]())
@@ -252,6 +253,7 @@ def test_coordinate_maps_round_trip_and_keep_power() -> None:
         assert cmap.force_to_mujoco(q, tau) @ cmap.to_qvel(q, v) == pytest.approx(tau @ v, rel=1e-13)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ROBOTS)
 def test_frame_jacobians_and_their_drift_agree(name: str) -> None:
     model = with_board(robot_model(name), "hinge", 30.0)
@@ -377,6 +379,7 @@ def robot_weight(model: pin.Model, board: str) -> float:
     return sum(model.inertias[j].mass for j in range(1, model.njoints) if model.names[j] != board) * 9.81
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("joint", ["hinge", "ball"])
 def test_talos_stands_on_the_board_under_a_joint_pd(joint: str) -> None:
     scene, q0 = talos_scene(joint)
@@ -432,6 +435,7 @@ def test_bad_scene_inputs_get_one_clear_line() -> None:
         )
 
 
+@pytest.mark.slow
 def test_departure_of_soft_contact_from_welded_soles() -> None:
     scene, q0 = talos_scene()
     pd = JointPD.standing(scene.model, q0, scene.actuated(), [s.frame for s in scene.soles], kp=1000.0, omega_max=40.0)

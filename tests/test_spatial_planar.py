@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from uneven.controllers.base import ControlOutput
 from uneven.model.planar import NB, PlanarModel
@@ -33,6 +34,7 @@ class _Zero:
         return ControlOutput(np.zeros(self.n), np.full(self.n, np.nan), np.full(self.base, np.nan))
 
 
+@pytest.mark.slow
 def test_talos_on_a_massless_pitch_hinge_moves_as_its_planar_reduction_on_the_rotating_surface():
     """Every joint but the torso pitch locked at zero, no torque: the board tilt and the torso angle of the
     spatial run (hinge axis through both sole origins, massless board, top at the axis) equal the planar

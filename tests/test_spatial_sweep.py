@@ -22,6 +22,7 @@ def reference(tmp_path_factory):
     return run_sweep(SweepSpec.from_options("talos-seesaw", GRID, SHORT), out, backend=SerialBackend(), progress=False)
 
 
+@pytest.mark.slow
 def test_a_spatial_sweep_has_the_spatial_columns(reference):
     table = reference.table
     assert table.num_rows == 4
@@ -47,6 +48,7 @@ def test_a_spatial_sweep_has_the_spatial_columns(reference):
     assert all(e > 0.0 for e in table.column("max_base_orientation_error").to_pylist())
 
 
+@pytest.mark.slow
 def test_a_spatial_sweep_gives_the_same_table_on_two_workers(reference, tmp_path):
     spec = SweepSpec.from_options("talos-seesaw", GRID, SHORT)
     two = run_sweep(spec, tmp_path / "two", workers=2, backend_kind="processes", progress=False)

@@ -15,6 +15,7 @@ from uneven.studies.spatial_validate import board_tilt, contact_scene, ideal_sam
 pytest.importorskip("example_robot_data", reason="the robots extra")
 
 
+@pytest.mark.slow
 def test_validate_writes_the_departure_of_real_contact(tmp_path, capsys):
     out = tmp_path / "v"
     code = main(["validate", "talos-seesaw", "--out", str(out), "--quiet", "--set", "duration=0.006"])

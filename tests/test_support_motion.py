@@ -77,6 +77,7 @@ def test_a_timed_guard_gets_the_time() -> None:
 
 
 # --- Pinocchio vs MuJoCo ------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("controller", "keys"),
     [
@@ -92,6 +93,7 @@ def test_pinocchio_and_mujoco_plants_agree_on_a_moving_floor(controller, keys) -
         assert [e.name for e in a.trajectory.events] == ["support_jump"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("controller", "start"),
     [([], 0.8), ([], 0.3), (["controller.type=inertial-coupling-qp"], 0.8)],
@@ -109,6 +111,7 @@ def test_pinocchio_and_mujoco_plants_agree_on_a_tilting_deck(controller, start) 
     assert np.ptp(tr.q[flat, PHI]) > math.radians(1.0)
 
 
+@pytest.mark.slow
 def test_pinocchio_and_mujoco_plants_agree_with_a_moving_and_tilting_deck_under_the_toe() -> None:
     """The floor jumps into a sine under the toe; the heel lands on a deck tilting at a constant rate."""
     keys = [*motion("x", "sine", amplitude=0.005, frequency=1.0, start=0.2013), *motion("tilt", "ramp", 1, rate=2.0)]
@@ -125,6 +128,7 @@ def test_pinocchio_and_mujoco_plants_agree_with_a_moving_and_tilting_deck_under_
 
 
 # --- physics ------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "plant", "duration"),
     [("rotating-surface", "pinocchio", 0.4), ("rotating-surface", "mujoco", 0.4), ("jointed-toe", "pinocchio", 1.0)],
@@ -147,6 +151,7 @@ def test_galilean_a_floor_at_constant_velocity_leaves_the_relative_motion_unchan
     assert np.abs(moving.com_x - rate * moving.t - static.com_x).max() < 1e-10
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "keys",
     [
@@ -173,6 +178,7 @@ class Parabola(Profile):
         return (0.5 * a * t * t, a * t, a) if piece == 1 else (0.0, 0.0, 0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant_name", ["pinocchio", "mujoco"])
 def test_a_floor_at_constant_acceleration_is_gravity_tilted_the_other_way(plant_name) -> None:
     """Equivalence principle: relative to a floor accelerating at ``a``, the chain moves as on a still floor
@@ -203,6 +209,7 @@ def test_a_floor_at_constant_acceleration_is_gravity_tilted_the_other_way(plant_
     assert np.abs(a.q[1:] - setup.q0[1:]).max() > 0.01  # it moved
 
 
+@pytest.mark.slow
 def test_the_moving_heel_impact_is_todays_impact_when_the_deck_is_still() -> None:
     """A tilt that starts after the run: the heel strike goes through the moving-deck reset, with zero motion."""
     plain = run("jointed-toe", ["engine=python", "duration=1.0"]).trajectory
@@ -236,6 +243,7 @@ def free_floor(plant_name: str, table: dict):
     return plant, PlantState(setup.q0.copy(), v, setup.mode0), sm, model
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant_name", ["pinocchio", "mujoco"])
 def test_an_impulsive_start_conserves_the_free_rows_momentum(plant_name) -> None:
     rate = 0.4
@@ -272,6 +280,7 @@ def test_the_initial_state_moves_with_the_support() -> None:
     assert setup.q0[XF] == 0.0 and setup.v0[XF] == pytest.approx(0.02 * 2 * math.pi * math.cos(math.radians(30)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("other", [["disturbance[1].type=delay", "disturbance[1].periods=2"], []])
 def test_the_floor_frame_comes_before_the_other_stages(other) -> None:
     """A delayed controller on a floor at constant velocity: the same run as the delayed one on a still floor."""
@@ -328,6 +337,7 @@ class AnalyticProfile(Profile):
         return (0.0, 0.0, 0.0) if piece == 0 else (self.amplitude, 0.0, 0.0)
 
 
+@pytest.mark.slow
 def test_a_csv_cubic_is_the_analytic_motion(tmp_path) -> None:
     t0, t1, amplitude = 0.0503, 0.3503, 0.004
     exact = smoothstep(t0, t1, amplitude)
@@ -357,6 +367,7 @@ def test_a_csv_cubic_is_the_analytic_motion(tmp_path) -> None:
     assert traj.events == []  # the clamped ends: breaks without a velocity jump
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("eng", ["python", "compiled"])
 def test_a_sine_starting_at_a_crest_is_no_impulsive_start(eng) -> None:
     """cos(90 deg) is 6e-17, not 0: below JUMP_TOL the velocity is set without an impulse, on both engines."""
@@ -379,6 +390,7 @@ def test_the_compiled_engine_runs_a_support_motion_itself(capsys) -> None:
     assert "Python engine" not in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_timeseries_and_run_json_have_the_support_motion(tmp_path) -> None:
     import json
 
@@ -407,6 +419,7 @@ def test_timeseries_and_run_json_have_the_support_motion(tmp_path) -> None:
     assert [e["type"] for e in info["events"]] == ["support_jump", "heel_strike", "support_jump"]
 
 
+@pytest.mark.slow
 def test_the_amplitude_sweeps_and_each_row_is_its_run(tmp_path) -> None:
     import pyarrow.parquet as pq
 

@@ -53,6 +53,7 @@ def reference(tmp_path_factory):
     return run_sweep(grid_spec(), tmp_path_factory.mktemp("ref") / "sweep", backend=SerialBackend(), progress=False)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("kind", "workers", "chunk", "name"),
     [
@@ -131,6 +132,7 @@ def test_automatic_backend_follows_the_engine() -> None:
     pool.close()
 
 
+@pytest.mark.slow
 def test_python_engine_sweep_runs_on_processes_by_default(tmp_path) -> None:
     spec = SweepSpec.from_options(SCENARIO, ["initial.phi_deg=90:90.5:3"], ["duration=0.02", "engine=python"])
     result = run_sweep(spec, tmp_path / "s", workers=2, progress=False)
@@ -139,6 +141,7 @@ def test_python_engine_sweep_runs_on_processes_by_default(tmp_path) -> None:
     assert rows_json(result.table) == rows_json(serial.table)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["processes", "threads"])
 def test_interrupt_keeps_whole_chunks_then_resume_is_identical(reference, tmp_path, kind) -> None:
     out = tmp_path / "s"
@@ -179,6 +182,7 @@ def test_an_error_in_a_thread_stops_the_sweep_and_is_raised(tmp_path) -> None:
     assert sorted(ThreadBackend(3).map_unordered(lambda x: x * x, range(10))) == [x * x for x in range(10)]
 
 
+@pytest.mark.slow
 def test_cli_rejects_bad_backend_and_chunk(tmp_path, capsys) -> None:
     argv = ["sweep", SCENARIO, "--param", "initial.phi_deg=90:91:2", "--set", "duration=0.02", "--quiet"]
     assert main([*argv, "--out", str(tmp_path / "a"), "--backend", "fibers"]) == 2
@@ -266,6 +270,7 @@ def test_signal_halfway_then_resume_completes_an_identical_table(tmp_path, sig, 
     assert_identical(resumed, whole)
 
 
+@pytest.mark.slow
 def test_progress_lines_count_chunks(tmp_path, capsys) -> None:
     run_sweep(grid_spec(), tmp_path / "s", workers=2, backend_kind="processes", chunk=5, progress=True)
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("sweep rotating-surface")]

@@ -60,6 +60,7 @@ def reference(tmp_path_factory):
     return run_sweep(grid_spec(), out, backend=SerialBackend(), progress=False)
 
 
+@pytest.mark.slow
 def test_failing_runs_are_rows_with_their_reason_and_do_not_stop_the_sweep(reference) -> None:
     rows = reference.table.to_pylist()
     assert len(rows) == 12
@@ -135,6 +136,7 @@ def test_files_carry_units_spec_and_state(reference) -> None:
     ]
 
 
+@pytest.mark.slow
 def test_same_table_from_one_and_two_workers(reference, tmp_path) -> None:
     two = run_sweep(grid_spec(), tmp_path / "two", workers=2, backend_kind="processes", progress=False)
     assert two.backend == "local pool (2 processes)"
@@ -155,6 +157,7 @@ def test_same_table_on_a_ray_cluster(reference, tmp_path) -> None:
     assert_same_table(result.table, reference.table)
 
 
+@pytest.mark.slow
 def test_interrupt_at_a_deterministic_point_then_resume(reference, tmp_path) -> None:
     out = tmp_path / "s"
     seen = []
@@ -181,6 +184,7 @@ def test_interrupt_at_a_deterministic_point_then_resume(reference, tmp_path) -> 
     assert_same_table(again.table, reference.table)
 
 
+@pytest.mark.slow
 def test_cli_ctrl_c_keeps_rows_and_says_how_to_resume(reference, tmp_path, monkeypatch, capsys) -> None:
     out = tmp_path / "s"
     argv = [
@@ -317,6 +321,7 @@ def test_real_ctrl_c_on_a_pool_stops_the_workers_and_keeps_rows(tmp_path) -> Non
     assert pq.read_table(out / "results.parquet").num_rows == info["runs"]["finished"]
 
 
+@pytest.mark.slow
 def test_maps_for_one_and_two_parameters_grid_and_random(reference, tmp_path) -> None:
     png = b"\x89PNG\r\n\x1a\n"
     assert reference.map_path == reference.out / "map.png"

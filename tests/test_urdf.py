@@ -107,10 +107,12 @@ def worst_relative_error(robot: Robot, red: Reduction, seed: int, count: int = 2
     return worst
 
 
+@pytest.mark.slow
 def test_chain_equals_the_3d_model(reduction):
     assert worst_relative_error(reduction.robot, reduction, seed=11) < REL
 
 
+@pytest.mark.slow
 def test_written_file_equals_the_3d_model(reduction, tmp_path):
     path = tmp_path / "robot.toml"
     write_robot_file(robot_toml(reduction), path)

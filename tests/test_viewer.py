@@ -41,6 +41,7 @@ def embedded(path: Path) -> dict:
 
 
 # --- the file ------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
 def test_animation_is_self_contained_and_small(runs, name):
     _, path = runs[name]
@@ -121,6 +122,7 @@ def moved_box(a: dict, b: dict, moved: float = 1e-9, pad: int = 9) -> list[tuple
     return boxes
 
 
+@pytest.mark.slow
 @browser
 @pytest.mark.parametrize("name", ["rotating-surface", "jointed-toe"])
 def test_browser_loads_offline_without_errors_plays_and_scrubs(runs, page, name):
@@ -154,6 +156,7 @@ def test_browser_loads_offline_without_errors_plays_and_scrubs(runs, page, name)
     assert all(url.startswith(("file:", "data:", "about:")) for url in page.requests()), page.requests()
 
 
+@pytest.mark.slow
 @browser
 def test_browser_screenshots_differ_where_the_robot_moved_and_match_where_it_did_not(runs, page):
     """Jointed toe after the landing: the foot is locked, the body still moves."""
@@ -185,6 +188,7 @@ def test_browser_screenshots_differ_where_the_robot_moved_and_match_where_it_did
     assert not diff[toe_y - 3 : toe_y + 12, heel_x - 3 : toe_x + 8].any()
 
 
+@pytest.mark.slow
 @browser
 def test_browser_panel_cursor_follows_the_slider(runs, page):
     _, path = runs["rotating-surface"]
@@ -205,6 +209,7 @@ def test_browser_panel_cursor_follows_the_slider(runs, page):
     assert page.errors() == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "support"), [("rotating-surface", "board"), ("jointed-toe", "step")])
 def test_validate_overlays_ideal_and_real_contact_with_the_support(tmp_path, name, support):
     from uneven.cli import main

@@ -36,6 +36,7 @@ def talos():
     return robot, t, qs, scene_from_pinocchio(robot.model, geometry, qs, t, source)
 
 
+@pytest.mark.slow
 def test_poses_are_pinocchios_geometry_placements(talos):
     robot, t, qs, scene = talos
     assert scene.geometry_source == "visual meshes"
@@ -79,6 +80,7 @@ def test_frames_are_subsampled_keeping_the_last():
     assert np.array_equal(frame_rows(50), np.arange(50))
 
 
+@pytest.mark.slow
 def test_icub_collada_meshes_are_placed_along_their_links():
     """iCub's Collada meshes declare Y up; drawn as the URDF means them, the thigh spans hip to knee."""
     robot = erd.load("icub")
@@ -102,6 +104,7 @@ def test_icub_collada_meshes_are_placed_along_their_links():
     assert np.ptp(world[:, 0]) < 0.15  # not lying along x
 
 
+@pytest.mark.slow
 def test_a_robot_without_geometry_is_drawn_as_capsules_from_its_inertias():
     robot = erd.load("talos")
     empty = pin.GeometryModel()
@@ -117,6 +120,7 @@ def canvas(page) -> np.ndarray:
     return page.screenshot("scene")
 
 
+@pytest.mark.slow
 @browser
 def test_browser_renders_offline_plays_scrubs_and_orbits(tmp_path, talos, page):
     *_, scene = talos
@@ -183,6 +187,7 @@ def spatial_runs(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SPATIAL)
 def test_a_spatial_run_writes_its_3d_replay(spatial_runs, name):
     import json
@@ -208,6 +213,7 @@ def test_a_spatial_run_writes_its_3d_replay(spatial_runs, name):
     assert any(g.name == "support" for g in geometry.geometryObjects)
 
 
+@pytest.mark.slow
 @browser
 @pytest.mark.parametrize("name", SPATIAL)
 def test_browser_replays_a_spatial_run(spatial_runs, page, name):
@@ -253,6 +259,7 @@ def fixed_video(spatial_runs):
     return d / "animation.mp4"
 
 
+@pytest.mark.slow
 @browser
 def test_animate_films_a_spatial_run_into_an_mp4(spatial_runs, fixed_video):
     import json

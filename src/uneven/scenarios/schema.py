@@ -98,6 +98,8 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
 
     ``model = "spatial"`` goes to :func:`uneven.scenarios.spatial.parse_spatial`.
     """
+    if isinstance(data, dict) and "model" in data:
+        cfg.choice(source, "model", data["model"], list(TOP["model"].options))
     if isinstance(data, dict) and data.get("model") == "spatial":
         from uneven.scenarios.spatial import parse_spatial
 
@@ -108,7 +110,7 @@ def parse_scenario(data: Any, source: cfg.Source) -> Scenario:
         if isinstance(data, dict) and isinstance(data.get("support"), dict)
         else None
     )
-    if support_type in SPATIAL_SUPPORTS:
+    if isinstance(support_type, str) and support_type in SPATIAL_SUPPORTS:  # other values: refused below
         raise cfg.fail(
             source,
             "support.type",

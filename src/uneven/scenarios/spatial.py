@@ -85,7 +85,7 @@ def parse_spatial(data: dict[str, Any], source: cfg.Source) -> tuple[dict[str, A
     if not isinstance(support_table, dict):
         raise cfg.fail(source, "support", support_table, "a table")
     kind = support_table.get("type", "<missing>")
-    if kind in SUPPORTS:
+    if isinstance(kind, str) and kind in SUPPORTS:  # other values: refused by the choice below
         raise cfg.fail(
             source, "support.type", kind, f"a spatial support ({', '.join(SPATIAL_SUPPORTS)}): {kind} is planar"
         )
