@@ -52,6 +52,7 @@ def mark(path: Path, names: set[str], dry_run: bool) -> list[str]:
 
 
 def main() -> None:
+    """Mark the functions of the report at or above the threshold."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("report", type=Path, help="pytest --durations=0 output")
     parser.add_argument("--threshold", type=float, default=0.5, help="seconds per test function (all parameters)")

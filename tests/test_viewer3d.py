@@ -300,6 +300,7 @@ def test_animate_orbits_the_camera_about_the_robot(spatial_runs, fixed_video, tm
     assert turned[:, :third].sum() > 1000 and turned[:, 2 * third :].sum() > 1000
 
 
+@pytest.mark.slow  # it needs the module's two spatial runs (8 s)
 def test_animate_without_a_browser_says_how_to_install_one(spatial_runs, tmp_path, monkeypatch, capsys):
     from uneven.cli import main
 
