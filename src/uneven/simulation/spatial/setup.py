@@ -96,7 +96,16 @@ def prepare(
     top = top_placement(scene, q_guess)
     mid_target = 0.5 * sum(t.placement.translation for t in targets)
     base_ref = pin.XYZQUATToSE3(q_ref[scene.base_q : scene.base_q + 7])
-    moved = pin.SE3(top.rotation, mid_target) * pin.SE3(np.eye(3), -mid_ref) * base_ref
+    # turned with the top, less the yaw between the left sole's target (in the top frame) and its reference: a
+    # board whose axis is turned about z leaves the robot facing the way its feet targets say
+    left_in_top = top.rotation.T @ targets[0].placement.rotation
+    left_ref = data.oMf[scene.sole_frames[0]].rotation
+    turn = float(np.arctan2(left_in_top[1, 0], left_in_top[0, 0]) - np.arctan2(left_ref[1, 0], left_ref[0, 0]))
+    moved = (
+        pin.SE3(top.rotation @ pin.rpy.rpyToMatrix(0.0, 0.0, turn), mid_target)
+        * pin.SE3(np.eye(3), -mid_ref)
+        * base_ref
+    )
     q_guess[scene.base_q : scene.base_q + 7] = pin.SE3ToXYZQUAT(moved)
     if com is None:
         com = support.com_default(scene, q_guess, targets)

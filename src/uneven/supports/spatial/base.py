@@ -91,24 +91,35 @@ class SpatialSupport(Protocol):
         ...
 
 
-def feet_layout(scene: Scene, reference: np.ndarray, offset: tuple[float, float]) -> list[pin.SE3]:
+def feet_layout(
+    scene: Scene, reference: np.ndarray, offset: tuple[float, float], top_yaw: float = 0.0
+) -> list[pin.SE3]:
     """Each sole's placement in the top frame: the reference posture's ``x, y`` offsets and yaw, flat, at ``offset``.
+
+    The offsets and yaws are the reference posture's in the world; a top frame turned by ``top_yaw`` about
+    the world ``z`` (a board whose axis is turned by ``axis_deg``) gets them turned back by it, so that the
+    robot faces the same way in the world whatever the support's heading.
 
     Args:
         scene: the scene.
         reference: a configuration in the reference posture.
         offset: the feet's midpoint in the top frame [m].
+        top_yaw: the top frame's yaw in the world at level [rad].
     """
     model = scene.model
     data = model.createData()
     pin.framesForwardKinematics(model, data, reference)
     soles = [data.oMf[f] for f in scene.sole_frames]
     mid = 0.5 * (soles[0].translation + soles[1].translation)
+    c, s = np.cos(top_yaw), np.sin(top_yaw)
     out = []
     for M in soles:
-        yaw = float(np.arctan2(M.rotation[1, 0], M.rotation[0, 0]))
+        yaw = float(np.arctan2(M.rotation[1, 0], M.rotation[0, 0])) - top_yaw
         p = M.translation - mid
-        out.append(pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw), np.array([p[0] + offset[0], p[1] + offset[1], 0.0])))
+        p_top = np.array([c * p[0] + s * p[1], -s * p[0] + c * p[1]])
+        out.append(
+            pin.SE3(pin.rpy.rpyToMatrix(0.0, 0.0, yaw), np.array([p_top[0] + offset[0], p_top[1] + offset[1], 0.0]))
+        )
     return out
 
 

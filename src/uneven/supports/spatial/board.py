@@ -160,8 +160,8 @@ class Board:
         return np.array(self.tilt, dtype=float), np.array(self.tilt_rate, dtype=float)
 
     def sole_targets(self, scene: Scene, reference: np.ndarray) -> list[pin.SE3]:
-        """Each sole's placement in the top frame."""
-        return feet_layout(scene, reference, self.feet)
+        """Each sole's placement in the top frame (the robot facing the world's way, whatever ``axis_deg``)."""
+        return feet_layout(scene, reference, self.feet, math.radians(self.axis_deg))
 
     def foot_targets(self, scene: Scene, q: np.ndarray, reference: np.ndarray) -> list[FrameTarget]:
         """The soles on the (tilted) top surface."""
