@@ -105,6 +105,111 @@ def fill(c: dict[str, Any], setup: Any, period: float, rules: dict[str, str] = R
     return out
 
 
+#: scales of the tilt feedback's cost (:func:`tilt_feedback`): the tilt [rad], the CoM's offset across the
+#: axis [m], and the reaction momentum as a fraction of ``M x_s sqrt(g h)`` (the momentum of the CoM moving
+#: ``x_s`` in a pendulum's time) [-]
+TILT_SCALE = math.radians(1.0)
+COM_SCALE = 0.01
+MOMENTUM_FRACTION = 0.1
+
+
+class TiltModel(NamedTuple):
+    """The robot on its board, linearised about level, with the tilt and CoM accelerations as inputs.
+
+    State ``s = (sigma, sigma', x, x', ell)`` (each of ``u`` entries: the tilts [rad], their rates, the CoM's
+    offset across each tilt's axis ``n_i . (x_g - x_gd)`` [m], its rate, and ``ell = p_sigma / (M g)`` [m s]),
+    input ``(sigma'', x'')``; ``s' = A s + B u``; ``w = C s`` is the reaction momentum [N m s] (module
+    docstring).
+
+    Attributes:
+        A, B: the linear model; C: the reaction momentum's row(s); K: the feedback ``u = -K s``.
+        stiffness: ``K_sigma`` [N m/rad]; damping: ``C_sigma`` [N m s/rad]; inertia: ``H_ss`` [kg m^2];
+        lean: ``R = dx/dsigma`` of the robot frozen on its board [m/rad]; arm: the CoM's height above the point
+        the momentum is taken about [m].
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    inertia: np.ndarray
+    lean: np.ndarray
+    arm: float
+
+
+def tilt_offsets(setup: Any, axis: Any, q: np.ndarray) -> np.ndarray:
+    """The CoM's offset across each tilt's axis, ``n_i . (x_g - x_gd)`` [m] (u)."""
+    from uneven.controllers.spatial_tasks import com_target
+
+    c = com_terms(setup.model, q, np.zeros(setup.model.nv))[0]
+    return axis.lever @ (c[:2] - com_target(axis, setup.model, q))
+
+
+def tilt_model(setup: Any, eps: float = 1e-5) -> TiltModel | None:
+    r"""The :class:`TiltModel` of a setup on a board (None without a tilt task), and its LQR feedback.
+
+    The passive rows give :math:`\dot p_\sigma = M g\,x - K_\sigma \sigma - C_\sigma \dot\sigma` (the
+    gravity moment of the CoM's offset across the axis, less the board's spring, damper and gravity):
+    :math:`K_\sigma = M g R - \partial(-c_\sigma)/\partial\sigma` from a central difference of
+    :math:`c_\sigma` along the rigid tilt ``N Y`` (``R`` the CoM's offset per tilt of the frozen robot),
+    :math:`C_\sigma = -(NY)^T \partial f/\partial v\,(NY)`. What the tilt and CoM accelerations leave to the
+    reaction (a body turning against the rest) is :math:`w = p_\sigma - H_{\sigma\sigma}\dot\sigma -
+    M a (\dot x - R\dot\sigma)` (``a`` the arm). The feedback minimises
+    :math:`\int (\sigma/\sigma_s)^2 + (x/x_s)^2 + (w/w_s)^2 + (\ddot\sigma/\ddot\sigma_s)^2 +
+    (\ddot x/\ddot x_s)^2\,dt` with :math:`\sigma_s` = :data:`TILT_SCALE`, :math:`x_s` = :data:`COM_SCALE`,
+    :math:`\ddot\sigma_s = g\sigma_s/a`, :math:`\ddot x_s = g x_s/a` (what a CoP ``x_s`` from the CoM
+    gives a pendulum of length ``a``) and :math:`w_s` = :data:`MOMENTUM_FRACTION` :math:`M x_s\sqrt{g a}`.
+    """
+    import pinocchio as pin
+    import scipy.linalg
+
+    from uneven.controllers.spatial_tasks import reduce
+
+    model, q0 = setup.model, setup.q0
+    axis = support_axis(setup)
+    zero = np.zeros(model.nv)
+    red = reduce(model, setup.support, axis, q0, zero, setup.mode0, 0.0)
+    if not red.tilt_task or axis.lever is None:
+        return None
+    u = len(axis.tilts)
+    NY = red.N @ red.Y
+    Mg = float(model.robot_mass) * GRAVITY
+    D = np.zeros((u, u))
+    R = np.zeros((u, u))
+    for j in range(u):
+        qp = pin.integrate(model.model, q0, eps * NY[:, j])
+        qm = pin.integrate(model.model, q0, -eps * NY[:, j])
+        cp = reduce(model, setup.support, axis, qp, zero, setup.mode0, 0.0).c_s
+        cm = reduce(model, setup.support, axis, qm, zero, setup.mode0, 0.0).c_s
+        D[:, j] = -(cp - cm) / (2 * eps)
+        R[:, j] = (tilt_offsets(setup, axis, qp) - tilt_offsets(setup, axis, qm)) / (2 * eps)
+    ns = model.scene.nq_stage
+    Cd = np.zeros((u, u))
+    for j in range(u):
+        df = setup.support.stage_force(q0, NY[:ns, j]) - setup.support.stage_force(q0, np.zeros(ns))
+        Cd[:, j] = -(NY[:ns].T @ df)
+    Ks = Mg * R - D
+    c = com_terms(model, q0, zero)[0]
+    floor = float(axis.origin[2]) - (float(setup.support.radius) if axis.kind == "rolling" else 0.0)
+    arm = float(c[2] - floor)
+    M = float(model.robot_mass)
+    I, O = np.eye(u), np.zeros((u, u))
+    A = np.block(
+        [[O, I, O, O, O], [O, O, O, O, O], [O, O, O, I, O], [O, O, O, O, O], [-Ks / Mg, -Cd / Mg, I, O, O]]
+    )
+    B = np.block([[O, O], [I, O], [O, O], [O, I], [O, O]])
+    Cw = np.hstack([O, -red.H_ss + M * arm * R, O, -M * arm * I, Mg * I])
+    ws = MOMENTUM_FRACTION * M * COM_SCALE * math.sqrt(GRAVITY * arm)
+    Q = np.diag(np.concatenate([np.full(u, TILT_SCALE**-2), np.zeros(u), np.full(u, COM_SCALE**-2), np.zeros(2 * u)]))
+    Q = Q + Cw.T @ Cw / ws**2
+    Rw = np.diag(np.concatenate([np.full(u, (GRAVITY * TILT_SCALE / arm) ** -2), np.full(u, (GRAVITY * COM_SCALE / arm) ** -2)]))
+    P = scipy.linalg.solve_continuous_are(A, B, Q, Rw)
+    K = np.linalg.solve(Rw, B.T @ P)
+    return TiltModel(A, B, Cw, K, Ks, Cd, red.H_ss, R, arm)
+
+
 def rule_keys() -> dict[str, Field]:
     """``natural_frequency`` and ``damping_ratio`` of the spatial rule."""
     return {

@@ -43,6 +43,7 @@ from uneven.controllers.spatial_tasks import (
     check_rank,
     com_target,
     com_terms,
+    held,
     inverse_dynamics,
     reduce,
     support_axis,
@@ -62,7 +63,10 @@ class SpatialCouplingGains:
     Attributes:
         kpx, kdx: CoM; kLx: CoM feedback on the momentum about the support's axis [s^-3]; kpphi, kdphi: tilt;
         kp_torso, kd_torso: torso orientation; kp_posture, kd_posture:
-        posture and self-motion damper; rank_tol: the level-1 matrix counts as singular below it [-].
+        posture and self-motion damper; rank_tol: the level-1 matrix counts as singular below it [-];
+        tilt_feedback: on a board, the gain ``K`` (2u x 5u) of ``(sigma'', x'') = -K (sigma, sigma', x, x', ell)``
+        (:func:`uneven.controllers.spatial_gains.tilt_model`), which then replaces kpphi, kdphi, kLx and the
+        CoM gains across the axis (None: eq. 3D-5 with those gains).
     """
 
     kpx: float
@@ -75,14 +79,17 @@ class SpatialCouplingGains:
     kd_posture: float
     kLx: float = 0.0
     rank_tol: float = 1e-8
+    tilt_feedback: tuple[tuple[float, ...], ...] | None = None
 
 
 class SpatialTasks:
     """The references and task rows both spatial inertial-coupling controllers use."""
 
-    def __init__(self, gains: SpatialCouplingGains, setup: Any) -> None:
+    def __init__(self, gains: SpatialCouplingGains, setup: Any, period: float = 0.0) -> None:
         self.gains = gains
         self.setup = setup
+        #: the control period [s]: the stage's spring and damper are taken at its middle (spatial_tasks.held)
+        self.period = period
         self.model = setup.model
         self.axis = support_axis(setup)
         m = self.model
@@ -103,14 +110,30 @@ class SpatialTasks:
         g, m, q, v = self.gains, self.model, inp.q, inp.v
         tilts = list(self.axis.tilts)
         tilt_ref = None
-        if red.tilt_task:
-            tilt_ref = -g.kpphi * q[tilts] - g.kdphi * v[tilts]
-        aff = acceleration_map(red, tilt_ref)
         c, vc, Jg, dg = com_terms(m, q, v)
         x_d = com_target(self.axis, m, q)
         a_com = g.kpx * (x_d - c[:2]) - g.kdx * vc[:2]
         p_s = None
-        if red.tilt_task and g.kLx:
+        if red.tilt_task and g.tilt_feedback is not None:
+            # the tilt and the CoM across the axis by the linear model's feedback (spatial_gains.tilt_model);
+            # along the axis the CoM's PD stays
+            n = self.axis.lever
+            p_s = (red.N @ red.Y).T @ (red.M @ v)
+            state = np.concatenate(
+                [q[tilts], v[tilts], n @ (c[:2] - x_d), n @ vc[:2], p_s / (m.robot_mass * GRAVITY)]
+            )
+            u = -np.asarray(g.tilt_feedback) @ state
+            k = len(tilts)
+            tilt_ref = u[:k]
+            a_com = a_com - n.T @ (n @ a_com) + n.T @ u[k:]
+        elif red.tilt_task:
+            tilt_ref = -g.kpphi * q[tilts] - g.kdphi * v[tilts]
+        if tilt_ref is not None:
+            a_stage = np.zeros(m.scene.nq_stage)
+            a_stage[tilts] = tilt_ref
+            red = held(red, self.setup.support, q, v, a_stage, self.period)
+        aff = acceleration_map(red, tilt_ref)
+        if red.tilt_task and g.kLx and g.tilt_feedback is None:
             # the momentum conjugate to each tilt, (N Y)^T M v: on a passive axis its rate is M g n . x_g (plus
             # the hinge's spring and damper), so the CoM's offset is what brings it, and the joints, to rest
             p_s = (red.N @ red.Y).T @ (red.M @ v)
@@ -142,6 +165,7 @@ class SpatialTasks:
             "posture": a_post,
             "com_target": x_d,
             "momentum": p_s,
+            "reduction": red,
         }
         return levels, aff, tilt_ref, refs
 
@@ -159,15 +183,16 @@ class SpatialInertialCoupling:
 
     name = "inertial-coupling"
 
-    def __init__(self, gains: SpatialCouplingGains, setup: Any) -> None:
-        self.tasks = SpatialTasks(gains, setup)
+    def __init__(self, gains: SpatialCouplingGains, setup: Any, period: float = 0.0) -> None:
+        self.tasks = SpatialTasks(gains, setup, period)
         self.last: dict[str, Any] = {}
 
     def compute(self, inp: Any) -> ControlOutput:
         """Torques [N m]."""
         tk = self.tasks
         red = reduce(tk.model, tk.setup.support, tk.axis, inp.q, inp.v, inp.mode, inp.t)
-        levels, _aff, tilt_ref, _refs = tk.levels(inp, red)
+        levels, _aff, tilt_ref, refs = tk.levels(inp, red)
+        red = refs["reduction"]
         first = [lv for lv in levels if lv[0] in ("tilt", "com")]
         A = np.vstack([lv[1] for lv in first])
         check_rank(A, tk.gains.rank_tol, inp.t, "CoM and tilt rows of the coupling inertia")
@@ -177,7 +202,7 @@ class SpatialInertialCoupling:
         wdot = task_solve(ranked, red.Z.shape[1])
         vdot = accelerations(red, wdot)
         tau, lam = inverse_dynamics(tk.model, red, vdot)
-        self.last = {"vdot": vdot, "force": lam, "wdot": wdot}
+        self.last = {"vdot": vdot, "force": lam, "wdot": wdot, "stage_force": red.f[: tk.model.scene.nq_stage]}
         base_ref = tilt_ref if tilt_ref is not None else np.zeros(0)
         return ControlOutput(tau=tau, thdd_ref=vdot[tk.act], base_ref=base_ref)
 
@@ -201,6 +226,14 @@ KEYS = {
     "rank_tol": Field(
         "the CoM and tilt rows are singular when sigma_min < rank_tol * sigma_max [-]", default=1e-8, **POSITIVE
     ),
+    "tilt_law": Field(
+        "on a board, how the tilt and the CoM across its axis are driven: lqr (the feedback of the robot and "
+        "board linearised about level, which keeps what the reaction must absorb small: spatial_gains.tilt_model) "
+        "or pd (eq. 3D-5 with kpphi, kdphi, kpx, kdx, kLx)",
+        "choice",
+        default="lqr",
+        options=("lqr", "pd"),
+    ),
     **auto.rule_keys(),
 }
 
@@ -208,12 +241,24 @@ KEYS = {
 def gains_of(c: dict[str, Any]) -> SpatialCouplingGains:
     """The gains of resolved keys."""
     names = ("kpx", "kdx", "kpphi", "kdphi", "kp_torso", "kd_torso", "kp_posture", "kd_posture", "kLx")
-    return SpatialCouplingGains(*(float(c[k]) for k in names), rank_tol=float(c["rank_tol"]))
+    K = c.get("tilt_feedback")
+    return SpatialCouplingGains(
+        *(float(c[k]) for k in names),
+        rank_tol=float(c["rank_tol"]),
+        tilt_feedback=None if K is None else tuple(tuple(float(x) for x in row) for row in K),
+    )
 
 
 def resolve(c: dict[str, Any], ctx: SpatialContext) -> dict[str, Any]:
-    """Fill the automatic gains (:mod:`uneven.controllers.spatial_gains`)."""
-    return auto.fill(c, ctx.setup, ctx.control_period)
+    """Fill the automatic gains (:mod:`uneven.controllers.spatial_gains`); on a board with ``tilt_law = "lqr"``
+    the tilt feedback ``tilt_feedback`` (``K``, recorded in ``run.json``)."""
+    out = auto.fill(c, ctx.setup, ctx.control_period)
+    out["tilt_feedback"] = None
+    if out.get("tilt_law", "lqr") == "lqr":
+        tm = auto.tilt_model(ctx.setup)
+        if tm is not None:
+            out["tilt_feedback"] = tm.K.tolist()
+    return out
 
 
 def record(c: dict[str, Any]) -> dict[str, Any]:
@@ -224,7 +269,7 @@ def record(c: dict[str, Any]) -> dict[str, Any]:
 def make(c: dict[str, Any], ctx: SpatialContext) -> tuple[SpatialInertialCoupling, dict[str, Any]]:
     """The controller from its keys (automatic gains filled), and its record."""
     c = resolve(dict(c), ctx)
-    return SpatialInertialCoupling(gains_of(c), ctx.setup), record(c)
+    return SpatialInertialCoupling(gains_of(c), ctx.setup, ctx.control_period), record(c)
 
 
 TYPE = SpatialControllerType(

@@ -160,7 +160,7 @@ class SpatialInertialCouplingQP:
     def __init__(
         self, gains: Any, setup: Any, period: float, torque_scale: float, ranges: bool, always_qp: bool = False
     ) -> None:
-        self.tasks = SpatialTasks(gains, setup)
+        self.tasks = SpatialTasks(gains, setup, period)
         self.period = period
         m = setup.model
         self.act = list(m.actuated)
@@ -177,6 +177,9 @@ class SpatialInertialCouplingQP:
     def _problem(self, inp: Any) -> tuple:
         tk, m = self.tasks, self.tasks.model
         red = reduce(m, tk.setup.support, tk.axis, inp.q, inp.v, inp.mode, inp.t)
+        _c, _vc, Jg, dg = com_terms(m, inp.q, inp.v)
+        _levels, _aff, tilt_ref, refs = tk.levels(inp, red)
+        red = refs["reduction"]  # the stage's spring and damper at the period's middle
         nv, nc = m.nv, red.Jc.shape[0]
         p, j = list(m.passive), self.act
         # physics equalities
@@ -214,8 +217,6 @@ class SpatialInertialCouplingQP:
         Cc, dc = cone_rows(m.scene, inp.mode, self.mu, nv, nc)
         ineq.add("contact wrench cones", Cc, dc)
         # tasks
-        _c, _vc, Jg, dg = com_terms(m, inp.q, inp.v)
-        _levels, _aff, tilt_ref, refs = tk.levels(inp, red)
 
         def task(J: np.ndarray) -> np.ndarray:
             G = np.zeros((J.shape[0], nv + nc))

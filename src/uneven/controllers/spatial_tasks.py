@@ -179,6 +179,37 @@ def reduce(
     return Reduction(M, b, f, Jc, gamma, N, ap, Y, Z, 0.5 * (H_ss + H_ss.T), H_sw, c_s, tilt_task)
 
 
+def held(red: Reduction, support: Any, q: np.ndarray, v: np.ndarray, stage_acceleration: np.ndarray, period: float):
+    r"""``red`` with the stage's spring and damper taken at the middle of the control period.
+
+    The torque is held over the period while the board moves; a stiff hinge spring on the light part the held
+    torques leave free (board and feet) changes the tilt's acceleration within the period (Talos on
+    ``talos-seesaw``: from -0.50 to +0.30 rad/s^2 in one 2-ms period at 0.3 s), so a torque that gives the
+    wanted accelerations at the sample misses them on average, by about
+    :math:`	frac12 \Delta t\,K \dot\sigma / J` — a negative tilt damping. Taken at
+    :math:`q + 	frac12\Delta t\,\dot q`, :math:`\dot q + 	frac12\Delta t\,\ddot q_{ref}` (stage rows), the
+    spring and damper are those of the period's middle, where the accelerations are then the wanted ones to first
+    order in :math:`\Delta t`.
+
+    Args:
+        red: the reduction at the sample.
+        support: the support (its ``stage_force``).
+        q, v: the sample.
+        stage_acceleration: the stage rows' wanted accelerations [rad/s^2, m/s^2].
+        period: the control period [s] (0: ``red`` unchanged).
+    """
+    ns = len(stage_acceleration)
+    if period <= 0.0 or ns == 0:
+        return red
+    q_mid, v_mid = q.copy(), v.copy()
+    q_mid[:ns] = q[:ns] + 0.5 * period * v[:ns]
+    v_mid[:ns] = v[:ns] + 0.5 * period * stage_acceleration
+    f = np.zeros_like(red.f)
+    f[:ns] = support.stage_force(q_mid, v_mid)
+    NY = red.N @ red.Y
+    return red._replace(f=f, c_s=red.c_s + NY.T @ (red.f - f))
+
+
 class Affine(NamedTuple):
     """``vdot = B wdot + a0``: the accelerations as the actuated reduced accelerations give them."""
 
