@@ -97,6 +97,9 @@ class SpatialTasks:
         q0 = setup.q0
         self.q_d = q0[m.nq - m.n_joints :].copy()
         self.torso = torso_joint(m)
+        #: the CoM's initial height in the world [m]: held at level 1 (left to the posture, it sank or rose by
+        #: centimetres while the tilt and the CoM across the axis were driven)
+        self.com_height = float(com_terms(m, q0, np.zeros(m.nv))[0][2])
         level = q0.copy()
         level[: m.scene.nq_stage] = 0.0
         pin.framesForwardKinematics(m.model, m.data, level)
@@ -138,8 +141,9 @@ class SpatialTasks:
             # the hinge's spring and damper), so the CoM's offset is what brings it, and the joints, to rest
             p_s = (red.N @ red.Y).T @ (red.M @ v)
             a_com = a_com - g.kLx * (self.axis.lever.T @ p_s) / (m.robot_mass * GRAVITY)
-        G_com = Jg[:2] @ aff.B
-        r_com = a_com - Jg[:2] @ aff.a0 - dg[:2]
+        a_com = np.append(a_com, g.kp_torso * (self.com_height - c[2]) - g.kd_torso * vc[2])
+        G_com = Jg @ aff.B
+        r_com = a_com - Jg @ aff.a0 - dg
         # the torso's angular acceleration in its own axes: J_t vdot + alpha_t(q, v, 0) (com_terms ran the
         # kinematics at zero acceleration)
         alpha0 = m.data.a[self.torso].angular.copy()

@@ -223,7 +223,7 @@ class SpatialInertialCouplingQP:
             G[:, :nv] = J
             return G
 
-        levels = [("com", task(Jg[:2]), refs["com"] - dg[:2])]
+        levels = [("com", task(Jg), refs["com"] - dg)]
         if tilt_ref is not None:
             sel = np.eye(nv)[list(tk.axis.tilts)]
             levels.append(("tilt", task(sel), tilt_ref))

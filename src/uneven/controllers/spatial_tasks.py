@@ -314,13 +314,19 @@ def task_solve(levels: list[tuple[np.ndarray, np.ndarray]], dim: int, rcond: flo
 
     :math:`x_k = x_{k-1} + (G_k P_{k-1})^+ (r_k - G_k x_{k-1})`,
     :math:`P_k = P_{k-1} - (G_k P_{k-1})^+ (G_k P_{k-1})` (each level the least-squares optimum in the null
-    space of the ones above it).
+    space of the ones above it). A singular value of :math:`G_k P_{k-1}` counts as zero below ``rcond`` times
+    the largest of :math:`G_k` itself: where the levels above leave no freedom, the rounding left in
+    :math:`P_{k-1}` is not inverted (G1 on ``g1-seesaw``: CoM, tilt and base orientation take all six, and a
+    cut-off relative to the projected matrix turned the posture level's 1e-16 into 1e16 rad/s^2).
     """
     x = np.zeros(dim)
     P = np.eye(dim)
     for G, r in levels:
         GP = G @ P
-        GPp = np.linalg.pinv(GP, rcond=rcond)
+        scale = np.linalg.norm(G, 2) if G.size else 0.0
+        U, sv, Vt = np.linalg.svd(GP, full_matrices=False)
+        keep = sv > rcond * max(scale, 1e-300)
+        GPp = (Vt[keep].T / sv[keep]) @ U[:, keep].T
         x = x + GPp @ (r - G @ x)
         P = P - GPp @ GP
     return x
