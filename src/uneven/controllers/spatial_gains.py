@@ -13,10 +13,19 @@ at the rate
 
 Then, as in the planar rule, :math:`\omega_n = \min(2\lambda, 0.1/\Delta t)` (``natural_frequency``),
 :math:`\zeta` = ``damping_ratio`` (default 1), :math:`k_{p\phi} = k_{p,t} = \omega_n^2`,
-:math:`k_{d\phi} = k_{d,t} = 2\zeta\omega_n`; the CoM loop, which also feeds back the momentum about the
-axis (third order, as the planar QP controllers'), :math:`k_{px} = (1 + 2\zeta)\omega_n^2`,
-:math:`k_{dx} = (1 + 2\zeta)\omega_n`, :math:`k_{Lx} = \omega_n^3`; and the posture and self-motion loop at
+:math:`k_{d\phi} = k_{d,t} = 2\zeta\omega_n` (the torso, and the CoM's height); the CoM's horizontal PD at
+:math:`\omega_c = \min(\omega_n, \sqrt{g/h})` (:func:`com_frequency`: no faster than the pendulum of its
+height, or the CoP it needs leaves the feet), :math:`k_{px} = \omega_c^2`, :math:`k_{dx} = 2\zeta\omega_c`;
+:math:`k_{Lx} = \omega_n^3` (used by ``tilt_law = "pd"`` only); and the posture and self-motion loop at
 :math:`\omega_p = \omega_n / 2`: :math:`k_{p,post} = \omega_p^2`, :math:`k_{d,post} = 2\zeta\omega_p`.
+
+On a board (``tilt_law = "lqr"``, the default) the tilt and the CoM across the axis are not driven by
+these PD gains but by the LQR feedback of :func:`tilt_model`: the robot and board linearised about level,
+with the tilt and CoM accelerations as inputs and the momentum about the axis as a state, weighted so that
+little is left to the reaction (a body turning against the rest). The PD law of eq. 3D-5 drives the board
+level and the CoM over the axis at once, and the hinge's spring impulse over the levelling (about
+15 N m s on ``talos-seesaw``) then has to be stored in the joints: the pelvis spins up and a foot tips at
+0.29 s.
 """
 
 from __future__ import annotations
@@ -61,6 +70,13 @@ def axis_scales(setup: Any) -> AxisScales:
     return AxisScales(M, h, J, math.sqrt(M * GRAVITY * h / J))
 
 
+def com_frequency(setup: Any) -> float:
+    """``sqrt(g / h)`` [rad/s]: a CoM loop faster than the pendulum of its height needs a CoP outside the feet
+    (Talos: 3.3 rad/s; with the earlier ``3 omega_n^2`` = 134 s^-2 the first command on ``talos-deck`` put the CoP
+    17 cm ahead of the sole origin)."""
+    return math.sqrt(GRAVITY / axis_scales(setup).height)
+
+
 def natural_frequency(setup: Any, period: float) -> float:
     """``min(2 lambda, 0.1 / period)`` [rad/s]."""
     return min(FREQUENCY_FACTOR * axis_scales(setup).fall_rate, MAX_SAMPLING_PRODUCT / period)
@@ -69,8 +85,8 @@ def natural_frequency(setup: Any, period: float) -> float:
 #: key -> rule: ``kp`` = wn^2, ``kd`` = 2 zeta wn, ``kp_post`` = wp^2, ``kd_post`` = 2 zeta wp; the CoM loop with
 #: the momentum feedback is third order: ``kp3`` = (1 + 2 zeta) wn^2, ``kd3`` = (1 + 2 zeta) wn, ``kL3`` = wn^3
 RULES = {
-    "kpx": "kp3",
-    "kdx": "kd3",
+    "kpx": "kpc",
+    "kdx": "kdc",
     "kLx": "kL3",
     "kpphi": "kp",
     "kdphi": "kd",
@@ -90,12 +106,15 @@ def fill(c: dict[str, Any], setup: Any, period: float, rules: dict[str, str] = R
         out["natural_frequency"] = natural_frequency(setup, period)
     wn, zeta = float(out["natural_frequency"]), float(out["damping_ratio"])
     wp = POSTURE_FACTOR * wn
+    wc = min(wn, com_frequency(setup))
     values = {
         "kp": wn * wn,
         "kd": 2.0 * zeta * wn,
         "kp3": (1.0 + 2.0 * zeta) * wn * wn,
         "kd3": (1.0 + 2.0 * zeta) * wn,
         "kL3": wn**3,
+        "kpc": wc * wc,
+        "kdc": 2.0 * zeta * wc,
         "kp_post": wp * wp,
         "kd_post": 2.0 * zeta * wp,
     }

@@ -115,7 +115,9 @@ class SpatialTasks:
         tilt_ref = None
         c, vc, Jg, dg = com_terms(m, q, v)
         x_d = com_target(self.axis, m, q)
-        a_com = g.kpx * (x_d - c[:2]) - g.kdx * vc[:2]
+        # on a support that moves by itself (a deck) the CoM is damped relative to the feet, which carry it
+        v_d = feet_velocity(m, q, v) if self.axis.kind == "feet" else np.zeros(2)
+        a_com = g.kpx * (x_d - c[:2]) + g.kdx * (v_d - vc[:2])
         p_s = None
         if red.tilt_task and g.tilt_feedback is not None:
             # the tilt and the CoM across the axis by the linear model's feedback (spatial_gains.tilt_model);
@@ -172,6 +174,15 @@ class SpatialTasks:
             "reduction": red,
         }
         return levels, aff, tilt_ref, refs
+
+
+def feet_velocity(model: Any, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The soles' midpoint's horizontal velocity in the world [m/s] (2)."""
+    out = np.zeros(2)
+    pin.forwardKinematics(model.model, model.data, q, v)
+    for f in model.scene.sole_frames:
+        out += pin.getFrameVelocity(model.model, model.data, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear[:2]
+    return 0.5 * out
 
 
 def torso_joint(model: Any) -> int:
