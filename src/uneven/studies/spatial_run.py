@@ -7,12 +7,18 @@ the largest joint speed [rad/s]), ``max_abs_tilt`` [rad], the drift
 (``max_drift``: per constraint, the largest position [m or rad] and velocity
 [m/s or rad/s] error of the logged states and before each projection), and
 ``status``: ``recovered`` (completed, and at the end every joint speed and
-every stage rate at most :data:`REST_SPEED`), ``not recovered`` (completed
-otherwise) or ``failed`` (stopped early).
+every stage rate at most :data:`REST_SPEED`, every board tilt within
+:data:`TILT_TOLERANCE` of level and the CoM's ``x, y`` within
+:data:`COM_TOLERANCE` of its target over the support's axis — a hinge's axis,
+a ball's pivot, a rolling board's floor contact, the feet's midpoint without
+a tilt: ``final.tilt_error`` [rad] and ``final.com_offset`` [m]; the planar
+path's ``[recovery]`` defaults), ``not recovered`` (completed otherwise) or
+``failed`` (stopped early).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -20,12 +26,18 @@ from typing import Any
 
 import numpy as np
 
+from uneven.controllers.spatial_tasks import com_target, support_axis
 from uneven.core.errors import SimulationError
 from uneven.scenarios.spatial import SpatialBuild, build_spatial
+from uneven.simulation.metrics import RECOVERY_DEFAULTS
 from uneven.simulation.spatial.simulate import SpatialTrajectory, simulate_spatial
 
 #: joint speeds and stage rates at most this at the end [rad/s, m/s]: at rest
-REST_SPEED = 1e-2
+REST_SPEED = RECOVERY_DEFAULTS["joint_speed"]
+#: a board's tilts at most this at the end [rad]: level
+TILT_TOLERANCE = math.radians(RECOVERY_DEFAULTS["phi_tolerance_deg"])
+#: the CoM's horizontal distance from its target over the support's axis at the end [m]
+COM_TOLERANCE = RECOVERY_DEFAULTS["x_g_tolerance"]
 
 
 @dataclass
@@ -70,11 +82,17 @@ def summarize_spatial(traj: SpatialTrajectory, build: SpatialBuild) -> dict[str,
     joint_speed = float(np.abs(traj.v[-1, -n:]).max()) if n else 0.0
     stage_speed = float(np.abs(traj.v[-1, :ns]).max()) if ns else 0.0
     names = setup.scene.coordinate_names
+    board_tilts = [i for i in range(ns) if "tilt" in names[i]]
+    tilt_error = float(np.abs(traj.q[-1, board_tilts]).max()) if board_tilts else 0.0
+    target = com_target(support_axis(setup), setup.model, traj.q[-1])
+    com_offset = float(np.linalg.norm(traj.com[-1, :2] - target))
     out["final"] = {
         "stage": {names[i]: float(traj.q[-1, i]) for i in range(ns)},
         "com_in_top": traj.com_in_top[-1].tolist(),
         "max_abs_joint_velocity": joint_speed,
         "max_abs_stage_rate": stage_speed,
+        "tilt_error": tilt_error,
+        "com_offset": com_offset,
     }
     tilts = [i for i in range(ns) if "tilt" in names[i] or names[i] in ("deck_roll", "deck_pitch")]
     out["max_abs_tilt"] = float(np.abs(traj.q[:, tilts]).max()) if tilts else 0.0
@@ -88,7 +106,13 @@ def summarize_spatial(traj: SpatialTrajectory, build: SpatialBuild) -> dict[str,
         for name in traj.drift_position
         if name in {c.name for c in setup.mode0.constraints.constraints}
     }
-    ok = traj.complete and joint_speed <= REST_SPEED and stage_speed <= REST_SPEED
+    ok = (
+        traj.complete
+        and joint_speed <= REST_SPEED
+        and stage_speed <= REST_SPEED
+        and tilt_error <= TILT_TOLERANCE
+        and com_offset <= COM_TOLERANCE
+    )
     out["recovered"] = bool(ok)
     out["status"] = ("recovered" if ok else "not recovered") if traj.complete else "failed"
     return out
