@@ -10,12 +10,13 @@ import pinocchio as pin
 import pytest
 
 from uneven.controllers.base import SpatialControllerType
-from uneven.controllers.spatial_gains import axis_scales
+from uneven.controllers.spatial_gains import axis_scales, tilt_model
 from uneven.controllers.spatial_inertial_coupling import gains_of
 from uneven.controllers.spatial_inertial_coupling_qp import SpatialInertialCouplingQP
 from uneven.controllers.spatial_joint_pd import SpatialControlInput
 from uneven.controllers.spatial_registry import DEFAULT_TYPE as SPATIAL_DEFAULT_TYPE
 from uneven.controllers.spatial_registry import SPATIAL_CONTROLLER_TYPES
+from uneven.controllers.spatial_tasks import com_target, com_terms, reduce
 from uneven.core.errors import QPError
 from uneven.model.spatial.robot import GRAVITY
 from uneven.scenarios.load import load_scenario
@@ -47,13 +48,14 @@ def sample(b, q=None, v=None, t=0.0):
     return SpatialControlInput(t, s.q0 if q is None else q, s.v0 if v is None else v, s.mode0, s.model)
 
 
-def plant_acceleration(b, tau, q=None, v=None):
+def plant_acceleration(b, tau, q=None, v=None, stage_force=None):
+    """The plant's accelerations with ``tau`` (the stage's force at the sample, or the one given)."""
     s = b.setup
     q = s.q0 if q is None else q
     v = s.v0 if v is None else v
     full = np.zeros(s.model.nv)
     full[list(s.model.actuated)] = tau
-    full[: s.scene.nq_stage] += s.support.stage_force(q, v)
+    full[: s.scene.nq_stage] += s.support.stage_force(q, v) if stage_force is None else stage_force
     return s.model.dynamics.solve(q, v, full, s.mode0.constraints, 0.0)
 
 
@@ -72,12 +74,13 @@ def test_empty_controller_gets_the_default_with_automatic_gains():
 
 @pytest.mark.parametrize("support", list(SUPPORTS))
 def test_the_plant_realises_the_commanded_accelerations(support):
-    """The reduction is the plant's dynamics: the torque gives exactly the accelerations the law chose."""
+    """The reduction is the plant's dynamics: the torque gives exactly the accelerations the law chose, with the
+    stage's spring and damper the law took (those of the control period's middle)."""
     b = built(support)
     s = b.setup
     v = s.v0 + 0.0
     out = b.controller.compute(sample(b, v=v))
-    sol = plant_acceleration(b, out.tau, v=v)
+    sol = plant_acceleration(b, out.tau, v=v, stage_force=b.controller.last["stage_force"])
     vdot = b.controller.last["vdot"]
     assert np.all(np.isfinite(out.tau))
     assert np.abs(sol.a - vdot).max() <= 1e-9 * max(1.0, np.abs(vdot).max())
@@ -93,10 +96,23 @@ def test_the_tilt_and_com_references_are_met(support):
     vdot = c.last["vdot"]
     red_axis = c.tasks.axis
     if red_axis.tilts:
-        g = c.tasks.gains
-        q, v = inp.q, inp.v
-        ref = -g.kpphi * q[list(red_axis.tilts)] - g.kdphi * v[list(red_axis.tilts)]
-        assert np.allclose(vdot[list(red_axis.tilts)], ref, rtol=0, atol=1e-9)
+        refs = c.tasks.levels(inp, reduce(c.tasks.model, b.setup.support, red_axis, inp.q, inp.v, inp.mode, 0.0))[3]
+        tilts = list(red_axis.tilts)
+        K = np.asarray(c.tasks.gains.tilt_feedback)
+        # the LQR feedback on (tilt, rate, CoM across the axis, its rate, momentum / (M g)), computed here
+        red = refs["reduction"]
+        x, xdot, Jg, _ = com_terms(c.tasks.model, inp.q, inp.v)
+        n = red_axis.lever
+        target = com_target(red_axis, c.tasks.model, inp.q)
+        p_s = (red.N @ red.Y).T @ (red.M @ inp.v)
+        state = np.concatenate(
+            [inp.q[tilts], inp.v[tilts], n @ (x[:2] - target), n @ xdot[:2], p_s / (b.setup.model.robot_mass * GRAVITY)]
+        )
+        u = -K @ state
+        assert np.allclose(vdot[tilts], u[: len(tilts)], rtol=0, atol=1e-9)
+        # the CoM across the axis: J_g vdot + Jdot v is the feedback's CoM acceleration
+        dg = com_terms(c.tasks.model, inp.q, inp.v)[3]
+        assert np.allclose(n @ (Jg[:2] @ vdot + dg[:2]), u[len(tilts) :], rtol=0, atol=1e-9)
 
 
 BALL_QP = pytest.mark.xfail(
@@ -198,12 +214,25 @@ def test_automatic_gains_follow_the_rule():
     k = b.controller_record
     assert k["natural_frequency"] == pytest.approx(wn, rel=1e-12)
     assert k["kpphi"] == pytest.approx(wn * wn) and k["kdphi"] == pytest.approx(2 * wn)
-    assert (
-        k["kpx"] == pytest.approx(3 * wn * wn)
-        and k["kdx"] == pytest.approx(3 * wn)
-        and k["kLx"] == pytest.approx(wn**3)
-    )
+    wc = min(wn, math.sqrt(GRAVITY / sc.height))  # the CoM no faster than the pendulum of its height
+    assert wc < wn  # Talos: 3.3 against 6.1 rad/s, the cap is what sets the CoM gains here
+    assert k["kpx"] == pytest.approx(wc * wc) and k["kdx"] == pytest.approx(2 * wc) and k["kLx"] == pytest.approx(wn**3)
     assert k["kp_posture"] == pytest.approx(wn * wn / 4) and k["kd_posture"] == pytest.approx(wn)
+
+
+def test_the_tilt_model_is_the_hinge_and_its_feedback_stabilises_it():
+    """The linear model of Talos on talos-seesaw's hinge: the passive stiffness is the spring (2500 N m/rad,
+    less the 2-kg board's own gravity), the damper 150 N m s/rad, the inertia that of the frozen robot and board
+    about the axis; the LQR feedback recorded in run.json is the one of that model, and it is stable."""
+    b = built("hinge")
+    tm = tilt_model(b.setup)
+    board = b.setup.support
+    assert tm.stiffness[0, 0] == pytest.approx(2500.0 - board.mass * GRAVITY * (board.height - 0.01), rel=1e-6)
+    assert tm.damping[0, 0] == pytest.approx(150.0, rel=1e-9)
+    assert tm.inertia[0, 0] == pytest.approx(rigid_tilt_inertia(b), rel=1e-9)
+    assert tm.lean[0, 0] == pytest.approx(axis_scales(b.setup).height, rel=1e-3)  # x = h sigma, frozen
+    assert np.allclose(np.asarray(b.controller_record["tilt_feedback"]), tm.K, rtol=1e-12, atol=0)
+    assert np.linalg.eigvals(tm.A - tm.B @ tm.K).real.max() < -1.0
 
 
 @pytest.mark.parametrize(
@@ -222,18 +251,138 @@ def test_every_controller_runs_on_every_support(support, ctype):
     assert tr.complete and np.all(np.isfinite(tr.tau))
 
 
-BUILTINS = ("talos-seesaw", "talos-seesaw-roll", "g1-seesaw", "icub-seesaw", "talos-toes", "talos-deck")
+#: the built-ins the default controller brings back to rest, and the shortest duration (a few tenths of a second
+#: past the measured time from which the strict criteria hold to the end: 1.46 s, 2.53 s, 2.14 s)
+RECOVERING = {"talos-seesaw": 2.0, "talos-seesaw-roll": 3.0, "g1-seesaw": 2.6}
+NOT_YET = {
+    "icub-seesaw": "known: on the rolling seesaw the hips and the torso pitch spin up against each other "
+    "(12 rad/s by 0.104 s, the LQR's own momentum small), and the left sole's CoP leaves it sideways at 0.104 s",
+    "talos-toes": "known: on the toe lines the CoM loop holds the CoM 6.6 cm behind the toes by the reaction "
+    "(47 N m s of centroidal momentum by 0.2 s) instead of letting the heels drop; a foot lifts at 0.2-0.32 s",
+}
+
+
+def strictly_recovered(res) -> None:
+    """The run's status is recovered, and the summary's figures say why (the bounds checked here too)."""
+    s = res.summary
+    assert s["status"] == "recovered", s.get("failure") or s["final"]
+    f = s["final"]
+    assert f["tilt_error"] <= math.radians(0.1) and f["com_offset"] <= 1e-3
+    assert f["max_abs_joint_velocity"] <= 1e-2 and f["max_abs_stage_rate"] <= 1e-2
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="not yet: on the boards the CoM and tilt loops hold, but the momentum they leave in the joints "
-    "(the torso or pelvis turning as a reaction wheel) is not brought back to rest (see the report of branch q22)",
-)
-@pytest.mark.parametrize("name", BUILTINS)
+@pytest.mark.parametrize("name", list(RECOVERING))
 def test_default_controller_recovers_from_one_degree(name):
+    """Empty [controller]: board level, CoM over the axis, joints at rest, no failure criterion crossed."""
     from uneven.studies.spatial_run import run_spatial
 
-    res = run_spatial(load_scenario(name, ["controller={}"]), raise_on_failure=False)
-    assert res.summary["status"] == "recovered"
+    res = run_spatial(load_scenario(name, ["controller={}", f"duration={RECOVERING[name]}"]), raise_on_failure=False)
+    strictly_recovered(res)
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=why)) for n, why in NOT_YET.items()]
+)
+def test_default_controller_on_the_other_builtins(name):
+    """The same on the scenario's own duration (both stop early today, so the run is short)."""
+    from uneven.studies.spatial_run import run_spatial
+
+    strictly_recovered(run_spatial(load_scenario(name, ["controller={}"]), raise_on_failure=False))
+
+
+def test_default_controller_balances_on_the_moving_deck():
+    """talos-deck moves for the whole run (a 0.5-Hz pitch and surge), so rest is out of reach: the default
+    controller keeps every failure criterion (CoP in the soles, no lift, no slip) for a full period of the
+    deck's motion, the CoM within 2 cm of the feet's midpoint."""
+    from uneven.studies.spatial_run import run_spatial
+
+    res = run_spatial(load_scenario("talos-deck", ["controller={}", "duration=2.0"]), raise_on_failure=False)
+    assert res.summary["completed"], res.summary["failure"]
+    assert res.summary["final"]["com_offset"] <= 0.02
+    assert np.abs(res.trajectory.cop[:, :, 0]).max() <= 0.06  # the soles reach 0.096 m (toe) and -0.107 m (heel)
+
+
+def humanoid_urdf(thigh: float = 0.42, shank: float = 0.44, hip: float = 0.1, chest: float = 24.0) -> str:
+    """A humanoid none of the built-ins is: box links, a pelvis, a ``torso_joint`` pitching a heavy chest, two
+    6-joint legs (longer shanks than thighs), box feet with a ``*_sole`` frame 6 cm under the ankle."""
+
+    def link(name: str, mass: float, size: tuple, com: tuple = (0.0, 0.0, 0.0)) -> str:
+        a, b_, c = size
+        i = (mass * (b_ * b_ + c * c) / 12, mass * (a * a + c * c) / 12, mass * (a * a + b_ * b_) / 12)
+        return (
+            f'<link name="{name}"><inertial><origin xyz="{com[0]} {com[1]} {com[2]}"/><mass value="{mass}"/>'
+            f'<inertia ixx="{i[0]}" iyy="{i[1]}" izz="{i[2]}" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        )
+
+    def joint(name: str, parent: str, child: str, xyz: tuple, axis: str, lo: float = -2.5) -> str:
+        return (
+            f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}"/><axis xyz="{axis}"/>'
+            f'<limit lower="{lo}" upper="2.5" effort="400" velocity="20"/></joint>'
+        )
+
+    parts = [
+        link("pelvis", 9.0, (0.2, 0.25, 0.12)),
+        link("chest", chest, (0.25, 0.35, 0.5), (0.0, 0.0, 0.25)),
+        joint("torso_joint", "pelvis", "chest", (0.0, 0.0, 0.08), "0 1 0"),
+    ]
+    for s, y in (("left", hip), ("right", -hip)):
+        parts += [
+            link(f"{s}_hip1", 0.8, (0.06, 0.06, 0.06)),
+            link(f"{s}_hip2", 0.8, (0.06, 0.06, 0.06)),
+            link(f"{s}_thigh", 5.5, (0.1, 0.1, thigh), (0.0, 0.0, -thigh / 2)),
+            link(f"{s}_shank", 3.5, (0.08, 0.08, shank), (0.0, 0.0, -shank / 2)),
+            link(f"{s}_ankle", 0.4, (0.05, 0.05, 0.05)),
+            link(f"{s}_foot", 1.1, (0.22, 0.11, 0.04), (0.03, 0.0, -0.04)),
+            f'<link name="{s}_sole"/>',
+            joint(f"{s}_hip_yaw", "pelvis", f"{s}_hip1", (0.0, y, -0.06), "0 0 1"),
+            joint(f"{s}_hip_roll", f"{s}_hip1", f"{s}_hip2", (0.0, 0.0, 0.0), "1 0 0"),
+            joint(f"{s}_hip_pitch", f"{s}_hip2", f"{s}_thigh", (0.0, 0.0, 0.0), "0 1 0"),
+            joint(f"{s}_knee", f"{s}_thigh", f"{s}_shank", (0.0, 0.0, -thigh), "0 1 0", lo=0.0),
+            joint(f"{s}_ankle_pitch", f"{s}_shank", f"{s}_ankle", (0.0, 0.0, -shank), "0 1 0"),
+            joint(f"{s}_ankle_roll", f"{s}_ankle", f"{s}_foot", (0.0, 0.0, 0.0), "1 0 0"),
+            f'<joint name="{s}_sole_joint" type="fixed"><parent link="{s}_foot"/><child link="{s}_sole"/>'
+            '<origin xyz="0 0 -0.06"/></joint>',
+        ]
+    return '<?xml version="1.0"?><robot name="stilts">' + "".join(parts) + "</robot>"
+
+
+@pytest.mark.slow
+def test_default_controller_recovers_a_robot_of_its_own_from_one_degree(tmp_path):
+    """A 63-kg robot with a 24-kg chest on 0.86-m legs (Talos: 0.9 m of CoM height, no such chest), knees bent,
+    on a 1500 N m/rad hinge tilted 1 deg, with an empty [controller]: it recovers in the strict sense (measured
+    from 2.08 s on; tilt 4e-5 rad, CoM 2e-5 m from the axis at 3 s)."""
+    from uneven.studies.spatial_run import run_spatial
+
+    (tmp_path / "stilts.urdf").write_text(humanoid_urdf())
+    bent = {"hip_pitch": -0.3, "knee": 0.6, "ankle_pitch": -0.3}
+    posture = ", ".join(f"{s}_{j} = {v}" for s in ("left", "right") for j, v in bent.items())
+    sole = "[-0.08, 0.14, -0.055, 0.055]"
+    path = tmp_path / "stilts.toml"
+    path.write_text(
+        f"""name = "stilts-seesaw"
+model = "spatial"
+duration = 2.5
+control_period = 0.002
+substeps = 10
+
+[robot]
+urdf = "stilts.urdf"
+feet = {{ left = "left_sole", right = "right_sole" }}
+soles = {{ left_sole = {sole}, right_sole = {sole} }}
+posture = {{ {posture} }}
+
+[support]
+type = "board"
+kind = "hinge"
+tilt_deg = 1.0
+stiffness = 1500.0
+damping = 100.0
+
+[controller]
+"""
+    )
+    res = run_spatial(load_scenario(str(path), []), raise_on_failure=False)
+    assert res.build.controller_record["type"] == SPATIAL_DEFAULT_TYPE
+    strictly_recovered(res)
