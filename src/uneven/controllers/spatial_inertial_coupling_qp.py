@@ -152,6 +152,11 @@ def cone_rows(scene: Any, mode: Any, mu: float, nv: int, m: int) -> tuple[np.nda
     return np.array(out), np.zeros(len(out))
 
 
+def _norm(G: np.ndarray) -> float:
+    """The largest singular value of ``G`` (0 for an empty one)."""
+    return float(np.linalg.norm(G, 2)) if G.size else 0.0
+
+
 class SpatialInertialCouplingQP:
     """The ranked QP (module docstring)."""
 
@@ -264,9 +269,12 @@ class SpatialInertialCouplingQP:
         for _name, G, r in levels:
             if Z.shape[1] == 0:
                 break
-            GZ = G @ Z
-            x = x + Z @ (np.linalg.pinv(GZ, rcond=1e-10) @ (r - G @ x))
-            Z = Z @ null_basis(GZ)
+            U, S, Vt = np.linalg.svd(G @ Z)
+            # singular values against the level's own matrix, not the projected one: where the levels above
+            # leave it no freedom, G Z is rounding, which must not be inverted
+            rank = int(np.sum(S > 1e-10 * max(_norm(G), 1e-300))) if S.size else 0
+            x = x + Z @ (Vt[:rank].T @ ((U[:, :rank].T @ (r - G @ x)) / S[:rank]))
+            Z = Z @ Vt[rank:].T
         return x
 
     def _ranked_qp(self, x0: np.ndarray, Z: np.ndarray, levels: list, ineq: Inequalities, t: float) -> np.ndarray:
@@ -287,7 +295,7 @@ class SpatialInertialCouplingQP:
             if Z.shape[1] == 0:
                 break
             U, S, Vt = np.linalg.svd(G @ Z)
-            rank = int(np.sum(S > NULL_TOL * max(S[0], 1e-300))) if S.size else 0
+            rank = int(np.sum(S > NULL_TOL * max(_norm(G), 1e-300))) if S.size else 0
             W = np.hstack([Vt[:rank].T / S[:rank], Vt[rank:].T])
             b = r - G @ x
             k = W.shape[1]
