@@ -71,9 +71,12 @@ def axis_scales(setup: Any) -> AxisScales:
 
 
 def com_frequency(setup: Any) -> float:
-    """``sqrt(g / h)`` [rad/s]: a CoM loop faster than the pendulum of its height needs a CoP outside the feet
-    (Talos: 3.3 rad/s; with the earlier ``3 omega_n^2`` = 134 s^-2 the first command on ``talos-deck`` put the CoP
-    17 cm ahead of the sole origin)."""
+    """``sqrt(g / h)`` [rad/s]: the CoM's horizontal loop at most this.
+
+    A CoM loop faster than the pendulum of its height needs a CoP outside the feet (Talos: 3.3 rad/s; with the
+    earlier ``3 omega_n^2`` = 134 s^-2 the first command on ``talos-deck`` put the CoP 17 cm ahead of the sole
+    origin).
+    """
     return math.sqrt(GRAVITY / axis_scales(setup).height)
 
 
@@ -214,16 +217,23 @@ def tilt_model(setup: Any, eps: float = 1e-5) -> TiltModel | None:
     floor = float(axis.origin[2]) - (float(setup.support.radius) if axis.kind == "rolling" else 0.0)
     arm = float(c[2] - floor)
     M = float(model.robot_mass)
-    I, O = np.eye(u), np.zeros((u, u))
+    eye, nil = np.eye(u), np.zeros((u, u))
     A = np.block(
-        [[O, I, O, O, O], [O, O, O, O, O], [O, O, O, I, O], [O, O, O, O, O], [-Ks / Mg, -Cd / Mg, I, O, O]]
+        [
+            [nil, eye, nil, nil, nil],
+            [nil, nil, nil, nil, nil],
+            [nil, nil, nil, eye, nil],
+            [nil, nil, nil, nil, nil],
+            [-Ks / Mg, -Cd / Mg, eye, nil, nil],
+        ]
     )
-    B = np.block([[O, O], [I, O], [O, O], [O, I], [O, O]])
-    Cw = np.hstack([O, -red.H_ss + M * arm * R, O, -M * arm * I, Mg * I])
+    B = np.block([[nil, nil], [eye, nil], [nil, nil], [nil, eye], [nil, nil]])
+    Cw = np.hstack([nil, -red.H_ss + M * arm * R, nil, -M * arm * eye, Mg * eye])
     ws = MOMENTUM_FRACTION * M * COM_SCALE * math.sqrt(GRAVITY * arm)
     Q = np.diag(np.concatenate([np.full(u, TILT_SCALE**-2), np.zeros(u), np.full(u, COM_SCALE**-2), np.zeros(2 * u)]))
     Q = Q + Cw.T @ Cw / ws**2
-    Rw = np.diag(np.concatenate([np.full(u, (GRAVITY * TILT_SCALE / arm) ** -2), np.full(u, (GRAVITY * COM_SCALE / arm) ** -2)]))
+    accel_scales = np.concatenate([np.full(u, GRAVITY * TILT_SCALE / arm), np.full(u, GRAVITY * COM_SCALE / arm)])
+    Rw = np.diag(accel_scales**-2)
     P = scipy.linalg.solve_continuous_are(A, B, Q, Rw)
     K = np.linalg.solve(Rw, B.T @ P)
     return TiltModel(A, B, Cw, K, Ks, Cd, red.H_ss, R, arm)

@@ -124,9 +124,7 @@ class SpatialTasks:
             # along the axis the CoM's PD stays
             n = self.axis.lever
             p_s = (red.N @ red.Y).T @ (red.M @ v)
-            state = np.concatenate(
-                [q[tilts], v[tilts], n @ (c[:2] - x_d), n @ vc[:2], p_s / (m.robot_mass * GRAVITY)]
-            )
+            state = np.concatenate([q[tilts], v[tilts], n @ (c[:2] - x_d), n @ vc[:2], p_s / (m.robot_mass * GRAVITY)])
             u = -np.asarray(g.tilt_feedback) @ state
             k = len(tilts)
             tilt_ref = u[:k]
@@ -265,8 +263,11 @@ def gains_of(c: dict[str, Any]) -> SpatialCouplingGains:
 
 
 def resolve(c: dict[str, Any], ctx: SpatialContext) -> dict[str, Any]:
-    """Fill the automatic gains (:mod:`uneven.controllers.spatial_gains`); on a board with ``tilt_law = "lqr"``
-    the tilt feedback ``tilt_feedback`` (``K``, recorded in ``run.json``)."""
+    """Fill the automatic gains (:mod:`uneven.controllers.spatial_gains`).
+
+    On a board with ``tilt_law = "lqr"`` also the tilt feedback ``tilt_feedback`` (``K``, recorded in
+    ``run.json``).
+    """
     out = auto.fill(c, ctx.setup, ctx.control_period)
     out["tilt_feedback"] = None
     if out.get("tilt_law", "lqr") == "lqr":

@@ -179,7 +179,9 @@ def reduce(
     return Reduction(M, b, f, Jc, gamma, N, ap, Y, Z, 0.5 * (H_ss + H_ss.T), H_sw, c_s, tilt_task)
 
 
-def held(red: Reduction, support: Any, q: np.ndarray, v: np.ndarray, stage_acceleration: np.ndarray, period: float):
+def held(
+    red: Reduction, support: Any, q: np.ndarray, v: np.ndarray, stage_acceleration: np.ndarray, period: float
+) -> Reduction:
     r"""``red`` with the stage's spring and damper taken at the middle of the control period.
 
     The torque is held over the period while the board moves; a stiff hinge spring on the light part the held
@@ -194,7 +196,8 @@ def held(red: Reduction, support: Any, q: np.ndarray, v: np.ndarray, stage_accel
     Args:
         red: the reduction at the sample.
         support: the support (its ``stage_force``).
-        q, v: the sample.
+        q: the sample's configuration.
+        v: the sample's velocity.
         stage_acceleration: the stage rows' wanted accelerations [rad/s^2, m/s^2].
         period: the control period [s] (0: ``red`` unchanged).
     """
