@@ -250,8 +250,8 @@ def test_every_controller_runs_on_every_support(support, ctype):
 #: past the measured time from which the strict criteria hold to the end: 1.46 s, 2.53 s, 2.14 s)
 RECOVERING = {"talos-seesaw": 2.0, "talos-seesaw-roll": 3.0, "g1-seesaw": 2.6}
 NOT_YET = {
-    "icub-seesaw": "known: on the rolling seesaw the hips and the torso pitch spin up against each other "
-    "(12 rad/s by 0.104 s, the LQR's own momentum small), and the left sole's CoP leaves it sideways at 0.104 s",
+    "icub-seesaw": "known: on the rolling seesaw iCub balances its 3 s but the tilt decays slowly (1 deg to "
+    "0.25 deg at 3 s, far slower than the LQR's model poles) and the joints still move at 0.043 rad/s",
     "talos-toes": "known: on the toe lines the CoM loop holds the CoM 6.6 cm behind the toes by the reaction "
     "(47 N m s of centroidal momentum by 0.2 s) instead of letting the heels drop; a foot lifts at 0.2-0.32 s",
 }
@@ -281,7 +281,7 @@ def test_default_controller_recovers_from_one_degree(name):
     "name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=why)) for n, why in NOT_YET.items()]
 )
 def test_default_controller_on_the_other_builtins(name):
-    """The same on the scenario's own duration (both stop early today, so the run is short)."""
+    """The same on the scenario's own duration (iCub 3 s, about 40 s of CPU; the toes stop at 0.2-0.32 s)."""
     from uneven.studies.spatial_run import run_spatial
 
     strictly_recovered(run_spatial(load_scenario(name, ["controller={}"]), raise_on_failure=False))

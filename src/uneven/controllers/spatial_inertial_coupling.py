@@ -56,6 +56,12 @@ from uneven.model.spatial.robot import GRAVITY
 pin = lazy_module("pinocchio")  # imported on first use
 
 
+#: the weight of the CoM height's row against the joints' in the posture level [rad/m]: 1 cm of height counts as
+#: 0.1 rad of posture (a strict height task, with iCub's nearly straight legs, spun its hips and torso up against
+#: each other until a sole tipped at 0.104 s; left to the posture alone, Talos's CoM rose 3 cm on the roll board)
+HEIGHT_WEIGHT = 10.0
+
+
 @dataclass(frozen=True)
 class SpatialCouplingGains:
     """Gains of the spatial inertial-coupling laws [s^-2, s^-1].
@@ -97,8 +103,7 @@ class SpatialTasks:
         q0 = setup.q0
         self.q_d = q0[m.nq - m.n_joints :].copy()
         self.torso = torso_joint(m)
-        #: the CoM's initial height in the world [m]: held at level 1 (left to the posture, it sank or rose by
-        #: centimetres while the tilt and the CoM across the axis were driven)
+        #: the CoM's initial height in the world [m]: a row of the posture level (:data:`HEIGHT_WEIGHT`)
         self.com_height = float(com_terms(m, q0, np.zeros(m.nv))[0][2])
         level = q0.copy()
         level[: m.scene.nq_stage] = 0.0
@@ -141,9 +146,9 @@ class SpatialTasks:
             # the hinge's spring and damper), so the CoM's offset is what brings it, and the joints, to rest
             p_s = (red.N @ red.Y).T @ (red.M @ v)
             a_com = a_com - g.kLx * (self.axis.lever.T @ p_s) / (m.robot_mass * GRAVITY)
-        a_com = np.append(a_com, g.kp_torso * (self.com_height - c[2]) - g.kd_torso * vc[2])
-        G_com = Jg @ aff.B
-        r_com = a_com - Jg @ aff.a0 - dg
+        a_height = g.kp_torso * (self.com_height - c[2]) - g.kd_torso * vc[2]
+        G_com = Jg[:2] @ aff.B
+        r_com = a_com - Jg[:2] @ aff.a0 - dg[:2]
         # the torso's angular acceleration in its own axes: J_t vdot + alpha_t(q, v, 0) (com_terms ran the
         # kinematics at zero acceleration)
         alpha0 = m.data.a[self.torso].angular.copy()
@@ -158,12 +163,17 @@ class SpatialTasks:
         levels += [
             ("com", G_com, r_com),
             ("torso", J_t @ aff.B, a_torso - J_t @ aff.a0 - alpha0),
-            ("posture", aff.B[self.act], a_post - aff.a0[self.act]),
+            (
+                "posture",
+                np.vstack([HEIGHT_WEIGHT * (Jg[2:] @ aff.B), aff.B[self.act]]),
+                np.concatenate([HEIGHT_WEIGHT * ([a_height] - Jg[2:] @ aff.a0 - dg[2:]), a_post - aff.a0[self.act]]),
+            ),
         ]
         refs = {
             "torso_jacobian": J_t,
             "torso_drift": alpha0,
             "com": a_com,
+            "height": a_height,
             "tilt": tilt_ref,
             "torso": a_torso,
             "posture": a_post,

@@ -32,8 +32,8 @@ import numpy as np
 
 from uneven.controllers import qp
 from uneven.controllers.base import ControlOutput, SpatialControllerType
+from uneven.controllers.spatial_inertial_coupling import HEIGHT_WEIGHT, SpatialTasks, gains_of, record, resolve
 from uneven.controllers.spatial_inertial_coupling import KEYS as IC_KEYS
-from uneven.controllers.spatial_inertial_coupling import SpatialTasks, gains_of, record, resolve
 from uneven.controllers.spatial_tasks import NULL_TOL, SpatialContext, com_terms, null_basis, reduce
 from uneven.core.errors import QPError
 from uneven.core.fields import POSITIVE, Field
@@ -228,12 +228,16 @@ class SpatialInertialCouplingQP:
             G[:, :nv] = J
             return G
 
-        levels = [("com", task(Jg), refs["com"] - dg)]
+        levels = [("com", task(Jg[:2]), refs["com"] - dg[:2])]
         if tilt_ref is not None:
             sel = np.eye(nv)[list(tk.axis.tilts)]
             levels.append(("tilt", task(sel), tilt_ref))
         levels.append(("torso", task(refs["torso_jacobian"]), refs["torso"] - refs["torso_drift"]))
-        levels.append(("posture", task(np.eye(nv)[j]), refs["posture"]))
+        # the CoM height is a weighted row of the posture level, as in the closed form
+        hw = HEIGHT_WEIGHT
+        posture_rows = np.vstack([hw * Jg[2:], np.eye(nv)[j]])
+        posture_ref = np.concatenate([hw * (np.array([refs["height"]]) - dg[2:]), refs["posture"]])
+        levels.append(("posture", task(posture_rows), posture_ref))
         F = np.zeros((nc, nv + nc))
         F[:, nv:] = np.eye(nc)
         levels.append(("force", F, np.zeros(nc)))
