@@ -247,7 +247,7 @@ def test_every_controller_runs_on_every_support(support, ctype):
 
 
 #: the built-ins the default controller brings back to rest, and the shortest duration (a few tenths of a second
-#: past the measured time from which the strict criteria hold to the end: 1.46 s, 2.53 s, 2.14 s)
+#: past the measured time from which the strict criteria hold to the end: 1.45 s, 2.57 s, 2.13 s)
 RECOVERING = {"talos-seesaw": 2.0, "talos-seesaw-roll": 3.0, "g1-seesaw": 2.6}
 NOT_YET = {
     "icub-seesaw": "known: on the rolling seesaw iCub balances its 3 s but the tilt decays slowly (1 deg to "
@@ -349,7 +349,7 @@ def humanoid_urdf(thigh: float = 0.42, shank: float = 0.44, hip: float = 0.1, ch
 def test_default_controller_recovers_a_robot_of_its_own_from_one_degree(tmp_path):
     """A 63-kg robot with a 24-kg chest on 0.86-m legs (Talos: 0.9 m of CoM height, no such chest), knees bent,
     on a 1500 N m/rad hinge tilted 1 deg, with an empty [controller]: it recovers in the strict sense (measured
-    from 2.08 s on; tilt 4e-5 rad, CoM 2e-5 m from the axis at 3 s)."""
+    from 1.49 s on; tilt 4.3e-5 rad, CoM 2.0e-5 m from the axis at 3 s)."""
     from uneven.studies.spatial_run import run_spatial
 
     (tmp_path / "stilts.urdf").write_text(humanoid_urdf())
@@ -360,7 +360,7 @@ def test_default_controller_recovers_a_robot_of_its_own_from_one_degree(tmp_path
     path.write_text(
         f"""name = "stilts-seesaw"
 model = "spatial"
-duration = 2.5
+duration = 2.0
 control_period = 0.002
 substeps = 10
 
