@@ -253,7 +253,7 @@ NOT_YET = {
     "icub-seesaw": "known: on the rolling seesaw iCub balances its 3 s but the tilt decays slowly (1 deg to "
     "0.25 deg at 3 s, far slower than the LQR's model poles) and the joints still move at 0.043 rad/s",
     "talos-toes": "known: on the toe lines the CoM loop holds the CoM 6.6 cm behind the toes by the reaction "
-    "(47 N m s of centroidal momentum by 0.2 s) instead of letting the heels drop; a foot lifts at 0.2-0.32 s",
+    "(21 N m s of centroidal momentum by 0.32 s) instead of letting the heels drop; the left foot slips at 0.326 s",
 }
 
 
@@ -281,7 +281,7 @@ def test_default_controller_recovers_from_one_degree(name):
     "name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=why)) for n, why in NOT_YET.items()]
 )
 def test_default_controller_on_the_other_builtins(name):
-    """The same on the scenario's own duration (iCub 3 s, about 40 s of CPU; the toes stop at 0.2-0.32 s)."""
+    """The same on the scenario's own duration (iCub 3 s, about 30 s of CPU; the toes stop at 0.326 s)."""
     from uneven.studies.spatial_run import run_spatial
 
     strictly_recovered(run_spatial(load_scenario(name, ["controller={}"]), raise_on_failure=False))
