@@ -32,8 +32,8 @@ import numpy as np
 
 from uneven.controllers import qp
 from uneven.controllers.base import ControlOutput, SpatialControllerType
+from uneven.controllers.spatial_inertial_coupling import HEIGHT_WEIGHT, SpatialTasks, gains_of, record, resolve
 from uneven.controllers.spatial_inertial_coupling import KEYS as IC_KEYS
-from uneven.controllers.spatial_inertial_coupling import SpatialTasks, gains_of, record, resolve
 from uneven.controllers.spatial_tasks import NULL_TOL, SpatialContext, com_terms, null_basis, reduce
 from uneven.core.errors import QPError
 from uneven.core.fields import POSITIVE, Field
@@ -152,6 +152,11 @@ def cone_rows(scene: Any, mode: Any, mu: float, nv: int, m: int) -> tuple[np.nda
     return np.array(out), np.zeros(len(out))
 
 
+def _norm(G: np.ndarray) -> float:
+    """The largest singular value of ``G`` (0 for an empty one)."""
+    return float(np.linalg.norm(G, 2)) if G.size else 0.0
+
+
 class SpatialInertialCouplingQP:
     """The ranked QP (module docstring)."""
 
@@ -160,7 +165,7 @@ class SpatialInertialCouplingQP:
     def __init__(
         self, gains: Any, setup: Any, period: float, torque_scale: float, ranges: bool, always_qp: bool = False
     ) -> None:
-        self.tasks = SpatialTasks(gains, setup)
+        self.tasks = SpatialTasks(gains, setup, period)
         self.period = period
         m = setup.model
         self.act = list(m.actuated)
@@ -177,6 +182,9 @@ class SpatialInertialCouplingQP:
     def _problem(self, inp: Any) -> tuple:
         tk, m = self.tasks, self.tasks.model
         red = reduce(m, tk.setup.support, tk.axis, inp.q, inp.v, inp.mode, inp.t)
+        _c, _vc, Jg, dg = com_terms(m, inp.q, inp.v)
+        _levels, _aff, tilt_ref, refs = tk.levels(inp, red)
+        red = refs["reduction"]  # the stage's spring and damper at the period's middle
         nv, nc = m.nv, red.Jc.shape[0]
         p, j = list(m.passive), self.act
         # physics equalities
@@ -214,8 +222,6 @@ class SpatialInertialCouplingQP:
         Cc, dc = cone_rows(m.scene, inp.mode, self.mu, nv, nc)
         ineq.add("contact wrench cones", Cc, dc)
         # tasks
-        _c, _vc, Jg, dg = com_terms(m, inp.q, inp.v)
-        _levels, _aff, tilt_ref, refs = tk.levels(inp, red)
 
         def task(J: np.ndarray) -> np.ndarray:
             G = np.zeros((J.shape[0], nv + nc))
@@ -227,7 +233,11 @@ class SpatialInertialCouplingQP:
             sel = np.eye(nv)[list(tk.axis.tilts)]
             levels.append(("tilt", task(sel), tilt_ref))
         levels.append(("torso", task(refs["torso_jacobian"]), refs["torso"] - refs["torso_drift"]))
-        levels.append(("posture", task(np.eye(nv)[j]), refs["posture"]))
+        # the CoM height is a weighted row of the posture level, as in the closed form
+        hw = HEIGHT_WEIGHT
+        posture_rows = np.vstack([hw * Jg[2:], np.eye(nv)[j]])
+        posture_ref = np.concatenate([hw * (np.array([refs["height"]]) - dg[2:]), refs["posture"]])
+        levels.append(("posture", task(posture_rows), posture_ref))
         F = np.zeros((nc, nv + nc))
         F[:, nv:] = np.eye(nc)
         levels.append(("force", F, np.zeros(nc)))
@@ -263,9 +273,12 @@ class SpatialInertialCouplingQP:
         for _name, G, r in levels:
             if Z.shape[1] == 0:
                 break
-            GZ = G @ Z
-            x = x + Z @ (np.linalg.pinv(GZ, rcond=1e-10) @ (r - G @ x))
-            Z = Z @ null_basis(GZ)
+            U, S, Vt = np.linalg.svd(G @ Z)
+            # singular values against the level's own matrix, not the projected one: where the levels above
+            # leave it no freedom, G Z is rounding, which must not be inverted
+            rank = int(np.sum(S > 1e-10 * max(_norm(G), 1e-300))) if S.size else 0
+            x = x + Z @ (Vt[:rank].T @ ((U[:, :rank].T @ (r - G @ x)) / S[:rank]))
+            Z = Z @ Vt[rank:].T
         return x
 
     def _ranked_qp(self, x0: np.ndarray, Z: np.ndarray, levels: list, ineq: Inequalities, t: float) -> np.ndarray:
@@ -286,7 +299,7 @@ class SpatialInertialCouplingQP:
             if Z.shape[1] == 0:
                 break
             U, S, Vt = np.linalg.svd(G @ Z)
-            rank = int(np.sum(S > NULL_TOL * max(S[0], 1e-300))) if S.size else 0
+            rank = int(np.sum(S > NULL_TOL * max(_norm(G), 1e-300))) if S.size else 0
             W = np.hstack([Vt[:rank].T / S[:rank], Vt[rank:].T])
             b = r - G @ x
             k = W.shape[1]
