@@ -200,7 +200,14 @@ def test_cli_rejects_bad_backend_and_chunk(tmp_path, capsys) -> None:
 
 #: 300 runs of 3 s on the compiled engine: a few seconds on threads, long enough to interrupt halfway
 LONG_GRID = ["initial.phi_deg=89.5:90.5:300"]
-LONG_SET = ["duration=3.0"]
+LONG_SET = ["duration=1.0"]  # 300 compiled runs of about 10 ms: the signal lands while most are still to run
+
+
+@pytest.fixture(scope="module")
+def whole_long(tmp_path_factory):
+    """The uninterrupted table of the long grid, once for the module (threads: the sweep is the same on each)."""
+    spec = SweepSpec.from_options(SCENARIO, LONG_GRID, LONG_SET)
+    return run_sweep(spec, tmp_path_factory.mktemp("whole") / "s", workers=2, backend_kind="threads", progress=False)
 
 
 def _sweep_process(out: Path, extra: list[str]) -> subprocess.Popen:
@@ -237,9 +244,10 @@ def _wait_for_rows(out: Path, count: int, proc: subprocess.Popen, timeout: float
     ],
     ids=["ctrl-c-threads", "sigterm-chunked-processes", "kill-9-chunked-processes"],
 )
-def test_signal_halfway_then_resume_completes_an_identical_table(tmp_path, sig, extra) -> None:
+@pytest.mark.xdist_group("long-grid")  # one worker computes the whole table for the three signals
+def test_signal_halfway_then_resume_completes_an_identical_table(tmp_path, whole_long, sig, extra) -> None:
     spec = SweepSpec.from_options(SCENARIO, LONG_GRID, LONG_SET)
-    whole = run_sweep(spec, tmp_path / "whole", workers=2, backend_kind="threads", progress=False)
+    whole = whole_long
     out = tmp_path / "s"
     proc = _sweep_process(out, extra)
     _wait_for_rows(out, 14, proc)

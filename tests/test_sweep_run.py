@@ -24,8 +24,8 @@ SCENARIO = "rotating-surface"
 SHORT = ["duration=0.2"]
 #: 12 runs with every status: phi 90 recovers, large tilts with low limits diverge, the rest do not settle in 0.2 s
 GRID = ["initial.phi_deg=90:92.7:4", "robot_options.torque_limits[0,1]=6:30:3"]
-#: 40 quick runs for the kill test (about 0.05 s each)
-KILL_GRID = ["initial.phi_deg=90:90.78:40"]
+#: 20 quick runs for the kill test (about 0.05 s each)
+KILL_GRID = ["initial.phi_deg=90:90.78:20"]
 KILL_SET = ["duration=0.1", "engine=python", "substeps=32"]  # runs slow enough to interrupt halfway
 
 
@@ -282,14 +282,14 @@ def test_sigkill_halfway_then_resume_gives_the_uninterrupted_table(tmp_path) -> 
     whole = run_sweep(spec, tmp_path / "whole", backend=SerialBackend(), progress=False)
     out = tmp_path / "killed"
     proc = _sweep_process(out, 1, KILL_GRID, KILL_SET)
-    _wait_for_rows(out, 10, proc)
+    _wait_for_rows(out, 5, proc)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     assert proc.returncode == -signal.SIGKILL
     assert json.loads((out / "sweep.json").read_text())["state"] == "running"  # as the killed process left it
     kept = read_results(out)  # readable after kill -9
     finished = kept.num_rows
-    assert 10 <= finished < 40, finished
+    assert 5 <= finished < 20, finished
     if (out / "results.parquet").exists():
         assert pq.read_table(out / "results.parquet").num_rows <= finished
     # the read saw the journal and the free lock: the writer is dead, and the counts are the rows kept
@@ -300,7 +300,7 @@ def test_sigkill_halfway_then_resume_gives_the_uninterrupted_table(tmp_path) -> 
     for r in kept.to_pylist():
         assert all(same(r[k], reference[r["run_index"]][k]) for k in r)
     resumed = run_sweep(spec, out, workers=1, resume=True, progress=False)
-    assert resumed.ran == 40 - finished
+    assert resumed.ran == 20 - finished
     assert_same_table(resumed.table, whole.table)
     assert_same_table(pq.read_table(out / "results.parquet"), whole.table)
 
