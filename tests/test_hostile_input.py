@@ -854,7 +854,6 @@ def test_known_bad_combinations_are_refused(monkeypatch):
 
 
 # --- rule 10: Ray for a user --------------------------------------------------------------------
-@pytest.mark.slow
 def test_a_refused_ray_token_is_one_line(monkeypatch):
     ray = pytest.importorskip("ray")
     from uneven.studies.sweep.backends.base import BackendError

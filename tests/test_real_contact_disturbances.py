@@ -216,7 +216,6 @@ class Recorder:
         return self.inner.compute(inp)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("periods", [1, 3])
 def test_a_delay_on_real_contact_shows_the_controller_the_state_k_periods_old(periods: int) -> None:
     sc = load_scenario(

@@ -87,7 +87,6 @@ def test_a_sole_that_cannot_be_flat_after_the_posture_solve_is_one_line():
     assert "sole off by" in text and "not flat on the support" in text
 
 
-@pytest.mark.slow
 def test_uneven_run_on_a_spatial_scenario_writes_named_columns_with_units(tmp_path: Path):
     out = tmp_path / "run"
     assert main(["run", "talos-seesaw", "--out", str(out), "--set", "duration=0.01", "--quiet"]) == 0

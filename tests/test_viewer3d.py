@@ -104,7 +104,6 @@ def test_icub_collada_meshes_are_placed_along_their_links():
     assert np.ptp(world[:, 0]) < 0.15  # not lying along x
 
 
-@pytest.mark.slow
 def test_a_robot_without_geometry_is_drawn_as_capsules_from_its_inertias():
     robot = erd.load("talos")
     empty = pin.GeometryModel()
@@ -298,6 +297,15 @@ def test_animate_orbits_the_camera_about_the_robot(spatial_runs, fixed_video, tm
     turned = changed(fixed[-1], orbit[-1])
     third = turned.shape[1] // 3
     assert turned[:, :third].sum() > 1000 and turned[:, 2 * third :].sum() > 1000
+
+
+def test_no_chromium_on_path_is_one_line_saying_how_to_install_it(tmp_path, monkeypatch):
+    from uneven.reports import chromium
+
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(chromium.BrowserError) as exc:
+        chromium.find_chromium()
+    assert "\n" not in str(exc.value) and "apt-get install chromium" in str(exc.value)
 
 
 @pytest.mark.slow  # it needs the module's two spatial runs (8 s)

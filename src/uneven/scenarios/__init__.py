@@ -13,10 +13,11 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-#: public name -> its module (imported on first use, so that e.g. the key registry loads alone)
+#: public name -> its module (imported on first use, so that e.g. the key registry loads alone); the function
+#: ``build`` is not among them: once imported, the submodule ``uneven.scenarios.build`` is that attribute
+#: (use ``uneven.scenarios.build.build``)
 _NAMES = {
     "Setup": "build",
-    "build": "build",
     "make_controller": "build",
     "make_support": "build",
     "builtin_scenarios": "files",
@@ -37,7 +38,6 @@ __all__ = [
     "Scenario",
     "Setup",
     "apply_overrides",
-    "build",
     "builtin_scenarios",
     "check_overrides",
     "load_scenario",
