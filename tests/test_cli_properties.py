@@ -550,6 +550,7 @@ def listing(root: Path) -> dict[str, tuple[int, int]]:
     return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns) for p in sorted(root.rglob("*"))}
 
 
+@pytest.mark.slow  # 50 generated inputs, some of which run: 4-16 s
 @pytest.mark.filterwarnings("ignore")
 @settings(
     max_examples=int(os.environ.get("UNEVEN_PROPERTY_EXAMPLES", "50")),
