@@ -59,13 +59,17 @@ def ranges(points: list[float]) -> str:
 
 
 def robust_extent(recovered: dict[tuple[float, ...], bool]) -> float | None:
-    """One parameter: the largest value up to which every point (grid order) is recovered; ``None``: not the first."""
-    best = None
-    for p in sorted(recovered):
-        if not recovered[p]:
-            break
-        best = p[-1]
-    return best
+    """One parameter: the largest value up to which every point (grid order) is recovered; ``None``: not the first.
+
+    :func:`uneven.studies.compare.robust_extent` with the grid's first value as the origin.
+    """
+    from uneven.studies.compare import robust_extent as robust
+
+    if not recovered:
+        return None
+    points = sorted(recovered)
+    values = np.array([p[-1] for p in points], dtype=float)
+    return robust(values, np.array([recovered[p] for p in points]), origin=float(values[0]))[1]
 
 
 def parse_against(texts: list[str] | None) -> dict[str, Path]:
