@@ -875,15 +875,18 @@ def test_a_refused_ray_token_is_one_line(monkeypatch):
 
 @pytest.mark.slow
 def test_ray_local_starts_and_stops_a_private_head(tmp_path):
+    """Twice in one process: each private head has its own token, and Ray (which caches the token it read first
+    for the whole process) is made to read the new one; the earlier token would be refused."""
     pytest.importorskip("ray")
-    out = tmp_path / "S"
     before = os.environ.get("RAY_AUTH_TOKEN")
     heads = set(Path("/tmp").glob("uneven-ray-*"))
-    code, stdout, err = run_cli([*SWEEP[:-2], "--ray", "local", "--out", str(out), "--quiet"], timeout=600)
-    assert code == 0, err
-    assert "private Ray head at 127.0.0.1:" in stdout and "sweep of 3 runs" in stdout
-    assert os.environ.get("RAY_AUTH_TOKEN") == before  # the private token lived only while the head did
-    assert set(Path("/tmp").glob("uneven-ray-*")) == heads  # its directory is removed when it stops
+    for attempt in ("first", "second"):
+        out = tmp_path / attempt
+        code, stdout, err = run_cli([*SWEEP[:-2], "--ray", "local", "--out", str(out), "--quiet"], timeout=600)
+        assert code == 0, (attempt, err)
+        assert "private Ray head at 127.0.0.1:" in stdout and "sweep of 3 runs" in stdout
+        assert os.environ.get("RAY_AUTH_TOKEN") == before  # the private token lived only while the head did
+        assert set(Path("/tmp").glob("uneven-ray-*")) == heads  # its directory is removed when it stops
 
 
 # --- the limits page ---------------------------------------------------------------------------

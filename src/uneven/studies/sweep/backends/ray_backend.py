@@ -135,6 +135,19 @@ class PrivateHead:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 
+def _reload_token() -> None:
+    """Make Ray read its token from the environment again.
+
+    Ray's C++ token loader keeps the first token it read for the whole process: without this, a process that
+    used one cluster (a private head's token) sends that stale token to the next one, which refuses it.
+    """
+    try:
+        from ray._raylet import AuthenticationTokenLoader
+    except ImportError:  # a Ray without token authentication
+        return
+    AuthenticationTokenLoader.instance().reset_cache()
+
+
 def _auth_failed(exc: BaseException) -> bool:
     text = f"{type(exc).__name__} {exc}".lower()
     return "authentication" in text or "auth token" in text or "token" in text and "invalid" in text
@@ -183,20 +196,23 @@ class RayBackend:
         self._pending: list[Any] = []
 
     def _connect(self, target: str) -> None:
-        """``ray.init`` on ``target``, a private head tried again every second until :data:`START_TIMEOUT`.
+        """``ray.init`` on ``target`` with the token in the environment.
 
-        A head still coming up on a loaded machine may answer before it is ready.
+        A private head that is alive but not answering yet (a loaded machine) is tried again every second until
+        :data:`START_TIMEOUT`; a refused token is not tried again.
         """
         ray = self._ray
         deadline = time.monotonic() + START_TIMEOUT
         while True:
+            _reload_token()  # the token of this cluster, not one cached from an earlier one
             try:
                 ray.init(address=target, log_to_driver=False, logging_level=logging.WARNING)
                 return
-            except Exception:
+            except Exception as exc:
                 with contextlib.suppress(Exception):
                     ray.shutdown()
-                if self._head is None or self._head.proc.poll() is not None or time.monotonic() > deadline:
+                alive = self._head is not None and self._head.proc.poll() is None
+                if not alive or _auth_failed(exc) or time.monotonic() > deadline:
                     raise
                 time.sleep(1.0)
 
@@ -208,6 +224,7 @@ class RayBackend:
                 os.environ.pop("RAY_AUTH_TOKEN", None)
             else:
                 os.environ["RAY_AUTH_TOKEN"] = self._saved_token
+            _reload_token()
 
     def map_unordered(self, fn: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
         """Yield ``fn(task)`` as each finishes on the cluster."""
