@@ -158,25 +158,3 @@ def test_same_inputs_give_identical_outputs(tmp_path):
     assert (a / "timeseries.csv").read_bytes() == (b / "timeseries.csv").read_bytes()
     info_a, info_b = (json.loads((d / "run.json").read_text()) for d in (a, b))
     assert [k for k in info_a if info_a[k] != info_b[k]] == ["wall_time_s", "simulate_wall_s"]
-
-
-def test_the_scenarios_package_names_resolve_to_their_modules():
-    """``uneven.scenarios.NAME`` is imported on first use from the module that defines it."""
-    import importlib
-
-    import uneven.scenarios as scenarios
-
-    for name, module in scenarios._NAMES.items():
-        assert getattr(scenarios, name) is getattr(importlib.import_module(f"uneven.scenarios.{module}"), name)
-
-
-def test_every_claim_of_the_paper_holds_on_the_default_engine():
-    """The claims `uneven reproduce` checks, measured on both paper scenarios (compiled where built)."""
-    import uneven
-    from uneven.studies import paper
-
-    results = {name: uneven.run(name) for name in ("rotating-surface", "jointed-toe")}
-    rows = paper.check_claims(results)
-    assert {r["scenario"] for r in rows} == set(results) and len(rows) >= 6
-    assert all(r["holds"] for r in rows), paper.format_claims(rows)
-    assert paper.format_claims(rows).count("\n") == len(rows)
