@@ -318,10 +318,19 @@ def build_pinocchio_model(robot: Robot, fixed: Mapping[int, float] | None = None
     else:
         parent = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x_f")
         placement = pin.SE3.Identity()
+    append_links(model, parent, placement, robot, fixed)
+    return model
+
+
+def append_links(model: pin.Model, parent: int, placement: pin.SE3, robot: Robot, fixed: Mapping[int, float]) -> None:
+    """The foot ``phi`` and the robot's joints, each with its link's body, below ``parent`` at ``placement``.
+
+    Frames, inertias and placements as :func:`build_pinocchio_model` documents; ``fixed[PHI]`` [rad], if given,
+    builds the foot as a fixed placement (a fixed foot belongs to the world: its inertia plays no part).
+    """
     names = ["phi"] + [j.name for j in robot.joints]
     for i, (link, joint_name) in enumerate(zip(robot.links, names, strict=True)):
         if i == 0 and PHI in fixed:
-            # a fixed foot belongs to the world: its inertia plays no part
             placement = placement * pin.SE3(plane_rotation(fixed[PHI]), np.zeros(3))
         else:
             parent = model.addJoint(parent, pin.JointModelRevoluteUnaligned(PLANE_AXIS), placement, joint_name)
@@ -329,4 +338,3 @@ def build_pinocchio_model(robot: Robot, fixed: Mapping[int, float] | None = None
             model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
             placement = pin.SE3.Identity()
         placement = placement * pin.SE3(np.eye(3), np.array([link.length, 0.0, 0.0]))
-    return model

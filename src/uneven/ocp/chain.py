@@ -45,12 +45,10 @@ from uneven.model.planar import (
     GRAVITY,
     NB,
     PHI,
-    PLANE_AXIS,
     XF,
     PlanarModel,
+    append_links,
     build_pinocchio_model,
-    com_in_link,
-    plane_rotation,
 )
 from uneven.model.robot import Robot
 from uneven.ocp import require_crocoddyl
@@ -75,17 +73,7 @@ def contact_pinocchio_model(robot: Robot, fixed: Mapping[int, float] | None = No
     parent = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x_f")
     parent = model.addJoint(parent, pin.JointModelPZ(), pin.SE3.Identity(), "z_f")
     model.addFrame(pin.Frame(CONTACT_FRAME, parent, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    placement = pin.SE3.Identity()
-    names = ["phi"] + [j.name for j in robot.joints]
-    for i, (link, joint_name) in enumerate(zip(robot.links, names, strict=True)):
-        if i == 0 and PHI in fixed:
-            placement = placement * pin.SE3(plane_rotation(fixed[PHI]), np.zeros(3))
-        else:
-            parent = model.addJoint(parent, pin.JointModelRevoluteUnaligned(PLANE_AXIS), placement, joint_name)
-            inertia = pin.Inertia(link.effective_mass, com_in_link(link), np.eye(3) * link.effective_inertia)
-            model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
-            placement = pin.SE3.Identity()
-        placement = placement * pin.SE3(np.eye(3), np.array([link.length, 0.0, 0.0]))
+    append_links(model, parent, pin.SE3.Identity(), robot, fixed)
     return model
 
 
