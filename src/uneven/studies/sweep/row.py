@@ -93,9 +93,18 @@ STANDING_COLUMNS = {
 }
 
 
-def _common(params: list[str], recovered: str, criteria: str) -> list[Column]:
+def _common(
+    params: list[str],
+    recovered: str,
+    criteria: str,
+    *,
+    where: str = "coordinate, joint or foot concerned",
+    value_unit: str = "SI",
+    controller_keys: Any = None,
+) -> list[Column]:
+    """The columns every sweep's table starts with: the run's index, the swept keys, the outcome and its failure."""
     cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
-    cols += [Column(p, "float", _key_unit(p), "swept scenario key (as --set)") for p in params]
+    cols += [Column(p, "float", _key_unit(p, controller_keys), "swept scenario key (as --set)") for p in params]
     return cols + [
         Column("status", "str", "-", "recovered | not recovered | failed (stopped early); recovered: " + recovered),
         Column("recovered", "bool", "-", recovered),
@@ -107,11 +116,11 @@ def _common(params: list[str], recovered: str, criteria: str) -> list[Column]:
         ),
         Column("failure_time", "float", "s", "simulated time at which the run stopped"),
         Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
-        Column("failure_where", "str", "-", "coordinate, joint or foot concerned"),
+        Column("failure_where", "str", "-", where),
         Column("failure_detail", "str", "-", "one sentence on the failure"),
         Column("failure_criterion", "str", "-", f"fell: {criteria}"),
-        Column("failure_value", "float", "SI", "fell: the value that broke the bound (SI)"),
-        Column("failure_bound", "float", "SI", "fell: the bound it broke (SI)"),
+        Column("failure_value", "float", value_unit, "fell: the value that broke the bound (SI)"),
+        Column("failure_bound", "float", value_unit, "fell: the bound it broke (SI)"),
         Column("duration_simulated", "float", "s", "simulated time reached"),
     ]
 
@@ -183,33 +192,18 @@ def columns(base: Scenario, params: list[str]) -> list[Column]:
     joint_names = [j.name for j in base.robot.joints]
     tg = targets(base.resolved["controller"], joint_names)
     recovered = definitions(base.resolved["recovery"])["recovered"]
-    cols = [Column("run_index", "int", "-", "position of the run in the sweep's deterministic order")]
     from uneven.controllers.registry import controller_type
 
     own = controller_type(base.resolved["controller"]["type"]).keys  # a plug-in's keys are in no static table
-    cols += [Column(p, "float", _key_unit(p, own), "swept scenario key (as --set)") for p in params]
+    cols = _common(
+        params,
+        recovered,
+        "foot_angle | com_height | joint_speed | torque | contact_normal | contact_friction",
+        where="coordinate or joint concerned",
+        value_unit="rad, m, rad/s, N m or N",
+        controller_keys=own,
+    )
     cols += [
-        Column("status", "str", "-", "recovered | not recovered | failed (stopped early); recovered: " + recovered),
-        Column("recovered", "bool", "-", recovered),
-        Column(
-            "failure_reason",
-            "str",
-            "-",
-            "fell | diverged | singular_coupling | joint_limit | qp_failed | posture | error; null: completed",
-        ),
-        Column("failure_time", "float", "s", "simulated time at which the run stopped"),
-        Column("failure_quantity", "str", "-", "what went wrong (state, torque, joint angle, ...)"),
-        Column("failure_where", "str", "-", "coordinate or joint concerned"),
-        Column("failure_detail", "str", "-", "one sentence on the failure"),
-        Column(
-            "failure_criterion",
-            "str",
-            "-",
-            "fell: foot_angle | com_height | joint_speed | torque | contact_normal | contact_friction",
-        ),
-        Column("failure_value", "float", "rad, m, rad/s, N m or N", "fell: the value that broke the bound (SI)"),
-        Column("failure_bound", "float", "rad, m, rad/s, N m or N", "fell: the bound it broke (SI)"),
-        Column("duration_simulated", "float", "s", "simulated time reached"),
         Column("max_abs_x_g_error", "float", "m", "max |x_g - x_gd| over the run"),
         Column("settling_time_x_g", "float", "s", DEFINITIONS["settling_time"] + " for x_g"),
     ]
