@@ -21,23 +21,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
+from uneven.reports import chromium
+
+CHROMIUM = next((shutil.which(n) for n in chromium.NAMES if shutil.which(n)), None)
 browser = pytest.mark.skipif(
     CHROMIUM is None, reason="no Chromium installed (Debian: apt-get install chromium; scripts/test.sh installs it)"
 )
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--hide-scrollbars",
-    "--force-device-scale-factor=1",
+#: the package's own flags (software WebGL, nothing fetched), with DevTools on a free port instead of a pipe
+FLAGS = [f for f in chromium.FLAGS if f != "--remote-debugging-pipe"] + [
     "--window-size=1200,900",
     "--remote-debugging-port=0",
 ]
