@@ -17,17 +17,9 @@ def test_script_is_valid_bash() -> None:
 def test_no_fixed_port_and_every_ray_port_is_picked_free() -> None:
     assert not re.search(r"port[= ]+\d", CODE), "a fixed port collides with other users' clusters"
     assert 's.bind(("127.0.0.1", 0))' in CODE
-    for option in (
-        "--port",
-        "--node-manager-port",
-        "--object-manager-port",
-        "--ray-client-server-port",
-        "--dashboard-agent-listen-port",
-        "--dashboard-agent-grpc-port",
-        "--metrics-export-port",
-        "--runtime-env-agent-port",
-        "--dashboard-port",
-    ):
+    from uneven.studies.sweep.backends.ray_backend import PORT_OPTIONS  # every port a Ray head listens on
+
+    for option in PORT_OPTIONS:
         assert re.search(rf'{option}="\$\w+"', CODE), option
 
 

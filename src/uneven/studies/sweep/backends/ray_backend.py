@@ -48,7 +48,7 @@ LOCAL = "local"
 #: seconds to wait for the private head to come up [s]
 START_TIMEOUT = 120.0
 #: the ports a Ray head listens on (each one free on loopback, chosen at start)
-_PORTS = (
+PORT_OPTIONS = (
     "--port",
     "--node-manager-port",
     "--object-manager-port",
@@ -85,11 +85,11 @@ class PrivateHead:
 
         self.token = secrets.token_hex(32)
         self.tmp = Path(tempfile.mkdtemp(prefix="uneven-ray-", dir="/tmp" if os.path.isdir("/tmp") else None))
-        ports = _free_ports(len(_PORTS))
+        ports = _free_ports(len(PORT_OPTIONS))
         self.address = f"127.0.0.1:{ports[0]}"
         argv = [sys.executable, "-m", "ray.scripts.scripts", "start", "--head", "--block"]
         argv += ["--node-ip-address=127.0.0.1", f"--temp-dir={self.tmp / 'ray'}"]
-        argv += [f"{flag}={port}" for flag, port in zip(_PORTS, ports, strict=True)]
+        argv += [f"{flag}={port}" for flag, port in zip(PORT_OPTIONS, ports, strict=True)]
         argv += [f"--num-cpus={num_cpus or default_workers()}", "--include-dashboard=false", "--disable-usage-stats"]
         env = {**os.environ, "RAY_AUTH_TOKEN": self.token, "RAY_GRACEFUL_SHUTDOWN_DRAIN_TIMEOUT_S": "0"}
         env.pop("RAY_ADDRESS", None)
